@@ -1,0 +1,1 @@
+"""The `rheo` command line: a thin layer over rheo_model, dem_inputs and validation."""

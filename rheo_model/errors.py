@@ -1,0 +1,21 @@
+"""Errors raised by the continuum library.
+
+Both derive from built-in exceptions so that callers (and the `rheo` CLI) can catch
+them as ``ValueError`` (bad input) or ``RuntimeError`` (numerical failure).
+"""
+
+
+class ModelValidityError(ValueError):
+    """The requested state lies outside the range where the model holds.
+
+    Example: the self-activated model (eq. 3.4) needs |τ|/P < μ2 everywhere, since
+    the stress barrier μ2·P − |τ| vanishes there.
+    """
+
+
+class ConvergenceError(RuntimeError):
+    """An iterative solve stopped before its residual met the tolerance."""
+
+    def __init__(self, message, residual):
+        super().__init__(f"{message} (residual {residual:.3e})")
+        self.residual = residual

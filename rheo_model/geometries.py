@@ -1,0 +1,137 @@
+"""Geometries: each gives the stress field P(z), τ(z) (in ρgd) on its domain, where the
+velocity is pinned, and the numbers derived from a profile. They know nothing of the
+rheology beyond the stress ratio the rheology must accept.
+"""
+from dataclasses import dataclass, replace
+from typing import Optional
+
+import numpy as np
+
+from rheo_model.results import InclineProfile, ShearGravityProfile
+
+
+def _require(condition, message):
+    if not condition:
+        raise ValueError(message)
+
+
+@dataclass(frozen=True)
+class PlaneShear:
+    """Homogeneous plane shear without gravity: pressure ``pressure`` (ρgd) and stress
+    ratio ``mu`` = τ/P uniform (section 3b of the paper)."""
+
+    pressure: float
+    mu: float
+
+    def __post_init__(self):
+        _require(self.pressure > 0, f"pressure must be > 0 (in rho g d), got {self.pressure}")
+        _require(self.mu >= 0, f"mu must be >= 0, got {self.mu}")
+
+    def parameters(self):
+        return {"geometry": "plane_shear", "pressure": self.pressure, "mu": self.mu}
+
+
+@dataclass(frozen=True)
+class InclinedPlane:
+    """Uniform layer of thickness ``h`` (d) on a rough plane inclined at ``theta`` degrees.
+
+    Rough base at z = 0 ("the first row of particles"), free surface at z = h; eq. 2.2:
+    P = cosθ (h − z), τ = sinθ (h − z) in ρgd, so τ/P = tanθ throughout. The integral of
+    eq. 3.8 runs over the layer 0 ≤ z' ≤ h and u(0) = 0.
+    """
+
+    theta: float
+    h: float
+
+    result_type = InclineProfile
+
+    def __post_init__(self):
+        _require(0 < self.theta < 90, f"theta must lie in (0, 90) degrees, got {self.theta}")
+        _require(self.h > 0, f"h must be > 0 (in d), got {self.h}")
+
+    @property
+    def length(self):
+        return self.h
+
+    def stresses(self, z):
+        """(P, τ) at heights z (ρgd), eq. 2.2."""
+        theta = np.radians(self.theta)
+        pressure = np.cos(theta) * (self.h - z)
+        return pressure, np.tan(theta) * pressure
+
+    def velocity(self, grid, gamma_dot):
+        """u(z) = ∫₀ᶻ γ̇ dz' (no slip on the base)."""
+        return grid.integral_from_zero(gamma_dot)
+
+    def derived(self, grid, u, gamma_dot):
+        u_surface = float(grid.dz * gamma_dot.sum())
+        u_mean = float(grid.dz * u.sum() / self.h)
+        shape = float(np.interp(self.h / 2, grid.z, u) / u_surface) if u_surface > 0 else 0.0
+        return {"u_surface": u_surface, "u_mean": u_mean,
+                "froude": u_mean / np.sqrt(self.h * np.cos(np.radians(self.theta))),
+                "shape_ratio": shape}
+
+    def parameters(self):
+        return {"geometry": "incline", "theta": self.theta, "h": self.h}
+
+
+TAIL_WINDOW = (1e-4, 1e-2)
+"""u/u_plate range over which the creeping tail's decay length is fitted."""
+
+
+@dataclass(frozen=True)
+class PlaneShearGravity:
+    """Plane shear under gravity (eq. 2.6): a rough plate at depth z = 0 under pressure
+    ``p0`` (ρgd) and shear stress τ0 = ``mu0``·p0 over a bed; z is the depth below the
+    plate, P = p0 + z, τ = τ0. ``depth`` (d) is the bed's depth; None lets the solver
+    deepen the bed until the answer no longer depends on it. u = 0 at the bottom.
+    """
+
+    p0: float
+    mu0: float
+    depth: Optional[float] = None
+
+    result_type = ShearGravityProfile
+
+    def __post_init__(self):
+        _require(self.p0 > 0, f"p0 must be > 0 (confining pressure in rho g d), got {self.p0}")
+        _require(self.mu0 >= 0, f"mu0 = tau0/p0 must be >= 0, got {self.mu0}")
+        _require(self.depth is None or self.depth > 0, f"depth must be > 0 (in d), got {self.depth}")
+
+    @property
+    def length(self):
+        return self.depth
+
+    def initial_depth(self, mu_s):
+        """A first bed depth (d): twice the depth where τ0/P has fallen to μs, at least 10 d."""
+        return max(10.0, 2.0 * (self.mu0 * self.p0 / mu_s - self.p0))
+
+    def with_depth(self, depth):
+        return replace(self, depth=depth)
+
+    def stresses(self, z):
+        """(P, τ) at depths z (ρgd), eq. 2.6 with z downward from the plate."""
+        pressure = self.p0 + z
+        return pressure, np.full_like(pressure, self.mu0 * self.p0)
+
+    def velocity(self, grid, gamma_dot):
+        """u(z) = ∫_z^depth γ̇ dz' (the bottom of the bed at rest)."""
+        return grid.integral_to_end(gamma_dot)
+
+    def derived(self, grid, u, gamma_dot):
+        u_plate = float(grid.dz * gamma_dot.sum())
+        band_width = tail_length = None
+        if u_plate > 0:
+            z_edges = np.concatenate([[0.0], grid.z])
+            ratio = np.concatenate([[1.0], u / u_plate])
+            band_width = float(np.interp(-0.1, -ratio, z_edges))
+            lo, hi = TAIL_WINDOW
+            tail = (ratio >= lo) & (ratio <= hi)
+            if tail.sum() >= 3:
+                slope = np.polyfit(z_edges[tail], np.log(ratio[tail]), 1)[0]
+                tail_length = float(-1.0 / slope)
+        return {"u_plate": u_plate, "band_width": band_width, "tail_length": tail_length,
+                "depth": grid.length}
+
+    def parameters(self):
+        return {"geometry": "shear_gravity", "p0": self.p0, "mu0": self.mu0, "depth": self.depth}

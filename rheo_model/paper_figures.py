@@ -1,0 +1,216 @@
+"""The paper's figures 4-8 redrawn from the model, each beside the local μ(I) prediction
+where the paper draws that contrast. Every figure is computed as data (JSON, units in the
+keys' docs below) and drawn from that data.
+
+Units: lengths in d, velocities in √(gd), stresses in ρgd.
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+
+from rheo_model import InclinedPlane, LocalMuI, PlaneShearGravity, solve
+from rheo_model.thresholds import critical_friction, stopping_height
+
+FIG6_ANGLES = [21.0, 22.0, 23.0, 24.0, 26.0, 28.0]
+FIG7_THICKNESSES = [38.0, 30.0, 20.0, 14.0, 10.0, 7.0, 5.0, 4.0]
+FIG8_PRESSURES = [5.0, 10.0, 20.0, 50.0]
+FLOW_RULE_BETA = 0.136  # Pouliquen (1999), glass beads: Fr = β h/hstop
+
+
+def local_companion(rheology):
+    """The local μ(I) law sharing μs, μ2, I0 and φ with the non-local model."""
+    return LocalMuI(mu_s=rheology.mu_s, mu2=rheology.mu2, i0=rheology.i0, phi=rheology.phi)
+
+
+def figure4_data(rheology, local, resolution):
+    """μ(I) of eq. 3.9 and of the local law for I in [1e-4, 3]."""
+    I = np.logspace(-4, np.log10(3.0), 60)
+    return {"I": I, "mu_nonlocal": rheology.friction(I), "mu_local": local.friction(I),
+            "mu_s": rheology.mu_s, "mu2": rheology.mu2}
+
+
+def figure5_data(rheology, local, resolution):
+    """hstop(θ) (d), raw and minus one layer; the local law's single critical angle (deg)."""
+    theta = np.round(np.linspace(np.degrees(np.arctan(rheology.mu_s)) + 0.3,
+                                 np.degrees(np.arctan(rheology.mu2)) - 0.3, 30), 3)
+    stop = stopping_height(theta, rheology, resolution)
+    return {"theta": theta, "hstop": stop.hstop, "hstop_minus_layer": stop.hstop_minus_layer,
+            "theta_local": float(np.degrees(np.arctan(local.mu_s)))}
+
+
+def figure6_data(rheology, local, resolution):
+    """Depth-averaged velocity ū (√(gd)) vs h (d) per angle, and Fr vs h/hstop."""
+    curves = []
+    hstop = stopping_height(FIG6_ANGLES, rheology, resolution).hstop
+    for theta, h_c in zip(FIG6_ANGLES, hstop):
+        h = np.linspace(1.02 * h_c, max(40.0, 4 * h_c), 25)
+        flows = [solve(InclinedPlane(theta, x), rheology, resolution) for x in h]
+        locals_ = [solve(InclinedPlane(theta, x), local, resolution) for x in h]
+        curves.append({"theta": theta, "hstop": h_c, "h": h,
+                       "u_mean": [f.u_mean for f in flows], "froude": [f.froude for f in flows],
+                       "u_mean_local": [f.u_mean for f in locals_]})
+    return {"curves": curves, "flow_rule_beta": FLOW_RULE_BETA}
+
+
+def figure7_data(rheology, local, resolution, theta=24.0):
+    """Normalised profiles u/u_surface vs z/h at 24° for h from 38 d down to 4 d."""
+    profiles = []
+    for h in FIG7_THICKNESSES:
+        flow = solve(InclinedPlane(theta, h), rheology, resolution)
+        if flow.flowing:
+            profiles.append({"h": h, "z_over_h": flow.z / h, "u_over_surface": flow.u / flow.u_surface,
+                             "shape_ratio": flow.shape_ratio})
+    zeta = np.linspace(0, 1, 101)
+    return {"theta": theta, "profiles": profiles, "bagnold_z": zeta,
+            "bagnold_u": 1 - (1 - zeta) ** 1.5}
+
+
+def figure8_data(rheology, local, resolution, p0_profile=20.0):
+    """Plane shear under gravity: profiles at P0 = 20, threshold μ0c(P0), u_plate(μ0) and
+    band width δ (d) vs u_plate (√(gd)) per P0, non-local and local."""
+    p0_grid = np.logspace(np.log10(2.5), 2, 14)
+    thresholds = [critical_friction(p, rheology, resolution) for p in p0_grid]
+    mu_c = critical_friction(p0_profile, rheology, resolution)
+    profiles = []
+    for mu0 in np.linspace(mu_c + 0.01, rheology.mu2 - 0.03, 4):
+        flow = solve(PlaneShearGravity(p0_profile, mu0), rheology, resolution)
+        profiles.append({"mu0": mu0, "z": flow.z, "u_over_plate": flow.u / flow.u_plate})
+    sweeps = []
+    for p0 in FIG8_PRESSURES:
+        start = critical_friction(p0, rheology, resolution)
+        mu0, mu0_local = (s + (rheology.mu2 - 0.01 - s) * np.linspace(0, 1, 18)[1:] ** 2
+                          for s in (start, local.mu_s))
+        flows = [solve(PlaneShearGravity(p0, m), rheology, resolution) for m in mu0]
+        locals_ = [solve(PlaneShearGravity(p0, m), local, resolution) for m in mu0_local]
+        sweeps.append({"p0": p0, "mu0_c": start, "mu0": mu0, "mu0_local": mu0_local,
+                       "u_plate": [f.u_plate for f in flows], "band_width": [f.band_width for f in flows],
+                       "u_plate_local": [f.u_plate for f in locals_],
+                       "band_width_local": [f.band_width for f in locals_]})
+    return {"p0_profile": p0_profile, "profiles": profiles, "p0": p0_grid, "mu0_c": thresholds,
+            "mu_s": rheology.mu_s, "sweeps": sweeps}
+
+
+def plot_figure4(data, ax):
+    (ax,) = ax
+    ax.semilogx(data["I"], data["mu_nonlocal"], label="non-local, eq. 3.9")
+    ax.semilogx(data["I"], data["mu_local"], "--", label="local μ(I), same μs, μ2, I0")
+    ax.axhline(data["mu_s"], color="0.6", lw=0.8)
+    ax.set(xlabel="I", ylabel="μ = τ/P", title="Fig. 4: friction law in plane shear")
+    ax.legend()
+
+
+def plot_figure5(data, ax):
+    (ax,) = ax
+    ax.plot(data["theta"], data["hstop_minus_layer"], "o-", ms=3, label="non-local: hstop − 1 layer")
+    ax.plot(data["theta"], data["hstop"], ":", label="non-local: raw critical thickness")
+    ax.axvline(data["theta_local"], color="C1", ls="--", label="local μ(I): single angle atan μs")
+    ax.set(xlabel="θ (deg)", ylabel="hstop / d", title="Fig. 5b: stopping height", ylim=(0, 15))
+    ax.legend()
+
+
+def plot_figure6(data, axes):
+    ax_u, ax_fr = axes
+    for i, curve in enumerate(data["curves"]):
+        color = f"C{i}"
+        ax_u.plot(curve["h"], curve["u_mean"], color=color, label=f"{curve['theta']:g}°")
+        ax_u.plot(curve["h"], curve["u_mean_local"], "--", color=color, lw=0.8)
+        ax_fr.plot(np.asarray(curve["h"]) / curve["hstop"], curve["froude"], color=color,
+                   label=f"{curve['theta']:g}°")
+    x = np.linspace(0, 20, 2)
+    ax_fr.plot(x, data["flow_rule_beta"] * x, "k:", label="Fr = 0.136 h/hstop (glass beads)")
+    ax_u.set(xlabel="h / d", ylabel="ū / √(gd)", title="Fig. 6a: depth-averaged velocity (-- local)")
+    ax_fr.set(xlabel="h / hstop", ylabel="Fr = ū/√(gh cosθ)", title="Fig. 6b: flow rule", xlim=(0, 20))
+    ax_u.legend(fontsize=7)
+    ax_fr.legend(fontsize=7)
+
+
+def plot_figure7(data, ax):
+    (ax,) = ax
+    for profile in data["profiles"]:
+        ax.plot(profile["u_over_surface"], profile["z_over_h"], label=f"h = {profile['h']:g} d")
+    ax.plot(data["bagnold_u"], data["bagnold_z"], "k--", lw=2, label="Bagnold (local)")
+    ax.set(xlabel="u / u_surface", ylabel="z / h", title=f"Fig. 7b: profiles at {data['theta']:g}°")
+    ax.legend(fontsize=7)
+
+
+def plot_figure8(data, axes):
+    ax_u, ax_log, ax_c, ax_plate, ax_band = axes
+    for profile in data["profiles"]:
+        label = f"μ0 = {profile['mu0']:.3f}"
+        ax_u.plot(profile["u_over_plate"], profile["z"], label=label)
+        ax_log.semilogx(profile["u_over_plate"], profile["z"], label=label)
+    for ax in (ax_u, ax_log):
+        ax.invert_yaxis()
+        ax.set(ylabel="depth below plate z / d")
+    ax_u.set(xlabel="u / u_plate", title=f"Fig. 8a: P0 = {data['p0_profile']:g} ρgd", ylim=(15, 0))
+    ax_log.set(xlabel="u / u_plate (log)", title="creeping tail", xlim=(1e-8, 1.5))
+    ax_u.legend(fontsize=7)
+    ax_c.semilogx(data["p0"], data["mu0_c"], "o-", ms=3, label="non-local")
+    ax_c.axhline(data["mu_s"], color="C1", ls="--", label="local: μs")
+    ax_c.set(xlabel="P0 / ρgd", ylabel="threshold τ0/P0", title="Fig. 8b: yield vs pressure")
+    ax_c.legend(fontsize=7)
+    for i, sweep in enumerate(data["sweeps"]):
+        color = f"C{i}"
+        ax_plate.plot(sweep["mu0"], sweep["u_plate"], color=color, label=f"P0 = {sweep['p0']:g}")
+        ax_plate.plot(sweep["mu0_local"], sweep["u_plate_local"], "--", color=color, lw=0.8)
+        ax_band.semilogx(sweep["u_plate"], sweep["band_width"], "o-", ms=3, color=color,
+                         label=f"P0 = {sweep['p0']:g}")
+        ax_band.semilogx(sweep["u_plate_local"], sweep["band_width_local"], "--", color=color, lw=0.8)
+    ax_plate.set(xlabel="τ0/P0", ylabel="u_plate / √(gd)", title="Fig. 8c: plate speed (-- local)")
+    ax_band.set(xlabel="u_plate / √(gd)", ylabel="δ / d (u = 0.1 u_plate)",
+                title="Fig. 8d: band width (-- local)")
+    ax_plate.legend(fontsize=7)
+
+
+FIGURES = {
+    "figure4": (figure4_data, plot_figure4, 1),
+    "figure5b": (figure5_data, plot_figure5, 1),
+    "figure6": (figure6_data, plot_figure6, 2),
+    "figure7b": (figure7_data, plot_figure7, 1),
+    "figure8": (figure8_data, plot_figure8, 5),
+}
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
+def draw(name, data, path):
+    """Draw figure ``name`` from its data (as loaded back from JSON) into ``path`` (PNG)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plot, panels = FIGURES[name][1:]
+    fig, axes = plt.subplots(1, panels, figsize=(4.6 * panels, 4.0), squeeze=False)
+    plot(data, list(axes[0]))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def make_all(out, rheology, resolution, names=None):
+    """Compute each figure's data, write ``out/<name>.json``, draw ``out/<name>.png``
+    from the JSON; returns the written paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    local = local_companion(rheology)
+    written = []
+    for name in names or FIGURES:
+        compute = FIGURES[name][0]
+        data = _jsonable(compute(rheology, local, resolution))
+        data["parameters"] = {**rheology.parameters(), "resolution": resolution}
+        json_path = out / f"{name}.json"
+        json_path.write_text(json.dumps(data))
+        draw(name, json.loads(json_path.read_text()), out / f"{name}.png")
+        written += [json_path, out / f"{name}.png"]
+    return written

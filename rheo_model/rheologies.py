@@ -1,0 +1,146 @@
+"""Rheologies: each knows its homogeneous friction law μ(I) and its parameters.
+
+Units (project convention): stresses in ρgd with ρ = φρp the bulk density, shear
+rates in √(g/d), so the inertial number is I = γ̇d/√(P/ρp) = γ̇/√(φP).
+
+- :class:`LocalMuI`: the local μ(I) law of GDR MiDi (2004) in the form of Jop et al.
+  (2006), μ(I) = μs + (μ2 − μs)/(I0/I + 1).
+- :class:`SelfActivated`: the non-local model of Pouliquen & Forterre (2009), eq. 3.8;
+  its homogeneous law is eq. 3.9 and its kernel is built in :mod:`rheo_model.kernel`.
+"""
+from dataclasses import asdict, dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.optimize import brentq
+
+from rheo_model import kernel
+from rheo_model.errors import ModelValidityError
+from rheo_model.solvers import RTOL, SteadyShearRate
+
+
+def _require(condition, message):
+    if not condition:
+        raise ValueError(message)
+
+
+@dataclass(frozen=True)
+class LocalMuI:
+    """Local μ(I) rheology, μ(I) = μs + (μ2 − μs)/(I0/I + 1) (Jop et al. 2006).
+
+    Parameters (dimensionless): ``mu_s`` static friction, ``mu2`` limiting friction at
+    large I, ``i0`` the inertial number where μ is half-way, ``phi`` the volume fraction
+    used to convert stresses in ρgd to I (I = γ̇/√(φP)). The defaults share μ2, I0 and φ
+    with :class:`SelfActivated` and take the paper's μs = 0.34.
+    """
+
+    mu_s: float = 0.34
+    mu2: float = 0.62
+    i0: float = 0.26
+    phi: float = 0.6
+
+    name = "local"
+
+    def __post_init__(self):
+        _require(0 < self.mu_s < self.mu2, f"mu_s must lie in (0, mu2={self.mu2}), got {self.mu_s}")
+        _require(self.i0 > 0, f"i0 must be > 0, got {self.i0}")
+        _require(0 < self.phi <= 1, f"phi must lie in (0, 1], got {self.phi}")
+
+    def friction(self, inertial_number):
+        """μ(I) for I ≥ 0 (array or scalar)."""
+        I = np.asarray(inertial_number, dtype=float)
+        return self.mu_s + (self.mu2 - self.mu_s) * I / (self.i0 + I)
+
+    def inertial_number(self, mu):
+        """Inverse law I(μ): 0 for μ ≤ μs, I0(μ − μs)/(μ2 − μ) for μs < μ < μ2."""
+        mu = np.asarray(mu, dtype=float)
+        check_stress_ratio(self, np.max(np.abs(mu), initial=0.0))
+        excess = np.clip(np.abs(mu) - self.mu_s, 0.0, None)
+        return self.i0 * excess / (self.mu2 - np.abs(mu))
+
+    def parameters(self):
+        return {"rheology": self.name, **asdict(self)}
+
+    def steady_shear_rate(self, grid, pressure, shear_stress, rtol=None):
+        """γ̇ = I(τ/P) √(φP) pointwise (eq. 2.1); zero where τ/P ≤ μs."""
+        gamma_dot = self.inertial_number(shear_stress / pressure) * np.sqrt(self.phi * pressure)
+        return SteadyShearRate(gamma_dot, bool(np.any(gamma_dot > 0)), 0.0, 0, gamma_dot)
+
+
+@dataclass(frozen=True)
+class SelfActivated:
+    """Self-activated non-local model of Pouliquen & Forterre (2009), eq. 3.8.
+
+    Parameters (dimensionless): ``mu2`` the microscopic (local yield) friction, ``i0``
+    the inertial number of the rest probability F = 1/(1 + I/I0) (eq. 3.3), ``alpha``
+    the spatial extent of the stress fluctuations, δσ ∝ 1/(1 + α(z − z')²/d²) (eq. 3.5),
+    ``phi`` the volume fraction converting stresses in ρgd to I. Paper's best fit:
+    μ2 = 0.62, I0 = 0.26, α = 3.3, giving μs ≈ 0.34.
+    """
+
+    mu2: float = 0.62
+    i0: float = 0.26
+    alpha: float = 3.3
+    phi: float = 0.6
+
+    name = "nonlocal"
+
+    def __post_init__(self):
+        _require(self.mu2 > 0, f"mu2 must be > 0, got {self.mu2}")
+        _require(self.i0 > 0, f"i0 must be > 0, got {self.i0}")
+        _require(self.alpha > 0, f"alpha must be > 0, got {self.alpha}")
+        _require(0 < self.phi <= 1, f"phi must lie in (0, 1], got {self.phi}")
+
+    def inertial_number(self, mu):
+        """Eq. 3.9: I/I0 = −1 + √(π/α)[e^{−(μ2−μ)}/√(μ2−μ) − e^{−(μ2+μ)}/√(μ2+μ)].
+
+        Clipped at 0 below μs (no homogeneous flow there). Needs |μ| < μ2.
+        """
+        mu = np.abs(np.asarray(mu, dtype=float))
+        check_stress_ratio(self, np.max(mu, initial=0.0))
+        lo, hi = self.mu2 - mu, self.mu2 + mu
+        ratio = -1.0 + np.sqrt(np.pi / self.alpha) * (np.exp(-lo) / np.sqrt(lo) - np.exp(-hi) / np.sqrt(hi))
+        return self.i0 * np.clip(ratio, 0.0, None)
+
+    @cached_property
+    def mu_s(self):
+        """Static friction: the root of eq. 3.9 at I = 0 (≈ 0.34 for the defaults)."""
+        def excess(mu):
+            lo, hi = self.mu2 - mu, self.mu2 + mu
+            return np.sqrt(np.pi / self.alpha) * (np.exp(-lo) / np.sqrt(lo) - np.exp(-hi) / np.sqrt(hi)) - 1.0
+
+        top = self.mu2 * (1 - 1e-12)
+        if excess(1e-12) >= 0:
+            raise ModelValidityError(
+                f"alpha={self.alpha}, mu2={self.mu2}: eq. 3.9 gives flow at zero stress (mu_s = 0); "
+                "increase alpha or mu2")
+        return brentq(excess, 1e-12, top, xtol=1e-14)
+
+    def friction(self, inertial_number):
+        """μ(I) from eq. 3.9, inverted numerically; μ → μs at I = 0 and → μ2 as I → ∞."""
+        I = np.atleast_1d(np.asarray(inertial_number, dtype=float))
+        _require(np.all(I >= 0), "inertial number must be >= 0")
+        top = self.mu2 * (1 - 1e-15)
+        mu = [self.mu_s if i == 0 else brentq(lambda m: self.inertial_number(m) - i, self.mu_s, top, xtol=1e-14)
+              for i in I]
+        mu = np.array(mu)
+        return mu if np.ndim(inertial_number) else float(mu[0])
+
+    def parameters(self):
+        return {"rheology": self.name, **asdict(self)}
+
+    def steady_shear_rate(self, grid, pressure, shear_stress, rtol=RTOL):
+        """γ̇ from the discretised integral equation 3.8 (:mod:`rheo_model.kernel`)."""
+        return kernel.steady_shear_rate(self, grid, pressure, shear_stress, rtol)
+
+
+def check_stress_ratio(rheology, ratio_max):
+    """Raise ModelValidityError if max |τ|/P reaches μ2: neither law has a steady state there.
+
+    For the self-activated model the stress barrier μ2P − |τ| of eq. 3.4 vanishes; for
+    the local law I(μ) diverges.
+    """
+    if ratio_max >= rheology.mu2:
+        raise ModelValidityError(
+            f"|tau|/P = {ratio_max:.4g} reaches mu2 = {rheology.mu2}: the {rheology.name} model has no "
+            f"steady state there; |tau|/P must stay below mu2 everywhere")

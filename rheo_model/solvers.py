@@ -1,0 +1,122 @@
+"""Solvers of the discretised eq. 3.8, x = G(x) with G(x) = g(Kx) and
+
+    g(s) = c/2 (√(1 + 4s/c) − 1) = 2s / (1 + √(1 + 4s/c)),
+
+the positive root of x(1 + x/c) = s (see :mod:`rheo_model.kernel`). x = 0 always solves
+it. G is monotone and concave with G'(0) = K, so a positive (flowing) solution exists
+exactly when the Perron root ρ(K) of the zero-shear-rate linearisation exceeds 1, and it
+is then unique. Near that threshold G'(x*) has spectral radius close to 1, so plain
+fixed-point iteration crawls; Newton's method on F(x) = x − G(x), started from a
+supersolution, decreases monotonically onto x* and converges quadratically.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve
+from scipy.sparse.linalg import eigs
+
+from rheo_model.errors import ConvergenceError
+
+RTOL = 1e-10
+"""Default stopping rule: max|x − G(x)| ≤ RTOL · max|x|."""
+
+
+@dataclass(frozen=True)
+class PerronRoot:
+    """Largest eigenvalue ``value`` of a non-negative matrix and its eigenvector ``vector``
+    (non-negative, max 1). For K ≥ 0 it is real and ≥ |λ| for every other eigenvalue."""
+
+    value: float
+    vector: np.ndarray
+
+
+def perron_root(K):
+    """Perron root of K ≥ 0: dense eigensolver for small K, ARPACK (largest real part,
+    start vector of ones, so deterministic) otherwise."""
+    n = K.shape[0]
+    if n <= 64:
+        values, vectors = np.linalg.eig(K)
+        i = np.argmax(values.real)
+        value, vector = values[i].real, vectors[:, i].real
+    else:
+        values, vectors = eigs(K, k=1, which="LR", v0=np.ones(n), ncv=16, tol=1e-10)
+        value, vector = values[0].real, vectors[:, 0].real
+    vector = np.abs(vector)
+    return PerronRoot(float(value), vector / vector.max())
+
+
+def rest_limited(s, c):
+    """g(s): the shear rate x ≥ 0 with x(1 + x/c) = s."""
+    return 2.0 * s / (1.0 + np.sqrt(1.0 + 4.0 * s / c))
+
+
+@dataclass(frozen=True)
+class FixedPoint:
+    """Solution ``x`` of x = g(Kx) with its relative ``residual`` and ``iterations``."""
+
+    x: np.ndarray
+    residual: float
+    iterations: int
+
+
+def supersolution(K, c, direction):
+    """A positive x0 with G(x0) ≤ x0: the Perron vector scaled up until it is one.
+
+    g(s) ≤ √(cs) grows like the square root of the scale, so scaling up terminates."""
+    x = direction * (c.max() / direction.max())
+    while np.any(rest_limited(K @ x, c) > x):
+        x = 4.0 * x
+    return x
+
+
+def _relative_residual(x, gx):
+    return np.max(np.abs(x - gx)) / max(np.max(np.abs(x)), np.finfo(float).tiny)
+
+
+def solve_newton(K, c, x0, rtol=RTOL, max_iter=100):
+    """Newton's method on F(x) = x − g(Kx); Jacobian J = 1 − diag(g'(Kx)) K with
+    g'(s) = 1/√(1 + 4s/c). Steps are halved if they would leave x > 0."""
+    x = x0
+    diagonal = np.diag_indices(len(x))
+    for it in range(max_iter + 1):
+        s = K @ x
+        gx = rest_limited(s, c)
+        residual = _relative_residual(x, gx)
+        if residual <= rtol:
+            return FixedPoint(gx, residual, it)
+        jacobian = K * (-1.0 / np.sqrt(1.0 + 4.0 * s / c))[:, None]
+        jacobian[diagonal] += 1.0
+        step = solve(jacobian, gx - x, overwrite_a=True, check_finite=False)
+        t = 1.0
+        while np.any(x + t * step <= 0):
+            t *= 0.5
+            if t < 1e-12:
+                raise ConvergenceError("Newton step cannot keep the shear rate positive", residual)
+        x = x + t * step
+    raise ConvergenceError(f"Newton iteration did not converge in {max_iter} iterations", residual)
+
+
+def solve_plain(K, c, x0, rtol=RTOL, max_iter=1_000_000):
+    """Plain fixed-point iteration x ← g(Kx) (the paper's 'iterative method'), kept as the
+    reference that benchmarks/bench_model.py measures Newton against."""
+    x = x0
+    for it in range(max_iter + 1):
+        gx = rest_limited(K @ x, c)
+        residual = _relative_residual(x, gx)
+        if residual <= rtol:
+            return FixedPoint(gx, residual, it)
+        x = gx
+    raise ConvergenceError(f"plain iteration did not converge in {max_iter} iterations", residual)
+
+
+@dataclass(frozen=True)
+class SteadyShearRate:
+    """γ̇ on a grid (√(g/d)) from a rheology, with ``flowing``, the solver's relative
+    ``residual`` and ``iterations``, and ``mode``: the vector whose decay decides whether a
+    semi-infinite domain is deep enough (γ̇ when flowing, else the unstable-mode shape)."""
+
+    gamma_dot: np.ndarray
+    flowing: bool
+    residual: float
+    iterations: int
+    mode: np.ndarray
