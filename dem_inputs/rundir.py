@@ -1,0 +1,130 @@
+"""The files of a run directory: atomic writes, reading thermo.csv, cutting outputs back
+to a restart step, and merging a resumed segment's files into the run's."""
+import csv
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+THERMO = "thermo.csv"
+THERMO_RESUMED = "thermo.resume.csv"   # a resumed segment's fix print, merged into THERMO
+LOG = "log.lammps"
+LOG_RESUMED = "log.resume.lammps"
+DUMP = "dump.lammpstrj"
+PROFILE = "profile.chunk"
+PROVENANCE = "provenance.json"
+PROGRESS = "progress.log"
+STOP = "STOP"
+MPI_ERR = "mpiexec.err"
+RESTARTS = ("restart.a", "restart.b", "restart.last")
+SETTLED = "restart.settled"
+OUTPUTS = (THERMO, THERMO_RESUMED, LOG, LOG_RESUMED, DUMP, PROFILE, PROVENANCE, PROGRESS,
+           STOP, MPI_ERR, SETTLED) + RESTARTS
+
+
+def write_atomic(path, text):
+    """Write `text` to `path` through a temporary file and a rename."""
+    tmp = Path(f"{path}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_json(path, data):
+    write_atomic(path, json.dumps(data, indent=2) + "\n")
+
+
+def read_thermo(path):
+    """thermo.csv as a dict of float arrays by column name (empty arrays if no rows)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], [r for r in rows[1:] if len(r) == len(rows[0])]
+    data = np.array(body, dtype=float).reshape(len(body), len(header))
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def _cut_lines(path, keep):
+    """Keep the lines of `path` for which keep(line) is true, atomically."""
+    with open(path) as f:
+        lines = [line for line in f if keep(line)]
+    write_atomic(path, "".join(lines))
+
+
+def cut_thermo(path, step):
+    """Drop the rows after `step` (the header stays)."""
+    if Path(path).exists():
+        _cut_lines(path, lambda line: not line[0].isdigit() or int(line.split(",")[0]) <= step)
+
+
+def merge_thermo(run_dir):
+    """Append a resumed segment's rows (after the run's last step) to thermo.csv."""
+    run_dir = Path(run_dir)
+    part, main = run_dir / THERMO_RESUMED, run_dir / THERMO
+    if not part.exists():
+        return
+    last = int(read_thermo(main)["step"][-1]) if main.exists() else -1
+    with open(part) as f:
+        new = [line for line in f if line[0].isdigit() and int(line.split(",")[0]) > last]
+    write_atomic(main, main.read_text() + "".join(new))
+    part.unlink()
+
+
+def merge_log(run_dir):
+    run_dir = Path(run_dir)
+    part = run_dir / LOG_RESUMED
+    if part.exists():
+        with open(run_dir / LOG, "a") as f:
+            f.write(part.read_text())
+        part.unlink()
+
+
+def cut_dump(path, step):
+    """Drop the frames after `step` from a LAMMPS text dump (in place, atomically)."""
+    if not Path(path).exists():
+        return
+    tmp = Path(f"{path}.tmp")
+    with open(path) as src, open(tmp, "w") as dst:
+        keep = True
+        for line in src:
+            if line.startswith("ITEM: TIMESTEP"):
+                frame_step = int(next(src))
+                keep = frame_step <= step
+                if keep:
+                    dst.write(line)
+                    dst.write(f"{frame_step}\n")
+                continue
+            if keep:
+                dst.write(line)
+    os.replace(tmp, path)
+
+
+def cut_profile(path, step):
+    """Drop the blocks after `step` from a fix ave/chunk file, and repeated headers."""
+    if not Path(path).exists():
+        return
+    out, header_done, keep = [], False, True
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#"):
+                if not header_done:
+                    out.append(line)
+                continue
+            header_done = True
+            if not line.startswith(" "):          # block line: "step nchunks count"
+                keep = int(line.split()[0]) <= step
+            if keep:
+                out.append(line)
+    write_atomic(path, "".join(out))
+
+
+def cut_outputs(run_dir, step):
+    """Cut thermo, dump and profile back to `step` (the restart the run resumes from)."""
+    run_dir = Path(run_dir)
+    cut_thermo(run_dir / THERMO, step)
+    cut_dump(run_dir / DUMP, step)
+    cut_profile(run_dir / PROFILE, step)
+
+
+def remove_outputs(run_dir):
+    for name in OUTPUTS:
+        (Path(run_dir) / name).unlink(missing_ok=True)

@@ -1,0 +1,95 @@
+"""Reject impossible DEM input before launching LAMMPS, with the reason.
+
+`check(deck, params, cores)` takes the deck's variables (strings or numbers, as in
+`decks.defaults`) and returns them typed; `processor_grid` splits the box for MPI.
+"""
+import math
+
+MIN_BOX = 4.0        # d: a periodic box narrower than a few grains is not a granular flow
+MIN_SUBDOMAIN = 2.0  # d: an MPI sub-domain must exceed the ghost cut-off (d_max + skin 0.2)
+MIN_STEPS_PER_CONTACT = 10
+
+INTEGERS = ("seed", "settle_steps", "steps", "thermo_every", "dump_every",
+            "profile_every", "profile_sample", "restart_every")
+CHOICES = {"contact": ("hooke", "hertz"),
+           "damping": ("mass_velocity", "viscoelastic", "velocity", "tsuji"),
+           "drive": ("velocity", "stress")}
+
+
+def _typed(params):
+    typed = {}
+    for name, value in params.items():
+        if name in CHOICES or name in ("inc", "restart_from", "append", "thermo_file", "px", "py"):
+            typed[name] = value
+            continue
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number, got {value!r}") from None
+        if name in INTEGERS:
+            if number != int(number):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+            number = int(number)
+        typed[name] = number
+    return typed
+
+
+def _require(ok, name, value, allowed):
+    if not ok:
+        raise ValueError(f"{name} = {value} is outside the allowed range: {allowed}")
+
+
+def contact_time(p):
+    """Duration of a binary Hookean contact between the lightest grains, sqrt(d/g)."""
+    m_eff = (1 - p["poly"] / 2) ** 3 / 2
+    omega2 = p["kn"] / m_eff - p["gamman"] ** 2 / 4
+    return math.pi / math.sqrt(omega2) if omega2 > 0 else math.inf
+
+
+def processor_grid(lx, ly, cores):
+    """(px, py) with px*py = cores and sub-domains at least MIN_SUBDOMAIN wide, or None."""
+    grids = [(px, cores // px) for px in range(1, cores + 1) if cores % px == 0]
+    grids = [(px, py) for px, py in grids if lx / px >= MIN_SUBDOMAIN and ly / py >= MIN_SUBDOMAIN]
+    return min(grids, key=lambda g: abs(math.log((lx / g[0]) / (ly / g[1])))) if grids else None
+
+
+def check(deck, params, cores=1):
+    """Typed parameters, or ValueError naming the first impossible one and its range."""
+    p = _typed(params)
+    for name, allowed in CHOICES.items():
+        if name in p:
+            _require(p[name] in allowed, name, p[name], " or ".join(allowed))
+    if deck == "chute":
+        _require(0 < p["theta"] < 90, "theta", p["theta"], "0 < theta < 90 degrees")
+    else:
+        _require(p["p0"] > 0, "p0", p["p0"], "p0 > 0 (rho g d)")
+        if p["drive"] == "stress":
+            _require(0 <= p["mu0"] < 1, "mu0", p["mu0"], "0 <= mu0 < 1 with a stress drive")
+        else:
+            _require(p["us"] >= 0, "us", p["us"], "us >= 0 (sqrt(g d))")
+    _require(p["h"] > 0, "h", p["h"], "h > 0 (d)")
+    _require(0 < p["phi"] < 0.74, "phi", p["phi"], "0 < phi < 0.74")
+    for name in ("lx", "ly"):
+        _require(p[name] >= MIN_BOX, name, p[name], f">= {MIN_BOX:g} d (a few grains)")
+    _require(0 <= p["poly"] <= 0.5, "poly", p["poly"], "0 <= poly <= 0.5")
+    _require(p["kn"] > 0, "kn", p["kn"], "kn > 0 (m g/d)")
+    _require(p["gamman"] >= 0, "gamman", p["gamman"], "gamman >= 0 (sqrt(g/d))")
+    _require(p["mu"] >= 0, "mu", p["mu"], "mu >= 0")
+    _require(p["seed"] > 0, "seed", p["seed"], "a positive integer")
+    limit = contact_time(p) / MIN_STEPS_PER_CONTACT if p["contact"] == "hooke" else math.inf
+    _require(0 < p["dt"] <= limit, "dt", p["dt"],
+             f"0 < dt <= {limit:.3g} sqrt(d/g) ({MIN_STEPS_PER_CONTACT} steps per contact)")
+    _require(p["settle_steps"] >= 0, "settle_steps", p["settle_steps"], ">= 0")
+    for name in ("steps", "thermo_every", "dump_every", "profile_sample", "restart_every"):
+        _require(p[name] >= 1, name, p[name], ">= 1")
+    _require(p["profile_every"] % p["profile_sample"] == 0, "profile_every", p["profile_every"],
+             f"a multiple of profile_sample = {p['profile_sample']}")
+    _require(0 < p["bin"] <= p["h"], "bin", p["bin"], f"0 < bin <= h = {p['h']:g} d")
+    _require(cores >= 1, "cores", cores, ">= 1")
+    if processor_grid(p["lx"], p["ly"], cores) is None:
+        most = int(p["lx"] // MIN_SUBDOMAIN) * int(p["ly"] // MIN_SUBDOMAIN)
+        raise ValueError(
+            f"cores = {cores} cannot split a {p['lx']:g} x {p['ly']:g} d box into px x py "
+            f"sub-domains of at least {MIN_SUBDOMAIN:g} d (z is not split): use at most {most} "
+            "cores, as a product px*py with px <= lx/2 and py <= ly/2")
+    return p

@@ -1,0 +1,164 @@
+"""Smoke runs of the two decks (seconds each): outputs parse, gravity points the right
+way, the base stays put, the plate holds its pressure, a killed run resumes."""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from dem_inputs import rundir, runner
+
+pytestmark = pytest.mark.dem
+
+DUMP_COLUMNS = ("id type radius x y z vx vy vz omegax omegay omegaz "
+                "c_sa[1] c_sa[2] c_sa[3] c_sa[4] c_sa[5] c_sa[6]").split()
+RHO = 0.6 * 6 / math.pi        # bulk density phi rho_p, the stress unit is RHO g d
+CHUTE = dict(theta=24, h=3, settle_steps=40000, steps=3000, thermo_every=50,
+             dump_every=1000, profile_every=1000, profile_sample=50, restart_every=1000)
+SHEAR = dict(h=4, p0=10, us=1.0, settle_steps=40000, steps=4000, thermo_every=20,
+             dump_every=2000, profile_every=2000, profile_sample=50, restart_every=2000)
+
+
+def frames(path):
+    """{step: (columns, array)} of a LAMMPS text dump."""
+    out = {}
+    with open(path) as f:
+        for line in f:
+            if line.startswith("ITEM: TIMESTEP"):
+                step = int(next(f))
+            elif line.startswith("ITEM: NUMBER OF ATOMS"):
+                n = int(next(f))
+            elif line.startswith("ITEM: ATOMS"):
+                assert step not in out, f"frame {step} twice"
+                out[step] = (line.split()[2:], np.array([next(f).split() for _ in range(n)], float))
+    return out
+
+
+def profile_steps(path):
+    lines = open(path).read().splitlines()
+    assert sum(l.startswith("#") for l in lines) == 3, "one header only"
+    return [int(l.split()[0]) for l in lines if l and not l.startswith(("#", " "))]
+
+
+@pytest.fixture(scope="module")
+def chute(tmp_path_factory):
+    out = tmp_path_factory.mktemp("chute")
+    return out, runner.run("chute", out, CHUTE, progress=None)
+
+
+@pytest.fixture(scope="module")
+def shear(tmp_path_factory):
+    out = tmp_path_factory.mktemp("shear")
+    return out, runner.run("shear_gravity", out, SHEAR, progress=None)
+
+
+def test_chute_outputs_parse(chute):
+    out, record = chute
+    assert record["status"] == "finished"
+    saved = json.loads((out / "provenance.json").read_text())
+    assert saved["parameters"]["theta"] == 24 and saved["deck"] == "chute"
+    assert len(saved["deck_sha256"]) == 64 and saved["lammps_version"] == 20250722
+    th = rundir.read_thermo(out / "thermo.csv")
+    assert list(th) == ["step", "time", "ke", "base_fx", "base_fy", "base_fz"]
+    assert np.array_equal(th["step"], np.arange(0, 3001, 50))
+    fr = frames(out / "dump.lammpstrj")
+    assert sorted(fr) == [0, 1000, 2000, 3000]
+    assert fr[0][0] == DUMP_COLUMNS
+    assert profile_steps(out / "profile.chunk") == [1000, 2000, 3000]
+    assert 0.9 < saved["geometry"]["z_base"] < 1.2
+
+
+def test_chute_gravity_points_down_slope(chute):
+    out, record = chute
+    # Tilting accelerates the layer along +x (down-slope), not along y: the change of the
+    # mean velocity over 0.3 sqrt(d/g), ~0.06 sqrt(g d), is 5 standard errors of the mean.
+    fr = frames(out / "dump.lammpstrj")
+    cols = fr[0][0]
+    flow = fr[0][1][:, cols.index("type")] == 1
+    dvx, dvy = (fr[3000][1][flow, cols.index(v)].mean() - fr[0][1][flow, cols.index(v)].mean()
+                for v in ("vx", "vy"))
+    assert dvx > 0.03 and abs(dvy) < dvx / 2
+    # Base force: the layer's weight normal to the base, -N cos(theta) m g, as a time
+    # average (10 %: collisions make the instantaneous force noisy, 60 samples).
+    th = rundir.read_thermo(out / "thermo.csv")
+    weight = record["atoms"]["n_flow"] * math.cos(math.radians(24))
+    assert th["base_fz"].mean() == pytest.approx(-weight, rel=0.1)
+
+
+def test_chute_base_does_not_move(chute):
+    out, _ = chute
+    fr = frames(out / "dump.lammpstrj")
+    (cols, first), (_, last) = fr[0], fr[3000]
+    base = first[:, 1] == 2
+    assert base.sum() > 100
+    for name in ("x", "y", "z", "vx", "vy", "vz"):
+        i = cols.index(name)
+        assert np.array_equal(first[base, i], last[base, i]), name
+    assert np.all(last[base, cols.index("vx")] == 0)
+
+
+def test_shear_plate_holds_pressure(shear):
+    out, record = shear
+    th = rundir.read_thermo(out / "thermo.csv")
+    assert list(th)[6:9] == ["plate_z", "plate_vx", "plate_fz"]
+    area = record["parameters"]["lx"] * record["parameters"]["ly"]
+    late = th["step"] >= 1000  # after a short relaxation of the plate
+    # The time-averaged bed force on the plate balances the load p0 * rho g d * area;
+    # 5 %: plate oscillations and collisions over ~0.3 sqrt(d/g) of averaging.
+    assert th["plate_fz"][late].mean() / (RHO * area) == pytest.approx(10, rel=0.05)
+    assert np.allclose(th["plate_vx"], 1.0)
+    assert np.ptp(th["plate_z"][late]) < 0.1
+    assert record["geometry"]["z_plate"] > record["geometry"]["z_base"] + 3
+    cols, last = frames(out / "dump.lammpstrj")[4000]
+    plate = last[:, 1] == 3
+    assert np.allclose(last[plate, cols.index("vx")], 1.0)
+    assert np.ptp(last[plate, cols.index("vz")]) < 1e-9  # the plate moves as one body
+
+
+def test_resumed_run_continues_the_series(chute, tmp_path):
+    """Kill a run mid-way (SIGKILL), resume it, compare with the uninterrupted run.
+
+    Up to the restart step the two runs are the same computation: rows agree exactly.
+    After it they agree closely but not bit for bit: positions and velocities are
+    restored exactly, but LAMMPS recomputes contact forces at the restart step, adding
+    one increment to the tangential history of sliding contacts (~0.1 % on a few % of
+    the grains); granular dynamics amplify this chaotically (seen: 1e-6 relative in KE
+    100 steps later, 2e-5 after 900). So: KE within 1e-4 on the next row and within
+    1e-2 on every later row of this 1000-step comparison; no duplicated or lost rows.
+    """
+    ref_dir, _ = chute
+    args = [sys.executable, "-m", "rheo_cli.main", "dem", "run", "chute", "--out", str(tmp_path)]
+    for name, value in CHUTE.items():
+        args += ["--set", f"{name}={value}"]
+    job = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    thermo = tmp_path / "thermo.csv"
+    deadline = time.monotonic() + 120
+    while job.poll() is None and time.monotonic() < deadline:
+        if thermo.exists() and thermo.read_text().count("\n") > 2000 // 50 + 1:
+            break
+        time.sleep(0.05)
+    assert job.poll() is None, "the run ended before it could be interrupted"
+    os.kill(job.pid, signal.SIGKILL)
+    job.wait()
+    assert json.loads((tmp_path / "provenance.json").read_text())["status"] == "running"
+
+    record = runner.run("chute", tmp_path, resume=True, progress=None)
+    assert record["status"] == "finished" and len(record["segments"]) == 1
+    restart = record["segments"][0]["from_step"]
+    assert restart in (1000, 2000)  # the last restart written before the kill
+
+    ref, got = rundir.read_thermo(ref_dir / "thermo.csv"), rundir.read_thermo(thermo)
+    assert np.array_equal(ref["step"], got["step"])
+    before = ref["step"] <= restart
+    for name in ref:
+        assert np.array_equal(ref[name][before], got[name][before]), name
+    nxt = np.searchsorted(ref["step"], restart) + 1
+    assert got["ke"][nxt] == pytest.approx(ref["ke"][nxt], rel=1e-4)
+    assert np.allclose(got["ke"][~before], ref["ke"][~before], rtol=1e-2, atol=0)
+    assert sorted(frames(tmp_path / "dump.lammpstrj")) == [0, 1000, 2000, 3000]
+    assert profile_steps(tmp_path / "profile.chunk") == [1000, 2000, 3000]
