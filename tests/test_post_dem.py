@@ -1,0 +1,50 @@
+"""Post-processing of a real (short) LAMMPS run of the project's plane-shear deck: the
+dump profile against the in-situ fix ave/chunk profile, and momentum balance."""
+import numpy as np
+import pytest
+
+from dem_inputs import runner
+from validation.insitu import cross_check
+from validation.profiles import profile_run
+
+pytestmark = pytest.mark.dem
+
+# 682 flowing grains, 10 x 10 box, bed depth 6, p0 = 5, plate at 0.5 sqrt(g d):
+# about 13 s on one core; steady (plate speed and KE) over the last 1 sqrt(d/g).
+SHEAR = dict(h=6, p0=5, us=0.5, settle_steps=40000, steps=30000, thermo_every=100,
+             dump_every=500, profile_every=500, profile_sample=25, restart_every=10000)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("post_shear")
+    record = runner.run("shear_gravity", out, SHEAR, progress=None, steady_window=1.0)
+    assert record["status"] == "finished" and record["steady"]["reached"]
+    return out
+
+
+def test_dump_profile_matches_insitu(run):
+    """Same bins, same window, different samples (the dump every 500 steps, the in-situ
+    profile every 25): the velocity difference is statistical, so within 4 combined
+    standard errors; bin densities within 2 % (sampling noise of the mean count, ~0.5 %)."""
+    check = cross_check(run)
+    assert check.max_z_score < 4
+    assert check.max_density_rel_diff < 0.02
+
+
+def test_plane_shear_momentum_balance(run):
+    """Steady plane shear: tau uniform with depth (no body force along x) and
+    sigma_zz = p0 + (phi / phi_units) * depth (the bed's weight). In the bulk (1.5 < depth
+    < 5.5, away from the plate and the base): tau within 4 standard errors of its mean,
+    the slope of sigma_zz within 15 % of phi/0.6 and its intercept within 1 of p0 = 5
+    (4 times their fit uncertainty from the block errors of about 0.2 rho g d per bin)."""
+    p = profile_run(run)
+    assert p.coordinate == "depth below plate" and p.flags == ()
+    bulk = (p.z > 1.5) & (p.z < 5.5)
+    tau, err = p.shear_stress[bulk], p.shear_stress_err[bulk]
+    mean = np.average(tau, weights=err**-2)
+    assert np.all(np.abs(tau - mean) < 4 * err)
+    slope, intercept = np.polyfit(p.z[bulk], p.normal_stress[bulk], 1)
+    assert slope == pytest.approx(p.phi[bulk].mean() / 0.6, rel=0.15)
+    assert intercept == pytest.approx(5.0, abs=1.0)
+    assert np.all(np.diff(p.u[bulk]) < 0)  # the velocity decays away from the plate

@@ -1,0 +1,1 @@
+"""Post-processing of the DEM runs (MDAnalysis) and their comparison with the models."""

@@ -1,0 +1,314 @@
+"""Depth profiles of a steady DEM flow from a LAMMPS dump, streamed frame by frame.
+
+Conventions (dimensionless, as in the model): lengths in d, velocities in sqrt(g d), shear
+rates in sqrt(g/d), stresses in rho g d with rho = phi_units * rho_p (phi_units = 0.6 is
+the project's stress-unit convention, not the measured volume fraction), so that
+I = |gamma_dot| / sqrt(phi_units * P). The LAMMPS runs use `units lj` with d = 1, g = 1
+and grain density rho_p = 6/pi (a grain of radius r has mass (2r)^3): a LAMMPS stress s
+is s / (phi_units * rho_p) in rho g d.
+
+The profile coordinate is the height above the rough base (chute) or the depth below the
+plate (plane shear under gravity); tensors stay in LAMMPS axes (x flow, z up).
+
+What enters each field (the averaging kernel, box or Gaussian, acts on z only):
+- volume fraction phi: the exact volume of each sphere inside the bin (sphere-slab
+  intersection); with the Gaussian, that field on fine bins, smoothed;
+- velocity u = sum m vx / sum m over grain centres (mass-weighted; count-weighted as in
+  fix ave/chunk when the grains are monodisperse);
+- stress tensor (compressive positive) = [-sum(c_sa) + sum m (v - u)(v - u)] / volume:
+  c_sa is LAMMPS' per-atom virial (-stress * volume, contact part), spread over the
+  grain's volume as phi is (its contacts are on its surface; assigning it to the centre
+  makes the stress of a layered packing oscillate from bin to bin); the kinetic part, at
+  the grain's centre, uses the window-averaged streaming velocity u of the grain's
+  (accumulation) bin: the
+  mean-velocity variation across one such bin, m (gamma_dot h)^2 / 12 per grain, with h
+  the bin or width/5 for the Gaussian, is not removed;
+- pressure P = trace / 3, shear stress tau = -stress_xz (positive when the upper layers
+  drag the lower ones forward), gamma_dot = du/dz along LAMMPS z (np.gradient of the
+  profile: positive when the upper layers move faster, in both geometries), mu = tau / P.
+Only the selected grains (default: the flowing ones, type 1) enter, so the bins touching
+the frozen base or the plate miss the other half of the wall contacts.
+Errors are standard errors over n_blocks consecutive blocks of frames in time (the blocks
+must be longer than the correlation time for them to mean anything).
+Empty bins (no grain centre in the whole window; for the Gaussian, none within 4 widths)
+have NaN in u, stresses, I, mu and are marked in `empty`; phi there is the measured
+(possibly zero) solid fraction.
+"""
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from MDAnalysis.analysis.base import AnalysisBase
+from scipy import sparse
+from scipy.special import ndtr
+
+from validation.dumps import STRESS_COLUMNS, open_dump, open_run
+
+RHO_P = 6 / np.pi  # grain density in LAMMPS lj units (d = 1, grain mass 1)
+GAUSS_CUTOFF = 4.0  # Gaussian kernels are cut at 4 widths (weight lost: 6e-5)
+STRESS_ORDER = ("xx", "yy", "zz", "xy", "xz", "yz")
+
+
+@dataclass
+class DepthProfile:
+    """A steady-state depth profile with block-average error bars (``*_err``).
+
+    z: (n,) bin centres / kernel positions, d (height above base, or depth below plate);
+    u: streaming velocity along x, sqrt(g d); phi: volume fraction;
+    pressure: P = trace/3, rho g d; shear_stress: tau = -sigma_xz, rho g d;
+    normal_stress: sigma_zz, rho g d; stress: (n, 6) compressive-positive tensor
+    (xx yy zz xy xz yz, LAMMPS axes), rho g d; kinetic_pressure: its kinetic part;
+    gamma_dot: du/dz along LAMMPS z, sqrt(g/d); I: |gamma_dot|/sqrt(phi_units P);
+    mu: tau/P; n_grains: mean number of grain centres per bin and frame;
+    empty: bins with no grain centre in the window (NaN fields there).
+    Metadata: coordinate ("height above base" | "depth below plate"), z_ref (LAMMPS z of
+    the origin), bin, width (Gaussian width or None for boxes), n_frames, n_blocks,
+    steps (first, last), phi_units, rho_p, source, flags (why the result is not a clean
+    steady state; empty when it is).
+    """
+
+    z: np.ndarray
+    u: np.ndarray
+    u_err: np.ndarray
+    phi: np.ndarray
+    phi_err: np.ndarray
+    pressure: np.ndarray
+    pressure_err: np.ndarray
+    shear_stress: np.ndarray
+    shear_stress_err: np.ndarray
+    normal_stress: np.ndarray
+    normal_stress_err: np.ndarray
+    gamma_dot: np.ndarray
+    gamma_dot_err: np.ndarray
+    I: np.ndarray
+    I_err: np.ndarray
+    mu: np.ndarray
+    mu_err: np.ndarray
+    stress: np.ndarray
+    kinetic_pressure: np.ndarray
+    n_grains: np.ndarray
+    empty: np.ndarray
+    coordinate: str
+    z_ref: float
+    bin: float
+    width: float | None
+    n_frames: int
+    n_blocks: int
+    steps: tuple
+    phi_units: float
+    rho_p: float
+    source: str = ""
+    flags: tuple = ()
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def sphere_volume_below(h, r):
+    """Volume of a sphere of radius r on the side h' < h of a plane at height h above
+    its centre (h clipped to [-r, r])."""
+    cap = np.clip(h, -r, r) + r  # height of the part below the plane
+    return np.pi * cap**2 * (3 * r - cap) / 3
+
+
+def gaussian_matrix(z, edges, w):
+    """(len(z), len(edges) - 1) weights that take a field constant on each bin
+    [edges[k], edges[k+1]) to its convolution with a normal density of standard deviation
+    w at the points z (exact), cut at GAUSS_CUTOFF widths from the bin."""
+    lo = (z[:, None] - edges[None, :-1]) / w
+    hi = (z[:, None] - edges[None, 1:]) / w
+    weights = ndtr(lo) - ndtr(hi)
+    return np.where((hi < GAUSS_CUTOFF) & (lo > -GAUSS_CUTOFF), weights, 0.0)
+
+
+def _deposit(k, weight, q, n_bins):
+    """sum_i,j weight[i, j] * q[i, :] into bins k[i, j] (out-of-range k dropped)."""
+    inside = (k >= 0) & (k < n_bins)
+    atom = np.broadcast_to(np.arange(len(k))[:, None], k.shape)
+    spread = sparse.csr_matrix((weight[inside], (k[inside], atom[inside])),
+                               shape=(n_bins, len(k)))
+    return spread @ q
+
+
+_PAIRS = ([0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2])  # xx yy zz xy xz yz
+
+
+class DepthProfileAnalysis(AnalysisBase):
+    """Stream a dump and accumulate a depth profile; ``results.profile`` is a DepthProfile.
+
+    universe, index: from `validation.dumps.open_dump`; z_ref: LAMMPS z (d) of the
+    profile's origin; direction: +1 height above z_ref, -1 depth below it; bin: bin
+    width or kernel spacing (d); width: Gaussian standard deviation (d), None for boxes;
+    n_blocks: blocks in time for the error bars (>= 2, at most one per frame);
+    z_max: extent of the profile (default: the top of the selected grains in the frame
+    the universe is on, plus 1 d); select: MDAnalysis selection of the grains;
+    phi_units, rho_p: stress-unit convention and grain density (see module doc).
+
+    Frames are accumulated on box bins: the output bins, or with a Gaussian, fine bins of
+    width/5 reaching 4 widths beyond the profile, whose time averages are convolved
+    exactly with the Gaussian at the end (the fine binning adds (width/5)^2/12 to the
+    kernel's variance: an effective width 1.0017 w). Memory holds n_blocks x n_bins
+    sums, never frames.
+    """
+
+    # accumulated densities: at grain centres m, m v (3), m v v (6), count; over grain
+    # volumes -virial / V_grain (6), solid volume
+    _N_CENTRE, _N_Q = 11, 18
+
+    def __init__(self, universe, index, z_ref, direction=1, bin=0.5, width=None, n_blocks=5,
+                 z_max=None, select="type 1", phi_units=0.6, rho_p=RHO_P, source="",
+                 flags=(), **kwargs):
+        super().__init__(universe.trajectory, **kwargs)
+        if bin <= 0:
+            raise ValueError(f"bin width must be > 0 (got {bin})")
+        if width is not None and width <= 0:
+            raise ValueError(f"Gaussian width must be > 0 (got {width})")
+        if n_blocks < 2:
+            raise ValueError(f"n_blocks must be >= 2 for error bars (got {n_blocks})")
+        if phi_units <= 0 or rho_p <= 0:
+            raise ValueError("phi_units and rho_p must be > 0")
+        self._atoms = universe.select_atoms(select)
+        if len(self._atoms) == 0:
+            raise ValueError(f"selection {select!r} matches no atom")
+        self._index, self._z_ref, self._direction = index, float(z_ref), direction
+        self._bin, self._width, self._n_blocks = float(bin), width, int(n_blocks)
+        self._phi_units, self._rho_p = phi_units, rho_p
+        self._source, self._flags = str(source), tuple(flags)
+        if z_max is None:
+            z, r = self._coordinate(universe.trajectory.ts)
+            z_max = np.max(z + r) + 1.0
+        self._z = (np.arange(max(1, int(np.ceil(z_max / self._bin)))) + 0.5) * self._bin
+        if width is None:
+            self._h, self._origin, self._smooth = self._bin, 0.0, None
+        else:
+            self._h = width / 5
+            reach = GAUSS_CUTOFF * width + self._h
+            self._origin = -reach
+            edges = np.arange(-reach, z_max + reach + self._h, self._h)
+            self._smooth = gaussian_matrix(self._z, edges, width)
+        self._n_fine = len(self._z) if width is None else self._smooth.shape[1]
+        r_max = np.max(universe.trajectory.ts.data["radius"][self._atoms.ix])
+        self._n_volume = int(np.ceil(2 * r_max / self._h)) + 1
+
+    def _coordinate(self, ts):
+        z_lammps = self._atoms.positions[:, 2] + self._index.box_lo[ts.frame, 2]
+        return self._direction * (z_lammps - self._z_ref), ts.data["radius"][self._atoms.ix]
+
+    def _prepare(self):
+        if self.n_frames < self._n_blocks:
+            raise ValueError(f"too few frames for block averages: {self.n_frames} frame(s) "
+                             f"in the window for {self._n_blocks} blocks")
+        self._sums = np.zeros((self._n_blocks, self._n_fine, self._N_Q))
+        self._block_frames = np.zeros(self._n_blocks)
+        self._area = 0.0
+
+    def _single_frame(self):
+        ts = self._ts
+        z, r = self._coordinate(ts)
+        v = self._atoms.velocities.astype(float)
+        virial = -np.column_stack([ts.data[c][self._atoms.ix] for c in STRESS_COLUMNS])
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))
+                and np.all(np.isfinite(virial))):
+            raise RuntimeError(f"{self._source}: non-finite position, velocity or stress at "
+                               f"step {ts.data['step']}: a failed run?")
+        volume = 4 / 3 * np.pi * r**3
+        m = self._rho_p * volume
+        mv = m[:, None] * v
+        at_centre = np.column_stack([m, mv, mv[:, _PAIRS[0]] * v[:, _PAIRS[1]],
+                                     np.ones_like(m)])
+        over_volume = np.column_stack([virial / volume[:, None], np.ones_like(m)])
+        lo, hi = self._index.box_lo[ts.frame], self._index.box_hi[ts.frame]
+        area = (hi[0] - lo[0]) * (hi[1] - lo[1])
+        h, x = self._h, z - self._origin
+        k_c = np.floor(x / h).astype(int)[:, None]
+        k_v = np.floor((x - r) / h).astype(int)[:, None] + np.arange(self._n_volume + 1)
+        w_v = np.diff(sphere_volume_below(k_v * h - x[:, None], r[:, None]), axis=1)
+        k_v = k_v[:, :-1]  # bin k_v lies between edges k_v and k_v + 1
+        block = self._frame_index * self._n_blocks // self.n_frames
+        n = self._N_CENTRE
+        self._sums[block, :, :n] += _deposit(k_c, np.ones(k_c.shape), at_centre,
+                                             self._n_fine) / (area * h)
+        self._sums[block, :, n:] += _deposit(k_v, w_v, over_volume, self._n_fine) / (area * h)
+        self._block_frames[block] += 1
+        self._area += area / self.n_frames
+
+    def _fields(self, dens, u_stream):
+        """Profile fields from mean densities (..., n_fine, 18) on the accumulation bins;
+        the kinetic stress uses the streaming velocity u_stream of those bins."""
+        rho, mom, mvv, count = dens[..., :1], dens[..., 1:4], dens[..., 4:10], dens[..., 10:11]
+        a, c = _PAIRS
+        kinetic = (mvv - u_stream[:, a] * mom[..., c] - u_stream[:, c] * mom[..., a]
+                   + u_stream[:, a] * u_stream[:, c] * rho)
+        smoothed = np.concatenate([rho, mom, dens[..., 11:17] + kinetic, kinetic[..., :3],
+                                   count, dens[..., 17:]], axis=-1)
+        if self._smooth is not None:
+            smoothed = np.einsum("jk,...kq->...jq", self._smooth, smoothed)
+        rho, mom = smoothed[..., 0], smoothed[..., 1:4]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.where(rho[..., None] > 0, mom / rho[..., None], np.nan)
+            stress = np.where(rho[..., None] > 0, smoothed[..., 4:10], np.nan) / (
+                self._phi_units * self._rho_p)
+            pressure = stress[..., :3].mean(-1)
+            tau = -stress[..., 4]
+            gamma_dot = self._direction * np.gradient(u[..., 0], self._bin, axis=-1)
+            fields = dict(
+                u=u[..., 0], phi=smoothed[..., 14], pressure=pressure, shear_stress=tau,
+                normal_stress=stress[..., 2], gamma_dot=gamma_dot,
+                I=np.abs(gamma_dot) / np.sqrt(self._phi_units * pressure), mu=tau / pressure)
+        kinetic_p = smoothed[..., 10:13].mean(-1) / (self._phi_units * self._rho_p)
+        return fields, stress, kinetic_p, smoothed[..., 13], rho == 0
+
+    def _conclude(self):
+        mean = self._sums.sum(0) / self.n_frames
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u_stream = np.nan_to_num(mean[:, 1:4] / mean[:, :1])  # 0 where no mass
+        fields, stress, kinetic_p, count, empty = self._fields(mean, u_stream)
+        blocks = self._fields(self._sums / self._block_frames[:, None, None], u_stream)[0]
+        errors = {f"{name}_err": block_error(values) for name, values in blocks.items()}
+        steps = self._index.steps[self.frames]
+        self.results.profile = DepthProfile(
+            z=self._z, **fields, **errors, stress=stress, kinetic_pressure=kinetic_p,
+            n_grains=count * self._area * self._bin, empty=empty,
+            coordinate="height above base" if self._direction > 0 else "depth below plate",
+            z_ref=self._z_ref, bin=self._bin, width=self._width, n_frames=self.n_frames,
+            n_blocks=self._n_blocks, steps=(int(steps[0]), int(steps[-1])),
+            phi_units=self._phi_units, rho_p=self._rho_p, source=self._source,
+            flags=self._flags)
+
+
+def block_error(values):
+    """Standard error of the mean over the blocks (axis 0) that have a finite value;
+    NaN where fewer than two have."""
+    finite = np.isfinite(values)
+    n = finite.sum(0)
+    mean = np.where(finite, values, 0).sum(0) / np.maximum(n, 1)
+    var = np.where(finite, (values - mean) ** 2, 0).sum(0) / np.maximum(n - 1, 1)
+    return np.where(n >= 2, np.sqrt(var / np.maximum(n, 1)), np.nan)
+
+
+def profile_run(path, bin=0.5, from_step=None, width=None, n_blocks=5, phi_units=0.6,
+                z_max=None, allow_unsteady=False, allow_truncated=False):
+    """DepthProfile of a run directory (or a dump beside its provenance.json).
+
+    The window runs from `from_step` (default: provenance steady.from_step) to the end.
+    Unfinished or unsteady runs are refused unless `allow_unsteady` (then flagged), an
+    incomplete last frame likewise with `allow_truncated`; see `validation.dumps`.
+    """
+    run = open_run(path, from_step, allow_unsteady)
+    universe, index = open_dump(run.dump, allow_truncated, dt=run.provenance.get("dt", 1.0))
+    flags = run.flags + (("incomplete last frame dropped",) if index.dropped_incomplete_frame
+                         else ())
+    start = int(np.searchsorted(index.steps, run.from_step))
+    if index.n_frames - start < n_blocks:
+        raise ValueError(f"{run.dump}: too few frames for block averages: "
+                         f"{index.n_frames - start} frame(s) from step {run.from_step} "
+                         f"(last step {index.steps[-1]}) for {n_blocks} blocks")
+    analysis = DepthProfileAnalysis(universe, index, run.z_ref, run.direction, bin=bin,
+                                    width=width, n_blocks=n_blocks, z_max=z_max,
+                                    phi_units=phi_units, source=str(run.dump), flags=flags)
+    try:
+        analysis.run(start=start)
+    except (ValueError, IndexError) as err:
+        bad = start + getattr(analysis, "_frame_index", -1) + 1
+        raise ValueError(f"{run.dump}: corrupt dump: frame {bad} (step {index.steps[bad]}) "
+                         f"cannot be read: {err}") from None
+    return analysis.results.profile
