@@ -53,6 +53,11 @@ class InclinedPlane:
     def length(self):
         return self.h
 
+    @property
+    def max_stress_ratio(self):
+        """Largest |τ|/P in the layer: tanθ."""
+        return float(np.tan(np.radians(self.theta)))
+
     def stresses(self, z):
         """(P, τ) at heights z (ρgd), eq. 2.2."""
         theta = np.radians(self.theta)
@@ -102,6 +107,11 @@ class PlaneShearGravity:
     def length(self):
         return self.depth
 
+    @property
+    def max_stress_ratio(self):
+        """Largest |τ|/P in the bed: μ0, at the plate."""
+        return self.mu0
+
     def initial_depth(self, mu_s):
         """A first bed depth (d): twice the depth where τ0/P has fallen to μs, at least 10 d."""
         return max(10.0, 2.0 * (self.mu0 * self.p0 / mu_s - self.p0))
@@ -127,7 +137,7 @@ class PlaneShearGravity:
             band_width = float(np.interp(-0.1, -ratio, z_edges))
             lo, hi = TAIL_WINDOW
             tail = (ratio >= lo) & (ratio <= hi)
-            if tail.sum() >= 3:
+            if tail.sum() >= 3 and np.all(u > 0):  # u reaching 0 exactly: no creeping tail
                 slope = np.polyfit(z_edges[tail], np.log(ratio[tail]), 1)[0]
                 tail_length = float(-1.0 / slope)
         return {"u_plate": u_plate, "band_width": band_width, "tail_length": tail_length,

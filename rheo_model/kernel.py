@@ -13,7 +13,8 @@ the second the jump against it.
 import numpy as np
 
 from rheo_model.errors import ConvergenceError
-from rheo_model.solvers import RTOL, SteadyShearRate, perron_root, solve_newton, supersolution
+from rheo_model.solvers import (RTOL, SteadyShearRate, perron_root, solve_adaptive, solve_newton,
+                                supersolution)
 
 
 def self_activated_kernel(rheology, grid, pressure, shear_stress):
@@ -43,18 +44,20 @@ def rest_scale(rheology, pressure):
 def steady_shear_rate(rheology, grid, pressure, shear_stress, rtol=RTOL):
     """Solve eq. 3.8 for γ̇ ≥ 0 on ``grid``.
 
-    No flow (γ̇ = 0) when the Perron root of the zero-shear-rate linearisation K is ≤ 1;
-    otherwise Newton's method from the homogeneous guess of eq. 3.9 (the paper's local
-    guess) plus the unstable mode at scale c, which keeps the start positive everywhere.
+    No flow (γ̇ = 0) when the Perron root of the zero-shear-rate linearisation K is ≤ 1.
+    Otherwise plain iteration handing over to Newton (:func:`solve_adaptive`) from the
+    homogeneous guess of eq. 3.9 (the paper's local guess) plus the unstable mode at
+    scale c, which keeps it positive everywhere; should that fail, Newton from a
+    supersolution, whence it decreases monotonically onto γ̇.
     """
     K = self_activated_kernel(rheology, grid, pressure, shear_stress)
     c = rest_scale(rheology, pressure)
     root = perron_root(K)
     if root.value <= 1.0:
         return SteadyShearRate(np.zeros(grid.n), False, 0.0, 0, root.vector)
-    guess = rheology.inertial_number(shear_stress / pressure) * np.sqrt(rheology.phi * pressure)
+    homogeneous = rheology.inertial_number(shear_stress / pressure) * np.sqrt(rheology.phi * pressure)
     try:
-        fixed = solve_newton(K, c, guess + c * root.vector, rtol=rtol)
+        fixed = solve_adaptive(K, c, homogeneous + c * root.vector, rtol=rtol)
     except ConvergenceError:
         fixed = solve_newton(K, c, supersolution(K, c, root.vector), rtol=rtol)
     return SteadyShearRate(fixed.x, True, fixed.residual, fixed.iterations, fixed.x)

@@ -12,7 +12,6 @@ supersolution, decreases monotonically onto x* and converges quadratically.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve
 from scipy.sparse.linalg import eigs
 
 from rheo_model.errors import ConvergenceError
@@ -73,9 +72,10 @@ def _relative_residual(x, gx):
     return np.max(np.abs(x - gx)) / max(np.max(np.abs(x)), np.finfo(float).tiny)
 
 
-def solve_newton(K, c, x0, rtol=RTOL, max_iter=100):
+def solve_newton(K, c, x0, rtol=RTOL, max_iter=60):
     """Newton's method on F(x) = x − g(Kx); Jacobian J = 1 − diag(g'(Kx)) K with
-    g'(s) = 1/√(1 + 4s/c). Steps are halved if they would leave x > 0."""
+    g'(s) = 1/√(1 + 4s/c). A component that a step would make ≤ 0 is halved instead
+    (G maps x > 0 into x > 0, so the solution is positive)."""
     x = x0
     diagonal = np.diag_indices(len(x))
     for it in range(max_iter + 1):
@@ -86,19 +86,43 @@ def solve_newton(K, c, x0, rtol=RTOL, max_iter=100):
             return FixedPoint(gx, residual, it)
         jacobian = K * (-1.0 / np.sqrt(1.0 + 4.0 * s / c))[:, None]
         jacobian[diagonal] += 1.0
-        step = solve(jacobian, gx - x, overwrite_a=True, check_finite=False)
-        t = 1.0
-        while np.any(x + t * step <= 0):
-            t *= 0.5
-            if t < 1e-12:
-                raise ConvergenceError("Newton step cannot keep the shear rate positive", residual)
-        x = x + t * step
+        stepped = x + np.linalg.solve(jacobian, gx - x)
+        x = np.where(stepped > 0, stepped, 0.5 * x)
     raise ConvergenceError(f"Newton iteration did not converge in {max_iter} iterations", residual)
+
+
+NEWTON_STEPS = 5
+"""Newton steps a solve typically needs from where plain iteration hands over."""
+
+
+def solve_adaptive(K, c, x0, rtol=RTOL):
+    """Plain iteration while it is the cheaper way to the tolerance, then Newton.
+
+    A plain step costs one matrix-vector product, a Newton step one LU (~n/3 products,
+    at least ~2 for small n, where Python overhead dominates). From the observed
+    contraction q of the residual, plain iteration needs log(rtol/r)/log q more steps; as
+    soon as that exceeds NEWTON_STEPS Newton steps' worth (near threshold q → 1) Newton
+    takes over. Far from threshold q is small and a few dozen products suffice.
+    """
+    newton_cost = NEWTON_STEPS * max(2.0, K.shape[0] / 3.0)
+    x, previous = x0, np.inf
+    for it in range(int(newton_cost) + 1):
+        gx = rest_limited(K @ x, c)
+        residual = _relative_residual(x, gx)
+        if residual <= rtol:
+            return FixedPoint(gx, residual, it)
+        if it > 0:
+            q = residual / previous
+            if q >= 1.0 or np.log(rtol / residual) / np.log(q) > newton_cost - it:
+                break
+        x, previous = gx, residual
+    fixed = solve_newton(K, c, x, rtol=rtol)
+    return FixedPoint(fixed.x, fixed.residual, it + fixed.iterations)
 
 
 def solve_plain(K, c, x0, rtol=RTOL, max_iter=1_000_000):
     """Plain fixed-point iteration x ← g(Kx) (the paper's 'iterative method'), kept as the
-    reference that benchmarks/bench_model.py measures Newton against."""
+    reference that benchmarks/bench_model.py measures the accelerated solve against."""
     x = x0
     for it in range(max_iter + 1):
         gx = rest_limited(K @ x, c)

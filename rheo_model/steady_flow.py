@@ -67,9 +67,9 @@ def _homogeneous(geometry, rheology):
 
 def stresses_on_grid(geometry, rheology, resolution):
     """The grid of a finite geometry and (P, τ) on it, after checking max |τ|/P < μ2."""
+    check_stress_ratio(rheology, geometry.max_stress_ratio)
     grid = Grid.with_resolution(geometry.length, resolution)
     pressure, shear_stress = geometry.stresses(grid.z)
-    check_stress_ratio(rheology, np.max(np.abs(shear_stress / pressure)))
     return grid, pressure, shear_stress
 
 

@@ -1,0 +1,91 @@
+"""`rheo model …` and `rheo figures`: JSON contracts, errors, figures written from data."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rheo_cli.main import main
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1, "--json prints exactly one line: one JSON object"
+    return json.loads(out)
+
+
+def test_mu_s(capsys):
+    assert run_json(capsys, "model", "mu-s", "--json")["mu_s"] == pytest.approx(0.337, abs=1e-3)
+    assert run_json(capsys, "model", "mu-s", "--rheology", "local", "--mu-s", "0.4", "--json")["mu_s"] == 0.4
+
+
+def test_friction(capsys):
+    data = run_json(capsys, "model", "friction", "--I", "0.01", "0.1", "0.3", "--json")
+    assert data["I"] == [0.01, 0.1, 0.3]
+    assert len(data["mu"]) == 3 and data["mu"] == sorted(data["mu"])
+
+
+def test_hstop(capsys):
+    data = run_json(capsys, "model", "hstop", "--theta", "20", "24", "28", "--json")
+    assert set(data) >= {"theta", "hstop", "hstop_minus_layer"}
+    assert np.all(np.diff(data["hstop"]) < 0)
+    low = run_json(capsys, "model", "hstop", "--theta", "15", "--json")
+    assert low["hstop"] == [None]  # no flow at any thickness: JSON has no inf
+
+
+def test_incline_profiles(capsys):
+    nonlocal_ = run_json(capsys, "model", "incline", "--theta", "24", "--h", "10", "--json")
+    local = run_json(capsys, "model", "incline", "--theta", "24", "--h", "10", "--rheology", "local", "--json")
+    for data in (nonlocal_, local):
+        assert set(data) >= {"z", "u", "gamma_dot", "u_surface", "u_mean", "froude", "flowing"}
+        assert data["flowing"] and len(data["z"]) == len(data["u"]) == 80
+    assert local["parameters"]["rheology"] == "local"
+    stopped = run_json(capsys, "model", "incline", "--theta", "24", "--h", "2", "--json")
+    assert stopped["flowing"] is False and stopped["u_surface"] == 0.0
+
+
+def test_shear_gravity(capsys):
+    data = run_json(capsys, "model", "shear-gravity", "--p0", "20", "--mu0", "0.45", "--json")
+    assert set(data) >= {"z", "u", "u_plate", "band_width", "tail_length", "flowing"}
+    assert data["u"][0] < data["u_plate"] and data["band_width"] > 0
+
+
+def test_parameters_reach_the_model(capsys):
+    base = run_json(capsys, "model", "incline", "--theta", "24", "--h", "10", "--json")
+    other = run_json(capsys, "model", "incline", "--theta", "24", "--h", "10", "--alpha", "2.5",
+                     "--mu2", "0.65", "--i0", "0.3", "--phi", "0.58", "--resolution", "6", "--json")
+    assert other["parameters"] == {"rheology": "nonlocal", "mu2": 0.65, "i0": 0.3, "alpha": 2.5,
+                                   "phi": 0.58, "geometry": "incline", "theta": 24.0, "h": 10.0}
+    assert other["resolution"] == 6 and other["u_surface"] != base["u_surface"]
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["model", "incline", "--theta", "95", "--h", "10"], "theta must lie in (0, 90)"),
+    (["model", "incline", "--theta", "24", "--h", "0"], "h must be > 0"),
+    (["model", "incline", "--theta", "33", "--h", "10"], "reaches mu2"),
+    (["model", "shear-gravity", "--p0", "-1", "--mu0", "0.4"], "p0 must be > 0"),
+    (["model", "mu-s", "--alpha", "-1"], "alpha must be > 0"),
+    (["model", "mu-s", "--i0", "0"], "i0 must be > 0"),
+    (["model", "incline", "--theta", "24", "--h", "10", "--resolution", "1"], "too coarse"),
+])
+def test_errors_are_one_line_with_the_parameter(capsys, argv, fragment):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rheo: error:") and fragment in err
+
+
+def test_console_script_and_figures(tmp_path):
+    # Through the installed console script, as a user runs it; figures are drawn from
+    # the JSON they write, so both must exist and the PNG must be a real image.
+    out = tmp_path / "figs"
+    proc = subprocess.run([sys.executable, "-m", "rheo_cli.main", "figures", "--out", str(out), "--json"],
+                          capture_output=True, text=True, check=True)
+    listing = json.loads(proc.stdout)
+    for name in ("figure4", "figure5b", "figure6", "figure7b", "figure8"):
+        data = json.loads((out / f"{name}.json").read_text())
+        assert data["parameters"]["alpha"] == 3.3
+        png = (out / f"{name}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+        assert str(out / f"{name}.png") in listing["files"]

@@ -1,0 +1,84 @@
+"""Homogeneous friction laws: eq. 3.9 of the self-activated model and the local μ(I)."""
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from rheo_model import LocalMuI, PlaneShear, SelfActivated, solve
+from rheo_model.grid import Grid
+from rheo_model.kernel import self_activated_kernel
+
+
+def test_mu_s_matches_paper():
+    # The paper quotes μs = 0.34 for μ2 = 0.62, I0 = 0.26, α = 3.3, to two decimals:
+    # so the root must round to 0.34, i.e. lie within 0.005.
+    assert SelfActivated().mu_s == pytest.approx(0.34, abs=0.005)
+
+
+def test_mu_s_is_where_homogeneous_eq_3_8_balances():
+    # Independent of eq. 3.9's closed form: at μs, the infinite-medium integral of the
+    # kernel of eq. 3.8 (uniform P) equals 1, the rest-state balance. quad is accurate
+    # to ~1e-10 on this Gaussian integrand.
+    r = SelfActivated()
+    kernel = lambda x, mu: np.exp(-(r.mu2 - mu) * (1 + r.alpha * x * x)) - np.exp(-(r.mu2 + mu) * (1 + r.alpha * x * x))
+    total, _ = quad(kernel, -np.inf, np.inf, args=(r.mu_s,))
+    assert total == pytest.approx(1.0, abs=1e-8)
+
+
+def test_friction_rises_from_mu_s_to_mu2():
+    r = SelfActivated()
+    I = np.logspace(-5, 3, 40)
+    mu = r.friction(I)
+    assert np.all(np.diff(mu) > 0)
+    assert r.friction(0.0) == r.mu_s
+    # Eq. 3.9 at I → 0 is linear in μ − μs (slope finite), so μ(1e-5) − μs ~ 1e-5·O(1).
+    assert mu[0] - r.mu_s < 1e-4
+    # As I → ∞, I/I0 ~ √(π/α) e^{-(μ2-μ)}/√(μ2-μ): μ2 − μ ~ (I0/I)² → at I = 1e3, < 1e-5.
+    assert r.mu2 - mu[-1] < 1e-5
+
+
+def test_friction_inverts_eq_3_9():
+    r = SelfActivated(mu2=0.7, i0=0.3, alpha=2.0)
+    I = np.array([1e-3, 0.05, 0.4, 2.0])
+    # brentq is run to xtol 1e-14 in μ; the round trip in I is then accurate to ~1e-10.
+    assert r.inertial_number(r.friction(I)) == pytest.approx(I, rel=1e-8)
+
+
+def test_discrete_kernel_reproduces_eq_3_9_in_the_bulk():
+    # Row sum of the discretised kernel far from the ends of a long uniform layer equals
+    # the bracket of eq. 3.9 (1 + I/I0): the midpoint rule on a Gaussian decaying over
+    # ~1 d is accurate to far better than 1e-8 at 8 points per d.
+    r = SelfActivated()
+    mu = 0.45
+    grid = Grid.with_resolution(40.0, 8)
+    pressure = np.full(grid.n, 3.0)
+    K = self_activated_kernel(r, grid, pressure, mu * pressure)
+    middle = grid.n // 2
+    assert K[middle].sum() == pytest.approx(1 + r.inertial_number(mu) / r.i0, rel=1e-8)
+
+
+def test_local_law_and_its_inverse():
+    law = LocalMuI(mu_s=0.38, mu2=0.64, i0=0.279)
+    assert law.friction(0.279) == pytest.approx(0.51)  # half-way at I = I0, exactly
+    assert law.inertial_number([0.3, 0.38]) == pytest.approx([0.0, 0.0])
+    assert law.inertial_number(law.friction(0.1)) == pytest.approx(0.1, rel=1e-12)
+
+
+def test_homogeneous_plane_shear():
+    flow = solve(PlaneShear(pressure=4.0, mu=0.45))
+    r = SelfActivated()
+    assert flow.flowing
+    assert flow.inertial_number == pytest.approx(r.inertial_number(0.45))
+    assert flow.gamma_dot == pytest.approx(flow.inertial_number * np.sqrt(r.phi * 4.0))  # I = γ̇/√(φP)
+    assert not solve(PlaneShear(pressure=4.0, mu=0.3)).flowing
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"alpha": 0.0}, "alpha"), ({"i0": -1.0}, "i0"), ({"mu2": 0.0}, "mu2"), ({"phi": 1.5}, "phi")])
+def test_bad_nonlocal_parameters(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        SelfActivated(**kwargs)
+
+
+def test_bad_local_parameters():
+    with pytest.raises(ValueError, match="mu_s"):
+        LocalMuI(mu_s=0.7, mu2=0.6)
