@@ -48,3 +48,28 @@ def test_plane_shear_momentum_balance(run):
     assert slope == pytest.approx(p.phi[bulk].mean() / 0.6, rel=0.15)
     assert intercept == pytest.approx(5.0, abs=1.0)
     assert np.all(np.diff(p.u[bulk]) < 0)  # the velocity decays away from the plate
+
+
+@pytest.mark.dem_long
+def test_static_bed_normal_stress_is_its_weight(tmp_path):
+    """A bed at rest (chute tilted 0.01 degree: it arrests, a flagged result) carries its
+    own weight: sigma_zz(z) = integral above z of (phi / phi_units) dz (rho g d). This
+    checks the per-atom virial sign, its volume and unit conversion (1 / (0.6 * 6/pi))
+    and the volume fraction together. In the bulk (1 < z < 5.5) the fit of sigma_zz
+    against the weight has slope 1 within 3 % and intercept 0 within 0.2: the bins deviate
+    by up to 0.15 from the weight through the grain-scale force network of the static
+    packing, not through noise (their block errors are ~0.005). About 40 s on one core."""
+    record = runner.run("chute", tmp_path, dict(
+        theta=0.01, h=6, settle_steps=60000, steps=120000, thermo_every=100,
+        dump_every=2000, profile_every=2000, profile_sample=100, restart_every=20000),
+        progress=None, steady_window=2.0)
+    assert record["status"] == "arrested"
+    with pytest.raises(ValueError, match="arrested"):
+        profile_run(tmp_path)
+    p = profile_run(tmp_path, allow_unsteady=True, from_step=50000)
+    assert any("arrested" in f for f in p.flags)
+    weight = (np.cumsum((p.phi / 0.6)[::-1])[::-1] - 0.5 * p.phi / 0.6) * p.bin
+    bulk = (p.z > 1) & (p.z < 5.5)
+    slope, intercept = np.polyfit(weight[bulk], p.normal_stress[bulk], 1)
+    assert slope == pytest.approx(1, abs=0.03)
+    assert intercept == pytest.approx(0, abs=0.2)
