@@ -6,7 +6,7 @@ and turns the library's errors into a one-line message and exit status 2.
 import argparse
 import sys
 
-from rheo_cli import dem_cmd, model_cmd
+from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd
 
 
 def build_parser():
@@ -16,7 +16,9 @@ def build_parser():
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     model_cmd.register(commands)
-    dem_cmd.register(commands)
+    dem = dem_cmd.register(commands)
+    post_cmd.register_dem(dem)
+    campaign_cmd.register(dem)
     return parser
 
 

@@ -85,3 +85,35 @@ def _solve_on(geometry, rheology, resolution, rtol):
         parameters={**rheology.parameters(), **geometry.parameters()},
         **geometry.derived(grid, u, rate.gamma_dot))
     return flow, rate.mode
+
+
+def solve_plate_speed(p0, u_plate, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
+    """Plane shear under gravity driven at plate speed ``u_plate`` (√(gd)) under ``p0``
+    (ρgd), as a velocity-driven DEM run is: the τ0/P0 that gives that speed (u_plate
+    rises monotonically with μ0, fig. 8c), found by bracketing root search on
+    μ0 ∈ (threshold, μ2). Returns the ShearGravityProfile; its ``parameters['mu0']`` is
+    the friction the plate needs. Raises ValueError if u_plate is beyond the model's
+    largest speed (μ0 → μ2).
+    """
+    from scipy.optimize import brentq
+
+    from rheo_model.geometries import PlaneShearGravity
+    from rheo_model.thresholds import critical_friction
+
+    rheology = SelfActivated() if rheology is None else rheology
+    if not u_plate > 0:
+        raise ValueError(f"u_plate must be > 0 (in sqrt(g d)), got {u_plate}")
+    lo = critical_friction(p0, rheology, resolution)
+    top = rheology.mu2 * (1 - 1e-4)
+    if not np.isfinite(lo):
+        raise ValueError(f"p0 = {p0}: the plate cannot move below tau0/P0 = mu2 in this model")
+
+    def speed(mu0):
+        return solve(PlaneShearGravity(p0, mu0), rheology, resolution, rtol).u_plate
+
+    u_max = speed(top)
+    if u_plate >= u_max:
+        raise ValueError(f"u_plate = {u_plate} exceeds the model's largest plate speed "
+                         f"{u_max:.4g} at p0 = {p0} (tau0/P0 -> mu2)")
+    mu0 = brentq(lambda m: speed(m) - u_plate, lo, top, xtol=1e-10, rtol=1e-12)
+    return solve(PlaneShearGravity(p0, mu0), rheology, resolution, rtol)

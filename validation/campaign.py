@@ -1,0 +1,148 @@
+"""The project's DEM reference dataset: the cases, how each is run, how it is processed.
+
+Each case runs with the project's decks and runner into ``RUNS/<name>/`` (raw outputs,
+not committed), then is processed into ``validation/data/dem/<name>/``:
+``provenance.json`` (the runner's, plus the processing parameters and CPU time),
+``thermo.csv`` (the KE / plate series thinned to every 1000 steps), and for flowing
+runs ``profile.json`` (the steady-window depth profile of `rheo dem profile`, with
+block-average error bars). Arrested runs keep their series: the arrest is the result.
+
+    rheo dem campaign --queue chute --runs runs          # runs and processes, resumable
+    rheo dem campaign --list
+
+Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ = 0.6 ρp).
+"""
+import csv
+import json
+import resource
+import time
+from pathlib import Path
+
+DATA_DIR = Path(__file__).resolve().parent / "data" / "dem"
+STEADY_WINDOW = 30.0   # √(d/g): the runner's steady test over the last 30 time units ...
+STEADY_TOL = 0.05      # ... in 4 blocks whose means lie within 5 % of the window mean
+THERMO_STRIDE = 1000   # steps between the committed thermo rows
+
+
+def _settle(h):
+    """Settling steps: the top grains fall ~2h d from the pour, t ≈ 2√h + 4 √(d/g) at
+    dt = 1e-4, with a 1.5 safety factor."""
+    return int(1.5 * (2 * h ** 0.5 + 4) / 1e-4)
+
+
+def chute(theta, h, steps, purpose):
+    return {"name": f"chute_t{theta:g}_h{h:g}", "deck": "chute", "purpose": purpose,
+            "overrides": {"theta": theta, "h": h, "settle_steps": _settle(h), "steps": steps}}
+
+
+def shear(p0, us, h, steps, purpose):
+    return {"name": f"shear_p{p0:g}_u{us:g}", "deck": "shear_gravity", "purpose": purpose,
+            "overrides": {"p0": p0, "us": us, "h": h, "drive": "velocity",
+                          "settle_steps": 2 * _settle(h), "steps": steps}}
+
+
+# Ordered by priority within each queue (what the comparison needs first runs first).
+CASES = [
+    chute(24, 20, 1_000_000, "concave-profile test (thick, Bagnold end); calibration"),
+    chute(24, 10, 800_000, "concave-profile test"),
+    chute(24, 5, 600_000, "concave-profile test (thin)"),
+    chute(24, 3, 400_000, "arrest bracket at 24 deg"),
+    chute(24, 4, 600_000, "concave-profile test (thinnest) / arrest bracket"),
+    chute(24, 14, 800_000, "concave-profile test"),
+    chute(24, 7, 600_000, "concave-profile test"),
+    chute(22, 20, 1_000_000, "calibration; 22 deg series"),
+    chute(22, 8, 600_000, "22 deg series"),
+    chute(22, 5, 400_000, "22 deg series / arrest bracket"),
+    chute(22, 3, 300_000, "arrest bracket at 22 deg"),
+    chute(26, 10, 600_000, "26 deg series; calibration"),
+    chute(26, 4, 400_000, "26 deg series"),
+    chute(26, 2.5, 300_000, "arrest bracket at 26 deg"),
+    chute(21, 14, 800_000, "calibration"),
+    chute(23, 14, 800_000, "calibration"),
+    chute(25, 14, 800_000, "calibration"),
+    shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
+    shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
+    shear(20, 0.1, 16, 1_200_000, "shear-band test, P0 = 20"),
+    shear(5, 0.1, 16, 1_200_000, "shear-band test, P0 = 5"),
+    shear(20, 0.01, 12, 3_000_000, "shear-band test, P0 = 20, quasi-static"),
+    shear(5, 0.01, 12, 3_000_000, "shear-band test, P0 = 5, quasi-static"),
+]
+QUEUES = {"chute": "chute", "shear": "shear_gravity"}
+
+
+def cases(queue=None, names=None):
+    selected = [c for c in CASES if queue in (None, "all") or c["deck"] == QUEUES[queue]]
+    if names:
+        unknown = set(names) - {c["name"] for c in CASES}
+        if unknown:
+            raise ValueError(f"unknown case(s) {sorted(unknown)}; see `rheo dem campaign --list`")
+        selected = [c for c in selected if c["name"] in names]
+    return selected
+
+
+def run_case(case, runs, data_dir=DATA_DIR, progress=None):
+    """Run (or resume) one case and process it; returns its processed provenance."""
+    from dem_inputs.runner import run
+
+    run_dir = Path(runs) / case["name"]
+    provenance_path = run_dir / "provenance.json"
+    status = json.loads(provenance_path.read_text())["status"] if provenance_path.exists() else None
+    cpu = resource.getrusage(resource.RUSAGE_SELF).ru_utime
+    if status not in ("finished", "arrested"):
+        run(case["deck"], run_dir, case["overrides"], steady_window=STEADY_WINDOW,
+            steady_tol=STEADY_TOL, resume=status == "running",
+            progress=progress, command_line=f"rheo dem campaign --case {case['name']}")
+    cpu = resource.getrusage(resource.RUSAGE_SELF).ru_utime - cpu
+    return process_case(case, run_dir, data_dir, cpu_time_s=cpu if status is None else None)
+
+
+def process_case(case, run_dir, data_dir=DATA_DIR, cpu_time_s=None):
+    """Write the committed, small form of a finished run into ``data_dir/<name>/``."""
+    from validation.profiles import profile_run
+
+    out = Path(data_dir) / case["name"]
+    out.mkdir(parents=True, exist_ok=True)
+    record = json.loads((Path(run_dir) / "provenance.json").read_text())
+    record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
+                          "steady_window": STEADY_WINDOW, "steady_tol": STEADY_TOL,
+                          "thermo_stride": THERMO_STRIDE, "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                                                   time.gmtime())}
+    if cpu_time_s is not None:
+        record["campaign"]["cpu_time_s"] = cpu_time_s
+    elif (out / "provenance.json").exists():  # keep the CPU time measured when it ran
+        old = json.loads((out / "provenance.json").read_text()).get("campaign", {})
+        if "cpu_time_s" in old:
+            record["campaign"]["cpu_time_s"] = old["cpu_time_s"]
+    _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
+    if record["status"] == "finished":
+        profile = profile_run(run_dir, allow_unsteady=not record["steady"]["reached"]).to_dict()
+        (out / "profile.json").write_text(json.dumps(profile))
+    (out / "provenance.json").write_text(json.dumps(record, indent=1))
+    return record
+
+
+def _thin_thermo(source, target):
+    with open(source) as f, open(target, "w", newline="") as g:
+        rows = csv.reader(f)
+        writer = csv.writer(g)
+        writer.writerow(next(rows))
+        for row in rows:
+            if int(float(row[0])) % THERMO_STRIDE == 0:
+                writer.writerow(row)
+
+
+def load_case(name, data_dir=DATA_DIR):
+    """(provenance, profile or None, thermo rows as dict of lists) of a processed case."""
+    folder = Path(data_dir) / name
+    record = json.loads((folder / "provenance.json").read_text())
+    profile_path = folder / "profile.json"
+    profile = json.loads(profile_path.read_text()) if profile_path.exists() else None
+    with open(folder / "thermo.csv") as f:
+        rows = list(csv.DictReader(f))
+    thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
+    return record, profile, thermo
+
+
+def processed_cases(data_dir=DATA_DIR):
+    """Names of the cases processed into ``data_dir``, in campaign order."""
+    return [c["name"] for c in CASES if (Path(data_dir) / c["name"] / "provenance.json").exists()]
