@@ -6,7 +6,7 @@ and turns the library's errors into a one-line message and exit status 2.
 import argparse
 import sys
 
-from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd
+from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
 
 
 def build_parser():
@@ -19,6 +19,7 @@ def build_parser():
     dem = dem_cmd.register(commands)
     post_cmd.register_dem(dem)
     campaign_cmd.register(dem)
+    validate_cmd.register(commands)
     return parser
 
 

@@ -42,28 +42,29 @@ def shear(p0, us, h, steps, purpose):
 
 
 # Ordered by priority within each queue (what the comparison needs first runs first).
+# Sized for one 2-core session at ~2.5 Matom-steps/s per run (two runs side by side).
 CASES = [
     chute(24, 20, 1_000_000, "concave-profile test (thick, Bagnold end); calibration"),
-    chute(24, 10, 800_000, "concave-profile test"),
+    chute(24, 10, 800_000, "concave-profile test; calibration"),
     chute(24, 5, 600_000, "concave-profile test (thin)"),
     chute(24, 3, 400_000, "arrest bracket at 24 deg"),
     chute(24, 4, 600_000, "concave-profile test (thinnest) / arrest bracket"),
     chute(24, 14, 800_000, "concave-profile test"),
     chute(24, 7, 600_000, "concave-profile test"),
-    chute(22, 20, 1_000_000, "calibration; 22 deg series"),
+    chute(22, 14, 800_000, "calibration; 22 deg series"),
     chute(22, 8, 600_000, "22 deg series"),
     chute(22, 5, 400_000, "22 deg series / arrest bracket"),
     chute(22, 3, 300_000, "arrest bracket at 22 deg"),
     chute(26, 10, 600_000, "26 deg series; calibration"),
     chute(26, 4, 400_000, "26 deg series"),
     chute(26, 2.5, 300_000, "arrest bracket at 26 deg"),
-    chute(21, 14, 800_000, "calibration"),
-    chute(23, 14, 800_000, "calibration"),
-    chute(25, 14, 800_000, "calibration"),
+    chute(21, 10, 600_000, "calibration"),
+    chute(23, 10, 600_000, "calibration"),
+    chute(25, 10, 600_000, "calibration"),
     shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
     shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
-    shear(20, 0.1, 16, 1_200_000, "shear-band test, P0 = 20"),
-    shear(5, 0.1, 16, 1_200_000, "shear-band test, P0 = 5"),
+    shear(20, 0.1, 16, 800_000, "shear-band test, P0 = 20"),
+    shear(5, 0.1, 16, 800_000, "shear-band test, P0 = 5"),
     shear(20, 0.01, 12, 3_000_000, "shear-band test, P0 = 20, quasi-static"),
     shear(5, 0.01, 12, 3_000_000, "shear-band test, P0 = 5, quasi-static"),
 ]

@@ -1,0 +1,125 @@
+"""The comparison machinery on synthetic 'DEM' data made by a known model.
+
+When the DEM stand-in is the non-local model's own steady state, every non-local metric
+must pass and the numbers must match what the model says; the local law, which cannot
+make a thin layer concave, must fail the thin-layer shape metrics. This checks the
+metric definitions, the thickness and band-width extraction and the tolerances' plumbing
+without any DEM noise.
+"""
+import numpy as np
+import pytest
+
+from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
+from rheo_model.steady_flow import solve_plate_speed
+from rheo_model.thresholds import stopping_height
+from validation.calibration import check_matching, fit_law
+from validation.chute_data import bin_average, bulk_point, dem_shape
+from validation.comparison import concave_profile_test, hstop_test, shear_band_test
+
+NONLOCAL = SelfActivated()
+LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
+BIN = 0.5
+CONTACT = {"kn": 2e5, "kt_kn": 2 / 7, "gamman": 50, "gammat_gamman": 0.5, "mu": 0.5,
+           "contact": "hooke", "damping": "mass_velocity", "poly": 0, "dt": 1e-4, "phi": 0.6}
+
+
+def chute_case(theta, h, rel_err=1e-3):
+    """A processed chute case whose profile is the non-local model's (bins of 0.5 d, phi
+    = 0.6 inside the layer, grains above it moving at the surface speed, as saltating
+    DEM grains do), with small nominal errors."""
+    flow = solve(InclinedPlane(theta, h), NONLOCAL)
+    z = np.arange(BIN / 2, h + 3, BIN)
+    inside = z < h
+    u = bin_average(flow.z, flow.u, flow.u_surface, h, z, BIN)
+    err = rel_err * flow.u_surface * np.ones_like(z)
+    I = np.interp(z, flow.z, flow.inertial_number)
+    profile = {"z": z.tolist(), "u": u.tolist(), "u_err": err.tolist(), "bin": BIN,
+               "phi": np.where(inside, 0.6, 0.0).tolist(), "I": I.tolist(), "I_err": (0.01 * I).tolist(),
+               "mu": [np.tan(np.radians(theta))] * len(z), "mu_err": [1e-3] * len(z)}
+    provenance = {"deck": "chute", "status": "finished", "steady": {"reached": True, "from_step": 0},
+                  "geometry": {"theta": theta, "h": h}, "parameters": dict(CONTACT)}
+    return f"chute_t{theta}_h{h}", provenance, profile
+
+
+def arrested_case(theta, h):
+    provenance = {"deck": "chute", "status": "arrested", "steady": {"reached": False, "from_step": None},
+                  "geometry": {"theta": theta, "h": h}, "parameters": dict(CONTACT)}
+    return f"chute_t{theta}_h{h}", provenance, None
+
+
+def shear_case(p0, us):
+    flow = solve_plate_speed(p0, us, NONLOCAL)
+    z = np.arange(BIN / 2, 16, BIN)
+    u = np.interp(z, flow.z, flow.u)
+    profile = {"z": z.tolist(), "u": u.tolist(), "u_err": (1e-7 * us * np.ones_like(z)).tolist()}
+    thermo = {"step": list(range(0, 10000, 100)), "plate_fx": [flow.parameters["mu0"]] * 100,
+              "plate_fz": [-1.0] * 100}
+    provenance = {"deck": "shear_gravity", "status": "finished", "steady": {"reached": True, "from_step": 0},
+                  "geometry": {"p0": p0, "us": us}, "parameters": {}}
+    return f"shear_p{p0}_u{us}", provenance, profile, thermo
+
+
+def test_thickness_and_shape_of_a_known_profile():
+    name, provenance, profile = chute_case(24.0, 10.0)
+    shape = dem_shape(profile)
+    assert shape.h == pytest.approx(10.0, abs=0.01)  # ∫φ dz/φ_bulk on exact bins
+    # Read off 0.5 d bins, u(h) is averaged over the top bin: the shape ratio exceeds the
+    # model's point value by about 1 % at h = 10 (bin_average), within 0.015.
+    assert shape.shape_ratio == pytest.approx(solve(InclinedPlane(24.0, 10.0)).shape_ratio, abs=0.015)
+
+
+def test_concave_test_passes_for_the_model_that_made_the_data():
+    cases = [chute_case(24.0, h) for h in (4.0, 6.0, 10.0, 20.0)]
+    metrics, data = concave_profile_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
+    nonlocal_ = [m for m in metrics if m.law == "nonlocal"]
+    assert all(m.passed for m in nonlocal_), [m for m in nonlocal_ if not m.passed]
+    thin_local = [m for m in metrics if m.law == "local" and "h4.0/shape_ratio" in m.name]
+    assert thin_local and not thin_local[0].passed  # Bagnold 0.646 vs a concave profile
+    trend = [m for m in metrics if "vs_h" in m.name and m.law == "nonlocal"][0]
+    assert trend.dem > 0 and trend.passed
+    assert len(data["cases"]) == 4
+
+
+def test_hstop_bracket():
+    hstop = stopping_height(24.0, NONLOCAL).hstop[0]
+    cases = [arrested_case(24.0, hstop - 0.4), chute_case(24.0, hstop + 0.6)]
+    metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
+    by_law = {m.law: m for m in metrics}
+    assert by_law["nonlocal"].passed and not by_law["local"].passed  # local hstop = 0
+
+
+def test_shear_band_test_passes_for_the_model_that_made_the_data():
+    made = [shear_case(20.0, us) for us in (0.01, 0.1, 1.0)]
+    thermo = {name: t for name, _, _, t in made}
+    cases = [(name, p, prof) for name, p, prof, _ in made]
+    metrics, data = shear_band_test(cases, {"nonlocal": NONLOCAL}, thermo.__getitem__)
+    assert {m.name.split("/")[-1] for m in metrics} >= {"band_width", "plate_friction", "tail_length",
+                                                       "band_width_vs_log_u_plate"}
+    assert all(m.passed for m in metrics), [m for m in metrics if not m.passed]
+    row = data["cases"][0]["dem"]
+    assert row["tail_decades"] == pytest.approx(2.0)  # no noise floor above 1e-4 u_plate here
+
+
+def test_local_fit_recovers_its_parameters():
+    # Points drawn from a known local law with 2 % noise in I: the fit must recover the
+    # parameters within 3 of its own standard errors (a 99.7 % band for Gaussian errors).
+    truth = LocalMuI(mu_s=0.38, mu2=0.64, i0=0.28)
+    rng = np.random.default_rng(1)
+    mu = np.tan(np.radians(np.linspace(21.5, 30, 8)))
+    I_true = truth.inertial_number(mu)
+    I = I_true * (1 + 0.02 * rng.standard_normal(len(mu)))
+    fit = fit_law("local", I, 0.02 * I_true, mu)
+    for key in ("mu_s", "mu2", "i0"):
+        assert abs(fit.parameters[key] - getattr(truth, key)) < 3 * fit.errors[key]
+    assert fit.dof == 5
+
+
+def test_bulk_point_and_mismatched_runs():
+    name, provenance, profile = chute_case(24.0, 12.0)
+    point = bulk_point(profile, 24.0)
+    assert point.mu == pytest.approx(np.tan(np.radians(24.0)))
+    with pytest.raises(ValueError, match="too thin"):
+        bulk_point(chute_case(24.0, 5.0)[2], 24.0)
+    other = dict(provenance, parameters=dict(CONTACT, mu=0.3))
+    with pytest.raises(ValueError, match="mismatched runs: mu"):
+        check_matching([("a", (provenance, profile)), ("b", (other, profile))])

@@ -1,0 +1,193 @@
+"""Model against DEM: the concave-profile test, the stopping height, and the shear-band
+test, each model (local and non-local, calibrated on the same DEM data) in turn.
+
+Every comparison is a :class:`Metric`: the DEM value with its error, the model's value,
+a tolerance with its reason, and whether the model is within it. Quantitative gaps are
+recorded, not hidden: the paper itself expects only qualitative agreement for the
+thinnest flows, and the report says so with the numbers. Trend metrics check the sign of
+a dependence (profile shape vs thickness, band width vs plate speed).
+"""
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from rheo_model import InclinedPlane, PlaneShearGravity, solve
+from rheo_model.steady_flow import solve_plate_speed
+from rheo_model.thresholds import stopping_height
+from validation.chute_data import bin_average, dem_shape, shape_numbers
+from validation.shear_data import shear_band
+
+H_UNCERTAINTY = 0.5
+"""d: the DEM flowing thickness ∫φdz/φ_bulk is uncertain by about one bin (0.5 d) through
+the base and surface bins; model values are taken at h ± H_UNCERTAINTY to fold it in."""
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One comparison: ``name``, ``law`` ('local' | 'nonlocal'), ``dem`` ± ``dem_err``,
+    ``model``, ``tolerance`` (None for a trend), ``passed``, ``reason`` (of the tolerance)."""
+
+    name: str
+    law: str
+    dem: float | None
+    dem_err: float | None
+    model: float | None
+    tolerance: float | None
+    passed: bool
+    reason: str
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def _within(dem, model, tolerance):
+    return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
+
+
+def _trend(name, law, x, dem_y, model_y, what):
+    """Sign of the least-squares slope of y(x), DEM vs model: passes when they agree and
+    the DEM slope is larger than its standard error (a resolved trend)."""
+    x = np.asarray(x, float)
+    (dem_slope, _), cov = np.polyfit(x, dem_y, 1, cov=True) if len(x) > 3 else (np.polyfit(x, dem_y, 1), None)
+    dem_err = float(np.sqrt(cov[0, 0])) if cov is not None else None
+    model_slope = float(np.polyfit(x, model_y, 1)[0]) if None not in model_y else None
+    resolved = dem_err is None or abs(dem_slope) > dem_err
+    passed = model_slope is not None and resolved and np.sign(model_slope) == np.sign(dem_slope)
+    return Metric(name, law, float(dem_slope), dem_err, model_slope, None, bool(passed),
+                  f"trend: sign of d({what}) must agree (DEM slope resolved beyond 1 sigma)")
+
+
+def concave_profile_test(cases, rheologies, theta=24.0):
+    """Metrics and figure data for the flowing chute cases at ``theta`` (deg).
+
+    cases: list of (name, provenance, profile) of processed runs; rheologies: {law: rheology}.
+    Shape ratio u(h/2)/u_surface and surface shear ratio (see ChuteShape), DEM vs model at
+    the DEM thickness, the model averaged over the DEM bins. Tolerance: 2σ of the DEM value plus the model's change for
+    h ± H_UNCERTAINTY.
+    """
+    flowing = [(n, p, prof) for n, p, prof in cases
+               if p["deck"] == "chute" and p["status"] == "finished" and prof is not None
+               and abs(p["geometry"]["theta"] - theta) < 1e-6]
+    flowing.sort(key=lambda c: c[1]["geometry"]["h"])
+    metrics, rows = [], []
+    for name, _, profile in flowing:
+        dem = dem_shape(profile)
+        row = {"case": name, "dem": asdict(dem), "z": profile["z"], "u": profile["u"],
+               "u_err": profile["u_err"], "models": {}}
+        for law, rheology in rheologies.items():
+            shapes = [_model_shape(theta, dem.h + dh, rheology, profile)
+                      for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
+            row["models"][law] = shapes[0] and asdict(shapes[0][0])
+            if shapes[0]:
+                row["models"][law]["z"], row["models"][law]["u"] = shapes[0][1].z.tolist(), shapes[0][1].u.tolist()
+            for key in ("shape_ratio", "surface_shear_ratio"):
+                values = [s[0] and getattr(s[0], key) for s in shapes] if all(shapes) else [None]
+                spread = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
+                tolerance = 2 * getattr(dem, f"{key}_err") + spread
+                metrics.append(Metric(
+                    f"concave/{name}/{key}", law, getattr(dem, key), getattr(dem, f"{key}_err"),
+                    values[0], tolerance, _within(getattr(dem, key), values[0], tolerance),
+                    f"2 sigma of DEM block errors + model change for h +- {H_UNCERTAINTY} d"))
+        rows.append(row)
+    if len(rows) >= 3:
+        h = [r["dem"]["h"] for r in rows]
+        for law in rheologies:
+            model = [r["models"][law] and r["models"][law]["shape_ratio"] for r in rows]
+            metrics.append(_trend(f"concave/theta{theta:g}/shape_ratio_vs_h", law, h,
+                                  [r["dem"]["shape_ratio"] for r in rows], model, "shape ratio)/dh"))
+    return metrics, {"theta": theta, "bagnold_shape_ratio": 1 - 0.5 ** 1.5, "cases": rows}
+
+
+def _model_shape(theta, h, rheology, profile):
+    """The model's ChuteShape read off the DEM profile's bins (bin_average), and its flow."""
+    flow = solve(InclinedPlane(theta, h), rheology)
+    if not flow.flowing:
+        return None
+    centres = np.asarray(profile["z"], float)
+    binned = bin_average(flow.z, flow.u, flow.u_surface, h, centres, profile["bin"])
+    return shape_numbers(centres, binned, h), flow
+
+
+def hstop_test(cases, rheologies):
+    """DEM arrest bracket per angle (thickest arrested run, thinnest flowing one, in d)
+    against the model's hstop. Tolerance: the bracket's half-width plus H_UNCERTAINTY."""
+    by_angle = {}
+    for name, p, profile in cases:
+        if p["deck"] != "chute" or p["status"] not in ("finished", "arrested"):
+            continue
+        theta = p["geometry"]["theta"]
+        if p["status"] == "arrested":
+            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
+        elif profile is not None:
+            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(dem_shape(profile).h)
+    metrics, rows = [], []
+    for theta in sorted(by_angle):
+        runs = by_angle[theta]
+        if not runs["flowing"] or not runs["arrested"]:
+            continue
+        lo, hi = max(runs["arrested"]), min(runs["flowing"])
+        row = {"theta": theta, "arrested_h": lo, "flowing_h": hi, "models": {}}
+        for law, rheology in rheologies.items():
+            h_model = float(stopping_height(theta, rheology).hstop[0])
+            row["models"][law] = h_model
+            tolerance = abs(hi - lo) / 2 + H_UNCERTAINTY
+            metrics.append(Metric(
+                f"hstop/theta{theta:g}", law, (lo + hi) / 2, abs(hi - lo) / 2,
+                h_model if np.isfinite(h_model) else None, tolerance,
+                _within((lo + hi) / 2, h_model if np.isfinite(h_model) else None, tolerance),
+                f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty"))
+        rows.append(row)
+    return metrics, {"angles": rows}
+
+
+def shear_band_test(cases, rheologies, thermo_of):
+    """Plane shear under gravity: band width δ at the DEM plate speed, creeping-tail length,
+    and the plate friction μ0 the model needs for that speed, per case and law; the trend
+    of δ with u_plate at each P0. ``thermo_of(name)`` gives a case's thermo series."""
+    metrics, rows = [], []
+    for name, p, profile in cases:
+        if p["deck"] != "shear_gravity" or p["status"] != "finished" or profile is None:
+            continue
+        p0, us = p["geometry"]["p0"], p["geometry"]["us"]
+        band = shear_band(profile, thermo_of(name), us, p0, from_step=p["steady"]["from_step"] or 0)
+        row = {"case": name, "p0": p0, "dem": asdict(band), "z": profile["z"], "u": profile["u"],
+               "u_err": profile["u_err"], "models": {}}
+        for law, rheology in rheologies.items():
+            try:
+                flow = solve_plate_speed(p0, us, rheology)
+            except ValueError as err:
+                row["models"][law] = {"error": str(err)}
+                flow = None
+            if flow is not None:
+                row["models"][law] = {"mu0": flow.parameters["mu0"], "band_width": flow.band_width,
+                                      "tail_length": flow.tail_length, "z": flow.z.tolist(),
+                                      "u": flow.u.tolist()}
+            model = row["models"][law]
+            metrics += [
+                Metric(f"shear/{name}/band_width", law, band.band_width, band.band_width_err,
+                       model.get("band_width"), 2 * band.band_width_err + 0.5,
+                       _within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
+                       "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side"),
+                Metric(f"shear/{name}/plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
+                       2 * band.mu0_err + 0.005,
+                       _within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
+                       "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)"),
+            ]
+            if band.tail_length is not None and band.tail_length_err is not None:
+                tolerance = 2 * band.tail_length_err
+                metrics.append(Metric(
+                    f"shear/{name}/tail_length", law, band.tail_length, band.tail_length_err,
+                    model.get("tail_length"), tolerance,
+                    _within(band.tail_length, model.get("tail_length"), tolerance),
+                    "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half)"))
+        rows.append(row)
+    for p0 in sorted({r["p0"] for r in rows}):
+        group = sorted((r for r in rows if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
+        if len(group) < 3:
+            continue
+        x = np.log10([r["dem"]["u_plate"] for r in group])
+        for law in rheologies:
+            model = [r["models"][law].get("band_width") for r in group]
+            metrics.append(_trend(f"shear/p0_{p0:g}/band_width_vs_log_u_plate", law, x,
+                                  [r["dem"]["band_width"] for r in group], model, "delta)/dlog u_plate"))
+    return metrics, {"cases": rows}

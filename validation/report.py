@@ -1,0 +1,242 @@
+"""`rheo validate`: the model on the paper's cases, calibration on DEM, the concave-profile,
+stopping-height and shear-band comparisons, and a Markdown report with its figures.
+
+Outputs in OUT/: ``results.json`` (one entry per metric: name, law, dem, dem_err, model,
+tolerance, passed, reason), ``comparison.json`` (all numbers the figures are drawn from),
+``calibration.json``, ``report.md``, ``figures/*.png`` and ``model/`` (the paper's figures).
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+
+from rheo_model import SelfActivated
+from validation import campaign
+from validation.calibration import calibrate, load_run
+from validation.comparison import concave_profile_test, hstop_test, shear_band_test
+
+CALIBRATION_MIN_H = 10.0
+"""Thinnest chute run (nominal h, d) whose bulk enters the calibration."""
+
+
+def load_cases(runs=None):
+    """(name, provenance, profile or None) of every case, and a thermo lookup by name:
+    the committed reference data, or the run directories under ``runs``."""
+    cases, thermo = [], {}
+    if runs is None:
+        for name in campaign.processed_cases():
+            provenance, profile, rows = campaign.load_case(name)
+            cases.append((name, provenance, profile))
+            thermo[name] = rows
+        return cases, thermo.__getitem__
+    from dem_inputs.rundir import read_thermo
+
+    for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
+        provenance = json.loads((run_dir / "provenance.json").read_text())
+        profile = None
+        if provenance["status"] == "finished":
+            profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
+        cases.append((run_dir.name, provenance, profile))
+        thermo[run_dir.name] = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
+    return cases, thermo.__getitem__
+
+
+def calibration_sources(cases, runs=None):
+    """Steady flowing chute runs of nominal h ≥ CALIBRATION_MIN_H."""
+    base = Path(runs) if runs else campaign.DATA_DIR
+    return [base / name for name, p, profile in cases
+            if p["deck"] == "chute" and p["status"] == "finished" and profile is not None
+            and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
+
+
+def validate(out, runs=None, with_model_figures=True):
+    """Run everything; return the list of metric dicts (also written to OUT/results.json)."""
+    out = Path(out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    if with_model_figures:
+        from rheo_model.paper_figures import make_all
+
+        make_all(out / "model", SelfActivated(), resolution=8.0)
+    cases, thermo_of = load_cases(runs)
+    sources = calibration_sources(cases, runs)
+    notes = []
+    calibration = None
+    if len(sources) >= 2:
+        calibration = calibrate(sources)
+        rheologies = {"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()}
+        (out / "calibration.json").write_text(json.dumps(calibration.to_dict(), indent=1))
+    else:
+        from validation.calibration import LAWS
+        rheologies = {law: LAWS[law][0]() for law in LAWS}
+        notes.append(f"only {len(sources)} steady thick chute run(s): no calibration, the paper's "
+                     "parameters are used for both laws")
+    metrics, data = [], {}
+    for key, (found, figure_data) in {
+            "concave": concave_profile_test(cases, rheologies),
+            "hstop": hstop_test(cases, rheologies),
+            "shear": shear_band_test(cases, rheologies, thermo_of)}.items():
+        metrics += [m.to_dict() for m in found]
+        data[key] = figure_data
+    data["calibration"] = calibration.to_dict() if calibration else None
+    data["rheologies"] = {law: r.parameters() for law, r in rheologies.items()}
+    data["cases"] = [{"name": n, "deck": p["deck"], "status": p["status"], "steady": p["steady"],
+                      "geometry": p["geometry"]} for n, p, _ in cases]
+    data["notes"] = notes
+    (out / "results.json").write_text(json.dumps(metrics, indent=1))
+    (out / "comparison.json").write_text(json.dumps(_finite(data)))
+    figures = draw_figures(json.loads((out / "comparison.json").read_text()), out / "figures")
+    write_report(out, metrics, json.loads((out / "comparison.json").read_text()), figures)
+    return metrics
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
+def _array(values):
+    return np.array([np.nan if v is None else v for v in values], float)
+
+
+def draw_figures(data, folder):
+    """PNG figures from the comparison data; returns {title: path}."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = {}
+
+    def save(fig, name, title):
+        fig.tight_layout()
+        fig.savefig(folder / name, dpi=110)
+        plt.close(fig)
+        made[title] = folder / name
+
+    styles = {"local": ":", "nonlocal": "--"}
+    concave = data["concave"]["cases"]
+    if concave:
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
+        for i, row in enumerate(concave):
+            h, u_s = row["dem"]["h"], row["dem"]["u_surface"]
+            ax.errorbar(_array(row["u"]) / u_s, _array(row["z"]) / h, xerr=_array(row["u_err"]) / u_s,
+                        fmt="o", ms=2, color=f"C{i}", label=f"DEM h = {h:.1f}")
+            for law, model in row["models"].items():
+                if model:
+                    ax.plot(np.array(model["u"]) / model["u_surface"], np.array(model["z"]) / h,
+                            styles[law], color=f"C{i}")
+        zeta = np.linspace(0, 1, 50)
+        ax.plot(1 - (1 - zeta) ** 1.5, zeta, "k-", lw=2, alpha=0.4, label="Bagnold")
+        ax.set(xlim=(0, 1.3), ylim=(0, 1.2), xlabel="u / u_surface", ylabel="z / h",
+               title=f"{data['concave']['theta']:g} deg: DEM (o), local (:), non-local (--)")
+        ax.legend(fontsize=7)
+        h = [r["dem"]["h"] for r in concave]
+        ax2.errorbar(h, [r["dem"]["shape_ratio"] for r in concave],
+                     yerr=[2 * r["dem"]["shape_ratio_err"] for r in concave], fmt="ko", label="DEM (2 sigma)")
+        for law in styles:
+            ax2.plot(h, [r["models"][law]["shape_ratio"] if r["models"].get(law) else np.nan for r in concave],
+                     styles[law] + "s", label=law)
+        ax2.axhline(data["concave"]["bagnold_shape_ratio"], color="0.5", label="Bagnold")
+        ax2.axhline(0.5, color="0.8", label="linear")
+        ax2.set(xlabel="h / d", ylabel="u(h/2) / u_surface", title="profile shape vs thickness")
+        ax2.legend(fontsize=7)
+        save(fig, "concave_profiles.png", "Concave-profile test")
+    if data["hstop"]["angles"]:
+        fig, ax = plt.subplots(figsize=(5, 4))
+        for row in data["hstop"]["angles"]:
+            ax.plot([row["theta"]] * 2, [row["arrested_h"], row["flowing_h"]], "k-", lw=3)
+            ax.plot(row["theta"], row["arrested_h"], "rx")
+            ax.plot(row["theta"], row["flowing_h"], "go")
+        theta = [r["theta"] for r in data["hstop"]["angles"]]
+        for law in styles:
+            ax.plot(theta, [r["models"][law] for r in data["hstop"]["angles"]], styles[law] + "s", label=law)
+        ax.set(xlabel="theta (deg)", ylabel="h / d", title="hstop: DEM bracket (x stopped, o flowing)")
+        ax.legend(fontsize=7)
+        save(fig, "hstop.png", "Stopping height")
+    shear = data["shear"]["cases"]
+    if shear:
+        fig, (ax, ax_log, ax_d) = plt.subplots(1, 3, figsize=(14, 4.2))
+        for i, row in enumerate(shear):
+            u_p = row["dem"]["u_plate"]
+            label = f"P0 = {row['p0']:g}, u = {u_p:g}"
+            for a in (ax, ax_log):
+                a.errorbar(_array(row["u"]) / u_p, _array(row["z"]), xerr=_array(row["u_err"]) / u_p,
+                           fmt="o", ms=2, color=f"C{i}", label=label)
+                for law, model in row["models"].items():
+                    if "u" in model:
+                        a.plot(np.array(model["u"]) / u_p, model["z"], styles[law], color=f"C{i}")
+            floor = row["dem"]["noise_floor"]
+            if floor:
+                ax_log.axvline(floor / u_p, color=f"C{i}", lw=0.5)
+        ax.set(xlabel="u / u_plate", ylabel="depth below plate / d", ylim=(16, 0), title="shear band")
+        ax_log.set(xscale="log", xlim=(1e-5, 2), xlabel="u / u_plate (thin lines: DEM noise floor)",
+                   ylim=(16, 0), title="creeping tail")
+        ax.legend(fontsize=6)
+        for j, p0 in enumerate(sorted({r["p0"] for r in shear})):
+            group = sorted((r for r in shear if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
+            u = [r["dem"]["u_plate"] for r in group]
+            ax_d.errorbar(u, [r["dem"]["band_width"] for r in group],
+                          yerr=[2 * r["dem"]["band_width_err"] for r in group], fmt="o", color=f"C{j}",
+                          label=f"DEM P0 = {p0:g}")
+            for law in styles:
+                ax_d.plot(u, [r["models"][law].get("band_width", np.nan) for r in group], styles[law],
+                          color=f"C{j}", label=f"{law} P0 = {p0:g}")
+        ax_d.set(xscale="log", xlabel="u_plate / sqrt(gd)", ylabel="delta / d", title="band width")
+        ax_d.legend(fontsize=6)
+        save(fig, "shear_band.png", "Shear-band test")
+    if data["calibration"]:
+        from validation.calibration import LAWS
+        points = data["calibration"]["points"]
+        fig, ax = plt.subplots(figsize=(5, 4))
+        ax.errorbar([p["I"] for p in points], [p["mu"] for p in points],
+                    xerr=[p["I_err"] for p in points], yerr=[p["mu_err"] for p in points], fmt="ko", label="DEM bulk")
+        I = np.logspace(-3, 0, 100)
+        for law in styles:
+            fit = data["calibration"][law]
+            rheology = LAWS[law][0](**fit["parameters"])
+            ax.semilogx(I, rheology.friction(I), styles[law], label=f"{law}: mu_s = {fit['mu_s']:.3f}")
+        ax.set(xlabel="I", ylabel="mu = tau/P", title="calibration on thick chute flows")
+        ax.legend(fontsize=7)
+        save(fig, "calibration.png", "Calibration")
+    return made
+
+
+def _fmt(value, digits=3):
+    return "—" if value is None else f"{value:.{digits}g}"
+
+
+def write_report(out, metrics, data, figures):
+    lines = ["# Validation report: non-local rheology vs DEM", ""]
+    passed = sum(m["passed"] for m in metrics)
+    lines += [f"{passed} of {len(metrics)} metrics within tolerance. DEM cases: {len(data['cases'])}.", ""]
+    for note in data["notes"]:
+        lines += [f"> {note}", ""]
+    calibration = data["calibration"]
+    if calibration:
+        lines += ["## Calibration (bulk of thick chute flows)", "",
+                  "| law | parameters (± 1σ) | μs | χ² / dof |", "|---|---|---|---|"]
+        for law in ("local", "nonlocal"):
+            fit = calibration[law]
+            errors = fit["errors"] or {}
+            text = ", ".join(f"{k} = {v:.3f}" + (f" ± {errors[k]:.3f}" if k in errors else "")
+                             for k, v in fit["parameters"].items())
+            lines.append(f"| {law} | {text} | {fit['mu_s']:.3f} | {fit['chi2']:.2f} / {fit['dof']} |")
+        lines.append("")
+        for flag in calibration["flags"]:
+            lines += [f"> {flag}", ""]
+    for title, path in figures.items():
+        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
+    lines += ["## Metrics", "", "| metric | law | DEM | ± | model | tolerance | passed |",
+              "|---|---|---|---|---|---|---|"]
+    for m in metrics:
+        lines.append(f"| {m['name']} | {m['law']} | {_fmt(m['dem'])} | {_fmt(m['dem_err'], 2)} | "
+                     f"{_fmt(m['model'])} | {_fmt(m['tolerance'], 2)} | {'yes' if m['passed'] else '**no**'} |")
+    lines += ["", "Tolerances:", ""]
+    for reason in sorted({m["reason"] for m in metrics}):
+        lines.append(f"- {reason}")
+    lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
+    (Path(out) / "report.md").write_text("\n".join(lines))

@@ -1,0 +1,97 @@
+"""What a plane-shear-under-gravity run says: plate friction μ0, band width δ, creeping
+tail, with the same definitions as the model (:class:`rheo_model.ShearGravityProfile`).
+
+Depth z below the plate's bottom-row centres (d), u (√(gd)) along the drive; u_plate is
+the plate's speed.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from rheo_model.geometries import TAIL_WINDOW
+
+NOISE_SIGMAS = 3.0
+"""The velocity noise floor is this many times the median block error of u in the bed
+below twice the band width."""
+
+
+@dataclass(frozen=True)
+class ShearBand:
+    """``u_plate`` (√(gd)); ``mu0`` = τ/P on the plate (mean −plate_fx/plate_fz over the
+    steady window) with ``mu0_err`` (block error); ``band_width`` δ (d, u = 0.1 u_plate)
+    and ``band_width_err`` (from the u error bars at δ); ``tail_length`` (d) fitted over
+    [max(1e-4 u_plate, floor), 1e-2 u_plate] (None if fewer than 3 bins) and
+    ``tail_length_err``, half the difference of the fits on the window's upper and lower
+    halves (None if either has fewer than 3 bins), ``tail_decades``
+    the decades of u that window spans, ``noise_floor`` (√(gd)); ``inertial_number`` at the
+    plate (γ̇ of the first 2 d over √(φ P0))."""
+
+    u_plate: float
+    mu0: float
+    mu0_err: float
+    band_width: float
+    band_width_err: float
+    tail_length: float | None
+    tail_length_err: float | None
+    tail_decades: float
+    noise_floor: float
+    inertial_number: float
+
+
+def block_mean(values, n_blocks=5):
+    """Mean and standard error over ``n_blocks`` consecutive blocks of a time series."""
+    blocks = np.array([b.mean() for b in np.array_split(np.asarray(values, float), n_blocks)])
+    return float(blocks.mean()), float(blocks.std(ddof=1) / np.sqrt(n_blocks))
+
+
+def depth_where(z, ratio, level):
+    """First depth where the decreasing ratio u/u_plate falls to ``level`` (linear
+    interpolation between bins)."""
+    below = np.nonzero(ratio <= level)[0]
+    if not len(below) or below[0] == 0:
+        return float("nan")
+    i = below[0]
+    return float(np.interp(level, [ratio[i], ratio[i - 1]], [z[i], z[i - 1]]))
+
+
+def shear_band(profile, thermo, u_plate, p0, phi_units=0.6, from_step=0):
+    """ShearBand of a DEM profile dict and thermo series (dict of lists)."""
+    z = np.array(profile["z"], float)
+    u = np.array([np.nan if v is None else v for v in profile["u"]], float)
+    u_err = np.array([np.nan if v is None else v for v in profile["u_err"]], float)
+    keep = np.isfinite(u) & (z > 0)
+    z, u, u_err = z[keep], u[keep], u_err[keep]
+    steps = np.asarray(thermo["step"])
+    window = steps >= from_step
+    mu0, mu0_err = block_mean(-np.asarray(thermo["plate_fx"])[window] / np.asarray(thermo["plate_fz"])[window])
+    ratio = u / u_plate
+    delta = depth_where(z, ratio, 0.1)
+    slope = np.gradient(ratio, z)
+    i = np.argmin(np.abs(z - delta))
+    delta_err = float(np.nan_to_num(u_err[i] / u_plate / max(abs(slope[i]), 1e-12)))
+    deep = z > 2 * delta
+    floor = float(NOISE_SIGMAS * np.median(u_err[deep])) if deep.sum() >= 3 else float("nan")
+    lo, hi = TAIL_WINDOW
+    lower = max(lo * u_plate, floor if np.isfinite(floor) else 0.0)
+    upper = hi * u_plate
+    monotone = np.minimum.accumulate(u)  # the tail ends where u first rises back into noise
+    tail = (u >= lower) & (u <= upper) & (u <= monotone + 1e-300) & (z > delta)
+    tail_length = tail_length_err = None
+    if tail.sum() >= 3:
+        tail_length = _decay_length(z[tail], u[tail])
+        middle = np.sqrt(lower * upper)
+        halves = [_decay_length(z[tail & part], u[tail & part]) for part in (u >= middle, u < middle)]
+        if None not in halves:
+            tail_length_err = abs(halves[0] - halves[1]) / 2
+    near = z <= 2.0
+    rate = abs(np.polyfit(z[near], u[near], 1)[0]) if near.sum() >= 2 else float("nan")
+    return ShearBand(u_plate, mu0, mu0_err, delta, delta_err, tail_length, tail_length_err,
+                     float(np.log10(upper / lower)) if lower < upper else 0.0, floor,
+                     float(rate / np.sqrt(phi_units * p0)))
+
+
+def _decay_length(z, u):
+    """ℓ of a least-squares fit ln u = a − z/ℓ, or None with fewer than 3 points."""
+    if len(z) < 3:
+        return None
+    return float(-1 / np.polyfit(z, np.log(u), 1)[0])
