@@ -1,23 +1,9 @@
 """Printing results: one JSON object on stdout with --json, a short summary otherwise."""
 import json
-import math
 
 import numpy as np
 
-
-def to_jsonable(obj):
-    """Convert numpy arrays/scalars (and NaN/inf, which JSON lacks) to plain Python."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [to_jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+from rheo_model.results import to_jsonable
 
 
 def emit(result, as_json, summary=None):

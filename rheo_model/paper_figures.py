@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rheo_model import InclinedPlane, LocalMuI, PlaneShearGravity, solve
+from rheo_model.results import to_jsonable
 from rheo_model.thresholds import critical_friction, stopping_height
 
 FIG6_ANGLES = [21.0, 22.0, 23.0, 24.0, 26.0, 28.0]
@@ -172,18 +173,6 @@ FIGURES = {
 }
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
-
-
 def draw(name, data, path):
     """Draw figure ``name`` from its data (as loaded back from JSON) into ``path`` (PNG)."""
     import matplotlib
@@ -207,7 +196,7 @@ def make_all(out, rheology, resolution, names=None):
     written = []
     for name in names or FIGURES:
         compute = FIGURES[name][0]
-        data = _jsonable(compute(rheology, local, resolution))
+        data = to_jsonable(compute(rheology, local, resolution))
         data["parameters"] = {**rheology.parameters(), "resolution": resolution}
         json_path = out / f"{name}.json"
         json_path.write_text(json.dumps(data))

@@ -3,10 +3,27 @@
 Units (project convention): z and lengths in d, u in √(gd), γ̇ in √(g/d), stresses in
 ρgd (ρ = φρp), I = γ̇/√(φP) and μ = τ/P dimensionless.
 """
+import math
 from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
+
+
+def to_jsonable(obj):
+    """Plain-Python copy of ``obj`` for JSON: numpy arrays and scalars converted, and NaN
+    or ±inf (which JSON lacks) written as None."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 @dataclass(frozen=True)

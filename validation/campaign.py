@@ -18,6 +18,8 @@ import resource
 import time
 from pathlib import Path
 
+from rheo_model.results import to_jsonable
+
 DATA_DIR = Path(__file__).resolve().parent / "data" / "dem"
 STEADY_WINDOW = 30.0   # √(d/g): the runner's steady test over the last 30 time units ...
 STEADY_TOL = 0.05      # ... in 4 blocks whose means lie within 5 % of the window mean
@@ -117,8 +119,9 @@ def process_case(case, run_dir, data_dir=DATA_DIR, cpu_time_s=None):
     _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
     if record["status"] == "finished":
         profile = profile_run(run_dir, allow_unsteady=not record["steady"]["reached"]).to_dict()
-        (out / "profile.json").write_text(json.dumps(profile))
+        (out / "profile.json").write_text(json.dumps(to_jsonable(profile)))
     (out / "provenance.json").write_text(json.dumps(record, indent=1))
+    write_index(data_dir)
     return record
 
 
@@ -147,3 +150,36 @@ def load_case(name, data_dir=DATA_DIR):
 def processed_cases(data_dir=DATA_DIR):
     """Names of the cases processed into ``data_dir``, in campaign order."""
     return [c["name"] for c in CASES if (Path(data_dir) / c["name"] / "provenance.json").exists()]
+
+
+def write_index(data_dir=DATA_DIR):
+    """Write ``data_dir/README.md``: every processed case with its status, steady window,
+    error-bar size and CPU time (regenerated after each case, so it cannot go stale)."""
+    lines = ["# DEM reference dataset", "",
+             "Produced by `rheo dem campaign` (validation/campaign.py) with the project's decks",
+             "and runner on one core per run; raw dumps are not committed. Per case:",
+             "`provenance.json` (all parameters, seed, LAMMPS version, deck hash, wall and CPU",
+             "time, steady window), `thermo.csv` (every 1000 steps), `profile.json` (flowing runs:",
+             "the depth profile over the steady window with block-average error bars).",
+             "Units: lengths in d, velocities in sqrt(g d), stresses in rho g d (rho = 0.6 rho_p).", "",
+             "| case | purpose | status | steady from t | frames | max u_err / u_max | CPU s |",
+             "|---|---|---|---|---|---|---|"]
+    for name in processed_cases(data_dir):
+        record, profile, _ = load_case(name, data_dir)
+        steady = record["steady"]
+        t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
+        if not steady["reached"] and record["status"] == "finished":
+            t0 = "not steady"
+        frames = err = "—"
+        if profile:
+            u = [abs(v) for v in profile["u"] if v is not None]
+            e = [v for v in profile["u_err"] if v is not None]
+            frames = profile["n_frames"]
+            err = f"{max(e) / max(u):.2g}" if u and e else "—"
+        cpu = record.get("campaign", {}).get("cpu_time_s")
+        lines.append(f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
+                     f"{t0} | {frames} | {err} | {'—' if cpu is None else f'{cpu:.0f}'} |")
+    missing = [c["name"] for c in CASES if c["name"] not in processed_cases(data_dir)]
+    if missing:
+        lines += ["", "Not yet run (planned in validation/campaign.py): " + ", ".join(missing)]
+    (Path(data_dir) / "README.md").write_text("\n".join(lines) + "\n")

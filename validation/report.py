@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from rheo_model import SelfActivated
+from rheo_model.results import to_jsonable
 from validation import campaign
 from validation.calibration import calibrate, load_run
 from validation.comparison import concave_profile_test, hstop_test, shear_band_test
@@ -83,20 +84,10 @@ def validate(out, runs=None, with_model_figures=True):
                       "geometry": p["geometry"]} for n, p, _ in cases]
     data["notes"] = notes
     (out / "results.json").write_text(json.dumps(metrics, indent=1))
-    (out / "comparison.json").write_text(json.dumps(_finite(data)))
+    (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))
     figures = draw_figures(json.loads((out / "comparison.json").read_text()), out / "figures")
     write_report(out, metrics, json.loads((out / "comparison.json").read_text()), figures)
     return metrics
-
-
-def _finite(obj):
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
 
 
 def _array(values):

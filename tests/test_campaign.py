@@ -1,0 +1,50 @@
+"""The reference campaign's bookkeeping: case selection, processing of a finished run into
+the committed form, and the dataset index (on a synthetic run directory)."""
+import json
+
+import numpy as np
+import pytest
+
+from validation import campaign
+from validation.synthetic import simple_cubic, write_run
+
+
+def test_case_selection():
+    assert all(c["deck"] == "chute" for c in campaign.cases("chute"))
+    assert [c["name"] for c in campaign.cases(names=["shear_p20_u1"])] == ["shear_p20_u1"]
+    with pytest.raises(ValueError, match="unknown case"):
+        campaign.cases(names=["nope"])
+    assert len({c["name"] for c in campaign.CASES}) == len(campaign.CASES)
+
+
+def test_process_case(tmp_path):
+    # A 10-frame synthetic chute: grains on a cubic lattice sheared linearly, u = 0.1 z.
+    positions = simple_cubic(6, 6, 8, z0=0.5)
+    velocities = np.column_stack([0.1 * positions[:, 2], np.zeros((len(positions), 2))])
+    box = np.array([[0, 6], [0, 6], [0, 9]], float)
+    frames = [dict(step=1000 * k, box=box, positions=positions, velocities=velocities,
+                   virial=np.zeros((len(positions), 6))) for k in range(10)]
+    run_dir = write_run(tmp_path / "run", frames)
+    record = json.loads((run_dir / "provenance.json").read_text())
+    record.update(parameters={}, seed=1, lammps_version="20250722", deck_sha256="x", cores=1,
+                  wall_time_s=1.0)
+    (run_dir / "provenance.json").write_text(json.dumps(record))
+    rows = "\n".join(f"{s},{s * 1e-4},{0.5},0,0,-1" for s in range(0, 10001, 100))
+    (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz\n" + rows + "\n")
+    case = {"name": "synthetic", "purpose": "test", "overrides": {}}
+    campaign.CASES.append(case)
+    try:
+        campaign.process_case(case, run_dir, tmp_path / "data", cpu_time_s=12.0)
+        stored, profile, thermo = campaign.load_case("synthetic", tmp_path / "data")
+    finally:
+        campaign.CASES.remove(case)
+    assert thermo["step"] == [float(s) for s in range(0, 10001, campaign.THERMO_STRIDE)]
+    assert stored["campaign"]["cpu_time_s"] == 12.0
+    assert profile["n_frames"] == 10
+    inside = (np.array(profile["z"]) > 1) & (np.array(profile["z"]) < 7)
+    # u is sampled at grain centres on the lattice layers; bins are 0.5 d, so u matches
+    # 0.1 z to within half a bin's velocity change (0.025) wherever grains sit.
+    u = np.array([np.nan if v is None else v for v in profile["u"]])
+    sampled = inside & np.isfinite(u)
+    assert np.allclose(u[sampled], 0.1 * (np.array(profile["z"])[sampled]), atol=0.026)
+    assert "| synthetic |" in (tmp_path / "data" / "README.md").read_text()
