@@ -6,7 +6,9 @@ A broken run ends with status "failed" in provenance.json and a RuntimeError: it
 never reported as a result.
 """
 import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -111,6 +113,10 @@ class _Progress:
             print(line, file=self.stream, flush=True)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def run(deck, out, overrides=None, cores=1, until_steady=False, steady_window=20.0,
         steady_tol=0.05, resume=False, overwrite=False, progress=sys.stderr,
         progress_every=10.0, poll=0.5, command_line=None):
@@ -163,6 +169,10 @@ def run(deck, out, overrides=None, cores=1, until_steady=False, steady_window=20
            launch.Mpi(decks.deck_path(deck), variables, run_dir, log, cores))
     shown = _Progress(progress, run_dir / rundir.PROGRESS, params["steps"], progress_every)
     verdict, interrupted = None, False
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM (e.g. `kill`, or a job ending) stops cleanly like Ctrl-C: background jobs
+        # started from a non-interactive shell ignore SIGINT, so Ctrl-C alone is not enough.
+        signal.signal(signal.SIGTERM, _interrupt)
     try:
         while (error := job.wait(poll)) is None:
             rows = _series(run_dir, resumed)

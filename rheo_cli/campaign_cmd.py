@@ -36,4 +36,7 @@ def campaign(args):
             record = camp.run_case(case, args.runs, data, progress=sys.stderr)
         print(f"== {case['name']}: {record['status']}, steady {record['steady']['reached']} "
               f"from step {record['steady']['from_step']}", file=sys.stderr, flush=True)
+        if record["status"] == "running":
+            print("interrupted: run the same command again to resume", file=sys.stderr)
+            return 3
     return 0

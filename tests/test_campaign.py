@@ -29,17 +29,19 @@ def test_process_case(tmp_path):
     record.update(parameters={}, seed=1, lammps_version="20250722", deck_sha256="x", cores=1,
                   wall_time_s=1.0)
     (run_dir / "provenance.json").write_text(json.dumps(record))
+    (run_dir / "log.lammps").write_text("Loop time of 7.5 on 1 procs for 100 steps with 10 atoms\n"
+                                        "Loop time of 2.25 on 2 procs for 100 steps with 10 atoms\n")
     rows = "\n".join(f"{s},{s * 1e-4},{0.5},0,0,-1" for s in range(0, 10001, 100))
     (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz\n" + rows + "\n")
     case = {"name": "synthetic", "purpose": "test", "overrides": {}}
     campaign.CASES.append(case)
     try:
-        campaign.process_case(case, run_dir, tmp_path / "data", cpu_time_s=12.0)
+        campaign.process_case(case, run_dir, tmp_path / "data")
         stored, profile, thermo = campaign.load_case("synthetic", tmp_path / "data")
     finally:
         campaign.CASES.remove(case)
     assert thermo["step"] == [float(s) for s in range(0, 10001, campaign.THERMO_STRIDE)]
-    assert stored["campaign"]["cpu_time_s"] == 12.0
+    assert stored["campaign"]["cpu_time_s"] == 7.5 + 2 * 2.25  # core-seconds
     assert profile["n_frames"] == 10
     inside = (np.array(profile["z"]) > 1) & (np.array(profile["z"]) < 7)
     # u is sampled at grain centres on the lattice layers; bins are 0.5 d, so u matches

@@ -14,7 +14,6 @@ Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ =
 """
 import csv
 import json
-import resource
 import time
 from pathlib import Path
 
@@ -84,22 +83,36 @@ def cases(queue=None, names=None):
 
 
 def run_case(case, runs, data_dir=DATA_DIR, progress=None):
-    """Run (or resume) one case and process it; returns its processed provenance."""
+    """Run (or resume) one case and, once it is finished or arrested, process it; returns
+    its provenance (processed, with the campaign block, when it was processed)."""
     from dem_inputs.runner import run
 
     run_dir = Path(runs) / case["name"]
     provenance_path = run_dir / "provenance.json"
     status = json.loads(provenance_path.read_text())["status"] if provenance_path.exists() else None
-    cpu = resource.getrusage(resource.RUSAGE_SELF).ru_utime
     if status not in ("finished", "arrested"):
         run(case["deck"], run_dir, case["overrides"], steady_window=STEADY_WINDOW,
             steady_tol=STEADY_TOL, resume=status == "running",
             progress=progress, command_line=f"rheo dem campaign --case {case['name']}")
-    cpu = resource.getrusage(resource.RUSAGE_SELF).ru_utime - cpu
-    return process_case(case, run_dir, data_dir, cpu_time_s=cpu if status is None else None)
+    record = json.loads(provenance_path.read_text())
+    if record["status"] not in ("finished", "arrested"):
+        return record  # interrupted: nothing to process until it is resumed
+    return process_case(case, run_dir, data_dir)
 
 
-def process_case(case, run_dir, data_dir=DATA_DIR, cpu_time_s=None):
+def lammps_loop_time(log_path):
+    """Sum of LAMMPS' 'Loop time of T on N procs' over a log, in core-seconds (T × N): the
+    DEM cost of settling and production over all completed segments (a segment killed
+    before its end writes no such line and is not counted)."""
+    total = 0.0
+    for line in Path(log_path).read_text().splitlines():
+        if line.startswith("Loop time of"):
+            words = line.split()
+            total += float(words[3]) * int(words[5])
+    return total
+
+
+def process_case(case, run_dir, data_dir=DATA_DIR):
     """Write the committed, small form of a finished run into ``data_dir/<name>/``."""
     from validation.profiles import profile_run
 
@@ -108,14 +121,9 @@ def process_case(case, run_dir, data_dir=DATA_DIR, cpu_time_s=None):
     record = json.loads((Path(run_dir) / "provenance.json").read_text())
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
                           "steady_window": STEADY_WINDOW, "steady_tol": STEADY_TOL,
-                          "thermo_stride": THERMO_STRIDE, "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ",
-                                                                                   time.gmtime())}
-    if cpu_time_s is not None:
-        record["campaign"]["cpu_time_s"] = cpu_time_s
-    elif (out / "provenance.json").exists():  # keep the CPU time measured when it ran
-        old = json.loads((out / "provenance.json").read_text()).get("campaign", {})
-        if "cpu_time_s" in old:
-            record["campaign"]["cpu_time_s"] = old["cpu_time_s"]
+                          "thermo_stride": THERMO_STRIDE,
+                          "cpu_time_s": lammps_loop_time(Path(run_dir) / "log.lammps"),
+                          "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
     if record["status"] == "finished":
         profile = profile_run(run_dir, allow_unsteady=not record["steady"]["reached"]).to_dict()
