@@ -1,0 +1,173 @@
+"""The validation notebooks run headless, top to bottom, without a cell error.
+
+Each notebook in validation/notebooks/ is executed (nbclient, kernel "python3", working
+directory the notebooks folder) from a temporary copy, on three datasets:
+
+- the committed reference data (whatever validation/data/dem/ holds right now);
+- an empty runs folder, injected into the cell tagged "parameters" (RUNS = ...): the
+  notebooks must say the data is missing and still run their model-only part;
+- a folder of model-made runs (the non-local model's own steady states, written in the
+  run-directory form load_cases(runs=...) reads), so that the DEM branches of every
+  notebook — calibration, metrics, DEM curves — run even while the committed dataset is
+  still being produced.
+"""
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+pytest.importorskip("ipykernel")
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "validation" / "notebooks"
+NAMES = ("calibration", "concave_profile", "shear_band")
+CELL_TIMEOUT = 300  # s per cell; the whole notebook takes seconds on the current data
+BIN = 0.5
+CONTACT = {"kn": 2e5, "kt_kn": 2 / 7, "gamman": 50, "gammat_gamman": 0.5, "mu": 0.5,
+           "contact": "hooke", "damping": "mass_velocity", "poly": 0, "dt": 1e-4, "phi": 0.6}
+
+
+def _kernel_available():
+    try:
+        from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
+
+        KernelSpecManager().get_kernel_spec("python3")
+        return True
+    except (ImportError, NoSuchKernel):
+        return False
+
+
+pytestmark = pytest.mark.skipif(not _kernel_available(), reason="no 'python3' Jupyter kernel spec")
+
+
+def execute(tmp_path, name, runs=None):
+    """Execute a temporary copy of notebook ``name``, RUNS injected when given; returns
+    the executed notebook (also written next to the copy for inspection)."""
+    copy = tmp_path / f"{name}.ipynb"
+    shutil.copy(NOTEBOOKS / f"{name}.ipynb", copy)
+    nb = nbformat.read(copy, as_version=4)
+    if runs is not None:
+        parameters = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+        assert len(parameters) == 1, f"{name}: needs exactly one cell tagged 'parameters'"
+        parameters[0].source += f"\nRUNS = {str(runs)!r}  # injected by the test"
+    client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
+                                     resources={"metadata": {"path": str(NOTEBOOKS)}})
+    try:
+        client.execute()
+    finally:
+        nbformat.write(nb, tmp_path / f"{name}.executed.ipynb")
+    return nb
+
+
+def text_of(nb):
+    return "\n".join(out.get("text", "") for cell in nb.cells if cell.cell_type == "code"
+                     for out in cell.get("outputs", []) if out.get("output_type") == "stream")
+
+
+def figures_in(nb):
+    return sum("image/png" in out.get("data", {}) for cell in nb.cells if cell.cell_type == "code"
+               for out in cell.get("outputs", []))
+
+
+def test_notebooks_are_committed_clean():
+    for name in NAMES:
+        nb = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
+        nbformat.validate(nb)
+        assert nb.metadata.kernelspec["name"] == "python3"
+        code = [c for c in nb.cells if c.cell_type == "code"]
+        assert all(not c.outputs and c.execution_count is None for c in code), f"{name}: outputs committed"
+        assert [c for c in code if "parameters" in c.metadata.get("tags", [])], name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_notebook_runs_on_the_committed_data(tmp_path, name):
+    nb = execute(tmp_path, name)
+    assert figures_in(nb) >= 1
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_notebook_runs_without_any_data(tmp_path, name):
+    empty = tmp_path / "empty_runs"
+    empty.mkdir()
+    nb = execute(tmp_path, name, runs=empty)
+    text = text_of(nb)
+    assert "0 DEM case(s)" in text and "No DEM data" in text
+    assert "NOT calibrated" in text
+    assert figures_in(nb) >= 1  # the model-only part still draws
+
+
+# ----------------------------------------------------------------- model-made run folder
+
+def _write_case(folder, name, provenance, profile, thermo):
+    case = folder / name
+    case.mkdir(parents=True)
+    (case / "provenance.json").write_text(json.dumps(provenance))
+    if profile is not None:
+        (case / "profile.json").write_text(json.dumps(profile))
+    with open(case / "thermo.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(list(thermo))
+        writer.writerows(zip(*thermo.values()))
+
+
+def _chute(theta, h, nonlocal_):
+    """A finished chute run whose profile is the non-local model's, binned as DEM is."""
+    from rheo_model import InclinedPlane, solve
+    from validation.chute_data import bin_average
+
+    flow = solve(InclinedPlane(theta, h), nonlocal_)
+    z = np.arange(BIN / 2, h + 3, BIN)
+    u = bin_average(flow.z, flow.u, flow.u_surface, h, z, BIN)
+    I = np.interp(z, flow.z, flow.inertial_number)
+    profile = {"z": z.tolist(), "u": u.tolist(), "u_err": (1e-3 * flow.u_surface + 0 * z).tolist(),
+               "bin": BIN, "phi": np.where(z < h, 0.6, 0.0).tolist(), "I": I.tolist(),
+               "I_err": (0.01 * I).tolist(), "mu": [np.tan(np.radians(theta))] * len(z),
+               "mu_err": [1e-3] * len(z)}
+    return profile
+
+
+@pytest.fixture(scope="module")
+def model_made_runs(tmp_path_factory):
+    from rheo_model import SelfActivated
+    from rheo_model.steady_flow import solve_plate_speed
+    from rheo_model.thresholds import stopping_height
+
+    nonlocal_ = SelfActivated()
+    folder = tmp_path_factory.mktemp("model_made_runs")
+    steps = list(range(0, 10000, 100))
+
+    def provenance(deck, status, geometry):
+        return {"deck": deck, "status": status, "geometry": geometry, "parameters": dict(CONTACT),
+                "steady": {"reached": status == "finished", "from_step": 0 if status == "finished" else None}}
+
+    for theta, h in ((24.0, 4.0), (24.0, 6.0), (24.0, 10.0), (24.0, 20.0), (22.0, 12.0), (26.0, 10.0)):
+        _write_case(folder, f"chute_t{theta:g}_h{h:g}", provenance("chute", "finished", {"theta": theta, "h": h}),
+                    _chute(theta, h, nonlocal_), {"step": steps, "ke": [1.0] * len(steps)})
+    h_arrest = float(stopping_height(24.0, nonlocal_).hstop[0]) - 0.5
+    _write_case(folder, "chute_t24_h_arrested", provenance("chute", "arrested", {"theta": 24.0, "h": h_arrest}),
+                None, {"step": steps, "ke": [0.0] * len(steps)})
+    for us in (0.1, 1.0):
+        flow = solve_plate_speed(20.0, us, nonlocal_)
+        z = np.arange(BIN / 2, 16, BIN)
+        profile = {"z": z.tolist(), "u": np.interp(z, flow.z, flow.u).tolist(),
+                   "u_err": (1e-7 * us + 0 * z).tolist(), "bin": BIN}
+        _write_case(folder, f"shear_p20_u{us:g}",
+                    provenance("shear_gravity", "finished", {"p0": 20.0, "us": us}), profile,
+                    {"step": steps, "plate_fx": [flow.parameters["mu0"]] * len(steps),
+                     "plate_fz": [-1.0] * len(steps)})
+    return folder
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):
+    nb = execute(tmp_path, name, runs=model_made_runs)
+    text = text_of(nb)
+    assert "9 DEM case(s)" in text
+    assert "Both laws calibrated" in text
+    if name != "calibration":
+        assert "within tolerance" in text  # the metrics table was printed
+    assert figures_in(nb) >= 1
