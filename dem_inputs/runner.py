@@ -20,8 +20,10 @@ from dem_inputs.validate_input import check, processor_grid
 DONE = ("finished", "arrested")
 
 
-def _prepare(run_dir, resume, overwrite):
-    """The provenance of the run to resume, or None for a fresh start."""
+def _prepare(run_dir, resume, overwrite, steps=None):
+    """The provenance of the run to resume, or None for a fresh start. A finished run is
+    resumed only to extend it (``steps`` beyond its last step), e.g. one that did not
+    reach steady state."""
     path = run_dir / rundir.PROVENANCE
     old = json.loads(path.read_text()) if path.exists() else None
     if overwrite:
@@ -35,8 +37,11 @@ def _prepare(run_dir, resume, overwrite):
             raise FileExistsError(f"{run_dir} holds DEM outputs ({', '.join(leftovers)}) but no "
                                   "provenance: use --overwrite to replace them")
         return None
-    if old["status"] in DONE:
-        raise FileExistsError(f"{run_dir} holds a {old['status']} run: use --overwrite to replace it")
+    extend = (resume and old["status"] == "finished" and steps is not None
+              and old.get("last_step") is not None and int(steps) > old["last_step"])
+    if old["status"] in DONE and not extend:
+        raise FileExistsError(f"{run_dir} holds a {old['status']} run: use --overwrite to replace it"
+                              + (", or --resume with more --steps to extend it" if old["status"] == "finished" else ""))
     if old["status"] == "failed":
         raise RuntimeError(f"the run in {run_dir} failed ({old['message']}); it cannot be "
                            "resumed: change its input and use --overwrite")
@@ -127,8 +132,8 @@ def run(deck, out, overrides=None, cores=1, until_steady=False, steady_window=20
     tolerance steady_tol); the variable `steps` is then the maximum.
     """
     run_dir = Path(out).resolve()
-    old = _prepare(run_dir, resume, overwrite)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+    old = _prepare(run_dir, resume, overwrite, overrides.get("steps"))
     if old is None:
         params = check(deck, {**decks.defaults(deck), **overrides}, cores)
     else:

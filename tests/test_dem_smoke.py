@@ -162,3 +162,38 @@ def test_resumed_run_continues_the_series(chute, tmp_path):
     assert np.allclose(got["ke"][~before], ref["ke"][~before], rtol=1e-2, atol=0)
     assert sorted(frames(tmp_path / "dump.lammpstrj")) == [0, 1000, 2000, 3000]
     assert profile_steps(tmp_path / "profile.chunk") == [1000, 2000, 3000]
+
+
+def test_finished_run_is_extended_not_overwritten(chute, tmp_path):
+    """A finished run (e.g. not yet steady) continues with --resume and more --steps from
+    its final restart; without more steps it is refused."""
+    import shutil
+
+    ref_dir, _ = chute
+    run_dir = tmp_path / "run"
+    shutil.copytree(ref_dir, run_dir)
+    with pytest.raises(FileExistsError, match="extend"):
+        runner.run("chute", run_dir, resume=True, progress=None)
+    record = runner.run("chute", run_dir, {"steps": 4000}, resume=True, progress=None)
+    assert record["status"] == "finished" and record["last_step"] == 4000
+    steps = rundir.read_thermo(run_dir / "thermo.csv")["step"]
+    assert np.array_equal(steps, np.arange(0, 4001, 50))  # no row lost or repeated
+    assert sorted(frames(run_dir / "dump.lammpstrj")) == [0, 1000, 2000, 3000, 4000]
+
+
+def test_sigterm_stops_cleanly_for_resume(tmp_path):
+    """A background job ignores Ctrl-C; SIGTERM must leave a resumable run behind."""
+    args = [sys.executable, "-m", "rheo_cli.main", "dem", "run", "chute", "--out", str(tmp_path),
+            "--set", "h=3", "--set", "settle_steps=5000", "--set", "steps=200000",
+            "--set", "thermo_every=50", "--set", "restart_every=1000"]
+    job = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    thermo = tmp_path / "thermo.csv"
+    deadline = time.monotonic() + 120
+    while job.poll() is None and time.monotonic() < deadline:
+        if thermo.exists() and thermo.read_text().count("\n") > 30:
+            break
+        time.sleep(0.05)
+    job.send_signal(signal.SIGTERM)
+    assert job.wait(timeout=60) == 3  # the CLI's exit status for an interrupted run
+    record = json.loads((tmp_path / "provenance.json").read_text())
+    assert record["status"] == "running" and "resume" in record["message"]
