@@ -167,7 +167,7 @@ def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):
     nb = execute(tmp_path, name, runs=model_made_runs)
     text = text_of(nb)
     assert "9 DEM case(s)" in text
-    assert "Both laws calibrated" in text
+    assert "both laws calibrated" in text
     if name != "calibration":
         assert "within tolerance" in text  # the metrics table was printed
     assert figures_in(nb) >= 1

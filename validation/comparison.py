@@ -40,6 +40,27 @@ class Metric:
         return asdict(self)
 
 
+def format_metrics(metrics, markdown=False):
+    """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown."""
+    rows = [m.to_dict() if isinstance(m, Metric) else m for m in metrics]
+    if not rows:
+        return "No metrics: the tests need DEM cases."
+    f = lambda v, digits=4: "-" if v is None else f"{v:.{digits}g}"
+    cells = [(m["name"], m["law"], f(m["dem"]), f(m["dem_err"], 2), f(m["model"]),
+              "trend" if m["tolerance"] is None else f(m["tolerance"], 2),
+              "yes" if m["passed"] else ("**no**" if markdown else "NO")) for m in rows]
+    header = ("metric", "law", "DEM", "+-", "model", "tolerance", "passed")
+    if markdown:
+        return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+                         + ["| " + " | ".join(c) + " |" for c in cells])
+    lines = [f"{header[0]:50s} {header[1]:8s} " + " ".join(f"{h:>9s}" for h in header[2:])]
+    lines += [f"{c[0]:50s} {c[1]:8s} " + " ".join(f"{v:>9s}" for v in c[2:]) for c in cells]
+    for law in sorted({m["law"] for m in rows}):
+        mine = [m for m in rows if m["law"] == law]
+        lines.append(f"{law}: {sum(m['passed'] for m in mine)} of {len(mine)} within tolerance")
+    return "\n".join(lines)
+
+
 def _within(dem, model, tolerance):
     return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
 
@@ -109,8 +130,10 @@ def _model_shape(theta, h, rheology, profile):
 
 
 def hstop_test(cases, rheologies):
-    """DEM arrest bracket per angle (thickest arrested run, thinnest flowing one, in d)
-    against the model's hstop. Tolerance: the bracket's half-width plus H_UNCERTAINTY."""
+    """DEM arrest bracket per angle (thickest arrested run, thinnest flowing one; nominal
+    thickness h = grain volume/(0.6 × base area) for both, since an arrested run has no
+    flowing profile) against the model's hstop. Tolerance: the bracket's half-width plus
+    H_UNCERTAINTY."""
     by_angle = {}
     for name, p, profile in cases:
         if p["deck"] != "chute" or p["status"] not in ("finished", "arrested"):
@@ -119,7 +142,7 @@ def hstop_test(cases, rheologies):
         if p["status"] == "arrested":
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
         elif profile is not None:
-            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(dem_shape(profile).h)
+            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(p["geometry"]["h"])
     metrics, rows = [], []
     for theta in sorted(by_angle):
         runs = by_angle[theta]

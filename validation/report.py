@@ -14,7 +14,7 @@ from rheo_model import SelfActivated
 from rheo_model.results import to_jsonable
 from validation import campaign
 from validation.calibration import calibrate, load_run
-from validation.comparison import concave_profile_test, hstop_test, shear_band_test
+from validation.comparison import concave_profile_test, format_metrics, hstop_test, shear_band_test
 
 CALIBRATION_MIN_H = 10.0
 """Thinnest chute run (nominal h, d) whose bulk enters the calibration."""
@@ -22,7 +22,8 @@ CALIBRATION_MIN_H = 10.0
 
 def load_cases(runs=None):
     """(name, provenance, profile or None) of every case, and a thermo lookup by name:
-    the committed reference data, or the run directories under ``runs``."""
+    the committed reference data, or the finished and arrested run directories under
+    ``runs`` (running and failed ones are left out)."""
     cases, thermo = [], {}
     if runs is None:
         for name in campaign.processed_cases():
@@ -34,6 +35,8 @@ def load_cases(runs=None):
 
     for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
         provenance = json.loads((run_dir / "provenance.json").read_text())
+        if provenance["status"] not in ("finished", "arrested") or not (run_dir / "thermo.csv").exists():
+            continue  # still running, failed, or never reached its production stage
         profile = None
         if provenance["status"] == "finished":
             profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
@@ -50,6 +53,27 @@ def calibration_sources(cases, runs=None):
             and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
 
 
+def select_rheologies(cases, runs=None):
+    """({'local': …, 'nonlocal': …}, Calibration or None, note): both laws calibrated on the
+    steady thick chute runs when there are at least two (and they match), else the paper's
+    parameters, with the reason in the note."""
+    from validation.calibration import LAWS
+
+    sources = calibration_sources(cases, runs)
+    reason = (f"only {len(sources)} steady thick chute run(s) (h >= {CALIBRATION_MIN_H:g} d): "
+              "at least 2 are needed")
+    if len(sources) >= 2:
+        try:
+            calibration = calibrate(sources)
+        except ValueError as err:
+            reason = f"calibration failed: {err}"
+        else:
+            return ({"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()},
+                    calibration, f"both laws calibrated on the bulk of {len(sources)} steady thick chute runs")
+    return ({law: LAWS[law][0]() for law in LAWS}, None,
+            f"NOT calibrated, the paper's parameters are used for both laws: {reason}")
+
+
 def validate(out, runs=None, with_model_figures=True):
     """Run everything; return the list of metric dicts (also written to OUT/results.json)."""
     out = Path(out)
@@ -59,18 +83,10 @@ def validate(out, runs=None, with_model_figures=True):
 
         make_all(out / "model", SelfActivated(), resolution=8.0)
     cases, thermo_of = load_cases(runs)
-    sources = calibration_sources(cases, runs)
-    notes = []
-    calibration = None
-    if len(sources) >= 2:
-        calibration = calibrate(sources)
-        rheologies = {"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()}
+    rheologies, calibration, note = select_rheologies(cases, runs)
+    notes = [] if calibration else [note]
+    if calibration:
         (out / "calibration.json").write_text(json.dumps(calibration.to_dict(), indent=1))
-    else:
-        from validation.calibration import LAWS
-        rheologies = {law: LAWS[law][0]() for law in LAWS}
-        notes.append(f"only {len(sources)} steady thick chute run(s): no calibration, the paper's "
-                     "parameters are used for both laws")
     metrics, data = [], {}
     for key, (found, figure_data) in {
             "concave": concave_profile_test(cases, rheologies),
@@ -196,10 +212,6 @@ def draw_figures(data, folder):
     return made
 
 
-def _fmt(value, digits=3):
-    return "—" if value is None else f"{value:.{digits}g}"
-
-
 def write_report(out, metrics, data, figures):
     lines = ["# Validation report: non-local rheology vs DEM", ""]
     passed = sum(m["passed"] for m in metrics)
@@ -221,12 +233,7 @@ def write_report(out, metrics, data, figures):
             lines += [f"> {flag}", ""]
     for title, path in figures.items():
         lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
-    lines += ["## Metrics", "", "| metric | law | DEM | ± | model | tolerance | passed |",
-              "|---|---|---|---|---|---|---|"]
-    for m in metrics:
-        lines.append(f"| {m['name']} | {m['law']} | {_fmt(m['dem'])} | {_fmt(m['dem_err'], 2)} | "
-                     f"{_fmt(m['model'])} | {_fmt(m['tolerance'], 2)} | {'yes' if m['passed'] else '**no**'} |")
-    lines += ["", "Tolerances:", ""]
+    lines += ["## Metrics", "", format_metrics(metrics, markdown=True), "", "Tolerances:", ""]
     for reason in sorted({m["reason"] for m in metrics}):
         lines.append(f"- {reason}")
     lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
