@@ -45,23 +45,23 @@ def shear(p0, us, h, steps, purpose):
 # Ordered by priority within each queue (what the comparison needs first runs first).
 # Sized for one 2-core session at ~2.5 Matom-steps/s per run (two runs side by side).
 CASES = [
-    chute(24, 20, 1_000_000, "concave-profile test (thick, Bagnold end); calibration"),
     chute(24, 10, 800_000, "concave-profile test; calibration"),
     chute(24, 5, 600_000, "concave-profile test (thin)"),
     chute(24, 3, 400_000, "arrest bracket at 24 deg"),
     chute(24, 4, 600_000, "concave-profile test (thinnest) / arrest bracket"),
-    chute(24, 14, 800_000, "concave-profile test"),
+    chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration "
+                             "(not steady after t = 100: extended)"),
+    chute(24, 14, 1_200_000, "concave-profile test"),
     chute(24, 7, 600_000, "concave-profile test"),
-    chute(22, 14, 800_000, "calibration; 22 deg series"),
-    chute(22, 8, 600_000, "22 deg series"),
+    chute(22, 10, 800_000, "calibration; 22 deg series"),
     chute(22, 5, 400_000, "22 deg series / arrest bracket"),
     chute(22, 3, 300_000, "arrest bracket at 22 deg"),
-    chute(26, 10, 600_000, "26 deg series; calibration"),
+    chute(26, 10, 800_000, "26 deg series; calibration"),
     chute(26, 4, 400_000, "26 deg series"),
     chute(26, 2.5, 300_000, "arrest bracket at 26 deg"),
-    chute(21, 10, 600_000, "calibration"),
-    chute(23, 10, 600_000, "calibration"),
-    chute(25, 10, 600_000, "calibration"),
+    chute(21, 10, 800_000, "calibration"),
+    chute(23, 10, 800_000, "calibration"),
+    chute(25, 10, 800_000, "calibration"),
     shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
     shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
     shear(20, 0.1, 16, 800_000, "shear-band test, P0 = 20"),
@@ -84,15 +84,19 @@ def cases(queue=None, names=None):
 
 def run_case(case, runs, data_dir=DATA_DIR, progress=None):
     """Run (or resume) one case and, once it is finished or arrested, process it; returns
-    its provenance (processed, with the campaign block, when it was processed)."""
+    its provenance (processed, with the campaign block, when it was processed). A finished
+    run shorter than the case's ``steps`` (raised after it was found not steady) is
+    extended from its last restart."""
     from dem_inputs.runner import run
 
     run_dir = Path(runs) / case["name"]
     provenance_path = run_dir / "provenance.json"
-    status = json.loads(provenance_path.read_text())["status"] if provenance_path.exists() else None
-    if status not in ("finished", "arrested"):
+    old = json.loads(provenance_path.read_text()) if provenance_path.exists() else None
+    status = old and old["status"]
+    extend = status == "finished" and (old["last_step"] or 0) < case["overrides"]["steps"]
+    if status not in ("finished", "arrested") or extend:
         run(case["deck"], run_dir, case["overrides"], steady_window=STEADY_WINDOW,
-            steady_tol=STEADY_TOL, resume=status == "running",
+            steady_tol=STEADY_TOL, resume=status in ("running", "finished"),
             progress=progress, command_line=f"rheo dem campaign --case {case['name']}")
     record = json.loads(provenance_path.read_text())
     if record["status"] not in ("finished", "arrested"):
