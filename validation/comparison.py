@@ -61,6 +61,11 @@ def format_metrics(metrics, markdown=False):
     return "\n".join(lines)
 
 
+def _steady_flow(provenance, profile):
+    """Only finished runs that reached steady state, with a profile, enter a comparison."""
+    return provenance["status"] == "finished" and provenance["steady"]["reached"] and profile is not None
+
+
 def _within(dem, model, tolerance):
     return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
 
@@ -87,8 +92,7 @@ def concave_profile_test(cases, rheologies, theta=24.0):
     h ± H_UNCERTAINTY.
     """
     flowing = [(n, p, prof) for n, p, prof in cases
-               if p["deck"] == "chute" and p["status"] == "finished" and prof is not None
-               and abs(p["geometry"]["theta"] - theta) < 1e-6]
+               if p["deck"] == "chute" and _steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
     flowing.sort(key=lambda c: c[1]["geometry"]["h"])
     metrics, rows = [], []
     for name, _, profile in flowing:
@@ -141,7 +145,7 @@ def hstop_test(cases, rheologies):
         theta = p["geometry"]["theta"]
         if p["status"] == "arrested":
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
-        elif profile is not None:
+        elif _steady_flow(p, profile):
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(p["geometry"]["h"])
     metrics, rows = [], []
     for theta in sorted(by_angle):
@@ -169,7 +173,7 @@ def shear_band_test(cases, rheologies, thermo_of):
     of δ with u_plate at each P0. ``thermo_of(name)`` gives a case's thermo series."""
     metrics, rows = [], []
     for name, p, profile in cases:
-        if p["deck"] != "shear_gravity" or p["status"] != "finished" or profile is None:
+        if p["deck"] != "shear_gravity" or not _steady_flow(p, profile):
             continue
         p0, us = p["geometry"]["p0"], p["geometry"]["us"]
         band = shear_band(profile, thermo_of(name), us, p0, from_step=p["steady"]["from_step"] or 0)
