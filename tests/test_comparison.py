@@ -10,52 +10,28 @@ import numpy as np
 import pytest
 
 from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
-from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import stopping_height
 from validation.calibration import check_matching, fit_law
-from validation.chute_data import bin_average, bulk_point, dem_shape
+from validation.chute_data import bulk_point, dem_shape
 from validation.comparison import concave_profile_test, hstop_test, shear_band_test
+from validation.synthetic import CONTACT, model_chute_profile, model_provenance, model_shear_case
 
 NONLOCAL = SelfActivated()
 LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
-BIN = 0.5
-CONTACT = {"kn": 2e5, "kt_kn": 2 / 7, "gamman": 50, "gammat_gamman": 0.5, "mu": 0.5,
-           "contact": "hooke", "damping": "mass_velocity", "poly": 0, "dt": 1e-4, "phi": 0.6}
 
 
-def chute_case(theta, h, rel_err=1e-3):
-    """A processed chute case whose profile is the non-local model's (bins of 0.5 d, phi
-    = 0.6 inside the layer, grains above it moving at the surface speed, as saltating
-    DEM grains do), with small nominal errors."""
-    flow = solve(InclinedPlane(theta, h), NONLOCAL)
-    z = np.arange(BIN / 2, h + 3, BIN)
-    inside = z < h
-    u = bin_average(flow.z, flow.u, flow.u_surface, h, z, BIN)
-    err = rel_err * flow.u_surface * np.ones_like(z)
-    I = np.interp(z, flow.z, flow.inertial_number)
-    profile = {"z": z.tolist(), "u": u.tolist(), "u_err": err.tolist(), "bin": BIN,
-               "phi": np.where(inside, 0.6, 0.0).tolist(), "I": I.tolist(), "I_err": (0.01 * I).tolist(),
-               "mu": [np.tan(np.radians(theta))] * len(z), "mu_err": [1e-3] * len(z)}
-    provenance = {"deck": "chute", "status": "finished", "steady": {"reached": True, "from_step": 0},
-                  "geometry": {"theta": theta, "h": h}, "parameters": dict(CONTACT)}
-    return f"chute_t{theta}_h{h}", provenance, profile
+def chute_case(theta, h):
+    provenance = model_provenance("chute", "finished", {"theta": theta, "h": h})
+    return f"chute_t{theta}_h{h}", provenance, model_chute_profile(theta, h, NONLOCAL)
 
 
 def arrested_case(theta, h):
-    provenance = {"deck": "chute", "status": "arrested", "steady": {"reached": False, "from_step": None},
-                  "geometry": {"theta": theta, "h": h}, "parameters": dict(CONTACT)}
-    return f"chute_t{theta}_h{h}", provenance, None
+    return f"chute_t{theta}_h{h}", model_provenance("chute", "arrested", {"theta": theta, "h": h}), None
 
 
 def shear_case(p0, us):
-    flow = solve_plate_speed(p0, us, NONLOCAL)
-    z = np.arange(BIN / 2, 16, BIN)
-    u = np.interp(z, flow.z, flow.u)
-    profile = {"z": z.tolist(), "u": u.tolist(), "u_err": (1e-7 * us * np.ones_like(z)).tolist()}
-    thermo = {"step": list(range(0, 10000, 100)), "plate_fx": [flow.parameters["mu0"]] * 100,
-              "plate_fz": [-1.0] * 100}
-    provenance = {"deck": "shear_gravity", "status": "finished", "steady": {"reached": True, "from_step": 0},
-                  "geometry": {"p0": p0, "us": us}, "parameters": {}}
+    profile, thermo = model_shear_case(p0, us, NONLOCAL)
+    provenance = model_provenance("shear_gravity", "finished", {"p0": p0, "us": us})
     return f"shear_p{p0}_u{us}", provenance, profile, thermo
 
 

@@ -11,7 +11,6 @@ directory the notebooks folder) from a temporary copy, on three datasets:
   notebook — calibration, metrics, DEM curves — run even while the committed dataset is
   still being produced.
 """
-import csv
 import json
 import shutil
 from pathlib import Path
@@ -26,10 +25,6 @@ pytest.importorskip("ipykernel")
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "validation" / "notebooks"
 NAMES = ("calibration", "concave_profile", "shear_band")
 CELL_TIMEOUT = 300  # s per cell; the whole notebook takes seconds on the current data
-BIN = 0.5
-CONTACT = {"kn": 2e5, "kt_kn": 2 / 7, "gamman": 50, "gammat_gamman": 0.5, "mu": 0.5,
-           "contact": "hooke", "damping": "mass_velocity", "poly": 0, "dt": 1e-4, "phi": 0.6}
-
 
 def _kernel_available():
     try:
@@ -102,64 +97,12 @@ def test_notebook_runs_without_any_data(tmp_path, name):
 
 # ----------------------------------------------------------------- model-made run folder
 
-def _write_case(folder, name, provenance, profile, thermo):
-    case = folder / name
-    case.mkdir(parents=True)
-    (case / "provenance.json").write_text(json.dumps(provenance))
-    if profile is not None:
-        (case / "profile.json").write_text(json.dumps(profile))
-    with open(case / "thermo.csv", "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(list(thermo))
-        writer.writerows(zip(*thermo.values()))
-
-
-def _chute(theta, h, nonlocal_):
-    """A finished chute run whose profile is the non-local model's, binned as DEM is."""
-    from rheo_model import InclinedPlane, solve
-    from validation.chute_data import bin_average
-
-    flow = solve(InclinedPlane(theta, h), nonlocal_)
-    z = np.arange(BIN / 2, h + 3, BIN)
-    u = bin_average(flow.z, flow.u, flow.u_surface, h, z, BIN)
-    I = np.interp(z, flow.z, flow.inertial_number)
-    profile = {"z": z.tolist(), "u": u.tolist(), "u_err": (1e-3 * flow.u_surface + 0 * z).tolist(),
-               "bin": BIN, "phi": np.where(z < h, 0.6, 0.0).tolist(), "I": I.tolist(),
-               "I_err": (0.01 * I).tolist(), "mu": [np.tan(np.radians(theta))] * len(z),
-               "mu_err": [1e-3] * len(z)}
-    return profile
-
-
 @pytest.fixture(scope="module")
 def model_made_runs(tmp_path_factory):
     from rheo_model import SelfActivated
-    from rheo_model.steady_flow import solve_plate_speed
-    from rheo_model.thresholds import stopping_height
+    from validation.synthetic import write_model_made_runs
 
-    nonlocal_ = SelfActivated()
-    folder = tmp_path_factory.mktemp("model_made_runs")
-    steps = list(range(0, 10000, 100))
-
-    def provenance(deck, status, geometry):
-        return {"deck": deck, "status": status, "geometry": geometry, "parameters": dict(CONTACT),
-                "steady": {"reached": status == "finished", "from_step": 0 if status == "finished" else None}}
-
-    for theta, h in ((24.0, 4.0), (24.0, 6.0), (24.0, 10.0), (24.0, 20.0), (22.0, 12.0), (26.0, 10.0)):
-        _write_case(folder, f"chute_t{theta:g}_h{h:g}", provenance("chute", "finished", {"theta": theta, "h": h}),
-                    _chute(theta, h, nonlocal_), {"step": steps, "ke": [1.0] * len(steps)})
-    h_arrest = float(stopping_height(24.0, nonlocal_).hstop[0]) - 0.5
-    _write_case(folder, "chute_t24_h_arrested", provenance("chute", "arrested", {"theta": 24.0, "h": h_arrest}),
-                None, {"step": steps, "ke": [0.0] * len(steps)})
-    for us in (0.1, 1.0):
-        flow = solve_plate_speed(20.0, us, nonlocal_)
-        z = np.arange(BIN / 2, 16, BIN)
-        profile = {"z": z.tolist(), "u": np.interp(z, flow.z, flow.u).tolist(),
-                   "u_err": (1e-7 * us + 0 * z).tolist(), "bin": BIN}
-        _write_case(folder, f"shear_p20_u{us:g}",
-                    provenance("shear_gravity", "finished", {"p0": 20.0, "us": us}), profile,
-                    {"step": steps, "plate_fx": [flow.parameters["mu0"]] * len(steps),
-                     "plate_fz": [-1.0] * len(steps)})
-    return folder
+    return write_model_made_runs(tmp_path_factory.mktemp("model_made_runs"), SelfActivated())
 
 
 @pytest.mark.parametrize("name", NAMES)

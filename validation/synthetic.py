@@ -64,3 +64,81 @@ def write_chunk(path, outputs):
             f.write(f"{step} {len(z)} {count.sum():g}\n")
             for k, row in enumerate(zip(z, count, vx, density), 1):
                 f.write(f"  {k} {row[0]:.6g} {row[1]:.9g} {row[2]:.9g} 0 0 {row[3]:.9g}\n")
+
+
+# Model-made "DEM" cases: a known model's steady states in the processed-case form, for
+# testing the comparison, the report and the notebooks without DEM noise.
+MODEL_BIN = 0.5
+CONTACT = {"kn": 2e5, "kt_kn": 2 / 7, "gamman": 50, "gammat_gamman": 0.5, "mu": 0.5,
+           "contact": "hooke", "damping": "mass_velocity", "poly": 0, "dt": 1e-4, "phi": 0.6}
+
+
+def model_provenance(deck, status, geometry):
+    return {"deck": deck, "status": status, "geometry": geometry, "parameters": dict(CONTACT),
+            "steady": {"reached": status == "finished", "from_step": 0 if status == "finished" else None}}
+
+
+def model_chute_profile(theta, h, rheology, rel_err=1e-3):
+    """A chute profile dict made by ``rheology``: averaged over 0.5 d bins as DEM is, φ = 0.6
+    inside the layer, grains above it at the surface speed, errors ``rel_err`` u_surface."""
+    from rheo_model import InclinedPlane, solve
+    from validation.chute_data import bin_average
+
+    flow = solve(InclinedPlane(theta, h), rheology)
+    z = np.arange(MODEL_BIN / 2, h + 3, MODEL_BIN)
+    I = np.interp(z, flow.z, flow.inertial_number)
+    return {"z": z.tolist(), "u": bin_average(flow.z, flow.u, flow.u_surface, h, z, MODEL_BIN).tolist(),
+            "u_err": (rel_err * flow.u_surface * np.ones_like(z)).tolist(), "bin": MODEL_BIN,
+            "phi": np.where(z < h, 0.6, 0.0).tolist(), "I": I.tolist(), "I_err": (0.01 * I).tolist(),
+            "mu": [float(np.tan(np.radians(theta)))] * len(z), "mu_err": [1e-3] * len(z)}
+
+
+def model_shear_case(p0, us, rheology, steps=range(0, 10000, 100)):
+    """(profile, thermo) of plane shear under gravity driven at ``us`` made by ``rheology``:
+    u on 0.5 d bins below the plate, and a plate friction series at the model's μ0."""
+    from rheo_model.steady_flow import solve_plate_speed
+
+    flow = solve_plate_speed(p0, us, rheology)
+    z = np.arange(MODEL_BIN / 2, 16, MODEL_BIN)
+    profile = {"z": z.tolist(), "u": np.interp(z, flow.z, flow.u).tolist(),
+               "u_err": (1e-7 * us * np.ones_like(z)).tolist(), "bin": MODEL_BIN}
+    thermo = {"step": list(steps), "plate_fx": [flow.parameters["mu0"]] * len(steps),
+              "plate_fz": [-1.0] * len(steps)}
+    return profile, thermo
+
+
+def write_model_case(folder, name, provenance, profile, thermo):
+    """A processed-case folder (provenance.json, profile.json, thermo.csv)."""
+    import csv
+
+    case = Path(folder) / name
+    case.mkdir(parents=True)
+    (case / "provenance.json").write_text(json.dumps(provenance))
+    if profile is not None:
+        (case / "profile.json").write_text(json.dumps(profile))
+    with open(case / "thermo.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(list(thermo))
+        writer.writerows(zip(*thermo.values()))
+
+
+def write_model_made_runs(folder, rheology):
+    """Six chute runs (24° at h = 4, 6, 10, 20; 22° at 12; 26° at 10), one arrested run half
+    a d below the model's hstop(24°), and plane shear at P0 = 20 with u = 0.1 and 1, all
+    made by ``rheology``; returns ``folder``."""
+    from rheo_model.thresholds import stopping_height
+
+    steps = list(range(0, 10000, 100))
+    for theta, h in ((24.0, 4.0), (24.0, 6.0), (24.0, 10.0), (24.0, 20.0), (22.0, 12.0), (26.0, 10.0)):
+        write_model_case(folder, f"chute_t{theta:g}_h{h:g}",
+                         model_provenance("chute", "finished", {"theta": theta, "h": h}),
+                         model_chute_profile(theta, h, rheology), {"step": steps, "ke": [1.0] * len(steps)})
+    h_arrest = float(stopping_height(24.0, rheology).hstop[0]) - 0.5
+    write_model_case(folder, "chute_t24_h_arrested",
+                     model_provenance("chute", "arrested", {"theta": 24.0, "h": h_arrest}), None,
+                     {"step": steps, "ke": [0.0] * len(steps)})
+    for us in (0.1, 1.0):
+        profile, thermo = model_shear_case(20.0, us, rheology, steps)
+        write_model_case(folder, f"shear_p20_u{us:g}",
+                         model_provenance("shear_gravity", "finished", {"p0": 20.0, "us": us}), profile, thermo)
+    return Path(folder)
