@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from validation import campaign
+from validation.chute_data import dem_shape
+from validation.shear_data import shear_band
 
 CASES = campaign.processed_cases()
 KE_BLOCK_TOL = 0.05
@@ -52,16 +54,25 @@ def test_arrested_runs_stopped(case):
     assert thermo["time"][-1] >= 10
 
 
+SHAPE_RATIO_RESOLUTION = 0.02
+"""Largest acceptable 1σ error of u(h/2)/u_surface: Bagnold (0.646) and linear (0.5)
+profiles differ by 0.146, so 0.02 resolves the fig. 7 trend in about seven steps."""
+BAND_WIDTH_RESOLUTION = 0.5
+"""Largest acceptable 1σ error of the band width δ (d): one profile bin."""
+
+
 def test_profile_error_bars(case):
-    name, record, profile, _ = case
+    name, record, profile, thermo = case
     if record["status"] == "arrested":
         pytest.skip("arrested: no profile")
     assert profile["n_frames"] >= 5 and not profile["flags"]
-    u, err = (np.array([np.nan if v is None else v for v in profile[k]], float) for k in ("u", "u_err"))
-    phi = np.array(profile["phi"])
-    dense = phi > 0.3
+    err = np.array([np.nan if v is None else v for v in profile["u_err"]], float)
+    dense = np.array(profile["phi"]) > 0.3
     assert np.all(np.isfinite(err[dense])) and np.all(err[dense] > 0)
-    # The profile must resolve the flow where it matters: in the flowing part (u above a
-    # tenth of its maximum) the block error is below 10 % of the local velocity.
-    moving = dense & (np.abs(u) > 0.1 * np.nanmax(np.abs(u)))
-    assert np.all(err[moving] < 0.1 * np.abs(u[moving])), name
+    # The error bars must be small enough for the comparison's metrics to discriminate.
+    if record["deck"] == "chute":
+        assert dem_shape(profile).shape_ratio_err < SHAPE_RATIO_RESOLUTION
+    else:
+        geometry = record["geometry"]
+        band = shear_band(profile, thermo, geometry["us"], geometry["p0"], from_step=record["steady"]["from_step"])
+        assert band.band_width_err < BAND_WIDTH_RESOLUTION

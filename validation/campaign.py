@@ -14,6 +14,7 @@ Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ =
 """
 import csv
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -43,31 +44,33 @@ def shear(p0, us, h, steps, purpose):
 
 
 # Ordered by priority within each queue (what the comparison needs first runs first).
-# Sized for one 2-core session at ~2.5 Matom-steps/s per run (two runs side by side).
+# Sized for 2-core sessions at ~1.5-3 Matom-steps/s per run (two runs side by side); at
+# 24 deg the chute flows of this box were still accelerating after t = 60-100, so their
+# steps were raised (a finished, unsteady case is extended when its steps grow).
 CASES = [
-    chute(24, 10, 800_000, "concave-profile test; calibration"),
-    chute(24, 5, 600_000, "concave-profile test (thin)"),
-    chute(24, 3, 400_000, "arrest bracket at 24 deg"),
-    chute(24, 4, 600_000, "concave-profile test (thinnest) / arrest bracket"),
-    chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration "
-                             "(not steady after t = 100: extended)"),
-    chute(24, 14, 1_200_000, "concave-profile test"),
-    chute(24, 7, 600_000, "concave-profile test"),
     chute(22, 10, 800_000, "calibration; 22 deg series"),
-    chute(22, 5, 400_000, "22 deg series / arrest bracket"),
-    chute(22, 3, 300_000, "arrest bracket at 22 deg"),
-    chute(26, 10, 800_000, "26 deg series; calibration"),
-    chute(26, 4, 400_000, "26 deg series"),
-    chute(26, 2.5, 300_000, "arrest bracket at 26 deg"),
+    chute(24, 5, 2_000_000, "concave-profile test (thin); still accelerating at t = 60: extended"),
+    chute(22, 5, 600_000, "22 deg series / arrest bracket"),
+    chute(24, 3, 400_000, "arrest bracket at 24 deg"),
+    chute(24, 4, 800_000, "concave-profile test (thinnest) / arrest bracket"),
     chute(21, 10, 800_000, "calibration"),
     chute(23, 10, 800_000, "calibration"),
-    chute(25, 10, 800_000, "calibration"),
+    chute(24, 10, 2_000_000, "concave-profile test; calibration; still accelerating at t = 80: extended"),
+    chute(22, 3, 300_000, "arrest bracket at 22 deg"),
+    chute(20, 10, 800_000, "calibration"),
+    chute(24, 7, 1_000_000, "concave-profile test"),
+    chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration; still "
+                             "accelerating at t = 100: extended"),
+    chute(24, 14, 1_200_000, "concave-profile test"),
+    chute(26, 10, 800_000, "26 deg series"),
+    chute(26, 4, 400_000, "26 deg series"),
+    chute(26, 2.5, 300_000, "arrest bracket at 26 deg"),
     shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
-    shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
+    shear(20, 0.01, 12, 2_400_000, "shear-band test, P0 = 20, quasi-static"),
     shear(20, 0.1, 16, 800_000, "shear-band test, P0 = 20"),
+    shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
     shear(5, 0.1, 16, 800_000, "shear-band test, P0 = 5"),
-    shear(20, 0.01, 12, 3_000_000, "shear-band test, P0 = 20, quasi-static"),
-    shear(5, 0.01, 12, 3_000_000, "shear-band test, P0 = 5, quasi-static"),
+    shear(5, 0.01, 12, 2_400_000, "shear-band test, P0 = 5, quasi-static"),
 ]
 QUEUES = {"chute": "chute", "shear": "shear_gravity"}
 
@@ -117,12 +120,18 @@ def lammps_loop_time(log_path):
 
 
 def process_case(case, run_dir, data_dir=DATA_DIR):
-    """Write the committed, small form of a finished run into ``data_dir/<name>/``."""
+    """Write the committed, small form of a finished, steady (or arrested) run into
+    ``data_dir/<name>/``; a finished run that never reached steady state is not written
+    (and any older copy removed): extend it by raising its steps."""
     from validation.profiles import profile_run
 
     out = Path(data_dir) / case["name"]
-    out.mkdir(parents=True, exist_ok=True)
     record = json.loads((Path(run_dir) / "provenance.json").read_text())
+    if record["status"] == "finished" and not record["steady"]["reached"]:
+        shutil.rmtree(out, ignore_errors=True)  # short, non-steady runs are not reference data
+        write_index(data_dir)
+        return record
+    out.mkdir(parents=True, exist_ok=True)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
                           "steady_window": STEADY_WINDOW, "steady_tol": STEADY_TOL,
                           "thermo_stride": THERMO_STRIDE,
@@ -130,7 +139,7 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
     if record["status"] == "finished":
-        profile = profile_run(run_dir, allow_unsteady=not record["steady"]["reached"]).to_dict()
+        profile = profile_run(run_dir).to_dict()
         (out / "profile.json").write_text(json.dumps(to_jsonable(profile)))
     (out / "provenance.json").write_text(json.dumps(record, indent=1))
     write_index(data_dir)
@@ -193,5 +202,6 @@ def write_index(data_dir=DATA_DIR):
                      f"{t0} | {frames} | {err} | {'—' if cpu is None else f'{cpu:.0f}'} |")
     missing = [c["name"] for c in CASES if c["name"] not in processed_cases(data_dir)]
     if missing:
-        lines += ["", "Not yet run (planned in validation/campaign.py): " + ", ".join(missing)]
+        lines += ["", "Not yet run, or run but not yet steady (planned in validation/campaign.py; "
+                  "`rheo dem campaign` resumes or extends them): " + ", ".join(missing)]
     (Path(data_dir) / "README.md").write_text("\n".join(lines) + "\n")
