@@ -73,7 +73,7 @@ def test_shear_band_test_passes_for_the_model_that_made_the_data():
                                                        "band_width_vs_log_u_plate"}
     assert all(m.passed for m in metrics), [m for m in metrics if not m.passed]
     row = data["cases"][0]["dem"]
-    assert row["tail_decades"] == pytest.approx(2.0)  # no noise floor above 1e-4 u_plate here
+    assert row["tail_decades"] == pytest.approx(np.log10(0.05 / 1e-4))  # no noise floor above 1e-4 u_plate
 
 
 def test_local_fit_recovers_its_parameters():

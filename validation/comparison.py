@@ -15,7 +15,7 @@ from rheo_model import InclinedPlane, PlaneShearGravity, solve
 from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import stopping_height
 from validation.chute_data import bin_average, dem_shape, shape_numbers
-from validation.shear_data import shear_band
+from validation.shear_data import decay_length, shear_band
 
 H_UNCERTAINTY = 0.5
 """d: the DEM flowing thickness ∫φdz/φ_bulk is uncertain by about one bin (0.5 d) through
@@ -186,9 +186,9 @@ def shear_band_test(cases, rheologies, thermo_of):
                 row["models"][law] = {"error": str(err)}
                 flow = None
             if flow is not None:
+                tail = decay_length(flow.z, flow.u, band.tail_lower, band.tail_upper)
                 row["models"][law] = {"mu0": flow.parameters["mu0"], "band_width": flow.band_width,
-                                      "tail_length": flow.tail_length, "z": flow.z.tolist(),
-                                      "u": flow.u.tolist()}
+                                      "tail_length": tail, "z": flow.z.tolist(), "u": flow.u.tolist()}
             model = row["models"][law]
             metrics += [
                 Metric(f"shear/{name}/band_width", law, band.band_width, band.band_width_err,
@@ -206,7 +206,8 @@ def shear_band_test(cases, rheologies, thermo_of):
                     f"shear/{name}/tail_length", law, band.tail_length, band.tail_length_err,
                     model.get("tail_length"), tolerance,
                     _within(band.tail_length, model.get("tail_length"), tolerance),
-                    "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half)"))
+                    "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
+                    "the model fitted on the same u window"))
         rows.append(row)
     for p0 in sorted({r["p0"] for r in rows}):
         group = sorted((r for r in rows if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])

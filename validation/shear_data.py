@@ -8,7 +8,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rheo_model.geometries import TAIL_WINDOW
+TAIL_TOP = 0.05
+"""Upper end of the tail fit window, u/u_plate: below the band edge (0.1). The DEM noise
+floor (3σ of a 30-time-unit window) sits near 5e-3 u_plate, so the model's own window
+(1e-4..1e-2) would leave no tail to fit; DEM and model are fitted on the same window."""
+TAIL_BOTTOM = 1e-4
+"""Lowest u/u_plate a tail fit may reach when the noise allows."""
 
 NOISE_SIGMAS = 3.0
 """The velocity noise floor is this many times the median block error of u in the bed
@@ -20,7 +25,8 @@ class ShearBand:
     """``u_plate`` (√(gd)); ``mu0`` = τ/P on the plate (mean −plate_fx/plate_fz over the
     steady window) with ``mu0_err`` (block error); ``band_width`` δ (d, u = 0.1 u_plate)
     and ``band_width_err`` (from the u error bars at δ); ``tail_length`` (d) fitted over
-    [max(1e-4 u_plate, floor), 1e-2 u_plate] (None if fewer than 3 bins) and
+    [``tail_lower``, ``tail_upper``] = [max(1e-4 u_plate, floor), 0.05 u_plate] (√(gd);
+    None if fewer than 3 bins) and
     ``tail_length_err``, half the difference of the fits on the window's upper and lower
     halves (None if either has fewer than 3 bins), ``tail_decades``
     the decades of u that window spans, ``noise_floor`` (√(gd)); ``inertial_number`` at the
@@ -33,6 +39,8 @@ class ShearBand:
     band_width_err: float
     tail_length: float | None
     tail_length_err: float | None
+    tail_lower: float
+    tail_upper: float
     tail_decades: float
     noise_floor: float
     inertial_number: float
@@ -71,27 +79,25 @@ def shear_band(profile, thermo, u_plate, p0, phi_units=0.6, from_step=0):
     delta_err = float(np.nan_to_num(u_err[i] / u_plate / max(abs(slope[i]), 1e-12)))
     deep = z > 2 * delta
     floor = float(NOISE_SIGMAS * np.median(u_err[deep])) if deep.sum() >= 3 else float("nan")
-    lo, hi = TAIL_WINDOW
-    lower = max(lo * u_plate, floor if np.isfinite(floor) else 0.0)
-    upper = hi * u_plate
+    lower = max(TAIL_BOTTOM * u_plate, floor if np.isfinite(floor) else 0.0)
+    upper = TAIL_TOP * u_plate
     monotone = np.minimum.accumulate(u)  # the tail ends where u first rises back into noise
-    tail = (u >= lower) & (u <= upper) & (u <= monotone + 1e-300) & (z > delta)
-    tail_length = tail_length_err = None
-    if tail.sum() >= 3:
-        tail_length = _decay_length(z[tail], u[tail])
-        middle = np.sqrt(lower * upper)
-        halves = [_decay_length(z[tail & part], u[tail & part]) for part in (u >= middle, u < middle)]
-        if None not in halves:
-            tail_length_err = abs(halves[0] - halves[1]) / 2
+    tail = (u <= monotone + 1e-300) & (z > delta)
+    tail_length = decay_length(z[tail], u[tail], lower, upper)
+    middle = np.sqrt(lower * upper)
+    halves = [decay_length(z[tail], u[tail], a, b) for a, b in ((middle, upper), (lower, middle))]
+    tail_length_err = None if None in halves or tail_length is None else abs(halves[0] - halves[1]) / 2
     near = z <= 2.0
     rate = abs(np.polyfit(z[near], u[near], 1)[0]) if near.sum() >= 2 else float("nan")
-    return ShearBand(u_plate, mu0, mu0_err, delta, delta_err, tail_length, tail_length_err,
+    return ShearBand(u_plate, mu0, mu0_err, delta, delta_err, tail_length, tail_length_err, lower, upper,
                      float(np.log10(upper / lower)) if lower < upper else 0.0, floor,
                      float(rate / np.sqrt(phi_units * p0)))
 
 
-def _decay_length(z, u):
-    """ℓ of a least-squares fit ln u = a − z/ℓ, or None with fewer than 3 points."""
-    if len(z) < 3:
+def decay_length(z, u, lower, upper):
+    """ℓ (d) of a least-squares fit ln u = a − z/ℓ over the points with lower ≤ u ≤ upper,
+    or None with fewer than 3 such points."""
+    window = (u >= lower) & (u <= upper)
+    if window.sum() < 3:
         return None
-    return float(-1 / np.polyfit(z, np.log(u), 1)[0])
+    return float(-1 / np.polyfit(z[window], np.log(u[window]), 1)[0])
