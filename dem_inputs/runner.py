@@ -139,8 +139,10 @@ def run(deck, out, overrides=None, cores=1, until_steady=False, steady_window=20
     else:
         if old["deck"] != deck:
             raise ValueError(f"{run_dir} holds a {old['deck']} run, not {deck}")
-        changed = {k: v for k, v in check(deck, {**old["parameters"], **overrides}, cores).items()
-                   if k != "steps" and v != old["parameters"][k]}
+        # a variable added to the deck since the run started counts with its default
+        before = check(deck, {**decks.defaults(deck), **old["parameters"]}, cores)
+        changed = {k: v for k, v in check(deck, {**before, **overrides}, cores).items()
+                   if k != "steps" and v != before[k]}
         if changed:
             raise ValueError(f"--resume continues the run as it was set up; these differ: {changed}")
         params = check(deck, {**old["parameters"], **overrides}, cores)

@@ -197,3 +197,20 @@ def test_sigterm_stops_cleanly_for_resume(tmp_path):
     assert job.wait(timeout=60) == 3  # the CLI's exit status for an interrupted run
     record = json.loads((tmp_path / "provenance.json").read_text())
     assert record["status"] == "running" and "resume" in record["message"]
+
+
+def test_chute_starts_with_the_requested_flow(chute, tmp_path):
+    """u_init adds a Bagnold-shaped down-slope velocity to the settled grains at tilt (so
+    an arrest is a flow stopping, hstop, not a packing failing to start, hstart). The
+    settled state is the same as the reference run's (same seed, one core), so the
+    difference of their step-0 frames is the added profile, to dump precision."""
+    ref_dir, _ = chute
+    params = dict(CHUTE, u_init=1.5, steps=100, dump_every=100)
+    runner.run("chute", tmp_path, params, progress=None)
+    cols, atoms = frames(tmp_path / "dump.lammpstrj")[0]
+    _, ref = frames(ref_dir / "dump.lammpstrj")[0]
+    flow = atoms[:, cols.index("type")] == 1
+    z = atoms[flow, cols.index("z")]
+    added = atoms[flow, cols.index("vx")] - ref[flow, cols.index("vx")]
+    zeta = np.clip((z - 1) / params["h"], 0, 1)
+    assert np.allclose(added, params["u_init"] * (1 - (1 - zeta) ** 1.5), atol=1e-5)

@@ -32,9 +32,14 @@ def _settle(h):
     return int(1.5 * (2 * h ** 0.5 + 4) / 1e-4)
 
 
-def chute(theta, h, steps, purpose):
-    return {"name": f"chute_t{theta:g}_h{h:g}", "deck": "chute", "purpose": purpose,
-            "overrides": {"theta": theta, "h": h, "settle_steps": _settle(h), "steps": steps}}
+def chute(theta, h, steps, purpose, u_init=0.0):
+    """A chute case; ``u_init`` > 0 starts the layer flowing (surface speed, √(gd)), so that
+    an arrest measures hstop (a flow stopping) rather than hstart, and the transient to
+    steady state is shorter."""
+    name = f"chute_t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else "")
+    return {"name": name, "deck": "chute", "purpose": purpose,
+            "overrides": {"theta": theta, "h": h, "settle_steps": _settle(h), "steps": steps,
+                          **({"u_init": u_init} if u_init else {})}}
 
 
 def shear(p0, us, h, steps, purpose):
@@ -44,27 +49,27 @@ def shear(p0, us, h, steps, purpose):
 
 
 # Ordered by priority within each queue (what the comparison needs first runs first).
-# Sized for 2-core sessions at ~1.5-3 Matom-steps/s per run (two runs side by side); at
-# 24 deg the chute flows of this box were still accelerating after t = 60-100, so their
-# steps were raised (a finished, unsteady case is extended when its steps grow).
+# Sized for 2-core sessions at ~1.5-3 Matom-steps/s per run (two runs side by side). At
+# 24 deg the chute flows started from rest were still accelerating after t = 60-100 (bulk
+# I ~ 0.3), so their steps were raised (a finished, unsteady case is extended when its
+# steps grow) and later cases start flowing (u_init). A layer started from rest that does
+# not flow measures hstart, not hstop: those cases are labelled so.
 CASES = [
-    chute(22, 10, 800_000, "calibration; 22 deg series"),
-    chute(24, 5, 2_000_000, "concave-profile test (thin); still accelerating at t = 60: extended"),
-    chute(22, 5, 600_000, "22 deg series / arrest bracket"),
-    chute(24, 3, 400_000, "arrest bracket at 24 deg"),
-    chute(24, 4, 800_000, "concave-profile test (thinnest) / arrest bracket"),
-    chute(21, 10, 800_000, "calibration"),
-    chute(23, 10, 800_000, "calibration"),
-    chute(24, 10, 2_000_000, "concave-profile test; calibration; still accelerating at t = 80: extended"),
-    chute(22, 3, 300_000, "arrest bracket at 22 deg"),
-    chute(20, 10, 800_000, "calibration"),
-    chute(24, 7, 1_000_000, "concave-profile test"),
-    chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration; still "
-                             "accelerating at t = 100: extended"),
-    chute(24, 14, 1_200_000, "concave-profile test"),
-    chute(26, 10, 800_000, "26 deg series"),
-    chute(26, 4, 400_000, "26 deg series"),
-    chute(26, 2.5, 300_000, "arrest bracket at 26 deg"),
+    chute(24, 5, 2_000_000, "concave-profile test (thin); from rest, still accelerating at t = 60: extended"),
+    chute(22, 10, 800_000, "calibration; 22 deg series; hstop bracket", u_init=3.0),
+    chute(23, 10, 800_000, "calibration", u_init=4.0),
+    chute(24, 3, 400_000, "hstop bracket at 24 deg (flowing start)", u_init=1.5),
+    chute(22, 5, 600_000, "hstop bracket at 22 deg (flowing start)", u_init=1.5),
+    chute(24, 10, 2_000_000, "concave-profile test; calibration; from rest, still accelerating "
+                             "at t = 80: extended"),
+    chute(24, 4, 800_000, "concave-profile test (thinnest); from rest"),
+    chute(21, 10, 800_000, "calibration; hstop bracket at 21 deg", u_init=2.0),
+    chute(24, 7, 1_000_000, "concave-profile test", u_init=4.0),
+    chute(24, 14, 1_200_000, "concave-profile test", u_init=9.0),
+    chute(24, 3, 400_000, "hstart at 24 deg: a layer at rest that does not start"),
+    chute(22, 10, 800_000, "hstart at 22 deg: a layer at rest that does not start"),
+    chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration; from rest, "
+                             "still accelerating at t = 100: extended"),
     shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
     shear(20, 0.01, 12, 2_400_000, "shear-band test, P0 = 20, quasi-static"),
     shear(20, 0.1, 16, 800_000, "shear-band test, P0 = 20"),
