@@ -25,8 +25,10 @@ def chute_case(theta, h):
     return f"chute_t{theta}_h{h}", provenance, model_chute_profile(theta, h, NONLOCAL)
 
 
-def arrested_case(theta, h):
-    return f"chute_t{theta}_h{h}", model_provenance("chute", "arrested", {"theta": theta, "h": h}), None
+def arrested_case(theta, h, u_init=1.0):
+    provenance = model_provenance("chute", "arrested", {"theta": theta, "h": h})
+    provenance["parameters"]["u_init"] = u_init
+    return f"chute_t{theta}_h{h}_u{u_init}", provenance, None
 
 
 def shear_case(p0, us):
@@ -62,6 +64,9 @@ def test_hstop_bracket():
     metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
     by_law = {m.law: m for m in metrics}
     assert by_law["nonlocal"].passed and not by_law["local"].passed  # local hstop = 0
+    # A layer that never started (from rest) bounds hstart, not hstop: no bracket from it.
+    from_rest = [arrested_case(24.0, hstop - 0.4, u_init=0.0), chute_case(24.0, hstop + 0.6)]
+    assert hstop_test(from_rest, {"nonlocal": NONLOCAL})[0] == []
 
 
 def test_shear_band_test_passes_for_the_model_that_made_the_data():

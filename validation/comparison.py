@@ -123,6 +123,18 @@ def concave_profile_test(cases, rheologies, theta=24.0):
     return metrics, {"theta": theta, "bagnold_shape_ratio": 1 - 0.5 ** 1.5, "cases": rows}
 
 
+def concave_angle(cases, default=24.0):
+    """The inclination (deg) with the most steady flowing chute cases (ties: nearest the
+    default, the paper's 24 deg); ``default`` when there are none."""
+    counts = {}
+    for _, p, profile in cases:
+        if p["deck"] == "chute" and _steady_flow(p, profile):
+            counts[p["geometry"]["theta"]] = counts.get(p["geometry"]["theta"], 0) + 1
+    if not counts:
+        return default
+    return max(counts, key=lambda t: (counts[t], -abs(t - default)))
+
+
 def _model_shape(theta, h, rheology, profile):
     """The model's ChuteShape read off the DEM profile's bins (bin_average), and its flow."""
     flow = solve(InclinedPlane(theta, h), rheology)
@@ -134,7 +146,8 @@ def _model_shape(theta, h, rheology, profile):
 
 
 def hstop_test(cases, rheologies):
-    """DEM arrest bracket per angle (thickest arrested run, thinnest flowing one; nominal
+    """DEM arrest bracket per angle (thickest run started flowing that arrested, thinnest
+    steady flowing one; nominal
     thickness h = grain volume/(0.6 × base area) for both, since an arrested run has no
     flowing profile) against the model's hstop. Tolerance: the bracket's half-width plus
     H_UNCERTAINTY."""
@@ -143,6 +156,8 @@ def hstop_test(cases, rheologies):
         if p["deck"] != "chute" or p["status"] not in ("finished", "arrested"):
             continue
         theta = p["geometry"]["theta"]
+        if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
+            continue  # a layer at rest that did not start bounds hstart, not hstop
         if p["status"] == "arrested":
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
         elif _steady_flow(p, profile):

@@ -14,7 +14,8 @@ from rheo_model import SelfActivated
 from rheo_model.results import to_jsonable
 from validation import campaign
 from validation.calibration import calibrate, load_run
-from validation.comparison import concave_profile_test, format_metrics, hstop_test, shear_band_test
+from validation.comparison import (concave_angle, concave_profile_test, format_metrics, hstop_test,
+                                   shear_band_test)
 
 CALIBRATION_MIN_H = 10.0
 """Thinnest chute run (nominal h, d) whose bulk enters the calibration."""
@@ -89,7 +90,7 @@ def validate(out, runs=None, with_model_figures=True):
         (out / "calibration.json").write_text(json.dumps(calibration.to_dict(), indent=1))
     metrics, data = [], {}
     for key, (found, figure_data) in {
-            "concave": concave_profile_test(cases, rheologies),
+            "concave": concave_profile_test(cases, rheologies, theta=concave_angle(cases)),
             "hstop": hstop_test(cases, rheologies),
             "shear": shear_band_test(cases, rheologies, thermo_of)}.items():
         metrics += [m.to_dict() for m in found]

@@ -134,8 +134,9 @@ def write_model_made_runs(folder, rheology):
                          model_provenance("chute", "finished", {"theta": theta, "h": h}),
                          model_chute_profile(theta, h, rheology), {"step": steps, "ke": [1.0] * len(steps)})
     h_arrest = float(stopping_height(24.0, rheology).hstop[0]) - 0.5
-    write_model_case(folder, "chute_t24_h_arrested",
-                     model_provenance("chute", "arrested", {"theta": 24.0, "h": h_arrest}), None,
+    stopped = model_provenance("chute", "arrested", {"theta": 24.0, "h": h_arrest})
+    stopped["parameters"]["u_init"] = 1.0  # started flowing, then stopped: an hstop bracket
+    write_model_case(folder, "chute_t24_h_arrested", stopped, None,
                      {"step": steps, "ke": [0.0] * len(steps)})
     for us in (0.1, 1.0):
         profile, thermo = model_shear_case(20.0, us, rheology, steps)
