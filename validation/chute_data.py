@@ -92,10 +92,15 @@ def dem_shape(profile):
 
 @dataclass(frozen=True)
 class BulkPoint:
-    """One calibration point: bulk means of the inertial number ``I`` and of ``mu`` = τ/P,
-    with errors (the larger of the mean block error and the spread over the bulk bins,
-    since neighbouring bins are correlated), over the bins farther than BULK_MARGIN from
-    base and surface; ``n_bins`` used, the run's ``theta`` (deg) and ``h`` (d)."""
+    """One calibration point: bulk means of the inertial number ``I`` = |γ̇|/√(φ σzz) and of
+    ``mu`` = τ/σzz, with errors, over the bins farther than BULK_MARGIN from base and
+    surface; ``n_bins`` used, the run's ``theta`` (deg) and ``h`` (d).
+
+    The pressure is the normal stress σzz, as in the model's P(z) = ρg cosθ (h − z) (eq.
+    2.2; the force balance then makes μ = tanθ); the profile's trace/3 pressure is 5-10 %
+    lower in these flows. Errors: the larger of the mean block error (relative errors of
+    τ, σzz, γ̇ combined) and the spread over the bulk bins (neighbouring bins are
+    correlated, and a non-local flow is not uniform)."""
 
     I: float
     I_err: float
@@ -106,7 +111,7 @@ class BulkPoint:
     h: float
 
 
-def bulk_point(profile, theta):
+def bulk_point(profile, theta, phi_units=0.6):
     """BulkPoint of a chute profile at inclination ``theta`` (deg)."""
     h, _ = flowing_thickness(profile)
     z = _array(profile, "z")
@@ -114,11 +119,15 @@ def bulk_point(profile, theta):
     if bulk.sum() < 3:
         raise ValueError(f"layer of h = {h:.1f} d has fewer than 3 bins farther than "
                          f"{BULK_MARGIN} d from base and surface: too thin for a bulk mu(I) point")
-    values = {}
-    for key in ("I", "mu"):
-        v, e = _array(profile, key)[bulk], _array(profile, f"{key}_err")[bulk]
-        if not np.all(np.isfinite(v)):
-            raise ValueError(f"empty bins inside the bulk of the layer ({key} is NaN)")
-        values[key] = (float(v.mean()), float(max(np.nanmean(e), v.std(ddof=1))))
-    return BulkPoint(values["I"][0], values["I"][1], values["mu"][0], values["mu"][1],
+    tau, sigma, rate = (_array(profile, k)[bulk] for k in ("shear_stress", "normal_stress", "gamma_dot"))
+    rel = {k: _array(profile, f"{k}_err")[bulk] / np.abs(_array(profile, k)[bulk])
+           for k in ("shear_stress", "normal_stress", "gamma_dot")}
+    mu = tau / sigma
+    I = np.abs(rate) / np.sqrt(phi_units * sigma)
+    if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(I))):
+        raise ValueError("empty bins inside the bulk of the layer")
+    mu_block = mu * np.hypot(rel["shear_stress"], rel["normal_stress"])
+    I_block = I * np.hypot(rel["gamma_dot"], 0.5 * rel["normal_stress"])
+    return BulkPoint(float(I.mean()), float(max(np.nanmean(I_block), I.std(ddof=1))),
+                     float(mu.mean()), float(max(np.nanmean(mu_block), mu.std(ddof=1))),
                      int(bulk.sum()), float(theta), h)

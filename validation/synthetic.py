@@ -87,10 +87,16 @@ def model_chute_profile(theta, h, rheology, rel_err=1e-3):
     flow = solve(InclinedPlane(theta, h), rheology)
     z = np.arange(MODEL_BIN / 2, h + 3, MODEL_BIN)
     I = np.interp(z, flow.z, flow.inertial_number)
+    sigma = np.clip(np.cos(np.radians(theta)) * (h - z), 1e-3, None)
+    rate = np.interp(z, flow.z, flow.gamma_dot)
     return {"z": z.tolist(), "u": bin_average(flow.z, flow.u, flow.u_surface, h, z, MODEL_BIN).tolist(),
             "u_err": (rel_err * flow.u_surface * np.ones_like(z)).tolist(), "bin": MODEL_BIN,
             "phi": np.where(z < h, 0.6, 0.0).tolist(), "I": I.tolist(), "I_err": (0.01 * I).tolist(),
-            "mu": [float(np.tan(np.radians(theta)))] * len(z), "mu_err": [1e-3] * len(z)}
+            "mu": [float(np.tan(np.radians(theta)))] * len(z), "mu_err": [1e-3] * len(z),
+            "normal_stress": sigma.tolist(), "normal_stress_err": (1e-3 * sigma).tolist(),
+            "shear_stress": (np.tan(np.radians(theta)) * sigma).tolist(),
+            "shear_stress_err": (1e-3 * sigma).tolist(),
+            "gamma_dot": rate.tolist(), "gamma_dot_err": (0.01 * rate).tolist()}
 
 
 def model_shear_case(p0, us, rheology, steps=range(0, 10000, 100)):
