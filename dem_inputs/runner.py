@@ -5,6 +5,8 @@ steady state, and a provenance.json that says which of these happened.
 A broken run ends with status "failed" in provenance.json and a RuntimeError: it is
 never reported as a result.
 """
+import contextlib
+import fcntl
 import json
 import signal
 import sys
@@ -131,7 +133,28 @@ def run(deck, out, overrides=None, cores=1, until_steady=False, steady_window=20
     until_steady: stop once the last steady_window (sqrt(d/g)) is steady (relative
     tolerance steady_tol); the variable `steps` is then the maximum.
     """
-    run_dir = Path(out).resolve()
+    with contextlib.ExitStack() as held:
+        return _run(Path(out).resolve(), deck, overrides, cores, until_steady, steady_window,
+                    steady_tol, resume, overwrite, progress, progress_every, poll, command_line, held)
+
+
+class RunInUse(RuntimeError):
+    """The run directory is locked by another live runner."""
+
+
+@contextlib.contextmanager
+def _exclusive(run_dir):
+    """Hold an exclusive lock on the run directory: two runners never write one run."""
+    with open(run_dir / "run.lock", "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunInUse(f"{run_dir} is being run by another process") from None
+        yield
+
+
+def _run(run_dir, deck, overrides, cores, until_steady, steady_window, steady_tol, resume,
+         overwrite, progress, progress_every, poll, command_line, held):
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     old = _prepare(run_dir, resume, overwrite, overrides.get("steps"))
     if old is None:
@@ -150,6 +173,7 @@ def run(deck, out, overrides=None, cores=1, until_steady=False, steady_window=20
         params.pop(name, None)
     px, py = processor_grid(params["lx"], params["ly"], cores)
     run_dir.mkdir(parents=True, exist_ok=True)
+    held.enter_context(_exclusive(run_dir))  # before anything is written
     record = old or provenance.record(deck, params, cores, launch.lammps_version(),
                                       decks.sha256(deck), command_line)
     record.update(parameters=params, cores=cores, status="running", message="",

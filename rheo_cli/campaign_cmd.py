@@ -20,6 +20,7 @@ def campaign(args):
     import sys
     from pathlib import Path
 
+    from dem_inputs.runner import RunInUse
     from validation import campaign as camp
 
     selected = camp.cases(args.queue, args.case)
@@ -33,7 +34,11 @@ def campaign(args):
         if args.process_only:
             record = camp.process_case(case, Path(args.runs) / case["name"], data)
         else:
-            record = camp.run_case(case, args.runs, data, progress=sys.stderr)
+            try:
+                record = camp.run_case(case, args.runs, data, progress=sys.stderr)
+            except RunInUse as err:
+                print(f"== {case['name']}: skipped: {err}", file=sys.stderr, flush=True)
+                continue
         print(f"== {case['name']}: {record['status']}, steady {record['steady']['reached']} "
               f"from step {record['steady']['from_step']}", file=sys.stderr, flush=True)
         if record["status"] == "running":

@@ -69,3 +69,14 @@ def test_outputs_are_cut_back_to_the_restart_step(tmp_path):
     (tmp_path / "thermo.resume.csv").write_text("step,time,ke\n100,0.01,9\n200,0.02,4\n")
     rundir.merge_thermo(tmp_path)
     assert rundir.read_thermo(tmp_path / "thermo.csv")["ke"].tolist() == [1, 2, 4]
+
+
+def test_a_run_directory_is_run_by_one_process_at_a_time(tmp_path):
+    import fcntl
+
+    from dem_inputs import runner
+
+    with open(tmp_path / "run.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another runner holds it
+        with pytest.raises(runner.RunInUse, match="another process"):
+            runner.run("chute", tmp_path, {"h": 3, "steps": 10}, progress=None)
