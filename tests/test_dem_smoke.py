@@ -186,7 +186,8 @@ def test_sigterm_stops_cleanly_for_resume(tmp_path):
     args = [sys.executable, "-m", "rheo_cli.main", "dem", "run", "chute", "--out", str(tmp_path),
             "--set", "h=3", "--set", "settle_steps=5000", "--set", "steps=200000",
             "--set", "thermo_every=50", "--set", "restart_every=1000"]
-    job = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = open(tmp_path / "cli.err", "w")
+    job = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=log)
     thermo = tmp_path / "thermo.csv"
     deadline = time.monotonic() + 120
     while job.poll() is None and time.monotonic() < deadline:
@@ -194,7 +195,10 @@ def test_sigterm_stops_cleanly_for_resume(tmp_path):
             break
         time.sleep(0.05)
     job.send_signal(signal.SIGTERM)
-    assert job.wait(timeout=60) == 3  # the CLI's exit status for an interrupted run
+    status = job.wait(timeout=60)
+    log.close()
+    # 3 is the CLI's exit status for an interrupted run
+    assert status == 3, (status, (tmp_path / "cli.err").read_text()[-2000:])
     record = json.loads((tmp_path / "provenance.json").read_text())
     assert record["status"] == "running" and "resume" in record["message"]
 
