@@ -56,17 +56,18 @@ def shear(p0, us, h, steps, purpose):
 # not flow measures hstart, not hstop: those cases are labelled so.
 CASES = [
     chute(24, 5, 2_000_000, "concave-profile test (thin); from rest, still accelerating at t = 60: extended"),
-    chute(22, 10, 800_000, "calibration; 22 deg series; hstop bracket", u_init=3.0),
     chute(23, 10, 800_000, "calibration", u_init=4.0),
+    chute(21, 10, 800_000, "calibration; hstop bracket at 21 deg", u_init=2.0),
     chute(24, 3, 400_000, "hstop bracket at 24 deg (flowing start)", u_init=1.5),
-    chute(22, 5, 600_000, "concave-profile series at 22 deg; hstop bracket", u_init=1.1),
-    chute(22, 7, 600_000, "concave-profile series at 22 deg", u_init=1.8),
     chute(22, 4, 400_000, "concave-profile series at 22 deg; hstop bracket", u_init=0.8),
+    chute(22, 5, 600_000, "concave-profile series at 22 deg; hstop bracket", u_init=1.1),
+    chute(22, 3, 300_000, "hstop bracket at 22 deg", u_init=0.5),
+    chute(22, 10, 2_000_000, "calibration; 22 deg series; KE still drifting up (~10 % over the last "
+                             "30 time units) at t = 80: extended", u_init=3.0),
+    chute(22, 7, 600_000, "concave-profile series at 22 deg", u_init=1.8),
     chute(24, 10, 2_000_000, "concave-profile test; calibration; from rest, still accelerating "
                              "at t = 80: extended"),
     chute(24, 4, 800_000, "concave-profile test (thinnest); from rest"),
-    chute(21, 10, 800_000, "calibration; hstop bracket at 21 deg", u_init=2.0),
-    chute(22, 3, 300_000, "hstop bracket at 22 deg", u_init=0.5),
     chute(24, 7, 1_000_000, "concave-profile test", u_init=4.0),
     chute(24, 14, 1_200_000, "concave-profile test", u_init=9.0),
     chute(24, 3, 400_000, "hstart at 24 deg: a layer at rest that does not start"),
