@@ -37,15 +37,24 @@ def arrested(time, ke):
 def criterion_text(window, tol):
     return (f"over the last {window:g} sqrt(d/g), split into {STEADY_BLOCKS} blocks, every "
             f"block mean of each watched series (ke; plate_vx for plane shear) is within "
-            f"{tol:g} (relative) of the window mean")
+            f"{tol:g} (relative) of the window mean, and the means of its two halves differ by "
+            f"less than {tol:g} of it; the steady window from from_step to the end passes the "
+            f"same test as a whole")
 
 
 def window_is_steady(series, tol):
-    """True when each series' block means stay within tol of their mean (relative)."""
+    """True when each series' block means stay within tol of their mean and the means of
+    its two halves differ by less than tol of it (both relative): block means alone let a
+    slow, steady acceleration through (seen: KE +0.45 % per sqrt(d/g), ±4.5 % over 30),
+    while the halves differ by 6.8 %; a fluctuating but steady series (plane shear, KE
+    ±10 % bursts of ~10 sqrt(d/g)) keeps its halves within a few %."""
     for values in series:
         blocks = np.array([b.mean() for b in np.array_split(values, STEADY_BLOCKS)])
         scale = abs(blocks.mean())
         if scale == 0 or np.max(np.abs(blocks - blocks.mean())) > tol * scale:
+            return False
+        half = len(values) // 2
+        if abs(values[half:].mean() - values[:half].mean()) > tol * scale:
             return False
     return True
 
@@ -60,12 +69,17 @@ def steady_state(step, time, series, window, tol, checks=200):
         return False, None
     ends = np.unique(np.linspace(np.searchsorted(time, time[0] + window), len(time) - 1,
                                  checks).astype(int))
-    from_step = None
+    first = None  # row where the current run of passing windows starts
     for end in ends:
         start = np.searchsorted(time, time[end] - window)
         if window_is_steady([s[start:end + 1] for s in series], tol):
-            if from_step is None:
-                from_step = int(step[start])
+            first = start if first is None else first
         else:
-            from_step = None
-    return from_step is not None, from_step
+            first = None
+    if first is None:
+        return False, None
+    last_start = np.searchsorted(time, time[-1] - window)
+    for start in range(first, last_start + 1, max(1, (last_start - first) // checks)):
+        if window_is_steady([s[start:] for s in series], tol):  # the whole steady window
+            return True, int(step[start])
+    return True, int(step[last_start])

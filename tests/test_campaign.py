@@ -31,7 +31,8 @@ def test_process_case(tmp_path):
     (run_dir / "provenance.json").write_text(json.dumps(record))
     (run_dir / "log.lammps").write_text("Loop time of 7.5 on 1 procs for 100 steps with 10 atoms\n"
                                         "Loop time of 2.25 on 2 procs for 100 steps with 10 atoms\n")
-    rows = "\n".join(f"{s},{s * 1e-4},{0.5},0,0,-1" for s in range(0, 10001, 100))
+    # A flat KE series longer than the steady window (t = 40 > 30): steady from step 0.
+    rows = "\n".join(f"{s},{s * 1e-4},{0.5},0,0,-1" for s in range(0, 400001, 100))
     (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz\n" + rows + "\n")
     case = {"name": "synthetic", "purpose": "test", "overrides": {}}
     campaign.CASES.append(case)
@@ -40,7 +41,8 @@ def test_process_case(tmp_path):
         stored, profile, thermo = campaign.load_case("synthetic", tmp_path / "data")
     finally:
         campaign.CASES.remove(case)
-    assert thermo["step"] == [float(s) for s in range(0, 10001, campaign.THERMO_STRIDE)]
+    assert thermo["step"] == [float(s) for s in range(0, 400001, campaign.THERMO_STRIDE)]
+    assert stored["steady"]["reached"] and stored["steady"]["from_step"] == 0
     assert stored["campaign"]["cpu_time_s"] == 7.5 + 2 * 2.25  # core-seconds
     assert profile["n_frames"] == 10
     inside = (np.array(profile["z"]) > 1) & (np.array(profile["z"]) < 7)

@@ -80,3 +80,16 @@ def test_a_run_directory_is_run_by_one_process_at_a_time(tmp_path):
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another runner holds it
         with pytest.raises(runner.RunInUse, match="another process"):
             runner.run("chute", tmp_path, {"h": 3, "steps": 10}, progress=None)
+
+
+def test_steady_state_rejects_a_slow_drift():
+    # KE rising 0.45 % per time unit (seen on a 23 deg chute) passes a block-mean test over
+    # 30 time units (blocks within +-4.5 %) but not the drift test (13 % over the window).
+    t = np.arange(0, 80, 0.01)
+    rng = np.random.default_rng(0)
+    drifting = 5.0 * (1 + 0.0045 * t) + 0.05 * rng.standard_normal(len(t))
+    flat = 5.0 + 0.05 * rng.standard_normal(len(t))
+    step = np.arange(len(t)) * 100
+    assert monitor.steady_state(step, t, [drifting], 30.0, 0.05) == (False, None)
+    reached, from_step = monitor.steady_state(step, t, [flat], 30.0, 0.05)
+    assert reached and from_step == 0

@@ -136,6 +136,8 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
 
     out = Path(data_dir) / case["name"]
     record = json.loads((Path(run_dir) / "provenance.json").read_text())
+    if record["status"] == "finished":  # judged again with the current criterion
+        record["steady"] = _steady(record, Path(run_dir) / "thermo.csv")
     if record["status"] == "finished" and not record["steady"]["reached"]:
         shutil.rmtree(out, ignore_errors=True)  # short, non-steady runs are not reference data
         write_index(data_dir)
@@ -153,6 +155,17 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
     (out / "provenance.json").write_text(json.dumps(record, indent=1))
     write_index(data_dir)
     return record
+
+
+def _steady(record, thermo_path):
+    """The runner's steady-state verdict on the run's whole thermo series."""
+    from dem_inputs import monitor, rundir
+
+    rows = rundir.read_thermo(thermo_path)
+    watched = [rows["ke"]] + ([rows["plate_vx"]] if record["deck"] == "shear_gravity" else [])
+    reached, from_step = monitor.steady_state(rows["step"], rows["time"], watched, STEADY_WINDOW, STEADY_TOL)
+    return {"reached": reached, "from_step": from_step,
+            "criterion": monitor.criterion_text(STEADY_WINDOW, STEADY_TOL)}
 
 
 def _thin_thermo(source, target):
