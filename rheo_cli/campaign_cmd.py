@@ -32,7 +32,12 @@ def campaign(args):
     for case in selected:
         print(f"== {case['name']}: {case['purpose']}", file=sys.stderr, flush=True)
         if args.process_only:
+            if not (Path(args.runs) / case["name"] / "provenance.json").exists():
+                print(f"== {case['name']}: not run yet", file=sys.stderr)
+                continue
             record = camp.process_case(case, Path(args.runs) / case["name"], data)
+            if record["status"] not in ("finished", "arrested"):
+                continue
         else:
             try:
                 record = camp.run_case(case, args.runs, data, progress=sys.stderr)

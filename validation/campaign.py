@@ -136,6 +136,8 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
 
     out = Path(data_dir) / case["name"]
     record = json.loads((Path(run_dir) / "provenance.json").read_text())
+    if record["status"] not in ("finished", "arrested"):
+        return record  # running or failed: nothing to commit
     if record["status"] == "finished":  # judged again with the current criterion
         record["steady"] = _steady(record, Path(run_dir) / "thermo.csv")
     if record["status"] == "finished" and not record["steady"]["reached"]:
