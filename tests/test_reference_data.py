@@ -32,11 +32,20 @@ def test_provenance_is_complete(case):
     assert record["campaign"]["cpu_time_s"] > 0
 
 
+def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
+    name, record, profile, thermo = case
+    if record["status"] != "finished" or record["steady"]["reached"]:
+        pytest.skip("steady or arrested")
+    # Kept only as the flowing side of an hstop bracket: no profile may be derived from it,
+    # and it must really still flow (KE per grain well above the 1e-5 arrest threshold).
+    assert profile is None
+    assert min(thermo["ke"][-20:]) > 1e-3
+
+
 def test_steady_window_is_flat(case):
     name, record, profile, thermo = case
-    if record["status"] == "arrested":
-        pytest.skip("arrested: no steady window")
-    assert record["steady"]["reached"], f"{name} never reached steady state"
+    if record["status"] == "arrested" or not record["steady"]["reached"]:
+        pytest.skip("arrested or not steady: no steady window")
     steps = np.array(thermo["step"])
     window = steps >= record["steady"]["from_step"]
     duration = (steps[window][-1] - steps[window][0]) * record["dt"]
@@ -63,8 +72,8 @@ BAND_WIDTH_RESOLUTION = 0.5
 
 def test_profile_error_bars(case):
     name, record, profile, thermo = case
-    if record["status"] == "arrested":
-        pytest.skip("arrested: no profile")
+    if profile is None:
+        pytest.skip("arrested or not steady: no profile")
     assert profile["n_frames"] >= 5 and not profile["flags"]
     err = np.array([np.nan if v is None else v for v in profile["u_err"]], float)
     dense = np.array(profile["phi"]) > 0.3

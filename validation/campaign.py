@@ -62,6 +62,7 @@ CASES = [
     chute(22, 4, 400_000, "concave-profile series at 22 deg; hstop bracket", u_init=0.8),
     chute(22, 5, 600_000, "concave-profile series at 22 deg; hstop bracket", u_init=1.1),
     chute(22, 3, 300_000, "hstop bracket at 22 deg", u_init=0.5),
+    chute(24, 2, 300_000, "hstop bracket at 24 deg", u_init=0.8),
     chute(22, 10, 2_000_000, "calibration; 22 deg series; KE still drifting up (~10 % over the last "
                              "30 time units) at t = 80: extended", u_init=3.0),
     chute(22, 7, 600_000, "concave-profile series at 22 deg", u_init=1.8),
@@ -129,9 +130,10 @@ def lammps_loop_time(log_path):
 
 
 def process_case(case, run_dir, data_dir=DATA_DIR):
-    """Write the committed, small form of a finished, steady (or arrested) run into
-    ``data_dir/<name>/``; a finished run that never reached steady state is not written
-    (and any older copy removed): extend it by raising its steps."""
+    """Write the committed, small form of a finished or arrested run into
+    ``data_dir/<name>/``. Only a run that reached steady state gets a profile: a finished
+    run that did not is kept as evidence that the layer went on flowing (the flowing side
+    of an hstop bracket), and is extended by raising its steps."""
     from validation.profiles import profile_run
 
     out = Path(data_dir) / case["name"]
@@ -140,18 +142,15 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
         return record  # running or failed: nothing to commit
     if record["status"] == "finished":  # judged again with the current criterion
         record["steady"] = _steady(record, Path(run_dir) / "thermo.csv")
-    if record["status"] == "finished" and not record["steady"]["reached"]:
-        shutil.rmtree(out, ignore_errors=True)  # short, non-steady runs are not reference data
-        write_index(data_dir)
-        return record
     out.mkdir(parents=True, exist_ok=True)
+    (out / "profile.json").unlink(missing_ok=True)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
                           "steady_window": STEADY_WINDOW, "steady_tol": STEADY_TOL,
                           "thermo_stride": THERMO_STRIDE,
                           "cpu_time_s": lammps_loop_time(Path(run_dir) / "log.lammps"),
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
-    if record["status"] == "finished":
+    if record["status"] == "finished" and record["steady"]["reached"]:
         profile = profile_run(run_dir).to_dict()
         (out / "profile.json").write_text(json.dumps(to_jsonable(profile)))
     (out / "provenance.json").write_text(json.dumps(record, indent=1))
@@ -205,7 +204,9 @@ def write_index(data_dir=DATA_DIR):
              "and runner on one core per run; raw dumps are not committed. Per case:",
              "`provenance.json` (all parameters, seed, LAMMPS version, deck hash, wall and CPU",
              "time, steady window), `thermo.csv` (every 1000 steps), `profile.json` (flowing runs:",
-             "the depth profile over the steady window with block-average error bars).",
+             "the depth profile over the steady window with block-average error bars; a run",
+             "that kept flowing without reaching steady state has none and only shows that",
+             "the layer did not stop).",
              "Units: lengths in d, velocities in sqrt(g d), stresses in rho g d (rho = 0.6 rho_p).", "",
              "| case | purpose | status | steady from t | frames | max u_err / u_max | CPU s |",
              "|---|---|---|---|---|---|---|"]
@@ -214,7 +215,7 @@ def write_index(data_dir=DATA_DIR):
         steady = record["steady"]
         t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
         if not steady["reached"] and record["status"] == "finished":
-            t0 = "not steady"
+            t0 = "not steady (kept flowing)"
         frames = err = "—"
         if profile:
             u = [abs(v) for v in profile["u"] if v is not None]
@@ -226,6 +227,6 @@ def write_index(data_dir=DATA_DIR):
                      f"{t0} | {frames} | {err} | {'—' if cpu is None else f'{cpu:.0f}'} |")
     missing = [c["name"] for c in CASES if c["name"] not in processed_cases(data_dir)]
     if missing:
-        lines += ["", "Not yet run, or run but not yet steady (planned in validation/campaign.py; "
-                  "`rheo dem campaign` resumes or extends them): " + ", ".join(missing)]
+        lines += ["", "Not yet run (planned in validation/campaign.py; `rheo dem campaign` "
+                  "runs, resumes or extends them): " + ", ".join(missing)]
     (Path(data_dir) / "README.md").write_text("\n".join(lines) + "\n")

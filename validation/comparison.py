@@ -147,7 +147,7 @@ def _model_shape(theta, h, rheology, profile):
 
 def hstop_test(cases, rheologies):
     """DEM arrest bracket per angle (thickest run started flowing that arrested, thinnest
-    steady flowing one; nominal
+    run that kept flowing to its end, steady or not; nominal
     thickness h = grain volume/(0.6 × base area) for both, since an arrested run has no
     flowing profile) against the model's hstop. Tolerance: the bracket's half-width plus
     H_UNCERTAINTY."""
@@ -160,7 +160,7 @@ def hstop_test(cases, rheologies):
             continue  # a layer at rest that did not start bounds hstart, not hstop
         if p["status"] == "arrested":
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
-        elif _steady_flow(p, profile):
+        else:  # finished without arresting: the layer kept flowing, steady or not
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(p["geometry"]["h"])
     metrics, rows = [], []
     for theta in sorted(by_angle):
