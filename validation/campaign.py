@@ -64,6 +64,10 @@ CASES = [
     chute(22, 5, 600_000, "concave-profile series at 22 deg; hstop bracket", u_init=1.1),
     chute(22, 3, 300_000, "hstop bracket at 22 deg", u_init=0.5),
     chute(24, 2, 300_000, "hstop bracket at 24 deg", u_init=0.8),
+    chute(22, 2, 300_000, "hstop bracket at 22 deg", u_init=0.5),
+    chute(20, 4, 300_000, "hstop bracket at 20 deg", u_init=0.6),
+    chute(20, 2, 300_000, "hstop bracket at 20 deg", u_init=0.4),
+    chute(24, 1.5, 300_000, "hstop bracket at 24 deg", u_init=0.6),
     chute(22, 10, 2_000_000, "calibration; 22 deg series; KE still drifting up (~10 % over the last "
                              "30 time units) at t = 80: extended", u_init=3.0),
     chute(22, 7, 600_000, "concave-profile series at 22 deg", u_init=1.8),
