@@ -67,6 +67,8 @@ CASES = [
     chute(22, 2, 300_000, "hstop bracket at 22 deg", u_init=0.5),
     chute(20, 4, 300_000, "hstop bracket at 20 deg", u_init=0.6),
     chute(20, 2, 300_000, "hstop bracket at 20 deg", u_init=0.4),
+    chute(20, 8, 400_000, "hstop bracket at 20 deg", u_init=1.0),
+    chute(20, 6, 400_000, "hstop bracket at 20 deg", u_init=0.8),
     chute(24, 1.5, 300_000, "hstop bracket at 24 deg", u_init=0.6),
     chute(22, 10, 2_000_000, "calibration; 22 deg series; KE still drifting up (~10 % over the last "
                              "30 time units) at t = 80: extended", u_init=3.0),
