@@ -34,9 +34,22 @@ def arrested(time, ke):
     return bool(np.any(late) and ke[late][-1] < ARREST_KE)
 
 
+def watched_series(deck, params, rows):
+    """The series whose steadiness defines steady state: the chute's KE per grain; under a
+    plate driven at a set speed, the friction the bed exerts on it, -plate_fx/plate_fz (the
+    KE of quasi-static shear is dominated by rare rearrangement bursts, 1e-5 to 7e-4 m g d
+    per grain at u = 0.01); under a set stress, the plate speed."""
+    if deck == "chute":
+        return [rows["ke"]]
+    if params.get("drive") == "stress":
+        return [rows["plate_vx"]]
+    return [-rows["plate_fx"] / rows["plate_fz"]]
+
+
 def criterion_text(window, tol):
     return (f"over the last {window:g} sqrt(d/g), split into {STEADY_BLOCKS} blocks, every "
-            f"block mean of each watched series (ke; plate_vx for plane shear) is within "
+            f"block mean of each watched series (chute: ke; plate at set speed: plate friction "
+            f"-plate_fx/plate_fz; plate at set stress: plate_vx) is within "
             f"{tol:g} (relative) of the window mean, and the means of its two halves differ by "
             f"less than {tol:g} of it; the steady window from from_step to the end passes the "
             f"same test as a whole")

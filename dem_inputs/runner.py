@@ -84,8 +84,6 @@ def _series(run_dir, resumed):
     return rows
 
 
-def _watched(deck, params, rows):
-    return [rows["ke"]] + ([rows["plate_vx"]] if deck == "shear_gravity" else [])
 
 
 def _can_arrest(deck, params):
@@ -247,7 +245,7 @@ def _verdict(deck, params, rows, until_steady, window, tol):
                             f"at t = {rows['time'][-1]:.1f} >= {monitor.ARREST_AFTER:g} sqrt(d/g)")
     if until_steady:
         reached, _ = monitor.steady_state(rows["step"], rows["time"],
-                                          _watched(deck, params, rows), window, tol)
+                                          monitor.watched_series(deck, params, rows), window, tol)
         if reached:
             return "steady", "steady state reached"
     return None
@@ -273,7 +271,7 @@ def _finish(record, deck, params, run_dir, rows, status, message, window, tol, w
                                "cores": cores, "wall_time_s": wall})
     criterion = monitor.criterion_text(window, tol)
     reached, from_step = (monitor.steady_state(rows["step"], rows["time"],
-                                               _watched(deck, params, rows), window, tol)
+                                               monitor.watched_series(deck, params, rows), window, tol)
                           if rows is not None and len(rows["step"]) else (False, None))
     record["steady"] = {"reached": reached, "from_step": from_step, "criterion": criterion}
     if (run_dir / rundir.DUMP).exists():

@@ -3,14 +3,16 @@ steady window and error bars. These tests read committed files only (no LAMMPS).
 import numpy as np
 import pytest
 
+from dem_inputs import monitor
 from validation import campaign
 from validation.chute_data import dem_shape
 from validation.shear_data import shear_band
 
 CASES = campaign.processed_cases()
-KE_BLOCK_TOL = 0.05
-"""Block means of KE over the steady window within 5 % of the window mean: the runner's
-own steady criterion (STEADY_TOL), re-checked here on the committed, thinned series."""
+BLOCK_TOL = 0.05
+"""Block means of the watched series (chute: KE; plate at set speed: its friction) over
+the steady window within 5 % of the window mean: the runner's own steady criterion
+(STEADY_TOL), re-checked here on the committed, thinned series."""
 
 
 @pytest.fixture(params=CASES)
@@ -36,10 +38,10 @@ def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
     name, record, profile, thermo = case
     if record["status"] != "finished" or record["steady"]["reached"]:
         pytest.skip("steady or arrested")
-    # Kept only as the flowing side of an hstop bracket: no profile may be derived from it,
-    # and it must really still flow (KE per grain well above the 1e-5 arrest threshold).
-    assert profile is None
-    assert min(thermo["ke"][-20:]) > 1e-3
+    assert profile is None  # no profile may be derived from a run that is not steady
+    if record["deck"] == "chute":
+        # Kept only as the flowing side of an hstop bracket: it must really still flow.
+        assert min(thermo["ke"][-2:]) > campaign.FLOWING_KE
 
 
 def test_steady_window_is_flat(case):
@@ -50,8 +52,10 @@ def test_steady_window_is_flat(case):
     window = steps >= record["steady"]["from_step"]
     duration = (steps[window][-1] - steps[window][0]) * record["dt"]
     assert duration >= campaign.STEADY_WINDOW * 0.95
-    blocks = np.array([b.mean() for b in np.array_split(np.array(thermo["ke"])[window], 4)])
-    assert np.all(np.abs(blocks / blocks.mean() - 1) <= KE_BLOCK_TOL), blocks
+    rows = {k: np.array(v) for k, v in thermo.items()}
+    for series in monitor.watched_series(record["deck"], record["parameters"], rows):
+        blocks = np.array([b.mean() for b in np.array_split(series[window], 4)])
+        assert np.all(np.abs(blocks / blocks.mean() - 1) <= BLOCK_TOL), blocks
 
 
 def test_arrested_runs_stopped(case):

@@ -24,6 +24,10 @@ DATA_DIR = Path(__file__).resolve().parent / "data" / "dem"
 STEADY_WINDOW = 30.0   # √(d/g): the runner's steady test over the last 30 time units ...
 STEADY_TOL = 0.05      # ... in 4 blocks whose means lie within 5 % of the window mean
 THERMO_STRIDE = 1000   # steps between the committed thermo rows
+FLOWING_KE = 1e-3
+"""KE per grain (m g d) above which a chute that did not reach steady state counts as
+still flowing at its end (mean speeds ~0.05 sqrt(gd)); between this and the runner's
+arrest threshold (1e-5) it is undecided (creeping, maybe stopping) and not committed."""
 
 
 def _settle(h):
@@ -149,6 +153,11 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
         return record  # running or failed: nothing to commit
     if record["status"] == "finished":  # judged again with the current criterion
         record["steady"] = _steady(record, Path(run_dir) / "thermo.csv")
+    if (record["deck"] == "chute" and record["status"] == "finished" and not record["steady"]["reached"]
+            and min(_last_ke(Path(run_dir) / "thermo.csv")) <= FLOWING_KE):
+        shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
+        write_index(data_dir)
+        return record
     out.mkdir(parents=True, exist_ok=True)
     (out / "profile.json").unlink(missing_ok=True)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
@@ -170,10 +179,17 @@ def _steady(record, thermo_path):
     from dem_inputs import monitor, rundir
 
     rows = rundir.read_thermo(thermo_path)
-    watched = [rows["ke"]] + ([rows["plate_vx"]] if record["deck"] == "shear_gravity" else [])
+    watched = monitor.watched_series(record["deck"], record["parameters"], rows)
     reached, from_step = monitor.steady_state(rows["step"], rows["time"], watched, STEADY_WINDOW, STEADY_TOL)
     return {"reached": reached, "from_step": from_step,
             "criterion": monitor.criterion_text(STEADY_WINDOW, STEADY_TOL)}
+
+
+def _last_ke(thermo_path, rows=200):
+    """KE per grain over the last ``rows`` thermo rows."""
+    from dem_inputs import rundir
+
+    return rundir.read_thermo(thermo_path)["ke"][-rows:]
 
 
 def _thin_thermo(source, target):
