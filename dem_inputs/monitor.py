@@ -36,20 +36,21 @@ def arrested(time, ke):
 
 def watched_series(deck, params, rows):
     """The series whose steadiness defines steady state: the chute's KE per grain; under a
-    plate driven at a set speed, the friction the bed exerts on it, -plate_fx/plate_fz (the
-    KE of quasi-static shear is dominated by rare rearrangement bursts, 1e-5 to 7e-4 m g d
-    per grain at u = 0.01); under a set stress, the plate speed."""
+    plate driven at a set speed, the friction the bed exerts on it, -plate_fx/plate_fz, and
+    the KE (which catches the start-up of the velocity profile; in quasi-static shear it is
+    dominated by rare rearrangement bursts, 1e-5 to 7e-4 m g d per grain at u = 0.01, so
+    such runs need long windows); under a set stress, the plate speed and the KE."""
     if deck == "chute":
         return [rows["ke"]]
     if params.get("drive") == "stress":
-        return [rows["plate_vx"]]
-    return [-rows["plate_fx"] / rows["plate_fz"]]
+        return [rows["plate_vx"], rows["ke"]]
+    return [-rows["plate_fx"] / rows["plate_fz"], rows["ke"]]
 
 
 def criterion_text(window, tol):
     return (f"over the last {window:g} sqrt(d/g), split into {STEADY_BLOCKS} blocks, every "
             f"block mean of each watched series (chute: ke; plate at set speed: plate friction "
-            f"-plate_fx/plate_fz; plate at set stress: plate_vx) is within "
+            f"-plate_fx/plate_fz and ke; plate at set stress: plate_vx and ke) is within "
             f"{tol:g} (relative) of the window mean, and the means of its two halves differ by "
             f"less than {tol:g} of it; the steady window from from_step to the end passes the "
             f"same test as a whole")

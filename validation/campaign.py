@@ -167,7 +167,7 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
     if record["status"] == "finished" and record["steady"]["reached"]:
-        profile = profile_run(run_dir).to_dict()
+        profile = profile_run(run_dir, from_step=record["steady"]["from_step"]).to_dict()
         (out / "profile.json").write_text(json.dumps(to_jsonable(profile)))
     (out / "provenance.json").write_text(json.dumps(record, indent=1))
     write_index(data_dir)
