@@ -1,0 +1,56 @@
+"""The comparison on the committed DEM reference data (validation/data/dem).
+
+What is asserted here is what the DEM data establish with their own error bars; how far
+each model is from them is recorded by `rheo validate` in results.json and the report,
+not hidden behind a tolerance chosen to pass. A check that needs cases the dataset does
+not hold yet is skipped with the reason.
+"""
+import numpy as np
+import pytest
+
+from rheo_model import LocalMuI, SelfActivated
+from validation.chute_data import bulk_point
+from validation.comparison import concave_angle, concave_profile_test, hstop_test, shear_band_test
+from validation.report import load_cases
+
+CASES, THERMO_OF = load_cases()
+STEADY_CHUTES = [(n, p, prof) for n, p, prof in CASES if p["deck"] == "chute" and prof is not None]
+LAWS = {"local": LocalMuI(mu_s=SelfActivated().mu_s), "nonlocal": SelfActivated()}
+
+
+@pytest.mark.parametrize("name, provenance, profile", STEADY_CHUTES, ids=[c[0] for c in STEADY_CHUTES])
+def test_chute_bulk_obeys_force_balance(name, provenance, profile):
+    # Steady uniform flow: τ/σzz = tanθ at every depth (eq. 2.2). The DEM stresses (virial +
+    # kinetic, binned) must give it back within 2σ of the bulk point's error.
+    point = bulk_point(profile, provenance["geometry"]["theta"])
+    assert abs(point.mu - np.tan(np.radians(point.theta))) < 2 * point.mu_err
+
+
+def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
+    metrics, data = hstop_test(CASES, LAWS)
+    if not data["angles"]:
+        pytest.skip("no angle has both a flow that stopped and one that kept flowing")
+    for row in data["angles"]:
+        assert row["arrested_h"] < row["flowing_h"]  # a real bracket
+        assert row["arrested_h"] > 0  # layers that flow when thick stop when thin
+    local = [m for m in metrics if m.law == "local"]
+    assert local and not any(m.passed for m in local)  # local hstop = 0 for tanθ > μs
+
+
+def test_shear_band_is_wider_than_the_local_law_predicts():
+    # Paper §2c: the local law's band shrinks towards the plate; DEM bands are 5-10 d.
+    metrics, data = shear_band_test(CASES, LAWS, THERMO_OF)
+    if not data["cases"]:
+        pytest.skip("no steady plane-shear case")
+    for row in data["cases"]:
+        dem, local = row["dem"], row["models"]["local"]
+        assert dem["band_width"] - local["band_width"] > 2 * dem["band_width_err"]
+
+
+def test_dem_profile_shape_trend_with_thickness():
+    theta = concave_angle(CASES)
+    metrics, data = concave_profile_test(CASES, LAWS, theta=theta)
+    if len(data["cases"]) < 3:
+        pytest.skip(f"{len(data['cases'])} steady chute case(s) at {theta:g} deg: the trend needs 3")
+    trend = [m for m in metrics if m.name.endswith("shape_ratio_vs_h") and m.law == "nonlocal"][0]
+    assert trend.dem > 0  # thinner layers are less Bagnold-like (fig. 7)
