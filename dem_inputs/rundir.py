@@ -35,9 +35,13 @@ def write_json(path, data):
 
 
 def read_thermo(path):
-    """thermo.csv as a dict of float arrays by column name (empty arrays if no rows)."""
+    """thermo.csv as a dict of float arrays by column name (empty arrays if no rows), or
+    None while LAMMPS has not yet written its header line (the runner polls the file)."""
     with open(path, newline="") as f:
-        rows = list(csv.reader(f))
+        text = f.read()
+    if "\n" not in text:
+        return None
+    rows = list(csv.reader(text.splitlines()))
     header, body = rows[0], [r for r in rows[1:] if len(r) == len(rows[0])]
     data = np.array(body, dtype=float).reshape(len(body), len(header))
     return {name: data[:, i] for i, name in enumerate(header)}
@@ -62,7 +66,8 @@ def merge_thermo(run_dir):
     part, main = run_dir / THERMO_RESUMED, run_dir / THERMO
     if not part.exists():
         return
-    last = int(read_thermo(main)["step"][-1]) if main.exists() else -1
+    rows = read_thermo(main) if main.exists() else None
+    last = int(rows["step"][-1]) if rows is not None and len(rows["step"]) else -1
     with open(part) as f:
         new = [line for line in f if line[0].isdigit() and int(line.split(",")[0]) > last]
     write_atomic(main, main.read_text() + "".join(new))

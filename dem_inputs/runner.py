@@ -76,6 +76,8 @@ def _series(run_dir, resumed):
         if not path.exists():
             continue
         part = rundir.read_thermo(path)
+        if part is None:  # created, header not written yet
+            continue
         if rows is None:
             rows = part
         else:

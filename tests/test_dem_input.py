@@ -93,3 +93,12 @@ def test_steady_state_rejects_a_slow_drift():
     assert monitor.steady_state(step, t, [drifting], 30.0, 0.05) == (False, None)
     reached, from_step = monitor.steady_state(step, t, [flat], 30.0, 0.05)
     assert reached and from_step == 0
+
+
+def test_thermo_file_without_header_yet(tmp_path):
+    # The runner polls thermo.csv; LAMMPS creates it before writing its header line.
+    path = tmp_path / "thermo.csv"
+    path.write_text("")
+    assert rundir.read_thermo(path) is None
+    path.write_text("step,time,ke\n0,0,1.5\n100,0.01")  # last row still being written
+    assert rundir.read_thermo(path)["ke"].tolist() == [1.5]
