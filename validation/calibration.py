@@ -33,7 +33,8 @@ LAWS = {
 class Fit:
     """A fitted law: ``parameters`` and their 1σ ``errors`` (None if underdetermined),
     ``chi2`` of the weighted residuals, ``dof`` = points − parameters, ``mu_s`` of the
-    fitted law (dimensionless)."""
+    fitted law (dimensionless), ``at_bound``: parameters that ended on the edge of the
+    search range (the data do not pin them)."""
 
     law: str
     parameters: dict
@@ -41,6 +42,13 @@ class Fit:
     chi2: float
     dof: int
     mu_s: float
+    at_bound: list
+
+    @property
+    def constrained(self):
+        """True when the data determine the parameters: more points than parameters and no
+        parameter pinned at the edge of its search range."""
+        return self.dof > 0 and not self.at_bound
 
     def rheology(self, phi=0.6):
         return LAWS[self.law][0](**self.parameters, phi=phi)
@@ -113,7 +121,9 @@ def fit_law(law, I, I_err, mu):
         covariance = np.linalg.pinv(result.jac.T @ result.jac) * chi2 / dof
         errors = dict(zip(names, np.sqrt(np.diag(covariance)).tolist()))
     parameters = dict(zip(names, result.x.tolist()))
-    return Fit(law, parameters, errors, chi2, dof, float(LAWS[law][0](**parameters).mu_s))
+    lower, upper = bounds
+    at_bound = [n for n, v, lo, hi in zip(names, result.x, lower, upper) if np.isclose(v, lo) or np.isclose(v, hi)]
+    return Fit(law, parameters, errors, chi2, dof, float(LAWS[law][0](**parameters).mu_s), at_bound)
 
 
 def calibrate(sources):

@@ -239,7 +239,7 @@ def write_index(data_dir=DATA_DIR):
         steady = record["steady"]
         t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
         if not steady["reached"] and record["status"] == "finished":
-            t0 = "not steady (kept flowing)"
+            t0 = "not steady" + (" (kept flowing)" if record["deck"] == "chute" else "")
         frames = err = "—"
         if profile:
             u = [abs(v) for v in profile["u"] if v is not None]

@@ -69,8 +69,15 @@ def select_rheologies(cases, runs=None):
         except ValueError as err:
             reason = f"calibration failed: {err}"
         else:
-            return ({"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()},
-                    calibration, f"both laws calibrated on the bulk of {len(sources)} steady thick chute runs")
+            if calibration.local.constrained and calibration.nonlocal_.constrained:
+                return ({"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()},
+                        calibration, f"both laws calibrated on the bulk of {len(sources)} steady thick chute runs")
+            loose = {f.law: f.at_bound or f"dof {f.dof}" for f in (calibration.local, calibration.nonlocal_)
+                     if not f.constrained}
+            reason = (f"the fit on {len(sources)} steady thick chute runs does not determine the "
+                      f"parameters ({loose}); the fit is reported, not used")
+            return ({law: LAWS[law][0]() for law in LAWS}, calibration,
+                    f"NOT calibrated, the paper's parameters are used for both laws: {reason}")
     return ({law: LAWS[law][0]() for law in LAWS}, None,
             f"NOT calibrated, the paper's parameters are used for both laws: {reason}")
 
@@ -85,7 +92,7 @@ def validate(out, runs=None, with_model_figures=True):
         make_all(out / "model", SelfActivated(), resolution=8.0)
     cases, thermo_of = load_cases(runs)
     rheologies, calibration, note = select_rheologies(cases, runs)
-    notes = [] if calibration else [note]
+    notes = [] if note.startswith("both laws calibrated") else [note]
     if calibration:
         (out / "calibration.json").write_text(json.dumps(calibration.to_dict(), indent=1))
     metrics, data = [], {}
