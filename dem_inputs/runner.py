@@ -217,6 +217,10 @@ def _run(run_dir, deck, overrides, cores, until_steady, steady_window, steady_to
         interrupted = True
         (run_dir / rundir.STOP).touch()
         error = job.wait()
+    except BaseException:  # the watcher failed: stop LAMMPS before unwinding, or it runs on
+        (run_dir / rundir.STOP).touch()
+        job.wait()
+        raise
     rundir.merge_thermo(run_dir)
     rundir.merge_log(run_dir)
     rundir.cut_profile(run_dir / rundir.PROFILE, np.iinfo(np.int64).max)  # repeated headers

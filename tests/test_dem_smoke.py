@@ -218,3 +218,24 @@ def test_chute_starts_with_the_requested_flow(chute, tmp_path):
     added = atoms[flow, cols.index("vx")] - ref[flow, cols.index("vx")]
     zeta = np.clip((z - 1) / params["h"], 0, 1)
     assert np.allclose(added, params["u_init"] * (1 - (1 - zeta) ** 1.5), atol=1e-5)
+
+
+def test_watcher_failure_stops_lammps(tmp_path, monkeypatch):
+    """If watching the run fails, LAMMPS is stopped before the error propagates: no
+    LAMMPS thread is left writing outputs into whatever the working directory becomes."""
+    import threading
+
+    calls = []
+
+    def broken(run_dir, resumed):
+        calls.append(1)
+        if len(calls) > 3:
+            raise OSError("simulated watcher failure")
+        return None
+
+    monkeypatch.setattr(runner, "_series", broken)
+    before = threading.active_count()
+    with pytest.raises(OSError, match="simulated"):
+        runner.run("chute", tmp_path / "run", dict(CHUTE, settle_steps=2000, steps=100000),
+                   progress=None, poll=0.05)
+    assert threading.active_count() == before

@@ -62,6 +62,8 @@ CASES = [
     chute(24, 5, 2_000_000, "concave-profile test (thin); from rest, still accelerating at t = 60: extended"),
     chute(23, 10, 2_000_000, "calibration; KE still rising 0.45 % per time unit at t = 80: extended",
           u_init=4.0),
+    chute(23, 7, 1_200_000, "concave-profile series at 23 deg", u_init=3.5),
+    chute(23, 5, 1_200_000, "concave-profile series at 23 deg", u_init=2.2),
     chute(21, 10, 3_000_000, "calibration; hstop bracket at 21 deg; KE block means scattered "
                              "5-8 % (autocorrelation time ~6) at t = 80: extended", u_init=2.0),
     chute(24, 3, 400_000, "hstop bracket at 24 deg (flowing start)", u_init=1.5),
