@@ -80,6 +80,15 @@ class InclinedPlane:
         return {"geometry": "incline", "theta": self.theta, "h": self.h}
 
 
+def decay_length(z, u, lower, upper):
+    """ℓ (d) of a least-squares fit ln u = a − z/ℓ over the points with lower ≤ u ≤ upper,
+    or None with fewer than 3 such points."""
+    window = (u >= lower) & (u <= upper)
+    if window.sum() < 3:
+        return None
+    return float(-1 / np.polyfit(z[window], np.log(u[window]), 1)[0])
+
+
 TAIL_WINDOW = (1e-4, 1e-2)
 """u/u_plate range over which the creeping tail's decay length is fitted."""
 
@@ -135,11 +144,8 @@ class PlaneShearGravity:
             z_edges = np.concatenate([[0.0], grid.z])
             ratio = np.concatenate([[1.0], u / u_plate])
             band_width = float(np.interp(-0.1, -ratio, z_edges))
-            lo, hi = TAIL_WINDOW
-            tail = (ratio >= lo) & (ratio <= hi)
-            if tail.sum() >= 3 and np.all(u > 0):  # u reaching 0 exactly: no creeping tail
-                slope = np.polyfit(z_edges[tail], np.log(ratio[tail]), 1)[0]
-                tail_length = float(-1.0 / slope)
+            if np.all(u > 0):  # u reaching 0 exactly: no creeping tail
+                tail_length = decay_length(z_edges, ratio, *TAIL_WINDOW)
         return {"u_plate": u_plate, "band_width": band_width, "tail_length": tail_length,
                 "depth": grid.length}
 

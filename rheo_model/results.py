@@ -26,6 +26,11 @@ def to_jsonable(obj):
     return obj
 
 
+def nan_array(values):
+    """The inverse for a list read back from JSON: a float array with None as NaN."""
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
 @dataclass(frozen=True)
 class FlowProfile:
     """A steady shear-flow profile on the cell centres of the solver's grid.

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from rheo_model.results import nan_array
 from validation import campaign
 from validation.synthetic import simple_cubic, write_run
 
@@ -48,7 +49,7 @@ def test_process_case(tmp_path):
     inside = (np.array(profile["z"]) > 1) & (np.array(profile["z"]) < 7)
     # u is sampled at grain centres on the lattice layers; bins are 0.5 d, so u matches
     # 0.1 z to within half a bin's velocity change (0.025) wherever grains sit.
-    u = np.array([np.nan if v is None else v for v in profile["u"]])
+    u = nan_array(profile["u"])
     sampled = inside & np.isfinite(u)
     assert np.allclose(u[sampled], 0.1 * (np.array(profile["z"])[sampled]), atol=0.026)
     assert "| synthetic |" in (tmp_path / "data" / "README.md").read_text()

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from dem_inputs import monitor
+from rheo_model.results import nan_array
 from validation import campaign
 from validation.chute_data import dem_shape
 from validation.shear_data import shear_band
@@ -79,7 +80,7 @@ def test_profile_error_bars(case):
     if profile is None:
         pytest.skip("arrested or not steady: no profile")
     assert profile["n_frames"] >= 5 and not profile["flags"]
-    err = np.array([np.nan if v is None else v for v in profile["u_err"]], float)
+    err = nan_array(profile["u_err"])
     dense = np.array(profile["phi"]) > 0.3
     assert np.all(np.isfinite(err[dense])) and np.all(err[dense] > 0)
     # The error bars must be small enough for the comparison's metrics to discriminate.

@@ -10,13 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rheo_model.results import nan_array
+
 BULK_MARGIN = 3.0
 """Distance (d) from the base and from the free surface excluded from the bulk: the
 profile of a thick layer has boundary layers of a few d at both ends (fig. 7)."""
 
 
 def _array(profile, key):
-    return np.array([np.nan if v is None else v for v in profile[key]], dtype=float)
+    return nan_array(profile[key])
 
 
 def flowing_thickness(profile):

@@ -15,7 +15,8 @@ from rheo_model import InclinedPlane, PlaneShearGravity, solve
 from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import stopping_height
 from validation.chute_data import bin_average, dem_shape, shape_numbers
-from validation.shear_data import decay_length, shear_band
+from rheo_model.geometries import decay_length
+from validation.shear_data import shear_band
 
 H_UNCERTAINTY = 0.5
 """d: the DEM flowing thickness ∫φdz/φ_bulk is uncertain by about one bin (0.5 d) through

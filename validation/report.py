@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from rheo_model import SelfActivated
-from rheo_model.results import to_jsonable
+from rheo_model.results import nan_array, to_jsonable
 from validation import campaign
 from validation.calibration import calibrate, load_run
 from validation.comparison import (concave_angle, concave_profile_test, format_metrics, hstop_test,
@@ -109,13 +109,9 @@ def validate(out, runs=None, with_model_figures=True):
     data["notes"] = notes
     (out / "results.json").write_text(json.dumps(metrics, indent=1))
     (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))
-    figures = draw_figures(json.loads((out / "comparison.json").read_text()), out / "figures")
-    write_report(out, metrics, json.loads((out / "comparison.json").read_text()), figures)
+    data = json.loads((out / "comparison.json").read_text())  # figures are drawn from the data file
+    write_report(out, metrics, data, draw_figures(data, out / "figures"))
     return metrics
-
-
-def _array(values):
-    return np.array([np.nan if v is None else v for v in values], float)
 
 
 def draw_figures(data, folder):
@@ -138,7 +134,7 @@ def draw_figures(data, folder):
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
         for i, row in enumerate(concave):
             h, u_s = row["dem"]["h"], row["dem"]["u_surface"]
-            ax.errorbar(_array(row["u"]) / u_s, _array(row["z"]) / h, xerr=_array(row["u_err"]) / u_s,
+            ax.errorbar(nan_array(row["u"]) / u_s, nan_array(row["z"]) / h, xerr=nan_array(row["u_err"]) / u_s,
                         fmt="o", ms=2, color=f"C{i}", label=f"DEM h = {h:.1f}")
             for law, model in row["models"].items():
                 if model:
@@ -179,7 +175,7 @@ def draw_figures(data, folder):
             u_p = row["dem"]["u_plate"]
             label = f"P0 = {row['p0']:g}, u = {u_p:g}"
             for a in (ax, ax_log):
-                a.errorbar(_array(row["u"]) / u_p, _array(row["z"]), xerr=_array(row["u_err"]) / u_p,
+                a.errorbar(nan_array(row["u"]) / u_p, nan_array(row["z"]), xerr=nan_array(row["u_err"]) / u_p,
                            fmt="o", ms=2, color=f"C{i}", label=label)
                 for law, model in row["models"].items():
                     if "u" in model:

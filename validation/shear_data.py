@@ -8,6 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rheo_model.geometries import decay_length
+from rheo_model.results import nan_array
+
 TAIL_TOP = 0.05
 """Upper end of the tail fit window, u/u_plate: below the band edge (0.1). The DEM noise
 floor (3σ of a 30-time-unit window) sits near 5e-3 u_plate, so the model's own window
@@ -65,8 +68,7 @@ def depth_where(z, ratio, level):
 def shear_band(profile, thermo, u_plate, p0, phi_units=0.6, from_step=0):
     """ShearBand of a DEM profile dict and thermo series (dict of lists)."""
     z = np.array(profile["z"], float)
-    u = np.array([np.nan if v is None else v for v in profile["u"]], float)
-    u_err = np.array([np.nan if v is None else v for v in profile["u_err"]], float)
+    u, u_err = nan_array(profile["u"]), nan_array(profile["u_err"])
     keep = np.isfinite(u) & (z > 0)
     z, u, u_err = z[keep], u[keep], u_err[keep]
     steps = np.asarray(thermo["step"])
@@ -92,12 +94,3 @@ def shear_band(profile, thermo, u_plate, p0, phi_units=0.6, from_step=0):
     return ShearBand(u_plate, mu0, mu0_err, delta, delta_err, tail_length, tail_length_err, lower, upper,
                      float(np.log10(upper / lower)) if lower < upper else 0.0, floor,
                      float(rate / np.sqrt(phi_units * p0)))
-
-
-def decay_length(z, u, lower, upper):
-    """ℓ (d) of a least-squares fit ln u = a − z/ℓ over the points with lower ≤ u ≤ upper,
-    or None with fewer than 3 such points."""
-    window = (u >= lower) & (u <= upper)
-    if window.sum() < 3:
-        return None
-    return float(-1 / np.polyfit(z[window], np.log(u[window]), 1)[0])
