@@ -53,8 +53,10 @@ def test_concave_test_passes_for_the_model_that_made_the_data():
     assert all(m.passed for m in nonlocal_), [m for m in nonlocal_ if not m.passed]
     thin_local = [m for m in metrics if m.law == "local" and "h4.0/shape_ratio" in m.name]
     assert thin_local and not thin_local[0].passed  # Bagnold 0.646 vs a concave profile
-    trend = [m for m in metrics if "vs_h" in m.name and m.law == "nonlocal"][0]
-    assert trend.dem > 0 and trend.passed
+    trend = {m.law: m for m in metrics if "vs_h" in m.name}
+    assert trend["nonlocal"].dem > 0 and trend["nonlocal"].passed
+    # The local law's shape does not depend on h: its slope is round-off and must not pass.
+    assert abs(trend["local"].model) < trend["local"].dem_err and not trend["local"].passed
     assert len(data["cases"]) == 4
 
 

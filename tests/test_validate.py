@@ -20,6 +20,8 @@ def test_validate_writes_report_results_and_figures(tmp_path, capsys):
     assert all(m["passed"] for m in results if m["law"] == "nonlocal"), \
         [m["name"] for m in results if m["law"] == "nonlocal" and not m["passed"]]
     report = (out / "report.md").read_text()
-    for figure in ("concave_profiles.png", "hstop.png", "shear_band.png", "calibration.png"):
+    angles = sorted({r["theta"] for r in json.loads((out / "comparison.json").read_text())["concave"]})
+    figures = [f"concave_profiles_{theta:g}deg.png" for theta in angles]
+    for figure in figures + ["hstop.png", "shear_band.png", "calibration.png"]:
         assert (out / "figures" / figure).stat().st_size > 10_000
         assert f"figures/{figure}" in report

@@ -10,7 +10,7 @@ import pytest
 
 from rheo_model import LocalMuI, SelfActivated
 from validation.chute_data import bulk_point
-from validation.comparison import concave_angle, concave_profile_test, hstop_test, shear_band_test
+from validation.comparison import concave_profile_test, hstop_test, shear_band_test, steady_chute_angles
 from validation.report import load_cases
 
 CASES, THERMO_OF = load_cases()
@@ -47,10 +47,12 @@ def test_shear_band_is_wider_than_the_local_law_predicts():
         assert dem["band_width"] - local["band_width"] > 2 * dem["band_width_err"]
 
 
-def test_dem_profile_shape_trend_with_thickness():
-    theta = concave_angle(CASES)
+@pytest.mark.parametrize("theta", steady_chute_angles(CASES) or [24.0])
+def test_dem_profile_shape_trend_with_thickness(theta):
     metrics, data = concave_profile_test(CASES, LAWS, theta=theta)
     if len(data["cases"]) < 3:
         pytest.skip(f"{len(data['cases'])} steady chute case(s) at {theta:g} deg: the trend needs 3")
     trend = [m for m in metrics if m.name.endswith("shape_ratio_vs_h") and m.law == "nonlocal"][0]
-    assert trend.dem > 0  # thinner layers are less Bagnold-like (fig. 7)
+    # Thinner layers are less Bagnold-like (fig. 7): a positive slope of the shape ratio in
+    # h, beyond its 1-sigma error (from the block error bars and the scatter, see _trend).
+    assert trend.dem > trend.dem_err

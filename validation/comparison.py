@@ -71,17 +71,25 @@ def _within(dem, model, tolerance):
     return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
 
 
-def _trend(name, law, x, dem_y, model_y, what):
-    """Sign of the least-squares slope of y(x), DEM vs model: passes when they agree and
-    the DEM slope is larger than its standard error (a resolved trend)."""
-    x = np.asarray(x, float)
-    (dem_slope, _), cov = np.polyfit(x, dem_y, 1, cov=True) if len(x) > 3 else (np.polyfit(x, dem_y, 1), None)
-    dem_err = float(np.sqrt(cov[0, 0])) if cov is not None else None
+def _trend(name, law, x, dem_y, dem_err, model_y, what):
+    """Sign of the least-squares slope of y(x), DEM vs model.
+
+    The DEM slope is fitted with weights 1/σ of its points; its error is the larger of
+    the one from those error bars and (with more than 3 points) the one from the scatter
+    about the line. Passes when the DEM slope is resolved (beyond its error), the model's
+    slope has the same sign, and the model's slope is itself beyond that error: a model
+    whose y does not depend on x (the local law's profile shape) must not pass on the
+    sign of its round-off."""
+    x, y, sigma = (np.asarray(v, float) for v in (x, dem_y, dem_err))
+    (dem_slope, _), cov = np.polyfit(x, y, 1, w=1 / sigma, cov="unscaled")
+    slope_err = float(np.sqrt(cov[0, 0]))
+    if len(x) > 3:
+        slope_err = max(slope_err, float(np.sqrt(np.polyfit(x, y, 1, w=1 / sigma, cov=True)[1][0, 0])))
     model_slope = float(np.polyfit(x, model_y, 1)[0]) if None not in model_y else None
-    resolved = dem_err is None or abs(dem_slope) > dem_err
-    passed = model_slope is not None and resolved and np.sign(model_slope) == np.sign(dem_slope)
-    return Metric(name, law, float(dem_slope), dem_err, model_slope, None, bool(passed),
-                  f"trend: sign of d({what}) must agree (DEM slope resolved beyond 1 sigma)")
+    passed = (model_slope is not None and abs(dem_slope) > slope_err
+              and np.sign(model_slope) == np.sign(dem_slope) and abs(model_slope) > slope_err)
+    return Metric(name, law, float(dem_slope), slope_err, model_slope, None, bool(passed),
+                  f"trend: sign of d({what}) must agree, both slopes beyond the DEM slope's 1 sigma")
 
 
 def concave_profile_test(cases, rheologies, theta=24.0):
@@ -120,20 +128,16 @@ def concave_profile_test(cases, rheologies, theta=24.0):
         for law in rheologies:
             model = [r["models"][law] and r["models"][law]["shape_ratio"] for r in rows]
             metrics.append(_trend(f"concave/theta{theta:g}/shape_ratio_vs_h", law, h,
-                                  [r["dem"]["shape_ratio"] for r in rows], model, "shape ratio)/dh"))
+                                  [r["dem"]["shape_ratio"] for r in rows],
+                                  [r["dem"]["shape_ratio_err"] for r in rows], model, "shape ratio)/dh"))
     return metrics, {"theta": theta, "bagnold_shape_ratio": 1 - 0.5 ** 1.5, "cases": rows}
 
 
-def concave_angle(cases, default=24.0):
-    """The inclination (deg) with the most steady flowing chute cases (ties: nearest the
-    default, the paper's 24 deg); ``default`` when there are none."""
-    counts = {}
-    for _, p, profile in cases:
-        if p["deck"] == "chute" and _steady_flow(p, profile):
-            counts[p["geometry"]["theta"]] = counts.get(p["geometry"]["theta"], 0) + 1
-    if not counts:
-        return default
-    return max(counts, key=lambda t: (counts[t], -abs(t - default)))
+def steady_chute_angles(cases):
+    """The inclinations (deg, ascending) that have at least one steady flowing chute case:
+    each gets its own concave-profile test."""
+    return sorted({p["geometry"]["theta"] for _, p, profile in cases
+                   if p["deck"] == "chute" and _steady_flow(p, profile)})
 
 
 def _model_shape(theta, h, rheology, profile):
@@ -233,5 +237,6 @@ def shear_band_test(cases, rheologies, thermo_of):
         for law in rheologies:
             model = [r["models"][law].get("band_width") for r in group]
             metrics.append(_trend(f"shear/p0_{p0:g}/band_width_vs_log_u_plate", law, x,
-                                  [r["dem"]["band_width"] for r in group], model, "delta)/dlog u_plate"))
+                                  [r["dem"]["band_width"] for r in group],
+                                  [r["dem"]["band_width_err"] for r in group], model, "delta)/dlog u_plate"))
     return metrics, {"cases": rows}

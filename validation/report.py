@@ -14,8 +14,8 @@ from rheo_model import SelfActivated
 from rheo_model.results import nan_array, to_jsonable
 from validation import campaign
 from validation.calibration import calibrate, load_run
-from validation.comparison import (concave_angle, concave_profile_test, format_metrics, hstop_test,
-                                   shear_band_test)
+from validation.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
+                                   steady_chute_angles)
 
 CALIBRATION_MIN_H = 10.0
 """Thinnest chute run (nominal h, d) whose bulk enters the calibration."""
@@ -95,9 +95,12 @@ def validate(out, runs=None, with_model_figures=True):
     notes = [] if note.startswith("both laws calibrated") else [note]
     if calibration:
         (out / "calibration.json").write_text(json.dumps(calibration.to_dict(), indent=1))
-    metrics, data = [], {}
+    metrics, data = [], {"concave": []}
+    for theta in steady_chute_angles(cases) or [24.0]:
+        found, figure_data = concave_profile_test(cases, rheologies, theta=theta)
+        metrics += [m.to_dict() for m in found]
+        data["concave"].append(figure_data)
     for key, (found, figure_data) in {
-            "concave": concave_profile_test(cases, rheologies, theta=concave_angle(cases)),
             "hstop": hstop_test(cases, rheologies),
             "shear": shear_band_test(cases, rheologies, thermo_of)}.items():
         metrics += [m.to_dict() for m in found]
@@ -129,33 +132,10 @@ def draw_figures(data, folder):
         made[title] = folder / name
 
     styles = {"local": ":", "nonlocal": "--"}
-    concave = data["concave"]["cases"]
-    if concave:
-        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
-        for i, row in enumerate(concave):
-            h, u_s = row["dem"]["h"], row["dem"]["u_surface"]
-            ax.errorbar(nan_array(row["u"]) / u_s, nan_array(row["z"]) / h, xerr=nan_array(row["u_err"]) / u_s,
-                        fmt="o", ms=2, color=f"C{i}", label=f"DEM h = {h:.1f}")
-            for law, model in row["models"].items():
-                if model:
-                    ax.plot(np.array(model["u"]) / model["u_surface"], np.array(model["z"]) / h,
-                            styles[law], color=f"C{i}")
-        zeta = np.linspace(0, 1, 50)
-        ax.plot(1 - (1 - zeta) ** 1.5, zeta, "k-", lw=2, alpha=0.4, label="Bagnold")
-        ax.set(xlim=(0, 1.3), ylim=(0, 1.2), xlabel="u / u_surface", ylabel="z / h",
-               title=f"{data['concave']['theta']:g} deg: DEM (o), local (:), non-local (--)")
-        ax.legend(fontsize=7)
-        h = [r["dem"]["h"] for r in concave]
-        ax2.errorbar(h, [r["dem"]["shape_ratio"] for r in concave],
-                     yerr=[2 * r["dem"]["shape_ratio_err"] for r in concave], fmt="ko", label="DEM (2 sigma)")
-        for law in styles:
-            ax2.plot(h, [r["models"][law]["shape_ratio"] if r["models"].get(law) else np.nan for r in concave],
-                     styles[law] + "s", label=law)
-        ax2.axhline(data["concave"]["bagnold_shape_ratio"], color="0.5", label="Bagnold")
-        ax2.axhline(0.5, color="0.8", label="linear")
-        ax2.set(xlabel="h / d", ylabel="u(h/2) / u_surface", title="profile shape vs thickness")
-        ax2.legend(fontsize=7)
-        save(fig, "concave_profiles.png", "Concave-profile test")
+    for test in data["concave"]:
+        if test["cases"]:
+            save(_concave_figure(test, styles), f"concave_profiles_{test['theta']:g}deg.png",
+                 f"Concave-profile test, {test['theta']:g} deg")
     if data["hstop"]["angles"]:
         fig, ax = plt.subplots(figsize=(5, 4))
         for row in data["hstop"]["angles"]:
@@ -214,6 +194,38 @@ def draw_figures(data, folder):
         ax.legend(fontsize=7)
         save(fig, "calibration.png", "Calibration")
     return made
+
+
+def _concave_figure(test, styles):
+    """Normalised DEM and model profiles, and the shape ratio against thickness, at one angle."""
+    import matplotlib.pyplot as plt
+
+    concave = test["cases"]
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
+    for i, row in enumerate(concave):
+        h, u_s = row["dem"]["h"], row["dem"]["u_surface"]
+        ax.errorbar(nan_array(row["u"]) / u_s, nan_array(row["z"]) / h, xerr=nan_array(row["u_err"]) / u_s,
+                    fmt="o", ms=2, color=f"C{i}", label=f"DEM h = {h:.1f}")
+        for law, model in row["models"].items():
+            if model:
+                ax.plot(np.array(model["u"]) / model["u_surface"], np.array(model["z"]) / h,
+                        styles[law], color=f"C{i}")
+    zeta = np.linspace(0, 1, 50)
+    ax.plot(1 - (1 - zeta) ** 1.5, zeta, "k-", lw=2, alpha=0.4, label="Bagnold")
+    ax.set(xlim=(0, 1.3), ylim=(0, 1.2), xlabel="u / u_surface", ylabel="z / h",
+           title=f"{test['theta']:g} deg: DEM (o), local (:), non-local (--)")
+    ax.legend(fontsize=7)
+    h = [r["dem"]["h"] for r in concave]
+    ax2.errorbar(h, [r["dem"]["shape_ratio"] for r in concave],
+                 yerr=[2 * r["dem"]["shape_ratio_err"] for r in concave], fmt="ko", label="DEM (2 sigma)")
+    for law in styles:
+        ax2.plot(h, [r["models"][law]["shape_ratio"] if r["models"].get(law) else np.nan for r in concave],
+                 styles[law] + "s", label=law)
+    ax2.axhline(test["bagnold_shape_ratio"], color="0.5", label="Bagnold")
+    ax2.axhline(0.5, color="0.8", label="linear")
+    ax2.set(xlabel="h / d", ylabel="u(h/2) / u_surface", title="profile shape vs thickness")
+    ax2.legend(fontsize=7)
+    return fig
 
 
 def write_report(out, metrics, data, figures):
