@@ -7,7 +7,7 @@ import numpy as np
 
 ARREST_KE = 1e-5       # m g d per grain: below this after ARREST_AFTER the flow has stopped
 ARREST_AFTER = 10.0    # sqrt(d/g) of the tilted/sheared stage (MercuryDPM's hstop criterion)
-STEADY_BLOCKS = 4
+STEADY_BLOCKS = 8      # block means through which the drift line is fitted
 
 
 def failure(rows, kn):
@@ -36,39 +36,53 @@ def arrested(time, ke):
 
 def watched_series(deck, params, rows):
     """The series whose steadiness defines steady state: the chute's KE per grain; under a
-    plate driven at a set speed, the friction the bed exerts on it, -plate_fx/plate_fz, and
-    the KE (which catches the start-up of the velocity profile; in quasi-static shear it is
-    dominated by rare rearrangement bursts, 1e-5 to 7e-4 m g d per grain at u = 0.01, so
-    such runs need long windows); under a set stress, the plate speed and the KE."""
+    plate driven at a set speed, the friction the bed exerts on it, -plate_fx/plate_fz;
+    under a set stress, the plate speed and the KE.
+
+    The KE of plate-driven shear is not watched: at u_plate <= 0.1 it is a train of
+    rearrangement bursts (1e-5 to 7e-4 m g d per grain at u = 0.01), whose drift over a
+    60-150 sqrt(d/g) window has a 1-sigma error of 60-100 % of its mean, so no window the
+    runs can afford bounds it; its drift is recorded (campaign) but does not decide."""
     if deck == "chute":
         return [rows["ke"]]
     if params.get("drive") == "stress":
         return [rows["plate_vx"], rows["ke"]]
-    return [-rows["plate_fx"] / rows["plate_fz"], rows["ke"]]
+    return [-rows["plate_fx"] / rows["plate_fz"]]
 
 
 def criterion_text(window, tol):
-    return (f"over the last {window:g} sqrt(d/g), split into {STEADY_BLOCKS} blocks, every "
-            f"block mean of each watched series (chute: ke; plate at set speed: plate friction "
-            f"-plate_fx/plate_fz and ke; plate at set stress: plate_vx and ke) is within "
-            f"{tol:g} (relative) of the window mean, and the means of its two halves differ by "
-            f"less than {tol:g} of it; the steady window from from_step to the end passes the "
-            f"same test as a whole")
+    return (f"over the last {window:g} sqrt(d/g), each watched series (chute: ke; plate at set "
+            f"speed: plate friction -plate_fx/plate_fz; plate at set stress: plate_vx and ke) "
+            f"changes by at most {tol:g} of its mean along a straight line fitted through "
+            f"its {STEADY_BLOCKS} block means, and that change is known to within {tol / 2:g} "
+            f"(1 sigma, from the scatter of the block means about the line); the steady window "
+            f"from from_step to the end passes the same test as a whole")
+
+
+def drift(values):
+    """(change, error): relative change of a series over its whole length, from the least-
+    squares line through its STEADY_BLOCKS block means, and the 1-sigma error of that change
+    from the block means' scatter about the line (blocks much longer than the series'
+    correlation time, ~2-6 sqrt(d/g) for chute KE, are independent)."""
+    means = np.array([b.mean() for b in np.array_split(values, STEADY_BLOCKS)])
+    scale = abs(means.mean())
+    if scale == 0:
+        return np.inf, np.inf
+    x = (np.arange(STEADY_BLOCKS) + 0.5) / STEADY_BLOCKS   # block centres, fraction of the window
+    (slope, _), cov = np.polyfit(x, means / scale, 1, cov=True)
+    return float(slope), float(np.sqrt(cov[0, 0]))
 
 
 def window_is_steady(series, tol):
-    """True when each series' block means stay within tol of their mean and the means of
-    its two halves differ by less than tol of it (both relative): block means alone let a
-    slow, steady acceleration through (seen: KE +0.45 % per sqrt(d/g), ±4.5 % over 30),
-    while the halves differ by 6.8 %; a fluctuating but steady series (plane shear, KE
-    ±10 % bursts of ~10 sqrt(d/g)) keeps its halves within a few %."""
+    """True when each series' drift over the window is at most tol and resolved to tol/2.
+
+    A drift test, not block means within a band: block means within ±5 % let a steady
+    acceleration through (seen: chute KE +13 % per 60 sqrt(d/g) passed four 7.5-unit blocks
+    within 5 %), and the precision condition keeps a window too noisy to bound its drift
+    (thin layers: KE fluctuating ±16 %) from counting as steady by chance."""
     for values in series:
-        blocks = np.array([b.mean() for b in np.array_split(values, STEADY_BLOCKS)])
-        scale = abs(blocks.mean())
-        if scale == 0 or np.max(np.abs(blocks - blocks.mean())) > tol * scale:
-            return False
-        half = len(values) // 2
-        if abs(values[half:].mean() - values[:half].mean()) > tol * scale:
+        change, error = drift(values)
+        if not (abs(change) <= tol and error <= tol / 2):
             return False
     return True
 

@@ -35,7 +35,7 @@ def register(commands):
     run.add_argument("--steady-window", type=float, default=20.0,
                      help="steady-state window, sqrt(d/g) (default 20)")
     run.add_argument("--steady-tol", type=float, default=0.05,
-                     help="relative tolerance on block means (default 0.05)")
+                     help="largest relative drift of the watched series over the window (default 0.05)")
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="any other deck variable (e.g. poly=0.2, dump_every=5000)")
     run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: in-process)")

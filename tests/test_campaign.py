@@ -35,7 +35,7 @@ def test_process_case(tmp_path):
     # A flat KE series longer than the steady window (t = 40 > 30): steady from step 0.
     rows = "\n".join(f"{s},{s * 1e-4},{0.5},0,0,-1" for s in range(0, 400001, 100))
     (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz\n" + rows + "\n")
-    case = {"name": "synthetic", "purpose": "test", "overrides": {}}
+    case = {"name": "synthetic", "purpose": "test", "overrides": {}, "steady_window": 30.0}
     campaign.CASES.append(case)
     try:
         campaign.process_case(case, run_dir, tmp_path / "data")

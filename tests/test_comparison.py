@@ -63,12 +63,26 @@ def test_concave_test_passes_for_the_model_that_made_the_data():
 def test_hstop_bracket():
     hstop = stopping_height(24.0, NONLOCAL).hstop[0]
     cases = [arrested_case(24.0, hstop - 0.4), chute_case(24.0, hstop + 0.6)]
-    metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
+    no_thermo = {}.__getitem__  # steady and arrested runs need no series
+    metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL}, no_thermo)
     by_law = {m.law: m for m in metrics}
     assert by_law["nonlocal"].passed and not by_law["local"].passed  # local hstop = 0
     # A layer that never started (from rest) bounds hstart, not hstop: no bracket from it.
     from_rest = [arrested_case(24.0, hstop - 0.4, u_init=0.0), chute_case(24.0, hstop + 0.6)]
-    assert hstop_test(from_rest, {"nonlocal": NONLOCAL})[0] == []
+    assert hstop_test(from_rest, {"nonlocal": NONLOCAL}, no_thermo)[0] == []
+
+
+@pytest.mark.parametrize("rate, flowing", [(0.0, True), (0.01, True), (-0.01, False)])
+def test_an_unsteady_run_is_the_flowing_side_of_a_bracket_unless_it_is_slowing_down(rate, flowing):
+    # KE changing by `rate` per time unit (-0.01: -45 % over the last 60 units, a layer on
+    # its way to arrest) with 2 % noise; accelerating or flat counts as flowing.
+    name, provenance, _ = chute_case(24.0, 6.0)
+    provenance["steady"] = {"reached": False, "from_step": None}
+    t = np.arange(0, 100, 0.1)
+    ke = np.exp(rate * t) * (1 + 0.02 * np.random.default_rng(1).standard_normal(len(t)))
+    cases = [arrested_case(24.0, 2.0), (name, provenance, None)]
+    _, data = hstop_test(cases, {"nonlocal": NONLOCAL}, {name: {"time": t, "ke": ke}}.__getitem__)
+    assert bool(data["angles"]) == flowing
 
 
 def test_shear_band_test_passes_for_the_model_that_made_the_data():

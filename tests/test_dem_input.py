@@ -82,17 +82,26 @@ def test_a_run_directory_is_run_by_one_process_at_a_time(tmp_path):
             runner.run("chute", tmp_path, {"h": 3, "steps": 10}, progress=None)
 
 
-def test_steady_state_rejects_a_slow_drift():
-    # KE rising 0.45 % per time unit (seen on a 23 deg chute) passes a block-mean test over
-    # 30 time units (blocks within +-4.5 %) but not the drift test (13 % over the window).
-    t = np.arange(0, 80, 0.01)
+def test_steady_state_rejects_a_slow_drift_and_a_window_too_noisy_to_tell():
+    # KE rising 0.2 % per time unit: +12 % over a 60-unit window (seen on a 22 deg chute
+    # whose four 7.5-unit block means stayed within 5 %). A flat series with 2 % noise
+    # passes; the same with 25 % noise cannot bound its drift to 5 % and does not.
+    t = np.arange(0, 150, 0.01)
     rng = np.random.default_rng(0)
-    drifting = 5.0 * (1 + 0.0045 * t) + 0.05 * rng.standard_normal(len(t))
-    flat = 5.0 + 0.05 * rng.standard_normal(len(t))
+    noise = rng.standard_normal(len(t))
+    drifting = 5.0 * (1 + 0.002 * t) + 0.1 * noise
     step = np.arange(len(t)) * 100
-    assert monitor.steady_state(step, t, [drifting], 30.0, 0.05) == (False, None)
-    reached, from_step = monitor.steady_state(step, t, [flat], 30.0, 0.05)
+    assert monitor.steady_state(step, t, [drifting], 60.0, 0.05) == (False, None)
+    change, error = monitor.drift(drifting[t >= 90])
+    assert change == pytest.approx(0.12 / 1.24, abs=0.01) and error < 0.01
+    reached, from_step = monitor.steady_state(step, t, [5.0 + 0.1 * noise], 60.0, 0.05)
     assert reached and from_step == 0
+    # White noise averages out within a block: give the noisy series a 10-unit correlation
+    # time (a slow random walk pulled back to its mean), like a thin layer's KE.
+    slow = np.zeros(len(t))
+    for i in range(1, len(t)):
+        slow[i] = slow[i - 1] * (1 - 0.001) + 0.0112 * noise[i]   # std 0.25, tau = 10 units
+    assert monitor.steady_state(step, t, [5.0 * (1 + slow)], 60.0, 0.05)[0] is False
 
 
 def test_thermo_file_without_header_yet(tmp_path):

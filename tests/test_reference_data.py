@@ -10,10 +10,6 @@ from validation.chute_data import dem_shape
 from validation.shear_data import shear_band
 
 CASES = campaign.processed_cases()
-BLOCK_TOL = 0.05
-"""Block means of the watched series (chute: KE; plate at set speed: its friction) over
-the steady window within 5 % of the window mean: the runner's own steady criterion
-(STEADY_TOL), re-checked here on the committed, thinned series."""
 
 
 @pytest.fixture(params=CASES)
@@ -46,17 +42,20 @@ def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
 
 
 def test_steady_window_is_flat(case):
+    # The runner's criterion (monitor.drift), re-checked on the committed, thinned series
+    # (every 1000 steps instead of 100): over the steady window, at least the case's window
+    # long, each watched series changes by at most STEADY_TOL, known to within STEADY_TOL/2.
     name, record, profile, thermo = case
     if record["status"] == "arrested" or not record["steady"]["reached"]:
         pytest.skip("arrested or not steady: no steady window")
     steps = np.array(thermo["step"])
     window = steps >= record["steady"]["from_step"]
     duration = (steps[window][-1] - steps[window][0]) * record["dt"]
-    assert duration >= campaign.STEADY_WINDOW * 0.95
+    assert duration >= record["campaign"]["steady_window"] * 0.95
     rows = {k: np.array(v) for k, v in thermo.items()}
     for series in monitor.watched_series(record["deck"], record["parameters"], rows):
-        blocks = np.array([b.mean() for b in np.array_split(series[window], 4)])
-        assert np.all(np.abs(blocks / blocks.mean() - 1) <= BLOCK_TOL), blocks
+        change, error = monitor.drift(series[window])
+        assert abs(change) <= campaign.STEADY_TOL and error <= campaign.STEADY_TOL / 2, (change, error)
 
 
 def test_arrested_runs_stopped(case):

@@ -27,7 +27,7 @@ def test_chute_bulk_obeys_force_balance(name, provenance, profile):
 
 
 def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
-    metrics, data = hstop_test(CASES, LAWS)
+    metrics, data = hstop_test(CASES, LAWS, THERMO_OF)
     if not data["angles"]:
         pytest.skip("no angle has both a flow that stopped and one that kept flowing")
     for row in data["angles"]:

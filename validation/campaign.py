@@ -18,11 +18,19 @@ import shutil
 import time
 from pathlib import Path
 
+import numpy as np
+
 from rheo_model.results import to_jsonable
 
 DATA_DIR = Path(__file__).resolve().parent / "data" / "dem"
-STEADY_WINDOW = 30.0   # √(d/g): the runner's steady test over the last 30 time units ...
-STEADY_TOL = 0.05      # ... in 4 blocks whose means lie within 5 % of the window mean
+CHUTE_WINDOW = 60.0
+"""√(d/g): chute steady window. Detrended chute KE fluctuates 1.5-3 % (h >= 7) with a
+correlation time of 2-6 √(d/g), so 60 units bound a drift to ±1-2.5 % (1σ); over 30 units
+the error of a drift is 2-5 %, as large as the tolerance."""
+STEADY_TOL = 0.05
+"""Largest relative change of a watched series over the steady window (monitor.drift):
+5 % of KE per 60 √(d/g) is a mean acceleration of ~0.1 % of g sinθ, a bias of ~0.001 in a
+chute's μ = τ/P, below its error bar."""
 THERMO_STRIDE = 1000   # steps between the committed thermo rows
 FLOWING_KE = 1e-3
 """KE per grain (m g d) above which a chute that did not reach steady state counts as
@@ -41,13 +49,17 @@ def chute(theta, h, steps, purpose, u_init=0.0):
     an arrest measures hstop (a flow stopping) rather than hstart, and the transient to
     steady state is shorter."""
     name = f"chute_t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else "")
-    return {"name": name, "deck": "chute", "purpose": purpose,
+    return {"name": name, "deck": "chute", "purpose": purpose, "steady_window": CHUTE_WINDOW,
             "overrides": {"theta": theta, "h": h, "settle_steps": _settle(h), "steps": steps,
                           **({"u_init": u_init} if u_init else {})}}
 
 
 def shear(p0, us, h, steps, purpose):
+    """A plane-shear case at plate speed ``us`` (√(gd)). Its steady window spans a plate
+    displacement of 6 d, at least 30 √(d/g): plate friction fluctuates with the
+    rearrangements, which come per distance sheared rather than per time."""
     return {"name": f"shear_p{p0:g}_u{us:g}", "deck": "shear_gravity", "purpose": purpose,
+            "steady_window": max(30.0, 6.0 / us),
             "overrides": {"p0": p0, "us": us, "h": h, "drive": "velocity",
                           "settle_steps": 2 * _settle(h), "steps": steps}}
 
@@ -59,42 +71,48 @@ def shear(p0, us, h, steps, purpose):
 # steps grow) and later cases start flowing (u_init). A layer started from rest that does
 # not flow measures hstart, not hstop: those cases are labelled so.
 CASES = [
-    chute(24, 5, 2_000_000, "concave-profile test (thin); from rest, still accelerating at t = 60: extended"),
-    chute(23, 10, 2_000_000, "calibration; KE still rising 0.45 % per time unit at t = 80: extended",
-          u_init=4.0),
+    chute(24, 5, 3_500_000, "concave-profile test (thin); from rest, still accelerating at t = 60 and (slowly) at t = 200: extended"),
+    chute(23, 10, 4_000_000, "calibration; concave-profile series at 23 deg; KE still rising 0.45 % per time "
+                             "unit at t = 80, +12 % over t = 100-200: extended", u_init=4.0),
     chute(23, 7, 1_200_000, "concave-profile series at 23 deg", u_init=3.5),
-    chute(23, 5, 1_200_000, "concave-profile series at 23 deg", u_init=2.2),
-    chute(21, 10, 3_000_000, "calibration; hstop bracket at 21 deg; KE block means scattered "
-                             "5-8 % (autocorrelation time ~6) at t = 80: extended", u_init=2.0),
-    chute(24, 3, 400_000, "hstop bracket at 24 deg (flowing start)", u_init=1.5),
-    chute(22, 4, 400_000, "concave-profile series at 22 deg; hstop bracket", u_init=0.8),
-    chute(22, 5, 600_000, "concave-profile series at 22 deg; hstop bracket", u_init=1.1),
-    chute(22, 3, 300_000, "hstop bracket at 22 deg", u_init=0.5),
-    chute(24, 2, 300_000, "hstop bracket at 24 deg", u_init=0.8),
+    chute(23, 14, 3_000_000, "calibration; concave-profile series at 23 deg", u_init=10.0),
+    chute(23, 5, 3_000_000, "concave-profile series at 23 deg; KE -18 % over t = 60-120: extended", u_init=2.2),
+    chute(21, 10, 5_000_000, "calibration; KE block means scattered 5-8 % at t = 80, +7 % over "
+                             "t = 240-300: extended", u_init=2.0),
+    chute(24, 3, 2_000_000, "hstop bracket and concave-profile series at 24 deg; still flowing at t = 40: extended", u_init=1.5),
+    chute(22, 4, 2_000_000, "concave-profile series at 22 deg; hstop bracket; KE flat but 10 % noisy at t = 40: extended", u_init=0.8),
+    chute(22, 5, 2_000_000, "concave-profile series at 22 deg; hstop bracket; not steady at t = 60: extended", u_init=1.1),
+    chute(22, 3, 1_500_000, "hstop bracket and concave-profile series at 22 deg; still flowing at t = 30: extended", u_init=0.5),
+    chute(24, 2, 1_000_000, "hstop bracket at 24 deg; slowing down at t = 30: extended", u_init=0.8),
     chute(22, 2, 300_000, "hstop bracket at 22 deg", u_init=0.5),
     chute(20, 4, 300_000, "hstop bracket at 20 deg", u_init=0.6),
     chute(20, 2, 300_000, "hstop bracket at 20 deg", u_init=0.4),
     chute(20, 8, 400_000, "hstop bracket at 20 deg", u_init=1.0),
     chute(20, 6, 400_000, "hstop bracket at 20 deg", u_init=0.8),
-    chute(24, 1.5, 300_000, "hstop bracket at 24 deg", u_init=0.6),
-    chute(22, 10, 2_000_000, "calibration; 22 deg series; KE still drifting up (~10 % over the last "
-                             "30 time units) at t = 80: extended", u_init=3.0),
-    chute(22, 7, 600_000, "concave-profile series at 22 deg", u_init=1.8),
-    chute(24, 10, 2_000_000, "concave-profile test; calibration; from rest, still accelerating "
+    chute(20, 14, 1_500_000, "calibration (low I)", u_init=1.5),
+    chute(24, 1.5, 1_000_000, "hstop bracket at 24 deg; slowing down at t = 30: extended", u_init=0.6),
+    chute(22, 10, 5_000_000, "calibration; 22 deg series; KE still rising at t = 80 and +13 % over "
+                             "t = 140-200: extended", u_init=3.0),
+    chute(22, 7, 2_000_000, "concave-profile series at 22 deg", u_init=1.8),
+    chute(24, 10, 4_000_000, "concave-profile test; calibration; from rest, still accelerating "
                              "at t = 80: extended"),
-    chute(24, 4, 800_000, "concave-profile test (thinnest); from rest"),
-    chute(24, 7, 1_000_000, "concave-profile test", u_init=4.0),
-    chute(24, 14, 1_200_000, "concave-profile test", u_init=9.0),
+    chute(24, 4, 2_000_000, "concave-profile series at 24 deg", u_init=2.0),
+    chute(24, 7, 3_000_000, "concave-profile series at 24 deg; calibration", u_init=4.0),
+    chute(24, 14, 3_000_000, "concave-profile series at 24 deg; calibration", u_init=12.0),
     chute(24, 3, 400_000, "hstart at 24 deg: a layer at rest that does not start"),
     chute(22, 10, 800_000, "hstart at 22 deg: a layer at rest that does not start"),
     chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration; from rest, "
                              "still accelerating at t = 100: extended"),
     shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
-    shear(20, 0.01, 12, 2_400_000, "shear-band test, P0 = 20, quasi-static"),
-    shear(20, 0.1, 16, 800_000, "shear-band test, P0 = 20"),
+    shear(20, 0.01, 12, 4_000_000, "shear-band test, P0 = 20, quasi-static; plate friction still relaxing at t = 240: extended"),
+    shear(20, 0.1, 16, 2_000_000, "shear-band test, P0 = 20; plate friction not steady at t = 80: extended"),
+    shear(20, 0.3, 16, 600_000, "shear-band test, P0 = 20: band width vs plate speed"),
+    shear(5, 0.3, 16, 600_000, "shear-band test, P0 = 5: band width vs plate speed"),
+    shear(20, 3.0, 16, 600_000, "shear-band test, P0 = 20: band width vs plate speed"),
+    shear(5, 3.0, 16, 600_000, "shear-band test, P0 = 5: band width vs plate speed"),
     shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
-    shear(5, 0.1, 16, 800_000, "shear-band test, P0 = 5"),
-    shear(5, 0.01, 12, 2_400_000, "shear-band test, P0 = 5, quasi-static"),
+    shear(5, 0.1, 16, 2_000_000, "shear-band test, P0 = 5; plate friction not steady at t = 80: extended"),
+    shear(5, 0.01, 12, 3_000_000, "shear-band test, P0 = 5, quasi-static"),
 ]
 QUEUES = {"chute": "chute", "shear": "shear_gravity"}
 
@@ -122,7 +140,7 @@ def run_case(case, runs, data_dir=DATA_DIR, progress=None):
     status = old and old["status"]
     extend = status == "finished" and (old["last_step"] or 0) < case["overrides"]["steps"]
     if status not in ("finished", "arrested") or extend:
-        run(case["deck"], run_dir, case["overrides"], steady_window=STEADY_WINDOW,
+        run(case["deck"], run_dir, case["overrides"], steady_window=case["steady_window"],
             steady_tol=STEADY_TOL, resume=status in ("running", "finished"),
             progress=progress, command_line=f"rheo dem campaign --case {case['name']}")
     record = json.loads(provenance_path.read_text())
@@ -155,7 +173,7 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
     if record["status"] not in ("finished", "arrested"):
         return record  # running or failed: nothing to commit
     if record["status"] == "finished":  # judged again with the current criterion
-        record["steady"] = _steady(record, Path(run_dir) / "thermo.csv")
+        record["steady"] = _steady(record, Path(run_dir) / "thermo.csv", case["steady_window"])
     if (record["deck"] == "chute" and record["status"] == "finished" and not record["steady"]["reached"]
             and min(_last_ke(Path(run_dir) / "thermo.csv")) <= FLOWING_KE):
         shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
@@ -164,7 +182,7 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
     out.mkdir(parents=True, exist_ok=True)
     (out / "profile.json").unlink(missing_ok=True)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
-                          "steady_window": STEADY_WINDOW, "steady_tol": STEADY_TOL,
+                          "steady_window": case["steady_window"], "steady_tol": STEADY_TOL,
                           "thermo_stride": THERMO_STRIDE,
                           "cpu_time_s": lammps_loop_time(Path(run_dir) / "log.lammps"),
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
@@ -177,15 +195,22 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
     return record
 
 
-def _steady(record, thermo_path):
-    """The runner's steady-state verdict on the run's whole thermo series."""
+def _steady(record, thermo_path, window):
+    """The runner's steady-state verdict on the run's whole thermo series, with the drift
+    (monitor.drift: relative change and its 1σ error) of each watched series and of the KE
+    over the steady window, or over the last window when there is none."""
     from dem_inputs import monitor, rundir
 
     rows = rundir.read_thermo(thermo_path)
     watched = monitor.watched_series(record["deck"], record["parameters"], rows)
-    reached, from_step = monitor.steady_state(rows["step"], rows["time"], watched, STEADY_WINDOW, STEADY_TOL)
-    return {"reached": reached, "from_step": from_step,
-            "criterion": monitor.criterion_text(STEADY_WINDOW, STEADY_TOL)}
+    reached, from_step = monitor.steady_state(rows["step"], rows["time"], watched, window, STEADY_TOL)
+    start = (np.searchsorted(rows["step"], from_step) if reached
+             else np.searchsorted(rows["time"], rows["time"][-1] - window))
+    drifts = [monitor.drift(s[start:]) for s in watched + [rows["ke"]]]
+    return {"reached": reached, "from_step": from_step, "window": window,
+            "criterion": monitor.criterion_text(window, STEADY_TOL),
+            "drift": [d for d, _ in drifts[:-1]], "drift_err": [e for _, e in drifts[:-1]],
+            "ke_drift": drifts[-1][0], "ke_drift_err": drifts[-1][1]}
 
 
 def _last_ke(thermo_path, rows=200):
@@ -234,8 +259,16 @@ def write_index(data_dir=DATA_DIR):
              "that kept flowing without reaching steady state has none and only shows that",
              "the layer did not stop).",
              "Units: lengths in d, velocities in sqrt(g d), stresses in rho g d (rho = 0.6 rho_p).", "",
-             "| case | purpose | status | steady from t | frames | max u_err / u_max | CPU s |",
-             "|---|---|---|---|---|---|---|"]
+             "Steady state (dem_inputs/monitor.py): over the steady window (at least `window`",
+             "sqrt(d/g) long: 60 for chutes, a plate displacement of 6 d and at least 30 for plane",
+             "shear) the watched series (chute: KE; plane shear: plate friction) changes by at most",
+             f"{STEADY_TOL:g} of its mean along a line through 8 block means, known to within",
+             f"{STEADY_TOL / 2:g} (1 sigma). `drift` is that change ± its error over the steady",
+             "window, or over the last window of a run that did not reach steady state; `KE drift`",
+             "the same for the KE (plane shear: recorded, not judged).", "",
+             "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
+             "max u_err / u_max | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name in processed_cases(data_dir):
         record, profile, _ = load_case(name, data_dir)
         steady = record["steady"]
@@ -249,8 +282,14 @@ def write_index(data_dir=DATA_DIR):
             frames = profile["n_frames"]
             err = f"{max(e) / max(u):.2g}" if u and e else "—"
         cpu = record.get("campaign", {}).get("cpu_time_s")
+        window = drift = ke_drift = "—"
+        if "drift" in steady:
+            window = f"{steady['window']:g}"
+            drift = ", ".join(f"{d:+.3f} ± {e:.3f}" for d, e in zip(steady["drift"], steady["drift_err"]))
+            ke_drift = f"{steady['ke_drift']:+.3f} ± {steady['ke_drift_err']:.3f}"
         lines.append(f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
-                     f"{t0} | {frames} | {err} | {'—' if cpu is None else f'{cpu:.0f}'} |")
+                     f"{t0} | {window} | {drift} | {ke_drift} | {frames} | {err} | "
+                     f"{'—' if cpu is None else f'{cpu:.0f}'} |")
     missing = [c["name"] for c in CASES if c["name"] not in processed_cases(data_dir)]
     if missing:
         lines += ["", "Not yet run (planned in validation/campaign.py; `rheo dem campaign` "

@@ -11,11 +11,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rheo_model import InclinedPlane, PlaneShearGravity, solve
+from dem_inputs.monitor import drift
+from rheo_model import InclinedPlane, solve
 from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import stopping_height
-from validation.chute_data import bin_average, dem_shape, shape_numbers
 from rheo_model.geometries import decay_length
+from validation.campaign import CHUTE_WINDOW, STEADY_TOL
+from validation.chute_data import bin_average, dem_shape, shape_numbers
 from validation.shear_data import shear_band
 
 H_UNCERTAINTY = 0.5
@@ -150,12 +152,12 @@ def _model_shape(theta, h, rheology, profile):
     return shape_numbers(centres, binned, h), flow
 
 
-def hstop_test(cases, rheologies):
+def hstop_test(cases, rheologies, thermo_of):
     """DEM arrest bracket per angle (thickest run started flowing that arrested, thinnest
-    run that kept flowing to its end, steady or not; nominal
+    run that kept flowing to its end: steady, or not slowing down; nominal
     thickness h = grain volume/(0.6 × base area) for both, since an arrested run has no
-    flowing profile) against the model's hstop. Tolerance: the bracket's half-width plus
-    H_UNCERTAINTY."""
+    flowing profile) against the model's hstop. ``thermo_of(name)`` gives a case's thermo
+    series. Tolerance: the bracket's half-width plus H_UNCERTAINTY."""
     by_angle = {}
     for name, p, profile in cases:
         if p["deck"] != "chute" or p["status"] not in ("finished", "arrested"):
@@ -165,7 +167,7 @@ def hstop_test(cases, rheologies):
             continue  # a layer at rest that did not start bounds hstart, not hstop
         if p["status"] == "arrested":
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
-        else:  # finished without arresting: the layer kept flowing, steady or not
+        elif p["steady"]["reached"] or _not_slowing_down(thermo_of(name)):
             by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(p["geometry"]["h"])
     metrics, rows = [], []
     for theta in sorted(by_angle):
@@ -185,6 +187,15 @@ def hstop_test(cases, rheologies):
                 f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty"))
         rows.append(row)
     return metrics, {"angles": rows}
+
+
+def _not_slowing_down(thermo):
+    """Whether a finished chute run that did not reach steady state still shows sustained
+    flow: its KE over the last CHUTE_WINDOW does not fall by more than STEADY_TOL beyond 2σ
+    of the drift (monitor.drift); a larger fall is a layer on its way to arrest."""
+    time, ke = np.asarray(thermo["time"], float), np.asarray(thermo["ke"], float)
+    change, error = drift(ke[time >= time[-1] - CHUTE_WINDOW])
+    return change + 2 * error >= -STEADY_TOL
 
 
 def shear_band_test(cases, rheologies, thermo_of):

@@ -101,7 +101,7 @@ def validate(out, runs=None, with_model_figures=True):
         metrics += [m.to_dict() for m in found]
         data["concave"].append(figure_data)
     for key, (found, figure_data) in {
-            "hstop": hstop_test(cases, rheologies),
+            "hstop": hstop_test(cases, rheologies, thermo_of),
             "shear": shear_band_test(cases, rheologies, thermo_of)}.items():
         metrics += [m.to_dict() for m in found]
         data[key] = figure_data
