@@ -42,20 +42,26 @@ def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
 
 
 def test_steady_window_is_flat(case):
-    # The runner's criterion (monitor.drift), re-checked on the committed, thinned series
-    # (every 1000 steps instead of 100): over the steady window, at least the case's window
-    # long, each watched series changes by at most STEADY_TOL, known to within STEADY_TOL/2.
+    # The runner's criterion (monitor.drift) as the campaign recorded it on the full series
+    # (a row every 100 steps): over the steady window, at least the case's window long, each
+    # watched series changes by at most STEADY_TOL, known to within STEADY_TOL/2. The
+    # committed series, thinned to every 1000 steps, must show the same drift within 2σ of
+    # its own (larger: plate friction is sampled, not averaged) error.
     name, record, profile, thermo = case
-    if record["status"] == "arrested" or not record["steady"]["reached"]:
+    steady = record["steady"]
+    if record["status"] == "arrested" or not steady["reached"]:
         pytest.skip("arrested or not steady: no steady window")
     steps = np.array(thermo["step"])
-    window = steps >= record["steady"]["from_step"]
+    window = steps >= steady["from_step"]
     duration = (steps[window][-1] - steps[window][0]) * record["dt"]
     assert duration >= record["campaign"]["steady_window"] * 0.95
+    for change, error in zip(steady["drift"], steady["drift_err"]):
+        assert abs(change) <= campaign.STEADY_TOL and error <= campaign.STEADY_TOL / 2
     rows = {k: np.array(v) for k, v in thermo.items()}
-    for series in monitor.watched_series(record["deck"], record["parameters"], rows):
+    for series, recorded in zip(monitor.watched_series(record["deck"], record["parameters"], rows),
+                                steady["drift"]):
         change, error = monitor.drift(series[window])
-        assert abs(change) <= campaign.STEADY_TOL and error <= campaign.STEADY_TOL / 2, (change, error)
+        assert abs(change - recorded) <= 2 * error, (change, error, recorded)
 
 
 def test_arrested_runs_stopped(case):
