@@ -51,12 +51,14 @@ def watched_series(deck, params, rows):
 
 
 def criterion_text(window, tol):
-    return (f"over the last {window:g} sqrt(d/g), each watched series (chute: ke; plate at set "
-            f"speed: plate friction -plate_fx/plate_fz; plate at set stress: plate_vx and ke) "
-            f"changes by at most {tol:g} of its mean along a straight line fitted through "
-            f"its {STEADY_BLOCKS} block means, and that change is known to within {tol / 2:g} "
-            f"(1 sigma, from the scatter of the block means about the line); the steady window "
-            f"from from_step to the end passes the same test as a whole")
+    return (f"over the window from from_step to the end (at least {window:g} sqrt(d/g)), each "
+            f"watched series (chute: ke; plate at set speed: plate friction "
+            f"-plate_fx/plate_fz; plate at set stress: plate_vx and ke) changes by at most "
+            f"{tol:g} of its mean along a straight line fitted through its {STEADY_BLOCKS} block "
+            f"means, and that change is known to within {tol / 2:g} (1 sigma, from the block "
+            f"means' scatter about the line); so does every window to the end from a later "
+            f"start down to the shortest such one, and no shorter window (down to {window:g}) "
+            f"drifts beyond {tol:g} by more than 2 sigma")
 
 
 def drift(values):
@@ -73,41 +75,42 @@ def drift(values):
     return float(slope), float(np.sqrt(cov[0, 0]))
 
 
-def window_is_steady(series, tol):
-    """True when each series' drift over the window is at most tol and resolved to tol/2.
+def window_verdict(series, tol):
+    """'steady' when each series' drift over the window is at most tol and resolved to
+    tol/2; 'drifting' when some series' drift exceeds tol by more than 2σ; else 'noisy'
+    (consistent with tol, but the window is too short to bound the drift).
 
     A drift test, not block means within a band: block means within ±5 % let a steady
     acceleration through (seen: chute KE +13 % per 60 sqrt(d/g) passed four 7.5-unit blocks
     within 5 %), and the precision condition keeps a window too noisy to bound its drift
-    (thin layers: KE fluctuating ±16 %) from counting as steady by chance."""
+    (thin layers: KE wandering by 10-17 %) from counting as steady by chance."""
+    verdict = "steady"
     for values in series:
         change, error = drift(values)
+        if abs(change) - 2 * error > tol:
+            return "drifting"
         if not (abs(change) <= tol and error <= tol / 2):
-            return False
-    return True
+            verdict = "noisy"
+    return verdict
 
 
 def steady_state(step, time, series, window, tol, checks=200):
-    """(reached, from_step): is the last `window` steady, and since which step it has been.
+    """(reached, from_step): does the run end in a steady window, and since which step.
 
-    Windows ending at up to `checks` evenly spaced rows are tested; from_step is the start
-    of the first passing window after the last failing one.
-    """
+    Windows ending at the last row and starting from `window` before it back to the first
+    row (up to `checks` of them) are judged by window_verdict, shortest first. Shorter
+    ones may be too noisy to tell; none before the first steady one may be drifting. The
+    steady window then grows back while it stays steady: from_step is its start, and the
+    longer window also bounds the drift of a noisy series better."""
     if len(time) < 2 * STEADY_BLOCKS or time[-1] - time[0] < window:
         return False, None
-    ends = np.unique(np.linspace(np.searchsorted(time, time[0] + window), len(time) - 1,
-                                 checks).astype(int))
-    first = None  # row where the current run of passing windows starts
-    for end in ends:
-        start = np.searchsorted(time, time[end] - window)
-        if window_is_steady([s[start:end + 1] for s in series], tol):
-            first = start if first is None else first
-        else:
-            first = None
-    if first is None:
-        return False, None
-    last_start = np.searchsorted(time, time[-1] - window)
-    for start in range(first, last_start + 1, max(1, (last_start - first) // checks)):
-        if window_is_steady([s[start:] for s in series], tol):  # the whole steady window
-            return True, int(step[start])
-    return True, int(step[last_start])
+    last_start = int(np.searchsorted(time, time[-1] - window, side="right")) - 1
+    starts = np.unique(np.linspace(last_start, 0, checks).astype(int))[::-1]
+    from_row = None
+    for start in starts:
+        verdict = window_verdict([s[start:] for s in series], tol)
+        if verdict == "steady":
+            from_row = start
+        elif from_row is not None or verdict == "drifting":
+            break
+    return (False, None) if from_row is None else (True, int(step[from_row]))
