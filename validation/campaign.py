@@ -74,7 +74,9 @@ CASES = [
     chute(24, 5, 3_500_000, "concave-profile test (thin); from rest, still accelerating at t = 60 and (slowly) at t = 200: extended"),
     chute(23, 10, 4_000_000, "calibration; concave-profile series at 23 deg; KE still rising 0.45 % per time "
                              "unit at t = 80, +12 % over t = 100-200: extended", u_init=4.0),
-    chute(23, 7, 1_200_000, "concave-profile series at 23 deg", u_init=3.5),
+    chute(23, 7, 2_500_000, "concave-profile series at 23 deg; KE -5 % over t = 60-120: extended", u_init=3.5),
+    chute(23, 20, 3_000_000, "calibration; concave-profile series at 23 deg (thick, Bagnold end)",
+          u_init=17.0),
     chute(23, 14, 3_000_000, "calibration; concave-profile series at 23 deg", u_init=10.0),
     chute(23, 5, 3_000_000, "concave-profile series at 23 deg; KE -18 % over t = 60-120: extended", u_init=2.2),
     chute(21, 10, 5_000_000, "calibration; KE block means scattered 5-8 % at t = 80, +7 % over "
@@ -87,7 +89,7 @@ CASES = [
     chute(22, 2, 300_000, "hstop bracket at 22 deg", u_init=0.5),
     chute(20, 4, 300_000, "hstop bracket at 20 deg", u_init=0.6),
     chute(20, 2, 300_000, "hstop bracket at 20 deg", u_init=0.4),
-    chute(20, 8, 400_000, "hstop bracket at 20 deg", u_init=1.0),
+    chute(20, 8, 1_500_000, "hstop bracket at 20 deg; KE falling at t = 40: extended", u_init=1.0),
     chute(20, 6, 400_000, "hstop bracket at 20 deg", u_init=0.8),
     chute(20, 14, 1_500_000, "calibration (low I)", u_init=1.5),
     chute(24, 1.5, 1_000_000, "hstop bracket at 24 deg; slowing down at t = 30: extended", u_init=0.6),
@@ -104,10 +106,10 @@ CASES = [
     chute(24, 20, 2_500_000, "concave-profile test (thick, Bagnold end); calibration; from rest, "
                              "still accelerating at t = 100: extended"),
     shear(20, 1.0, 16, 600_000, "shear-band test, P0 = 20"),
-    shear(20, 0.01, 12, 4_000_000, "shear-band test, P0 = 20, quasi-static; plate friction still relaxing at t = 240: extended"),
+    shear(20, 0.01, 12, 2_400_000, "shear-band test, P0 = 20, quasi-static; not steady at t = 240: its window (6 d of plate travel) needs t >= 700, ~7e6 steps, ~1.5 core-hours"),
     shear(20, 0.1, 16, 2_000_000, "shear-band test, P0 = 20; plate friction not steady at t = 80: extended"),
-    shear(20, 0.3, 16, 600_000, "shear-band test, P0 = 20: band width vs plate speed"),
-    shear(5, 0.3, 16, 600_000, "shear-band test, P0 = 5: band width vs plate speed"),
+    shear(20, 0.3, 16, 1_800_000, "shear-band test, P0 = 20: band width vs plate speed; plate friction drift not resolved to 2.5 % at t = 60: extended"),
+    shear(5, 0.3, 16, 1_800_000, "shear-band test, P0 = 5: band width vs plate speed; plate friction drift not resolved to 2.5 % at t = 60: extended"),
     shear(20, 3.0, 16, 600_000, "shear-band test, P0 = 20: band width vs plate speed"),
     shear(5, 3.0, 16, 600_000, "shear-band test, P0 = 5: band width vs plate speed"),
     shear(5, 1.0, 16, 600_000, "shear-band test, P0 = 5"),
@@ -292,6 +294,8 @@ def write_index(data_dir=DATA_DIR):
                      f"{'—' if cpu is None else f'{cpu:.0f}'} |")
     missing = [c["name"] for c in CASES if c["name"] not in processed_cases(data_dir)]
     if missing:
-        lines += ["", "Not yet run (planned in validation/campaign.py; `rheo dem campaign` "
-                  "runs, resumes or extends them): " + ", ".join(missing)]
+        lines += ["", "Not in the dataset (planned in validation/campaign.py; `rheo dem campaign` "
+                  "runs, resumes or extends them): not run yet, or run and left out as undecided "
+                  f"(a chute with KE per grain between the arrest threshold and {FLOWING_KE:g} "
+                  "at its end, neither steady, stopped nor clearly flowing): " + ", ".join(missing)]
     (Path(data_dir) / "README.md").write_text("\n".join(lines) + "\n")
