@@ -36,8 +36,10 @@ def arrested(time, ke):
 
 def watched_series(deck, params, rows):
     """The series whose steadiness defines steady state: the chute's KE per grain; under a
-    plate driven at a set speed, the friction the bed exerts on it, -plate_fx/plate_fz;
-    under a set stress, the plate speed and the KE.
+    plate driven at a set speed, the shear force the bed exerts on it, -plate_fx (under the
+    set normal load its relative drift is the plate friction's, and unlike the ratio
+    -plate_fx/plate_fz it is defined when the plate loses contact for an instant, fz = 0,
+    seen at P0 = 5, u = 3); under a set stress, the plate speed and the KE.
 
     The KE of plate-driven shear is not watched: at u_plate <= 0.1 it is a train of
     rearrangement bursts (1e-5 to 7e-4 m g d per grain at u = 0.01), whose drift over a
@@ -47,13 +49,13 @@ def watched_series(deck, params, rows):
         return [rows["ke"]]
     if params.get("drive") == "stress":
         return [rows["plate_vx"], rows["ke"]]
-    return [-rows["plate_fx"] / rows["plate_fz"]]
+    return [-rows["plate_fx"]]
 
 
 def criterion_text(window, tol):
     return (f"over the window from from_step to the end (at least {window:g} sqrt(d/g)), each "
-            f"watched series (chute: ke; plate at set speed: plate friction "
-            f"-plate_fx/plate_fz; plate at set stress: plate_vx and ke) changes by at most "
+            f"watched series (chute: ke; plate at set speed: its shear force -plate_fx; plate "
+            f"at set stress: plate_vx and ke) changes by at most "
             f"{tol:g} of its mean along a straight line fitted through its {STEADY_BLOCKS} block "
             f"means, and that change is known to within {tol / 2:g} (1 sigma, from the block "
             f"means' scatter about the line); so does every window to the end from a later "

@@ -55,6 +55,14 @@ def block_mean(values, n_blocks=5):
     return float(blocks.mean()), float(blocks.std(ddof=1) / np.sqrt(n_blocks))
 
 
+def plate_friction(fx, fz, n_blocks=5):
+    """Plate friction τ/P = −Σfx/Σfz (ratio of means, not mean of ratios: the plate can lose
+    contact for an instant, fz = 0, seen at P0 = 5, u = 3) and its standard error from the
+    ratios of ``n_blocks`` consecutive block sums."""
+    ratios = np.array([-a.sum() / b.sum() for a, b in zip(np.array_split(fx, n_blocks), np.array_split(fz, n_blocks))])
+    return float(-fx.sum() / fz.sum()), float(ratios.std(ddof=1) / np.sqrt(n_blocks))
+
+
 def depth_where(z, ratio, level):
     """First depth where the decreasing ratio u/u_plate falls to ``level`` (linear
     interpolation between bins)."""
@@ -73,7 +81,7 @@ def shear_band(profile, thermo, u_plate, p0, phi_units=0.6, from_step=0):
     z, u, u_err = z[keep], u[keep], u_err[keep]
     steps = np.asarray(thermo["step"])
     window = steps >= from_step
-    mu0, mu0_err = block_mean(-np.asarray(thermo["plate_fx"])[window] / np.asarray(thermo["plate_fz"])[window])
+    mu0, mu0_err = plate_friction(np.asarray(thermo["plate_fx"])[window], np.asarray(thermo["plate_fz"])[window])
     ratio = u / u_plate
     delta = depth_where(z, ratio, 0.1)
     slope = np.gradient(ratio, z)
