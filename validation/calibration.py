@@ -45,10 +45,20 @@ class Fit:
     at_bound: list
 
     @property
+    def undetermined(self):
+        """Parameters the data do not pin: at the edge of the search range, or with a 1σ
+        error as large as the value itself (the fit could put them anywhere from 0 to 2×)."""
+        loose = list(self.at_bound)
+        if self.errors is None:
+            return loose + [n for n in self.parameters if n not in loose]
+        return loose + [n for n, v in self.parameters.items()
+                        if n not in loose and not self.errors[n] < abs(v)]
+
+    @property
     def constrained(self):
-        """True when the data determine the parameters: more points than parameters and no
-        parameter pinned at the edge of its search range."""
-        return self.dof > 0 and not self.at_bound
+        """True when the data determine the parameters: more points than parameters and
+        none undetermined."""
+        return self.dof > 0 and not self.undetermined
 
     def rheology(self, phi=0.6):
         return LAWS[self.law][0](**self.parameters, phi=phi)

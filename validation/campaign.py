@@ -72,8 +72,8 @@ def shear(p0, us, h, steps, purpose):
 # not flow measures hstart, not hstop: those cases are labelled so.
 CASES = [
     chute(24, 5, 3_500_000, "concave-profile test (thin); from rest, still accelerating at t = 60 and (slowly) at t = 200: extended"),
-    chute(23, 10, 4_000_000, "calibration; concave-profile series at 23 deg; KE still rising 0.45 % per time "
-                             "unit at t = 80, +12 % over t = 100-200: extended", u_init=4.0),
+    chute(23, 10, 6_000_000, "calibration; concave-profile series at 23 deg; KE still rising 0.45 % per time "
+                             "unit at t = 80, +12 % over t = 100-200, +7 % over t = 340-400: extended", u_init=4.0),
     chute(23, 7, 2_500_000, "concave-profile series at 23 deg; KE -5 % over t = 60-120: extended", u_init=3.5),
     chute(23, 20, 3_000_000, "calibration; concave-profile series at 23 deg (thick, Bagnold end)",
           u_init=17.0),
@@ -95,7 +95,7 @@ CASES = [
     chute(24, 1.5, 1_000_000, "hstop bracket at 24 deg; slowing down at t = 30: extended", u_init=0.6),
     chute(22, 10, 5_000_000, "calibration; 22 deg series; KE still rising at t = 80 and +13 % over "
                              "t = 140-200: extended", u_init=3.0),
-    chute(22, 7, 2_000_000, "concave-profile series at 22 deg", u_init=1.8),
+    chute(22, 7, 3_000_000, "concave-profile series at 22 deg; KE -9 % over t = 140-200: extended", u_init=1.8),
     chute(24, 10, 4_000_000, "concave-profile test; calibration; from rest, still accelerating "
                              "at t = 80: extended"),
     chute(24, 4, 2_000_000, "concave-profile series at 24 deg", u_init=2.0),

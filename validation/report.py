@@ -72,8 +72,8 @@ def select_rheologies(cases, runs=None):
             if calibration.local.constrained and calibration.nonlocal_.constrained:
                 return ({"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()},
                         calibration, f"both laws calibrated on the bulk of {len(sources)} steady thick chute runs")
-            loose = {f.law: f.at_bound or f"dof {f.dof}" for f in (calibration.local, calibration.nonlocal_)
-                     if not f.constrained}
+            loose = {f.law: f.undetermined if f.dof > 0 else f"dof {f.dof}"
+                     for f in (calibration.local, calibration.nonlocal_) if not f.constrained}
             reason = (f"the fit on {len(sources)} steady thick chute runs does not determine the "
                       f"parameters ({loose}); the fit is reported, not used")
             return ({law: LAWS[law][0]() for law in LAWS}, calibration,
