@@ -109,6 +109,20 @@ def test_local_fit_recovers_its_parameters():
     for key in ("mu_s", "mu2", "i0"):
         assert abs(fit.parameters[key] - getattr(truth, key)) < 3 * fit.errors[key]
     assert fit.dof == 5
+    assert fit.constrained and fit.undetermined == []
+
+
+def test_fit_over_a_narrow_range_leaves_parameters_undetermined():
+    # Five points over I = 0.15-0.4 on an almost straight mu(I) (as the DEM chutes at
+    # 21-23 deg give) cannot pin the saturation of mu(I): I0's error exceeds its value
+    # (for this and other noise draws), and the fit must say so rather than be used.
+    truth = LocalMuI(mu_s=0.34, mu2=0.9, i0=2.0)
+    mu = np.tan(np.radians(np.linspace(20.7, 23.3, 5)))
+    I_true = truth.inertial_number(mu)
+    I = I_true * (1 + 0.05 * np.random.default_rng(2).standard_normal(len(mu)))  # DEM-like 5 %
+    fit = fit_law("local", I, 0.05 * I_true, mu)
+    assert fit.dof == 2 and not fit.constrained
+    assert "i0" in fit.undetermined
 
 
 def test_bulk_point_and_mismatched_runs():
