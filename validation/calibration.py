@@ -76,6 +76,11 @@ class Calibration:
     contact: dict
     flags: tuple
 
+    @property
+    def constrained(self):
+        """True when both fits determine their parameters (Fit.constrained)."""
+        return self.local.constrained and self.nonlocal_.constrained
+
     def to_dict(self):
         out = asdict(self)
         out["nonlocal"] = out.pop("nonlocal_")

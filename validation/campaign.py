@@ -36,6 +36,8 @@ FLOWING_KE = 1e-3
 """KE per grain (m g d) above which a chute that did not reach steady state counts as
 still flowing at its end (mean speeds ~0.05 sqrt(gd)); between this and the runner's
 arrest threshold (1e-5) it is undecided (creeping, maybe stopping) and not committed."""
+LAST_ROWS = 200
+"""Thermo rows (every 100 steps: the last 2 sqrt(d/g)) whose KE must all exceed FLOWING_KE."""
 
 
 def _settle(h):
@@ -168,16 +170,18 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
     ``data_dir/<name>/``. Only a run that reached steady state gets a profile: a finished
     run that did not is kept as evidence that the layer went on flowing (the flowing side
     of an hstop bracket), and is extended by raising its steps."""
+    from dem_inputs import rundir
     from validation.profiles import profile_run
 
     out = Path(data_dir) / case["name"]
     record = json.loads((Path(run_dir) / "provenance.json").read_text())
     if record["status"] not in ("finished", "arrested"):
         return record  # running or failed: nothing to commit
+    rows = rundir.read_thermo(Path(run_dir) / "thermo.csv")
     if record["status"] == "finished":  # judged again with the current criterion
-        record["steady"] = _steady(record, Path(run_dir) / "thermo.csv", case["steady_window"])
+        record["steady"] = _steady(record, rows, case["steady_window"])
     if (record["deck"] == "chute" and record["status"] == "finished" and not record["steady"]["reached"]
-            and min(_last_ke(Path(run_dir) / "thermo.csv")) <= FLOWING_KE):
+            and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE):
         shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
         write_index(data_dir)
         return record
@@ -197,13 +201,13 @@ def process_case(case, run_dir, data_dir=DATA_DIR):
     return record
 
 
-def _steady(record, thermo_path, window):
-    """The runner's steady-state verdict on the run's whole thermo series, with the drift
-    (monitor.drift: relative change and its 1σ error) of each watched series and of the KE
-    over the steady window, or over the last window when there is none."""
-    from dem_inputs import monitor, rundir
+def _steady(record, rows, window):
+    """The runner's steady-state verdict on the run's whole thermo series (``rows``, dict of
+    arrays), with the drift (monitor.drift: relative change and its 1σ error) of each
+    watched series and of the KE over the steady window, or over the last window when
+    there is none."""
+    from dem_inputs import monitor
 
-    rows = rundir.read_thermo(thermo_path)
     watched = monitor.watched_series(record["deck"], record["parameters"], rows)
     reached, from_step = monitor.steady_state(rows["step"], rows["time"], watched, window, STEADY_TOL)
     start = (np.searchsorted(rows["step"], from_step) if reached
@@ -213,13 +217,6 @@ def _steady(record, thermo_path, window):
             "criterion": monitor.criterion_text(window, STEADY_TOL),
             "drift": [d for d, _ in drifts[:-1]], "drift_err": [e for _, e in drifts[:-1]],
             "ke_drift": drifts[-1][0], "ke_drift_err": drifts[-1][1]}
-
-
-def _last_ke(thermo_path, rows=200):
-    """KE per grain over the last ``rows`` thermo rows."""
-    from dem_inputs import rundir
-
-    return rundir.read_thermo(thermo_path)["ke"][-rows:]
 
 
 def _thin_thermo(source, target):

@@ -69,7 +69,7 @@ def select_rheologies(cases, runs=None):
         except ValueError as err:
             reason = f"calibration failed: {err}"
         else:
-            if calibration.local.constrained and calibration.nonlocal_.constrained:
+            if calibration.constrained:
                 return ({"local": calibration.local.rheology(), "nonlocal": calibration.nonlocal_.rheology()},
                         calibration, f"both laws calibrated on the bulk of {len(sources)} steady thick chute runs")
             loose = {f.law: f.undetermined if f.dof > 0 else f"dof {f.dof}"
@@ -92,7 +92,7 @@ def validate(out, runs=None, with_model_figures=True):
         make_all(out / "model", SelfActivated(), resolution=8.0)
     cases, thermo_of = load_cases(runs)
     rheologies, calibration, note = select_rheologies(cases, runs)
-    notes = [] if note.startswith("both laws calibrated") else [note]
+    notes = [] if calibration and calibration.constrained else [note]
     if calibration:
         (out / "calibration.json").write_text(json.dumps(calibration.to_dict(), indent=1))
     metrics, data = [], {"concave": []}

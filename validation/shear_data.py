@@ -49,12 +49,6 @@ class ShearBand:
     inertial_number: float
 
 
-def block_mean(values, n_blocks=5):
-    """Mean and standard error over ``n_blocks`` consecutive blocks of a time series."""
-    blocks = np.array([b.mean() for b in np.array_split(np.asarray(values, float), n_blocks)])
-    return float(blocks.mean()), float(blocks.std(ddof=1) / np.sqrt(n_blocks))
-
-
 def plate_friction(fx, fz, n_blocks=5):
     """Plate friction τ/P = −Σfx/Σfz (ratio of means, not mean of ratios: the plate can lose
     contact for an instant, fz = 0, seen at P0 = 5, u = 3) and its standard error from the
