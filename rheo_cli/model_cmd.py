@@ -72,7 +72,7 @@ def rheology_from(args):
             continue
         if not (math.isfinite(value) and parameter.contains(value)):
             raise ValueError(f"{parameter.flag} = {value:g} is outside the allowed range: a finite "
-                             f"number that must {parameter.allowed}")
+                             f"number {parameter.range}")
         if name in FRICTION_PARAMETERS:
             check_number(parameter.flag, value, 0.0, MAX_FRICTION, high_closed=True,
                          unit=f"(a friction coefficient: at most tan 63 deg = {MAX_FRICTION:g})")

@@ -28,14 +28,19 @@ class Parameter:
         return "--" + self.name.replace("_", "-")
 
     @property
+    def range(self):
+        """The numeric range as text: '> 0', '>= 4', 'in (0, 1]'."""
+        if self.high == math.inf:
+            return f"{'>=' if self.low_closed else '>'} {self.low:g}"
+        left, right = "[" if self.low_closed else "(", "]" if self.high_closed else ")"
+        return f"in {left}{self.low:g}, {self.high:g}{right}"
+
+    @property
     def allowed(self):
-        """The allowed range as text, e.g. '> 0', 'lie in (0, 1]', 'be one of ...'."""
+        """The allowed range as text, e.g. 'be > 0', 'lie in (0, 1]', 'be one of ...'."""
         if self.choices:
             return "be one of " + ", ".join(self.choices)
-        if self.high == math.inf:
-            return f"be {'>=' if self.low_closed else '>'} {self.low:g}"
-        left, right = "[" if self.low_closed else "(", "]" if self.high_closed else ")"
-        return f"lie in {left}{self.low:g}, {self.high:g}{right}"
+        return ("be " if self.high == math.inf else "lie ") + self.range
 
     def contains(self, value):
         if self.choices:

@@ -91,7 +91,7 @@ MODEL = [
     (["model", "mu-s", "--mu-s", "0.5"], "--mu-s does not apply to --rheology nonlocal"),
     (["model", "mu-s", "--rheology", "local", "--alpha", "-5"], "--alpha does not apply to --rheology local"),
     (["model", "mu-s", "--rheology", "local", "--mu-s", "0.7"], "mu_s must lie in (0, mu2=0.62)"),
-    (["model", "mu-s", "--phi", "1.5"], "--phi = 1.5 is outside the allowed range: a finite number that must lie in (0, 1]"),
+    (["model", "mu-s", "--phi", "1.5"], "--phi = 1.5 is outside the allowed range: a finite number in (0, 1]"),
     (["model", "mu-s", "--rheology", "ngf", "--bc", "sticky"], "argument --bc: invalid choice: 'sticky'"),
     (["model", "mu-s", "--rheology", "viscous"], "argument --rheology: invalid choice: 'viscous'"),
     (["model", "friction", "--rheology", "local", "--I", "-0.1"], "--I = -0.1 is outside the allowed range: a finite number in [0, 100]"),

@@ -14,6 +14,7 @@ times in √(d/g); dt = 1e-4 √(d/g) (the decks' default).
 """
 import inspect
 import itertools
+import math
 import re
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import numpy as np
 from dem_inputs import decks
 from dem_inputs.monitor import STEADY_WINDOW
 from dem_inputs.validate_input import check
+from rheo_model.parameters import Parameter
 
 try:
     import tomllib
@@ -175,24 +177,24 @@ def _expand(entry, where):
         yield {**entry, **dict(zip(swept, values))}
 
 
-NUMBERS = {"theta": (0, 90, "degrees"), "h": (0, None, "d"), "steps": (0, None, "steps"),
-           "p0": (0, None, "rho g d"), "us": (0, None, "sqrt(g d)"),
-           "inertial_number": (0, None, ""), "strain": (0, None, ""), "t_max": (0, None, "sqrt(d/g)"),
-           "n_grains": (0, None, "grains"), "seed": (0, None, ""), "H": (0, None, "d")}
-"""The kinds' numeric keys and their open ranges (low, high or None, unit): checked before
-anything is derived from them (a negative h would reach a square root)."""
+NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in (
+    ("theta", 90.0, "degrees"), ("h", math.inf, "d"), ("steps", math.inf, "steps"),
+    ("p0", math.inf, "rho g d"), ("us", math.inf, "sqrt(g d)"), ("inertial_number", math.inf, ""),
+    ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
+    ("seed", math.inf, ""), ("H", math.inf, "d")))
+"""The kinds' numeric keys and their open ranges (help = unit): checked before anything is
+derived from them (a negative h would reach a square root)."""
 
 
 def _check_numbers(fields, where):
-    for key, (low, high, unit) in NUMBERS.items():
-        if key not in fields:
+    for parameter in NUMBERS:
+        value = fields.get(parameter.name)
+        if value is None:
             continue
-        value = fields[key]
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if not (number and np.isfinite(value) and value > low and (high is None or value < high)):
-            allowed = f"{low} < {key} < {high}" if high is not None else f"{key} > {low}"
-            raise ValueError(f"{where}: {key} = {value!r} is outside the allowed range: "
-                             f"{allowed}" + (f" ({unit})" if unit else ""))
+        if not (number and math.isfinite(value) and parameter.contains(value)):
+            raise ValueError(f"{where}: {parameter.name} = {value!r} is outside the allowed "
+                             f"range: a finite number {parameter.range} {parameter.help}".rstrip())
 
 
 def _build(fields, where):
