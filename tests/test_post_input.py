@@ -65,11 +65,12 @@ def test_corrupt_number_names_the_frame(run):
         profile_run(run)
 
 
-def test_nan_in_a_frame_is_an_error(run):
+@pytest.mark.parametrize("column", [6, 12], ids=["vx", "c_sa[1]"])  # id type radius x y z v omega c_sa
+def test_nan_in_a_frame_is_an_error(run, column):
     dump = run / "dump.lammpstrj"
     lines = dump.read_text().splitlines(keepends=True)
     fields = lines[9 + 5].split()
-    fields[6] = "nan"
+    fields[column] = "nan"
     lines[9 + 5] = " ".join(fields) + "\n"
     dump.write_text("".join(lines))
     with pytest.raises(RuntimeError, match="non-finite"):

@@ -266,10 +266,8 @@ class DepthProfileAnalysis(AnalysisBase):
         ts = self._ts
         z, r = self._coordinate(ts)
         v = self._atoms.velocities.astype(float)
-        virial = self._virial(ts, self._atoms)
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))
-                and np.all(np.isfinite(virial))):
-            raise RuntimeError(f"{self._source}: non-finite position, velocity or stress at "
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
+            raise RuntimeError(f"{self._source}: non-finite position or velocity at "
                                f"step {ts.data['step']}: a failed run?")
         volume = 4 / 3 * np.pi * r**3
         m = self._rho_p * volume
@@ -287,6 +285,7 @@ class DepthProfileAnalysis(AnalysisBase):
             sums[:, n + 6:] += self._over_volumes(z, r, np.ones((len(m), 1))) / slab
             sums[:, n:n + 6] += self._contact_stress(ts) / slab
         else:
+            virial = self._virial(ts, self._atoms)
             over_volume = np.column_stack([virial / volume[:, None], np.ones_like(m)])
             sums[:, n:] += self._over_volumes(z, r, over_volume) / slab
             if len(self._walls) and self._stress_columns:  # the walls' halves of their contacts
@@ -344,7 +343,11 @@ class DepthProfileAnalysis(AnalysisBase):
         columns (the stress fields are then NaN)."""
         if not self._stress_columns:
             return np.zeros((len(atoms), 6))
-        return -np.column_stack([ts.data[c][atoms.ix] for c in self._stress_columns])
+        virial = -np.column_stack([ts.data[c][atoms.ix] for c in self._stress_columns])
+        if not np.all(np.isfinite(virial)):
+            raise RuntimeError(f"{self._source}: non-finite per-atom stress at step "
+                               f"{ts.data['step']}: a failed run?")
+        return virial
 
     def _over_volumes(self, z, r, q):
         """sum of q (per unit grain volume) over each grain's volume in each bin."""
