@@ -44,7 +44,7 @@ def _previous_run(run_dir, resume, overwrite, steps=None):
         leftovers = [n for n in rundir.OUTPUTS if (run_dir / n).exists()]
         if leftovers:
             raise FileExistsError(f"{run_dir} holds DEM outputs ({', '.join(leftovers)}) but no "
-                                  "provenance: use --overwrite to replace them")
+                                  "provenance: delete the folder, or replace them (rheo dem run --overwrite)")
         return None
     extend = (resume and old["status"] == "finished" and steps is not None
               and old.get("last_step") is not None and int(steps) > old["last_step"])

@@ -147,6 +147,21 @@ def test_a_failing_case_is_reported_with_its_log_and_the_others_go_on(tmp_path):
     assert Path(log).is_file() and "no such file" in Path(log).read_text()  # the job's own log
 
 
+def test_a_case_another_runner_holds_is_skipped_and_runs_next_time(tmp_path):
+    file = case_file(tmp_path / "cases.toml", (["held", "free"], 2000))
+    held = tmp_path / "runs" / "held"
+    held.mkdir(parents=True)
+    with runner.exclusive(held):  # as a runner started by hand (rheo dem run --out) holds it
+        status, err = campaign_cli(tmp_path, file, "--max-parallel", "2")
+    assert status == 0, err  # run elsewhere is not a failure of this campaign
+    assert "== free: processed" in err
+    line = [l for l in err.splitlines() if l.startswith("== held: ")][-1]  # the summary's
+    assert line == f"== held: skipped: {held.resolve()} is being run by another process", err
+    assert not (held / "provenance.json").exists()  # the skipped job wrote nothing
+    status, err = campaign_cli(tmp_path, file)
+    assert status == 0 and "== held: processed" in err and "== free: processed" not in err, err
+
+
 STUBS = {
     "sbatch": """#!/bin/bash
 # Records the submission, answers as sbatch does, and runs the array's tasks one after

@@ -32,6 +32,7 @@ def test_toml_table_keeps_every_case_of_the_python_table(path, key):
     for old in SESSION3[key]:
         new = table[old["name"]]
         assert new["overrides"]["steps"] >= old["overrides"]["steps"], old["name"]
+        assert new.pop("cases_file") == str(path)  # added since, not a deck variable
         same = lambda c: json.dumps({**c, "purpose": None, "overrides": {**c["overrides"], "steps": None}})
         assert same(new) == same(old), old["name"]
 
@@ -126,3 +127,14 @@ def test_readme_example_is_a_valid_case_file(tmp_path):
     assert [c["name"] for c in table] == ["chute_std_t20_h14_u6.63", "chute_std_t20_h20_u11.33",
                                           "chute_std_t21_h14_u8.91", "chute_std_t21_h20_u15.22",
                                           "simple_p17.45_I0.01", "sg_p10"]
+
+
+def test_the_rerun_command_names_a_users_case_file_and_not_the_projects(tmp_path):
+    (project,) = cases.select(cases.load(cases.PROJECT_CASES), names=["chute_std_t22_h16_u8.16"])
+    assert (cases.rerun_command(project, tmp_path / "runs")
+            == f"rheo dem campaign --runs {tmp_path / 'runs'} --case chute_std_t22_h16_u8.16")
+    mine = tmp_path / "mine.toml"
+    mine.write_text(CHUTE + 'purpose = "p"\n')
+    (case,) = cases.load(mine)
+    assert (cases.rerun_command(case, tmp_path / "runs")
+            == f"rheo dem campaign --cases {mine} --runs {tmp_path / 'runs'} --case {case['name']}")

@@ -85,6 +85,7 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None):
     what a job runs: it does not process the case."""
     from dem_inputs.initial import INITIAL_DATA, chute_overrides
     from dem_inputs.runner import Watch, run
+    from validation.cases import rerun_command
 
     run_dir = Path(runs) / case["name"]
     old = previous_run(case, runs)
@@ -96,7 +97,7 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None):
                          {"initial": str((run_dir / INITIAL_DATA).resolve())})
     watch = Watch(window=case["steady_window"], tol=STEADY_TOL, arrest=case.get("arrest", "ke"))
     return run(case["deck"], run_dir, overrides, cores=cores, watch=watch, resume=old is not None,
-               progress=progress, command_line=f"rheo dem campaign --case {case['name']}",
+               progress=progress, command_line=rerun_command(case, runs),
                launcher=launcher)
 
 

@@ -268,13 +268,21 @@ def load(path):
     for number, entry in enumerate(table["case"], 1):
         where = f"--cases {path}: case {number}"
         for fields in _expand(entry, where):
-            cases.append(_build(fields, where))
+            cases.append(dict(_build(fields, where), cases_file=str(path.resolve())))
     seen = set()
     for case in cases:
         if case["name"] in seen:
             raise ValueError(f"--cases {path}: two cases named {case['name']!r}")
         seen.add(case["name"])
     return cases
+
+
+def rerun_command(case, runs):
+    """The command that runs (or resumes) `case` again, as its run's provenance records it
+    (--cases only for a case file other than the project's)."""
+    source = Path(case.get("cases_file", PROJECT_CASES))
+    file = "" if source == PROJECT_CASES else f" --cases {source}"
+    return f"rheo dem campaign{file} --runs {Path(runs).resolve()} --case {case['name']}"
 
 
 def select(cases, queue=None, names=None):
