@@ -129,7 +129,23 @@ THICK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not 
 MU_TOLERANCE = 0.02
 """Allowed gap between the simple-shear mu(I) and a thick chute's bulk mu at the same I,
 beyond the error bars: the chute's bulk is a 2-3 d band of a layer whose stress and I vary
-with depth, and non-local effects raise a finite layer's mu at given I by ~0.01 at h >= 14."""
+with depth, and a finite layer is not a local flow. This was set before any thick chute of
+the material had run, on the guess that non-local effects were ~0.01 at h >= 14. Measured
+since: at 22 deg the bulk mu exceeds the simple-shear mu at the bulk's I by 0.045, 0.031
+and 0.042 at h = 9, 12 and 16 (only h = 16 is tested here), with no decrease with h, and
+the profile at h = 16 is still far from Bagnold (shape ratio 0.563 against 0.646). The
+volume fraction does follow the simple shear (test below), so the gap is one of friction
+at given I, not a misread I; the report states it."""
+
+
+def _simple_shear_at(I, key):
+    """(value, error) of the simple-shear `key` ('mu' | 'phi') at I, interpolated in log I."""
+    bulk = sorted((json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text()) for c in SIMPLE),
+                  key=lambda b: b["I"])
+    log_I = np.log([b["I"] for b in bulk])
+    assert log_I[0] <= np.log(I) <= log_I[-1], "the chute's I lies outside the simple-shear range"
+    return (float(np.interp(np.log(I), log_I, [b[key] for b in bulk])),
+            float(np.interp(np.log(I), log_I, [b[f"{key}_err"] for b in bulk])))
 
 
 @pytest.mark.parametrize("case", THICK_CHUTES)
@@ -141,10 +157,37 @@ def test_simple_shear_mu_matches_thick_chute_bulk(case):
     from validation.chute_data import bulk_point
     name, record, profile, _ = case
     point = bulk_point(profile, record["geometry"]["theta"])
-    bulk = sorted((json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text()) for c in SIMPLE),
-                  key=lambda b: b["I"])
-    I = np.array([b["I"] for b in bulk])
-    assert I[0] <= point.I <= I[-1], "the chute's I lies outside the simple-shear range"
-    mu = np.interp(np.log(point.I), np.log(I), [b["mu"] for b in bulk])
-    mu_err = np.interp(np.log(point.I), np.log(I), [b["mu_err"] for b in bulk])
+    mu, mu_err = _simple_shear_at(point.I, "mu")
     assert abs(point.mu - mu) <= 2 * np.hypot(point.mu_err, mu_err) + MU_TOLERANCE
+
+
+def _has_bulk(record, profile):
+    from validation.chute_data import bulk_point
+    try:
+        bulk_point(profile, record["geometry"]["theta"])
+    except ValueError:  # too thin for BULK_MARGIN on both sides
+        return False
+    return True
+
+
+BULK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
+                          and _same_material(r, SIMPLE[0][1]) and _has_bulk(r, p))
+PHI_TOLERANCE = 0.01
+"""Allowed gap between a chute's bulk volume fraction and the simple-shear phi(I) at the
+chute's measured I, beyond the error bars. The simple-shear phi falls by 0.011 from I = 0.21
+to 0.28 and by 0.05 from 0.21 to 0.5, so 0.01 resolves I to a factor ~1.3; local size
+segregation of the poly = 0.2 grains may shift a chute's packing by a few 1e-3."""
+
+
+@pytest.mark.parametrize("case", BULK_CHUTES)
+def test_simple_shear_phi_matches_chute_bulk(case):
+    """One material, and the chute's I read right: the bulk phi of every steady chute of
+    the simple-shear material with a bulk (BULK_MARGIN from base and surface) lies on the
+    simple-shear phi(I) within 2 sigma plus PHI_TOLERANCE. If the chute's bulk friction
+    gap (MU_TOLERANCE) came from a misread I, at the I its mu implies (~0.5 at 22 deg) the
+    simple shear's phi is 0.04 lower than at the measured I, which this test would see."""
+    from validation.chute_data import bulk_point
+    name, record, profile, _ = case
+    point = bulk_point(profile, record["geometry"]["theta"])
+    phi, phi_err = _simple_shear_at(point.I, "phi")
+    assert abs(point.phi - phi) <= 2 * np.hypot(point.phi_err, phi_err) + PHI_TOLERANCE

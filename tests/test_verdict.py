@@ -10,7 +10,7 @@ from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.ngf import NGF
 from rheo_model.thresholds import stopping_height
 from validation import verdict
-from validation.calibration import Calibration, fit_law, rising_branch
+from validation.calibration import Calibration, chute_bulks_against_homogeneous, fit_law, rising_branch
 
 PAPER = SelfActivated(mu2=0.62, i0=0.26, alpha=3.3)
 I_BRANCH = np.geomspace(0.05, 1.0, 7)
@@ -109,6 +109,28 @@ def test_calibration_density_follows_phi_of_I():
     assert calibration.density(0.1) == pytest.approx(0.59 / 0.6)
 
 
+def test_a_chute_bulk_is_read_against_the_homogeneous_flow_at_its_own_I():
+    # A chute whose bulk has the law's mu and phi at I = I_BRANCH[3] (the 4th point, phi 0.56)
+    # must show no gap; the same chute 0.04 more frictional shows +0.04 in mu and none in
+    # phi (interpolation at a point is exact). Outside the points' I range there is no row.
+    calibration = Calibration([dict(p, phi_err=0.001) for p in points(PAPER.friction(I_BRANCH))], {}, [], {}, ())
+    I, mu = I_BRANCH[3], float(PAPER.friction(I_BRANCH[3]))
+    z = np.arange(0.25, 16, 0.5)
+    profile = {"z": z, "bin": 0.5, "u": 1.0 + z, "phi": np.full(z.size, 0.56), "phi_err": np.full(z.size, 0.004),
+               "normal_stress": 16.0 - z, "normal_stress_err": 0.01 * (16.0 - z),
+               "gamma_dot": I * np.sqrt(0.6 * (16.0 - z)), "gamma_dot_err": np.full(z.size, 0.01)}
+    chute = lambda name, friction: (name, {"deck": "chute", "geometry": {"theta": 22.0}},
+                                    {**profile, "shear_stress": friction * (16.0 - z),
+                                     "shear_stress_err": 0.01 * (16.0 - z)})
+    rows = chute_bulks_against_homogeneous(calibration, [chute("same", mu), chute("stiffer", mu + 0.04)])
+    same, stiffer = rows
+    assert same["I"] == pytest.approx(I, rel=1e-9) and same["mu_hom"] == pytest.approx(mu, rel=1e-9)
+    assert same["mu"] - same["mu_hom"] == pytest.approx(0.0, abs=1e-9)
+    assert stiffer["mu"] - stiffer["mu_hom"] == pytest.approx(0.04, abs=1e-9)
+    assert stiffer["phi"] - stiffer["phi_hom"] == pytest.approx(0.0, abs=1e-9)
+    assert calibration.homogeneous_at(2 * I_BRANCH[-1]) is None
+
+
 def test_a_held_out_metric_is_not_counted():
     metric = {"law": "ngf", "dem": 5.0, "dem_err": 0.5, "tolerance": 1.0, "reason": "",
               "parameters": "calibrated"}
@@ -153,7 +175,7 @@ def test_calibrate_command_fits_the_branch_asked_for(tmp_path, capsys):
         folder.mkdir()
         (folder / "provenance.json").write_text(json_.dumps(model_provenance("simple_shear", "finished", {})))
         (folder / "bulk.json").write_text(json_.dumps({"I": i, "I_err": 0.01 * i, "mu": m, "mu_err": 0.003,
-                                                       "phi": 0.59, "pressure": 17.45}))
+                                                       "phi": 0.59, "phi_err": 0.001, "pressure": 17.45}))
         folders.append(str(folder))
     for branch, fitted in (("rising", 7), ("all", 10)):
         assert main(["calibrate", *folders, "--branch", branch, "--json"]) == 0

@@ -26,7 +26,7 @@ from scipy.optimize import curve_fit
 
 from rheo_model import LocalMuI, SelfActivated
 from rheo_model.ngf import NGF
-from validation.chute_data import bulk_point, flowing_thickness
+from validation.chute_data import bulk_point
 
 CONTACT_KEYS = ("kn", "kt_kn", "gamman", "gammat_gamman", "mu", "contact", "damping", "poly",
                 "dt", "phi")
@@ -119,6 +119,17 @@ class Calibration:
         log_i = np.interp(mu, mus, np.log([p["I"] for p in branch]))
         return float(np.interp(log_i, np.log([p["I"] for p in everything]),
                                [p["phi"] for p in everything])) / PHI_UNITS
+
+    def homogeneous_at(self, I):
+        """{mu, mu_err, phi, phi_err} of the material's homogeneous flow at inertial number
+        I, interpolated in log I over every point (the fitted and the left-out ones); None
+        outside their range."""
+        points = sorted(list(self.points) + list(self.excluded), key=lambda p: p["I"])
+        log_i = np.log([p["I"] for p in points])
+        if not log_i[0] <= np.log(I) <= log_i[-1]:
+            return None
+        return {k: float(np.interp(np.log(I), log_i, [p[k] for p in points]))
+                for k in ("mu", "mu_err", "phi", "phi_err")}
 
     @property
     def fitted_on(self):
@@ -248,8 +259,8 @@ def _columns(points):
 def _point(path, provenance, data):
     """(I, I_err, μ, μ_err, φ) of a processed simple-shear case (bulk.json) or a chute's bulk."""
     if provenance["deck"] == "simple_shear":
-        return {k: data[k] for k in ("I", "I_err", "mu", "mu_err", "phi", "pressure")}
-    return {**asdict(bulk_point(data, provenance["geometry"]["theta"])), "phi": flowing_thickness(data)[1]}
+        return {k: data[k] for k in ("I", "I_err", "mu", "mu_err", "phi", "phi_err", "pressure")}
+    return asdict(bulk_point(data, provenance["geometry"]["theta"]))
 
 
 def calibrate(sources, branch="rising"):
@@ -273,3 +284,25 @@ def calibrate(sources, branch="rising"):
     flags = tuple(f"{law}: {len(points)} points for {len(LAWS[law][1])} parameters: errors undefined"
                   for law in LAWS if len(points) <= len(LAWS[law][1]))
     return Calibration(points, fits, [path for path, _ in runs], contact, flags, excluded, why)
+
+
+def chute_bulks_against_homogeneous(calibration, cases):
+    """For each steady chute of `cases` ((name, provenance, profile) triples) with a bulk
+    (chute_data.bulk_point) at an I the calibration covers: {name, theta, h, and the bulk's
+    I, mu, phi with errors, and mu_hom, phi_hom (with errors): the homogeneous flow's at
+    the bulk's I}. A chute whose bulk mu exceeds mu_hom while its phi matches phi_hom flows
+    with more friction at the same I and phi than the simple shear (fig. 4's mu(I) is then
+    not the chute's)."""
+    rows = []
+    for name, provenance, profile in cases:
+        if provenance["deck"] != "chute" or profile is None:
+            continue
+        try:
+            point = bulk_point(profile, provenance["geometry"]["theta"])
+        except ValueError:  # too thin for a bulk
+            continue
+        hom = calibration.homogeneous_at(point.I)
+        if hom is not None:
+            rows.append({"name": name, **asdict(point), "mu_hom": hom["mu"], "mu_hom_err": hom["mu_err"],
+                         "phi_hom": hom["phi"], "phi_hom_err": hom["phi_err"]})
+    return rows

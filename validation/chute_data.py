@@ -95,9 +95,10 @@ def dem_shape(profile):
 
 @dataclass(frozen=True)
 class BulkPoint:
-    """One calibration point: bulk means of the inertial number ``I`` = |γ̇|/√(φ σzz) and of
-    ``mu`` = τ/σzz, with errors, over the bins farther than BULK_MARGIN from base and
-    surface; ``n_bins`` used, the run's ``theta`` (deg) and ``h`` (d).
+    """One calibration point: bulk means of the inertial number ``I`` = |γ̇|/√(φ σzz), of
+    ``mu`` = τ/σzz and of the volume fraction ``phi``, with errors, over the bins farther
+    than BULK_MARGIN from base and surface; ``n_bins`` used, the run's ``theta`` (deg) and
+    ``h`` (d).
 
     The pressure is the normal stress σzz, as in the model's P(z) = ρg cosθ (h − z) (eq.
     2.2; the force balance then makes μ = tanθ); the profile's trace/3 pressure is 5-10 %
@@ -112,6 +113,8 @@ class BulkPoint:
     n_bins: int
     theta: float
     h: float
+    phi: float
+    phi_err: float
 
 
 def bulk_point(profile, theta, phi_units=0.6):
@@ -131,6 +134,8 @@ def bulk_point(profile, theta, phi_units=0.6):
         raise ValueError("empty bins inside the bulk of the layer")
     mu_block = mu * np.hypot(rel["shear_stress"], rel["normal_stress"])
     I_block = I * np.hypot(rel["gamma_dot"], 0.5 * rel["normal_stress"])
+    phi, phi_block = _array(profile, "phi")[bulk], _array(profile, "phi_err")[bulk]
     return BulkPoint(float(I.mean()), float(max(np.nanmean(I_block), I.std(ddof=1))),
                      float(mu.mean()), float(max(np.nanmean(mu_block), mu.std(ddof=1))),
-                     int(bulk.sum()), float(theta), h)
+                     int(bulk.sum()), float(theta), h,
+                     float(phi.mean()), float(max(np.nanmean(phi_block), phi.std(ddof=1))))

@@ -14,7 +14,7 @@ import numpy as np
 from rheo_model import SelfActivated
 from rheo_model.results import nan_array, to_jsonable
 from validation import dataset, verdict
-from validation.calibration import calibrate, load_run
+from validation.calibration import calibrate, chute_bulks_against_homogeneous, load_run
 from validation.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
                                    steady_chute_angles)
 from validation.ondem import OndemOutcome, ondem_outcomes, outcome_lines
@@ -167,6 +167,8 @@ def validate(out, runs=None, with_model_figures=True):
               **({k: v for k, v in calibration.to_dict().items() if k != "laws"} if calibration else {})}
     (out / "calibration.json").write_text(json.dumps(to_jsonable(record), indent=1))
     data["calibration"] = record if calibration else None
+    data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup["cases"])
+                           if setup["calibrated"] else [])
     data["figure_parameters"] = "calibrated" if setup["calibrated"] else "paper"
     data["rheologies"] = {law: r.parameters() for law, r in
                           (setup["calibrated"] or setup["paper"]).items()}
@@ -362,11 +364,28 @@ def _calibration_notes(calibration, data):
             lines.append(f"- {law}: {f['parameter']} = {fit['parameters'][f['parameter']]:.4g} fitted on the held-out "
                          f"{f['observable']} (DEM hstop {f['dem_hstop']:.3g} d)"
                          + (": mu(I) alone did not determine it" if fit.get("length_from_mu_I") is False else ""))
+    lines += _chute_bulk_lines(data.get("chute_bulks", []))
     densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", [])]
     densities += [("the plate's bed", data["shear"]["density"])] if "shear" in data else []
     lines += ["", "- Layer weight in the model: phi/0.6 = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
               + " (the DEM material's phi(I); 1 when the scored series is not the calibration's material).", ""]
     return lines
+
+
+def _chute_bulk_lines(rows):
+    """Report lines: each steady chute's bulk against the simple shear at the bulk's I."""
+    if not rows:
+        return []
+    return (["", "- Steady chutes' bulk (3 d from base and surface) against the simple shear at the "
+             "bulk's own I: mu = tau/sigma_zz (tan theta by the force balance) and phi, chute vs "
+             "simple shear (difference, in units of the combined 1 sigma):", ""]
+            + [f"  - {r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}: "
+               f"mu {r['mu']:.3f} +- {r['mu_err']:.3f} vs {r['mu_hom']:.3f} ({r['mu'] - r['mu_hom']:+.3f}, "
+               f"{(r['mu'] - r['mu_hom']) / math.hypot(r['mu_err'], r['mu_hom_err']):+.1f} sigma); "
+               f"phi {r['phi']:.4f} +- {r['phi_err']:.4f} vs {r['phi_hom']:.4f} "
+               f"({r['phi'] - r['phi_hom']:+.4f}, "
+               f"{(r['phi'] - r['phi_hom']) / math.hypot(r['phi_err'], r['phi_hom_err']):+.1f} sigma)"
+               for r in rows])
 
 
 def write_report(out, metrics, summary, data, figures):

@@ -114,7 +114,7 @@ def model_chute_profile(theta, h, rheology, rel_err=1e-3):
     rate = np.interp(z, flow.z, flow.gamma_dot)
     return {"z": z.tolist(), "u": bin_average(flow.z, flow.u, flow.u_surface, h, z, MODEL_BIN).tolist(),
             "u_err": (rel_err * flow.u_surface * np.ones_like(z)).tolist(), "bin": MODEL_BIN,
-            "phi": np.where(z < h, 0.6, 0.0).tolist(), "I": I.tolist(), "I_err": (0.01 * I).tolist(),
+            "phi": np.where(z < h, 0.6, 0.0).tolist(), "phi_err": [1e-3] * len(z), "I": I.tolist(), "I_err": (0.01 * I).tolist(),
             "mu": [float(np.tan(np.radians(theta)))] * len(z), "mu_err": [1e-3] * len(z),
             "normal_stress": sigma.tolist(), "normal_stress_err": (1e-3 * sigma).tolist(),
             "shear_stress": (np.tan(np.radians(theta)) * sigma).tolist(),
