@@ -140,6 +140,23 @@ def test_local_dump_frames_with_no_contacts_and_unknown_ids(tmp_path):
         profile_run(run, bin=1.0)
 
 
+def test_local_dump_cut_in_its_last_frame_or_with_a_corrupt_count(tmp_path):
+    """The pair dump of a run still writing ends inside a frame: that frame is left out.
+    A count line that is not a number is a corrupt header, named by frame."""
+    from validation.contacts import PAIR_COLUMNS, scan_frames
+    from validation.synthetic import write_local
+    path = tmp_path / "dump.pairs"
+    rows = np.array([[1, 2, 1.0, 0, 0, 0, 0, 0, 1], [2, 3, 2.0, 0, 0, 0, 0, 0, 1]])
+    write_local(path, [(0, rows), (10, rows), (20, rows)], PAIR_COLUMNS, "ENTRIES")
+    text = path.read_text()
+    for cut in (1, len(text.splitlines()[-1]) + 2):  # inside the last line; the whole last line
+        path.write_text(text[:-cut])
+        assert scan_frames(path, PAIR_COLUMNS).steps.tolist() == [0, 10]
+    path.write_text(text.replace("ITEM: NUMBER OF ENTRIES\n2\n", "ITEM: NUMBER OF ENTRIES\nx\n", 2))
+    with pytest.raises(ValueError, match="frame 0 has a corrupt dump header"):
+        scan_frames(path, PAIR_COLUMNS)
+
+
 def test_a_ghost_image_is_already_at_the_half_step():
     """Two grains closing at 0.2 (end of step) on a contact whose second grain is a ghost
     image (across the periodic boundary): pair/local took the ghost's velocity at the half

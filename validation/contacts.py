@@ -43,6 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from validation.dumps import walk_frames
+
 PAIRS_NAME = "dump.pairs"
 FORCES_NAME = "dump.forces"
 FORCE_COLUMNS = ("id", "fx", "fy", "fz")
@@ -114,26 +116,22 @@ def scan_frames(path, columns, item="ENTRIES"):
     path = Path(path)
     steps, offsets, counts = [], [], []
     with open(path, "rb") as f:
-        while True:
-            header = list(islice(f, 9))
+        for frame, raw in enumerate(walk_frames(f)):
+            header = raw.header
             if len(header) < 9:
                 break
-            frame = len(steps)
-            if not (header[0].startswith(b"ITEM: TIMESTEP")
-                    and header[2].startswith(b"ITEM: NUMBER OF")
-                    and header[8].startswith(f"ITEM: {item}".encode())):
+            if not (header[0].startswith(b"ITEM: TIMESTEP") and header[2].startswith(b"ITEM: NUMBER OF")
+                    and raw.announced is not None and header[8].startswith(f"ITEM: {item}".encode())):
                 raise ValueError(f"{path}: frame {frame} has a corrupt dump header")
             found = tuple(header[8].decode().split()[2:])
             if found != tuple(columns):
                 raise ValueError(f"{path}: frame {frame} has columns {' '.join(found)}, "
                                  f"expected {' '.join(columns)}")
-            n, start = int(header[3]), f.tell()
-            lines = list(islice(f, n))
-            if len(lines) < n or (n and not lines[-1].endswith(b"\n")):
+            if not raw.complete:
                 break
             steps.append(int(header[1]))
-            offsets.append(start)
-            counts.append(n)
+            offsets.append(raw.offset)
+            counts.append(raw.count)
     return FrameIndex(path, tuple(columns), np.array(steps, dtype=int), np.array(offsets),
                       np.array(counts))
 

@@ -70,6 +70,53 @@ class DumpIndex:
         return len(self.steps)
 
 
+@dataclass(frozen=True)
+class RawFrame:
+    """One frame of a text dump as `walk_frames` finds it: its 9 header lines (bytes; fewer
+    for a fragment at the end of the file), the byte `offset` of its first value line, the
+    `count` of value lines present (at most the header's count) and the `last` of them."""
+
+    header: list
+    offset: int
+    count: int
+    last: bytes
+
+    @property
+    def announced(self):
+        """The header's count of value lines (line 4), None if it is not a number."""
+        line = self.header[3].strip() if len(self.header) > 3 else b""
+        return int(line) if line.isdigit() else None
+
+    @property
+    def complete(self):
+        """All 9 header lines and all the announced value lines, the last one ended."""
+        return (len(self.header) == 9 and self.announced is not None and self.count == self.announced
+                and (self.count == 0 or self.last.endswith(b"\n")))
+
+
+def walk_frames(f):
+    """The frames of an open text dump (binary mode), in order, without parsing their
+    values; the walk ends after the first frame that is not complete (a run still
+    writing, or killed), which is yielded too, and after a frame whose count line is not
+    a number (its caller's header check says so)."""
+    while True:
+        header = list(islice(f, 9))
+        if not header:
+            return
+        frame = RawFrame(header, f.tell(), 0, b"")
+        n = frame.announced
+        if len(header) < 9 or n is None:
+            yield frame
+            return
+        count, last = 0, b""
+        for count, last in enumerate(islice(f, n), 1):
+            pass
+        frame = RawFrame(header, frame.offset, count, last)
+        yield frame
+        if not frame.complete:
+            return
+
+
 def scan_dump(path, allow_truncated=False):
     """Check a LAMMPS text dump frame by frame and index its headers.
 
@@ -84,16 +131,12 @@ def scan_dump(path, allow_truncated=False):
     columns = n_atoms = None
     truncated = False
     with open(path, "rb") as f:
-        while True:
-            header = list(islice(f, 9))
-            if not header:
-                break
-            frame = len(steps)
-            if len(header) < 9:
+        for frame, raw in enumerate(walk_frames(f)):
+            if len(raw.header) < 9:
                 truncated = True
                 break
             try:
-                step, n, bounds, atoms_line = _parse_header(header)
+                step, n, bounds, atoms_line = _parse_header(raw.header)
             except ValueError as err:
                 raise ValueError(f"{path}: frame {frame} has a corrupt header ({err})") from None
             if columns is None:
@@ -103,10 +146,7 @@ def scan_dump(path, allow_truncated=False):
                                  f"the first frame {n_atoms}")
             elif tuple(atoms_line.split()[2:]) != columns:
                 raise ValueError(f"{path}: frame {frame} (step {step}) changes the columns")
-            count, last = 0, b""
-            for count, last in enumerate(islice(f, n), 1):
-                pass
-            if count < n or len(last.split()) != len(columns) or not last.endswith(b"\n"):
+            if not raw.complete or len(raw.last.split()) != len(columns):
                 truncated = True
                 break
             steps.append(step)
