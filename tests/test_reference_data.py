@@ -9,7 +9,7 @@ from dem_inputs import monitor
 from rheo_model.results import nan_array
 from validation import dataset
 from validation.chute_data import dem_shape
-from validation.report import RIGID_LIMIT
+from validation.report import calibration_sources
 from validation.shear_data import shear_band
 
 CASES = dataset.processed_cases()
@@ -120,10 +120,10 @@ def _same_material(a, b):
     return all(a["parameters"].get(k) == b["parameters"].get(k) for k in CONTACT_KEYS)
 
 
-SIMPLE = [c for c in LOADED.values() if c[1]["deck"] == "simple_shear"
-          and (dataset.DATA_DIR / c[0] / "bulk.json").exists()
-          and json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text())["stiffness"] >= RIGID_LIMIT]
-"""The material's simple-shear cases in the rigid limit (the kn/(P d) = 1e3 check is not its law)."""
+SIMPLE = [LOADED[folder.name] for folder in calibration_sources([c[:3] for c in LOADED.values()])
+          if LOADED[folder.name][1]["deck"] == "simple_shear"]
+"""The material's simple-shear cases the report calibrates on: the rigid limit (the kn/(P d)
+= 1e3 check is not its law), in its standard box (a size check in another box is not mixed in)."""
 THICK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
                            and _same_material(r, SIMPLE[0][1]) and r["geometry"]["h"] >= 14)
 MU_TOLERANCE = 0.02

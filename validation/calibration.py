@@ -301,8 +301,27 @@ def chute_bulks_against_homogeneous(calibration, cases):
             point = bulk_point(profile, provenance["geometry"]["theta"])
         except ValueError:  # too thin for a bulk
             continue
-        hom = calibration.homogeneous_at(point.I)
-        if hom is not None:
-            rows.append({"name": name, **asdict(point), "mu_hom": hom["mu"], "mu_hom_err": hom["mu_err"],
-                         "phi_hom": hom["phi"], "phi_hom_err": hom["phi_err"]})
-    return rows
+        rows.append(against_homogeneous(calibration, name, asdict(point)))
+    return [row for row in rows if row is not None]
+
+
+def simple_shears_against_homogeneous(calibration, folders):
+    """The same rows for processed simple-shear cases (folders with bulk.json), with their
+    n_grains: another box against the calibration's."""
+    rows = []
+    for folder in map(Path, folders):
+        provenance, bulk = load_run(folder)
+        values = {k: bulk[k] for k in ("I", "I_err", "mu", "mu_err", "phi", "phi_err")}
+        rows.append(against_homogeneous(calibration, folder.name,
+                                        {**values, "n_grains": provenance["parameters"].get("n_grains")}))
+    return [row for row in rows if row is not None]
+
+
+def against_homogeneous(calibration, name, values):
+    """`values` (with I) and the calibration's homogeneous mu and phi at that I (mu_hom,
+    mu_hom_err, phi_hom, phi_hom_err), as one row named `name`; None outside its I range."""
+    hom = calibration.homogeneous_at(values["I"])
+    if hom is None:
+        return None
+    return {"name": name, **values, "mu_hom": hom["mu"], "mu_hom_err": hom["mu_err"],
+            "phi_hom": hom["phi"], "phi_hom_err": hom["phi_err"]}

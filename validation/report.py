@@ -14,7 +14,8 @@ import numpy as np
 from rheo_model import SelfActivated
 from rheo_model.results import nan_array, to_jsonable
 from validation import dataset, verdict
-from validation.calibration import calibrate, chute_bulks_against_homogeneous, load_run
+from validation.calibration import (calibrate, chute_bulks_against_homogeneous, load_run,
+                                    simple_shears_against_homogeneous)
 from validation.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
                                    steady_chute_angles)
 from validation.ondem import OndemOutcome, ondem_outcomes, outcome_lines
@@ -57,17 +58,38 @@ def load_cases(runs=None):
 def calibration_sources(cases, runs=None):
     """The cases the laws are calibrated on: the simple-shear cases with a bulk result
     (the material's homogeneous μ(I)) in the rigid-grain limit (kn/(P d) >= RIGID_LIMIT;
-    the stiffness check at 1e3 is not the material's law), or, without any, the steady flowing chute runs of
+    the stiffness check at 1e3 is not the material's law) in the box most of them use
+    (`size_checks` are the others), or, without any, the steady flowing chute runs of
     nominal h ≥ CALIBRATION_MIN_H (their bulk)."""
     base = Path(runs) if runs else dataset.DATA_DIR
-    simple = [base / name for name, p, _ in cases
-              if p["deck"] == "simple_shear" and (base / name / "bulk.json").exists()
-              and json.loads((base / name / "bulk.json").read_text()).get("stiffness", math.inf) >= RIGID_LIMIT]
+    simple = _rigid_simple_shear(cases, base)
     if simple:
-        return simple
+        box = _standard_box(simple)
+        return [base / name for name, p in simple if p["parameters"].get("n_grains") == box]
     return [base / name for name, p, profile in cases
             if p["deck"] == "chute" and p["status"] == "finished" and profile is not None
             and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
+
+
+def size_checks(cases, runs=None):
+    """The rigid simple-shear cases in another box than the calibration's (n_grains),
+    as folders: a check of the box size on μ(I) and φ(I)."""
+    base = Path(runs) if runs else dataset.DATA_DIR
+    simple = _rigid_simple_shear(cases, base)
+    box = _standard_box(simple) if simple else None
+    return [base / name for name, p in simple if p["parameters"].get("n_grains") != box]
+
+
+def _rigid_simple_shear(cases, base):
+    return [(name, p) for name, p, _ in cases
+            if p["deck"] == "simple_shear" and (base / name / "bulk.json").exists()
+            and json.loads((base / name / "bulk.json").read_text()).get("stiffness", math.inf) >= RIGID_LIMIT]
+
+
+def _standard_box(simple):
+    """The grain count most of the (name, provenance) simple-shear cases use (the smaller on a tie)."""
+    counts = [p["parameters"].get("n_grains") for _, p in simple]
+    return min(set(counts), key=lambda n: (-counts.count(n), n if n is not None else 0))
 
 
 def _calibration(cases, runs):
@@ -168,6 +190,8 @@ def validate(out, runs=None, with_model_figures=True):
     (out / "calibration.json").write_text(json.dumps(to_jsonable(record), indent=1))
     data["calibration"] = record if calibration else None
     data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup["cases"])
+                           if setup["calibrated"] else [])
+    data["size_checks"] = (simple_shears_against_homogeneous(calibration, size_checks(cases, runs))
                            if setup["calibrated"] else [])
     data["figure_parameters"] = "calibrated" if setup["calibrated"] else "paper"
     data["rheologies"] = {law: r.parameters() for law, r in
@@ -364,7 +388,7 @@ def _calibration_notes(calibration, data):
             lines.append(f"- {law}: {f['parameter']} = {fit['parameters'][f['parameter']]:.4g} fitted on the held-out "
                          f"{f['observable']} (DEM hstop {f['dem_hstop']:.3g} d)"
                          + (": mu(I) alone did not determine it" if fit.get("length_from_mu_I") is False else ""))
-    lines += _chute_bulk_lines(data.get("chute_bulks", []))
+    lines += _chute_bulk_lines(data.get("chute_bulks", [])) + _size_check_lines(data.get("size_checks", []))
     densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", [])]
     densities += [("the plate's bed", data["shear"]["density"])] if "shear" in data else []
     lines += ["", "- Layer weight in the model: phi/0.6 = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
@@ -379,13 +403,27 @@ def _chute_bulk_lines(rows):
     return (["", "- Steady chutes' bulk (3 d from base and surface) against the simple shear at the "
              "bulk's own I: mu = tau/sigma_zz (tan theta by the force balance) and phi, chute vs "
              "simple shear (difference, in units of the combined 1 sigma):", ""]
-            + [f"  - {r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}: "
-               f"mu {r['mu']:.3f} +- {r['mu_err']:.3f} vs {r['mu_hom']:.3f} ({r['mu'] - r['mu_hom']:+.3f}, "
-               f"{(r['mu'] - r['mu_hom']) / math.hypot(r['mu_err'], r['mu_hom_err']):+.1f} sigma); "
-               f"phi {r['phi']:.4f} +- {r['phi_err']:.4f} vs {r['phi_hom']:.4f} "
-               f"({r['phi'] - r['phi_hom']:+.4f}, "
-               f"{(r['phi'] - r['phi_hom']) / math.hypot(r['phi_err'], r['phi_hom_err']):+.1f} sigma)"
+            + [f"  - {r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}: {_gaps(r)}"
                for r in rows])
+
+
+def _size_check_lines(rows):
+    """Report lines: each simple shear in another box against the calibration's at its I."""
+    if not rows:
+        return []
+    return (["", "- Box-size check: simple shear in another box against the calibration's box at "
+             "the same I (its errors are block errors of one box; they do not hold the "
+             "box-to-box scatter):", ""]
+            + [f"  - {r['n_grains']} grains, I = {r['I']:.3f}: {_gaps(r)}" for r in rows])
+
+
+def _gaps(r):
+    """'mu a +- b vs c (+d, +s sigma); phi ...' of a row of calibration.against_homogeneous."""
+    def gap(key, digits):
+        value, err, hom, hom_err = r[key], r[f"{key}_err"], r[f"{key}_hom"], r[f"{key}_hom_err"]
+        return (f"{key} {value:.{digits}f} +- {err:.{digits}f} vs {hom:.{digits}f} ({value - hom:+.{digits}f}, "
+                f"{(value - hom) / math.hypot(err, hom_err):+.1f} sigma)")
+    return f"{gap('mu', 3)}; {gap('phi', 4)}"
 
 
 def write_report(out, metrics, summary, data, figures):
