@@ -131,11 +131,11 @@ MU_TOLERANCE = 0.02
 beyond the error bars: the chute's bulk is a 2-3 d band of a layer whose stress and I vary
 with depth, and a finite layer is not a local flow. This was set before any thick chute of
 the material had run, on the guess that non-local effects were ~0.01 at h >= 14. Measured
-since: at 22 deg the bulk mu exceeds the simple-shear mu at the bulk's I by 0.045, 0.031
-and 0.042 at h = 9, 12 and 16 (only h = 16 is tested here), with no decrease with h, and
-the profile at h = 16 is still far from Bagnold (shape ratio 0.563 against 0.646). The
-volume fraction does follow the simple shear (test below), so the gap is one of friction
-at given I, not a misread I; the report states it."""
+since (the report lists them): the bulk mu exceeds the simple shear's at the bulk's I by
+0.045, 0.032, 0.042 and 0.037 at 22 deg h = 9, 12, 16 and 24 (only h >= 14 is tested
+here) and by 0.040 at 21 deg h = 16, with no decrease with h; a 4x larger simple-shear box
+is 0.007-0.010 more frictional, a quarter of that. The volume fraction does follow the
+simple shear (test below), so the gap is one of friction at given I, not a misread I."""
 
 
 def _simple_shear_at(I, key):
