@@ -388,7 +388,10 @@ def _calibration_notes(calibration, data):
             lines.append(f"- {law}: {f['parameter']} = {fit['parameters'][f['parameter']]:.4g} fitted on the held-out "
                          f"{f['observable']} (DEM hstop {f['dem_hstop']:.3g} d)"
                          + (": mu(I) alone did not determine it" if fit.get("length_from_mu_I") is False else ""))
-    lines += _chute_bulk_lines(data.get("chute_bulks", [])) + _size_check_lines(data.get("size_checks", []))
+    lines += _gap_lines(CHUTE_BULK_HEADING, data.get("chute_bulks", []),
+                        lambda r: f"{r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}")
+    lines += _gap_lines(SIZE_CHECK_HEADING, data.get("size_checks", []),
+                        lambda r: f"{r['n_grains']} grains, I = {r['I']:.3f}")
     densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", [])]
     densities += [("the plate's bed", data["shear"]["density"])] if "shear" in data else []
     lines += ["", "- Layer weight in the model: phi/0.6 = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
@@ -396,25 +399,18 @@ def _calibration_notes(calibration, data):
     return lines
 
 
-def _chute_bulk_lines(rows):
-    """Report lines: each steady chute's bulk against the simple shear at the bulk's I."""
-    if not rows:
-        return []
-    return (["", "- Steady chutes' bulk (3 d from base and surface) against the simple shear at the "
-             "bulk's own I: mu = tau/sigma_zz (tan theta by the force balance) and phi, chute vs "
-             "simple shear (difference, in units of the combined 1 sigma):", ""]
-            + [f"  - {r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}: {_gaps(r)}"
-               for r in rows])
+CHUTE_BULK_HEADING = ("- Steady chutes' bulk (3 d from base and surface) against the simple shear at "
+                      "the bulk's own I: mu = tau/sigma_zz (tan theta by the force balance) and phi, "
+                      "chute vs simple shear (difference, in units of the combined 1 sigma):")
+SIZE_CHECK_HEADING = ("- Box-size check: simple shear in another box against the calibration's box at "
+                      "the same I (its errors are block errors of one box; they do not hold the "
+                      "box-to-box scatter):")
 
 
-def _size_check_lines(rows):
-    """Report lines: each simple shear in another box against the calibration's at its I."""
-    if not rows:
-        return []
-    return (["", "- Box-size check: simple shear in another box against the calibration's box at "
-             "the same I (its errors are block errors of one box; they do not hold the "
-             "box-to-box scatter):", ""]
-            + [f"  - {r['n_grains']} grains, I = {r['I']:.3f}: {_gaps(r)}" for r in rows])
+def _gap_lines(heading, rows, label):
+    """Report lines: `heading`, then per row of calibration.against_homogeneous its
+    label(row) and its mu and phi gaps; none without rows."""
+    return ["", heading, ""] + [f"  - {label(r)}: {_gaps(r)}" for r in rows] if rows else []
 
 
 def _gaps(r):
