@@ -1,6 +1,7 @@
 """The committed DEM reference dataset (validation/data/dem): every case's provenance,
 steady window and error bars. These tests read committed files only (no LAMMPS)."""
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ import pytest
 from dem_inputs import monitor
 from rheo_model.results import nan_array
 from validation import dataset
+from validation.calibration import Calibration, against_homogeneous
 from validation.chute_data import dem_shape
 from validation.report import calibration_sources
 from validation.shear_data import shear_band
@@ -138,26 +140,19 @@ is 0.007-0.010 more frictional, a quarter of that. The volume fraction does foll
 simple shear (test below), so the gap is one of friction at given I, not a misread I."""
 
 
-def _simple_shear_at(I, key):
-    """(value, error) of the simple-shear `key` ('mu' | 'phi') at I, interpolated in log I."""
-    bulk = sorted((json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text()) for c in SIMPLE),
-                  key=lambda b: b["I"])
-    log_I = np.log([b["I"] for b in bulk])
-    assert log_I[0] <= np.log(I) <= log_I[-1], "the chute's I lies outside the simple-shear range"
-    return (float(np.interp(np.log(I), log_I, [b[key] for b in bulk])),
-            float(np.interp(np.log(I), log_I, [b[f"{key}_err"] for b in bulk])))
+HOMOGENEOUS = Calibration([json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text()) for c in SIMPLE],
+                          {}, [], {}, ())
+"""The simple-shear points, for Calibration.homogeneous_at (no fit needed)."""
 
 
-def _thick_chute_gaps():
-    """(gap, error) per thick chute: its bulk mu minus the simple shear's at the bulk's I."""
+def _against_simple_shear(case):
+    """calibration.against_homogeneous's row (mu, phi and the simple shear's mu_hom,
+    phi_hom at the bulk's I, with errors) of a chute case's bulk, as the report lists it."""
     from validation.chute_data import bulk_point
-    rows = []
-    for param in THICK_CHUTES:
-        name, record, profile, _ = param.values[0]
-        point = bulk_point(profile, record["geometry"]["theta"])
-        mu, mu_err = _simple_shear_at(point.I, "mu")
-        rows.append((point.mu - mu, float(np.hypot(point.mu_err, mu_err))))
-    return np.array(rows).reshape(-1, 2)
+    name, record, profile, _ = case
+    row = against_homogeneous(HOMOGENEOUS, name, asdict(bulk_point(profile, record["geometry"]["theta"])))
+    assert row is not None, "the chute's I lies outside the simple-shear range"
+    return row
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
@@ -174,7 +169,9 @@ def test_simple_shear_mu_matches_thick_chute_bulk():
     against the polydisperse simple shear's 0.350; they are not compared.)"""
     if not THICK_CHUTES:
         pytest.skip("no thick steady chute of the simple-shear material")
-    gap, err = _thick_chute_gaps().T
+    rows = [_against_simple_shear(param.values[0]) for param in THICK_CHUTES]
+    gap = np.array([r["mu"] - r["mu_hom"] for r in rows])
+    err = np.array([np.hypot(r["mu_err"], r["mu_hom_err"]) for r in rows])
     weight = 1 / err**2
     mean, mean_err = np.sum(weight * gap) / np.sum(weight), 1 / np.sqrt(np.sum(weight))
     assert abs(mean) <= 2 * mean_err + MU_TOLERANCE
@@ -205,8 +202,5 @@ def test_simple_shear_phi_matches_chute_bulk(case):
     simple-shear phi(I) within 2 sigma plus PHI_TOLERANCE. If the chute's bulk friction
     gap (MU_TOLERANCE) came from a misread I, at the I its mu implies (~0.5 at 22 deg) the
     simple shear's phi is 0.04 lower than at the measured I, which this test would see."""
-    from validation.chute_data import bulk_point
-    name, record, profile, _ = case
-    point = bulk_point(profile, record["geometry"]["theta"])
-    phi, phi_err = _simple_shear_at(point.I, "phi")
-    assert abs(point.phi - phi) <= 2 * np.hypot(point.phi_err, phi_err) + PHI_TOLERANCE
+    row = _against_simple_shear(case)
+    assert abs(row["phi"] - row["phi_hom"]) <= 2 * np.hypot(row["phi_err"], row["phi_hom_err"]) + PHI_TOLERANCE
