@@ -111,7 +111,7 @@ class Calibration:
         μ(I) equals mu, clamped to the measured range), or at rest or creeping (mu None or
         below the branch: the φ of the slowest point). The weight of a layer is φ̂ times
         the unit convention's (geometries.InclinedPlane, PlaneShearGravity)."""
-        everything = sorted(list(self.points) + list(self.excluded), key=lambda p: p["I"])
+        everything = self.every_point
         branch = sorted(self.points, key=lambda p: p["I"])
         mus = np.maximum.accumulate([p["mu"] for p in branch])
         if mu is None or mu < mus[0]:
@@ -120,11 +120,16 @@ class Calibration:
         return float(np.interp(log_i, np.log([p["I"] for p in everything]),
                                [p["phi"] for p in everything])) / PHI_UNITS
 
+    @property
+    def every_point(self):
+        """The fitted and the left-out points, in increasing I."""
+        return sorted(list(self.points) + list(self.excluded), key=lambda p: p["I"])
+
     def homogeneous_at(self, I):
         """{mu, mu_err, phi, phi_err} of the material's homogeneous flow at inertial number
         I, interpolated in log I over every point (the fitted and the left-out ones); None
         outside their range."""
-        points = sorted(list(self.points) + list(self.excluded), key=lambda p: p["I"])
+        points = self.every_point
         log_i = np.log([p["I"] for p in points])
         if not log_i[0] <= np.log(I) <= log_i[-1]:
             return None
