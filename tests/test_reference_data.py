@@ -134,9 +134,9 @@ beyond the error bars: the chute's bulk is a 2-3 d band of a layer whose stress 
 with depth, and a finite layer is not a local flow. This was set before any thick chute of
 the material had run, on the guess that non-local effects were ~0.01 at h >= 14. Measured
 since (the report lists them): the bulk mu exceeds the simple shear's at the bulk's I by
-0.045, 0.032, 0.042 and 0.037 at 22 deg h = 9, 12, 16 and 24 (only h >= 14 is tested
-here) and by 0.040 at 21 deg h = 16, with no decrease with h; a 4x larger simple-shear box
-is 0.007-0.010 more frictional, a quarter of that. The volume fraction does follow the
+0.047, 0.033, 0.044 and 0.039 at 22 deg h = 9, 12, 16 and 24 (0.041 in a 20 x 20 box at
+h = 16; only h >= 14 is tested here) and by 0.041 at 21 deg h = 16, with no decrease with
+h; a 4x larger simple-shear box is 0.006-0.012 more frictional, a quarter of that. The volume fraction does follow the
 simple shear (test below), so the gap is one of friction at given I, not a misread I."""
 
 
