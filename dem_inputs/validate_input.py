@@ -21,7 +21,8 @@ INTEGERS = ("seed", "settle_steps", "steps", "thermo_every", "dump_every",
             "deform_every", "base_layers", "base_settle_steps")
 CHOICES = {"contact": ("hooke", "hertz"),
            "damping": ("mass_velocity", "viscoelastic", "velocity", "tsuji"),
-           "drive": ("velocity", "stress"), "base": ("standard", "sparse")}
+           "drive": ("velocity", "stress"), "base": ("standard", "sparse"),
+           "control": ("pressure", "volume")}
 
 
 def _typed(params):
@@ -119,6 +120,9 @@ def _check_simple_shear(p):
         _require(p[name] >= 1, name, p[name], ">= 1")
     _require(p["thermo_every"] % p["deform_every"] == 0, "thermo_every", p["thermo_every"],
              f"a multiple of deform_every = {p['deform_every']}")
+    if p["control"] == "volume":
+        _require(0.3 < p["phi_target"] < 0.74, "phi_target", p["phi_target"],
+                 "0.3 < phi_target < 0.74 with control = volume (the pressure-controlled run's mean phi)")
 
 
 DECK_CHECKS = {"chute": (_check_chute, _check_layer),

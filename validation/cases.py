@@ -128,25 +128,37 @@ t = 3 for I = 0.5, 1.45 p0 at t = 7 for I = 0.21)."""
 
 
 def simple_shear(inertial_number, purpose, p0=SIMPLE_SHEAR_P0, strain=SIMPLE_SHEAR_STRAIN,
-                 n_grains=None, seed=None):
+                 n_grains=None, seed=None, deform_every=1, dt=DT, phi_target=None):
     """A homogeneous simple-shear case at the requested inertial number; its steps shear
     the box by ``strain`` at gammadot = I sqrt(phi p0) (phi = 0.6), for at least
-    SIMPLE_SHEAR_MIN_TIME. ``n_grains`` and ``seed`` (both) run another box (the name
-    gains `_nN_sS`), to test a result against the box size and the packing's seed."""
+    SIMPLE_SHEAR_MIN_TIME. The numerical knobs of the convergence study each tag the name
+    when they differ from the converged default: ``n_grains`` and ``seed`` (both: another
+    box, `_nN_sS`), ``deform_every`` (box update cadence, steps: `_cN`), ``dt`` (√(d/g):
+    `_dtX`), ``phi_target`` (constant volume at that grain volume fraction instead of σyy
+    held at p0: `_cvX`)."""
     rate = inertial_number * (0.6 * p0) ** 0.5
     duration = max(strain / rate, SIMPLE_SHEAR_MIN_TIME)
     # output cadence from a fixed reference (strain 5, ~2e4 thermo rows at most), so that
     # raising a case's strain extends its run instead of changing its set-up
-    every = 100 * max(1, round(5.0 / (rate * DT) / 2e6))
+    every = 100 * max(1, round(5.0 / (rate * dt) / 2e6))
     if (n_grains is None) != (seed is None):
         raise ValueError("n_grains and seed go together (another box)")
-    box = {} if n_grains is None else {"n_grains": n_grains, "seed": seed}
-    suffix = f"_n{n_grains}_s{seed}" if box else ""
+    if every % deform_every:
+        raise ValueError(f"deform_every = {deform_every} must divide the thermo cadence {every} steps")
+    knobs = {} if n_grains is None else {"n_grains": n_grains, "seed": seed}
+    suffix = f"_n{n_grains}_s{seed}" if knobs else ""
+    if deform_every != 1:
+        knobs["deform_every"], suffix = deform_every, suffix + f"_c{deform_every:g}"
+    if dt != DT:
+        knobs["dt"], suffix = dt, suffix + f"_dt{dt:g}"
+    if phi_target is not None:
+        knobs.update(control="volume", phi_target=phi_target)
+        suffix += f"_cv{phi_target:g}"
     return {"name": f"simple_p{p0:g}_I{inertial_number:g}{suffix}", "deck": "simple_shear",
             "purpose": purpose, "steady_window": max(SIMPLE_SHEAR_WINDOW / rate, duration / 2),
-            "overrides": {"p0": p0, "inertial_number": inertial_number, "steps": int(round(duration / DT)),
+            "overrides": {"p0": p0, "inertial_number": inertial_number, "steps": int(round(duration / dt)),
                           "thermo_every": every, "profile_every": 100 * every,
-                          "profile_sample": every, "restart_every": 100 * every, **box}}
+                          "profile_sample": every, "restart_every": 100 * every, **knobs}}
 
 
 def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
@@ -181,7 +193,8 @@ NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in 
     ("theta", 90.0, "degrees"), ("h", math.inf, "d"), ("steps", math.inf, "steps"),
     ("p0", math.inf, "rho g d"), ("us", math.inf, "sqrt(g d)"), ("inertial_number", math.inf, ""),
     ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
-    ("seed", math.inf, ""), ("H", math.inf, "d")))
+    ("seed", math.inf, ""), ("H", math.inf, "d"), ("deform_every", math.inf, "steps"),
+    ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, "")))
 """The kinds' numeric keys and their open ranges (help = unit): checked before anything is
 derived from them (a negative h would reach a square root)."""
 
