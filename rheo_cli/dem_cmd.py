@@ -6,6 +6,7 @@ is written or launched. After a run, what would make it useless for a profile is
 one warning line each on stderr (grains not resting on the base, too few dump frames).
 """
 import importlib.util
+import json
 import math
 import shlex
 import sys
@@ -174,7 +175,41 @@ def run_command(args):
     emit(record, args.json, summary=_summary)
     for line in run_warnings(record):
         print(f"rheo: warning: {line}", file=sys.stderr)
-    return 0 if record["status"] in ("finished", "arrested") else 3
+    if record["status"] not in ("finished", "arrested"):
+        return 3
+    return write_bulk(record, args.steady_tol) if deck == "simple_shear" else 0
+
+
+def write_bulk(record, tol):
+    """bulk.json (validation.bulk.BulkResult and its window verdict) in a finished
+    simple-shear run's folder; exit status 3, with a warning, when the window drifts (no
+    bulk value) or the box did not hold its p0 (the bulk.json says pressure_reached: false)."""
+    from dem_inputs import rundir
+    from rheo_model.results import to_jsonable
+    from validation.bulk import pressure_warning, steady_bulk
+
+    run_dir = Path(record["run_dir"])
+    verdict, result = steady_bulk(run_dir, record, rundir.read_thermo(run_dir / rundir.THERMO), tol)
+    if result is None:
+        why = ("the run ends inside the start-up transient (strain "
+               f"{monitor.SIMPLE_SHEAR_TRANSIENT:g})" if verdict == "transient"
+               else "mu or sigma_yy still drift after the start-up transient")
+        rows = rundir.read_thermo(run_dir / rundir.THERMO)
+        unit = record["parameters"]["phi"] * 6 / math.pi           # LAMMPS stress per rho g d
+        print(f"rheo: warning: {why}: no bulk.json (sigma_yy = {rows['pyy'][-1] / unit:.3g} rho g d "
+              f"at the end, p0 = {record['parameters']['p0']:g}); run longer (--steps, --strain or "
+              "--until-steady)", file=sys.stderr)
+        return 3
+    rundir.write_atomic(run_dir / "bulk.json",
+                        json.dumps(to_jsonable({**result.to_dict(), "window_verdict": verdict}), indent=1))
+    print(f"bulk: I = {result.I:.4g} +- {result.I_err:.2g}, mu = {result.mu:.4f} +- {result.mu_err:.4f}, "
+          f"phi = {result.phi:.4f} +- {result.phi_err:.4f}, sigma_yy = {result.pressure:.4g} rho g d "
+          f"({verdict} window) -> {run_dir / 'bulk.json'}", file=sys.stderr)
+    warning = pressure_warning(result)
+    if warning:
+        print(f"rheo: warning: {warning}", file=sys.stderr)
+        return 3
+    return 0
 
 
 def run_warnings(record):

@@ -1,5 +1,6 @@
 """`rheo dem profile`: depth profiles of a DEM run from its dump (validation.profiles), or
-of any LAMMPS dump with its geometry given (--geometry)."""
+of any LAMMPS dump with its geometry given (--geometry); `rheo dem convergence`: the
+simple shear's numerical-convergence table (validation.convergence)."""
 from rheo_cli.output import check_number, emit
 
 GEOMETRY_NAMES = {"chute": "chute", "shear-gravity": "shear_gravity"}  # as `rheo dem run`
@@ -55,6 +56,18 @@ def register_dem(dem_commands):
                               "xx yy zz xy xz yz; default c_sa); without them no stress")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=profile)
+    c = dem_commands.add_parser(
+        "convergence", help="the simple shear's numerical-convergence table",
+        description="Each simple-shear case that varies one numerical knob (box update "
+        "cadence, dt, box size, seed, constant volume) against the ladder case at its I, and "
+        "the thermo cadence of the stress averages: mu and phi, their differences (1 sigma), "
+        "core-hours, converged or not (validation/convergence.py).")
+    c.add_argument("--runs", metavar="DIR", help="run directories or processed cases to read "
+                   "(default: the committed dataset, validation/data/dem)")
+    c.add_argument("--write", action="store_true", help="write the table to the dataset's "
+                   "convergence.csv (the committed one, or DIR/convergence.csv)")
+    c.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    c.set_defaults(func=convergence_table)
 
 
 def check_options(args):
@@ -156,3 +169,21 @@ def _summary(r):
         lines.append(f"in-situ check: max |z-score| {c['max_z_score']:.2f}, max density "
                      f"rel. diff {c['max_density_rel_diff']:.3g}")
     return "\n".join(lines)
+
+
+def convergence_table(args):
+    from pathlib import Path
+
+    from validation import convergence, dataset
+    from validation.report import convergence_table as table
+    from validation.report import load_cases
+
+    if args.runs is not None and not Path(args.runs).is_dir():
+        raise ValueError(f"--runs {args.runs}: no such folder")
+    cases, thermo_of = load_cases(args.runs)
+    rows = table(cases, thermo_of, args.runs)
+    if args.write:
+        target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
+        target.write_text(convergence.to_csv(rows))
+    emit({"rows": rows}, args.json, summary=lambda r: convergence.to_csv(r["rows"]).rstrip())
+    return 0

@@ -23,7 +23,10 @@ from rheo_cli.main import main
     ("simple_shear", {"inertial_number": -0.1}, "inertial_number"),
     ("simple_shear", {"inertial_number": 3}, "inertial_number"),
     ("simple_shear", {"p0": 0}, "p0"), ("simple_shear", {"n_grains": 50}, "n_grains"),
-    ("simple_shear", {"thermo_every": 105}, "thermo_every"),
+    ("simple_shear", {"thermo_every": 105, "deform_every": 10}, "thermo_every"),
+    ("simple_shear", {"control": "strain"}, "control"),
+    ("simple_shear", {"control": "volume"}, "phi_target"),          # phi_target 0: not set
+    ("simple_shear", {"control": "volume", "phi_target": 0.8}, "phi_target"),
 ])
 def test_impossible_input_is_rejected_with_its_name(deck, change, word):
     with pytest.raises(ValueError, match=word):

@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("lammps")  # needs the [dem] extra
 
-from dem_inputs import rundir, runner
+from dem_inputs import decks, rundir, runner
 
 pytestmark = pytest.mark.dem
 
@@ -360,3 +360,45 @@ def test_simple_shear_holds_sigma_yy_and_streaming_free_stresses(simple_shear):
     sxx, syy, szz = bulk.normal_stresses
     assert sxx == pytest.approx(syy, rel=0.15)
     assert 0 < bulk.mu < 0.6 and bulk.phi_err < 0.01
+
+
+def test_simple_shear_defaults_update_the_box_every_step():
+    # the converged cadence (validation/data/dem/convergence.csv): every 10 steps lowered mu by 0.04
+    assert decks.defaults("simple_shear")["deform_every"] == "1"
+
+
+def test_simple_shear_run_writes_bulk_json_and_refuses_an_unreached_p0(tmp_path, capsys):
+    """`rheo dem run simple-shear` leaves bulk.json in its run folder. A box compacted for
+    only 1500 steps never reaches p0 (sigma_yy ~ 5 of 17.45 after 20000 steps at I = 0.3,
+    300 grains: the controller's max/rate 0.2 bounds how fast it compresses): exit 3, the
+    warning names sigma_yy and p0, and bulk.json says pressure_reached false. A box
+    compacted properly and sheared to strain 3.9 (past the transient's 2) holds p0."""
+    import json
+
+    from rheo_cli.main import main
+    args = ["dem", "run", "simple-shear", "--p0", "17.45", "--inertial-number", "0.3",
+            "--set", "n_grains=300"]
+    assert main(args + ["--steps", "20000", "--set", "compact_steps=1500", "--out", str(tmp_path / "loose")]) == 3
+    err = capsys.readouterr().err
+    assert "never held its pressure" in err and "p0 = 17.45" in err
+    loose = json.loads((tmp_path / "loose" / "bulk.json").read_text())
+    assert loose["pressure_reached"] is False and loose["pressure"] < 0.5 * 17.45
+    assert main(args + ["--steps", "40000", "--set", "compact_steps=40000", "--out", str(tmp_path / "dense")]) == 0
+    dense = json.loads((tmp_path / "dense" / "bulk.json").read_text())
+    assert dense["pressure_reached"] is True and dense["control"] == "pressure"
+    assert dense["pressure"] == pytest.approx(17.45, rel=0.05)
+
+
+def test_constant_volume_simple_shear_fills_its_target_phi(tmp_path):
+    """control = volume: after compaction the box is resized so that the drawn grains
+    (sum of their volumes) fill phi_target, and it shears at constant volume: phi stays
+    at the target to 1e-9, and the tilt rate is the requested one (ly does not change)."""
+    from validation.bulk import bulk_run
+    out = tmp_path / "cv"
+    runner.run("simple_shear", out, dict(SIMPLE, n_grains=300, compact_steps=20000, steps=6000,
+                                         control="volume", phi_target=0.585), progress=None)
+    th = rundir.read_thermo(out / "thermo.csv")
+    assert np.allclose(th["phi"], 0.585, atol=1e-9) and np.ptp(th["ly"]) == 0
+    bulk = bulk_run(out, from_step=3000)
+    assert bulk.control == "volume" and bulk.pressure_target is None and bulk.pressure_reached
+    assert bulk.shear_rate == pytest.approx(bulk.shear_rate_requested, rel=1e-3)

@@ -124,20 +124,16 @@ def _same_material(a, b):
 
 SIMPLE = [LOADED[folder.name] for folder in calibration_sources([c[:3] for c in LOADED.values()])
           if LOADED[folder.name][1]["deck"] == "simple_shear"]
-"""The material's simple-shear cases the report calibrates on: the rigid limit (the kn/(P d)
-= 1e3 check is not its law), in its standard box (a size check in another box is not mixed in)."""
+"""The material's simple-shear ladder the report calibrates on (validation.convergence: every
+numerical knob at its converged default, sigma_yy at p0)."""
 THICK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
                            and _same_material(r, SIMPLE[0][1]) and r["geometry"]["h"] >= 14)
-MU_TOLERANCE = 0.02
-"""Allowed gap between the simple-shear mu(I) and a thick chute's bulk mu at the same I,
-beyond the error bars: the chute's bulk is a 2-3 d band of a layer whose stress and I vary
-with depth, and a finite layer is not a local flow. This was set before any thick chute of
-the material had run, on the guess that non-local effects were ~0.01 at h >= 14. Measured
-since (the report lists them): the bulk mu exceeds the simple shear's at the bulk's I by
-0.047, 0.033, 0.044 and 0.039 at 22 deg h = 9, 12, 16 and 24 (0.041 in a 20 x 20 box at
-h = 16; only h >= 14 is tested here) and by 0.041 at 21 deg h = 16, with no decrease with
-h; a 4x larger simple-shear box is 0.006-0.012 more frictional, a quarter of that. The volume fraction does follow the
-simple shear (test below), so the gap is one of friction at given I, not a misread I."""
+MU_TOLERANCE = 0.01
+"""Allowed gap between a thick chute's tan theta and the simple-shear mu at the chute's bulk
+I, beyond 2 sigma. The bulk is a band 3 d from base and surface over which I varies by
+~±20 % (P grows with depth, the shear rate less fast), i.e. mu by about ±0.005 at
+dmu/dlnI ~ 0.02-0.03 of the ladder at I = 0.15-0.35; 0.01 is that spread twice, and a
+quarter of the 0.04 that the box-update artefact (deform_every = 10) made."""
 
 
 HOMOGENEOUS = Calibration([json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text()) for c in SIMPLE],
@@ -155,26 +151,30 @@ def _against_simple_shear(case):
     return row
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known disagreement (session 6): the thick chutes' bulk is more frictional than the simple "
-    "shear at the same I, by +0.041 +- 0.005 (error-weighted over 21 deg h = 16 and 22 deg "
-    "h = 16, 16 in a 20 x 20 box, 24), with the same phi; neither thickness nor the lateral box "
-    "nor the simple-shear seed explains it, a 4x simple-shear box only +0.006-0.012 (report: "
-    "calibration notes). Strict: once the gap closes this passes, fails as XPASS, and the mark goes"))
-def test_simple_shear_mu_matches_thick_chute_bulk():
-    """One material: the bulk mu of the thick steady chutes (h >= 14 d) of the simple-shear
-    material lies on the simple-shear mu(I), interpolated in log I: the error-weighted mean
-    of their gaps (independent runs) within 2 sigma of that mean plus MU_TOLERANCE. (The
-    sparse-base chutes are a monodisperse material: at I = 0.2 their bulk gives mu ~ 0.39
-    against the polydisperse simple shear's 0.350; they are not compared.)"""
-    if not THICK_CHUTES:
-        pytest.skip("no thick steady chute of the simple-shear material")
-    rows = [_against_simple_shear(param.values[0]) for param in THICK_CHUTES]
-    gap = np.array([r["mu"] - r["mu_hom"] for r in rows])
-    err = np.array([np.hypot(r["mu_err"], r["mu_hom_err"]) for r in rows])
-    weight = 1 / err**2
-    mean, mean_err = np.sum(weight * gap) / np.sum(weight), 1 / np.sqrt(np.sum(weight))
-    assert abs(mean) <= 2 * mean_err + MU_TOLERANCE
+def _mu_slope(I):
+    """dmu/dI of the simple-shear ladder at I (log-I interpolation, central difference)."""
+    step = 0.05 * I
+    return (HOMOGENEOUS.homogeneous_at(I + step)["mu"] - HOMOGENEOUS.homogeneous_at(I - step)["mu"]) / (2 * step)
+
+
+def test_the_single_material_check_has_its_thick_chutes_and_ladder():
+    # an empty parametrisation would skip the check silently: 21 deg h = 16, 22 deg h = 16
+    # (10 x 10 and 20 x 20) and h = 24 are committed, on the 11-point ladder
+    assert len(THICK_CHUTES) >= 4 and len(SIMPLE) >= 10
+
+
+@pytest.mark.parametrize("case", THICK_CHUTES)
+def test_simple_shear_mu_matches_thick_chute_bulk(case):
+    """One material: at each thick steady chute's bulk I (h >= 14 d, the simple-shear
+    material), the simple-shear mu(I), interpolated in log I, equals the chute's tan theta
+    (the force balance's bulk mu) within 2 sigma + MU_TOLERANCE; sigma holds the ladder's
+    error there and the chute's I error through dmu/dI. (The sparse-base chutes are a
+    monodisperse material and are not compared.)"""
+    row = _against_simple_shear(case)
+    tan_theta = np.tan(np.radians(case[1]["geometry"]["theta"]))
+    sigma = np.hypot(row["mu_hom_err"], _mu_slope(row["I"]) * row["I_err"])
+    assert abs(row["mu_hom"] - tan_theta) <= 2 * sigma + MU_TOLERANCE, (
+        f"{case[0]}: simple shear mu = {row['mu_hom']:.4f} at I = {row['I']:.3f}, tan theta = {tan_theta:.4f}")
 
 
 def _has_bulk(record, profile):

@@ -10,8 +10,7 @@ from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.ngf import NGF
 from rheo_model.thresholds import stopping_height
 from validation import verdict
-from validation.calibration import (Calibration, chute_bulks_against_homogeneous, fit_law, rising_branch,
-                                    simple_shears_against_homogeneous)
+from validation.calibration import Calibration, chute_bulks_against_homogeneous, fit_law, rising_branch
 
 PAPER = SelfActivated(mu2=0.62, i0=0.26, alpha=3.3)
 I_BRANCH = np.geomspace(0.05, 1.0, 7)
@@ -182,32 +181,3 @@ def test_calibrate_command_fits_the_branch_asked_for(tmp_path, capsys):
         assert main(["calibrate", *folders, "--branch", branch, "--json"]) == 0
         result = json_.loads(capsys.readouterr().out)
         assert len(result["points"]) == fitted and len(result["excluded"]) == 10 - fitted
-
-
-def test_a_simple_shear_in_another_box_is_a_size_check_not_a_calibration_point(tmp_path):
-    # Three cases in the 1300-grain box and one in a 5200-grain box: the calibration takes
-    # the box most cases use, and the other is listed as a size check, read against the
-    # calibration at its own I (a point of the calibration: interpolation there is exact),
-    # where its mu is 0.01 above the law's.
-    import json as json_
-    from validation.report import calibration_sources, size_checks
-    from validation.synthetic import model_provenance
-    cases = []
-    for k, (I, n, offset) in enumerate([(0.05, 1300, 0), (0.2, 1300, 0), (0.5, 1300, 0),
-                                        (float(I_BRANCH[3]), 5200, 0.01)]):
-        provenance = model_provenance("simple_shear", "finished", {})
-        provenance["parameters"]["n_grains"] = n
-        folder = tmp_path / f"simple{k}"
-        folder.mkdir()
-        (folder / "provenance.json").write_text(json_.dumps(provenance))
-        (folder / "bulk.json").write_text(json_.dumps({
-            "I": I, "I_err": 0.01 * I, "mu": float(PAPER.friction(I)) + offset, "mu_err": 0.003,
-            "phi": 0.56, "phi_err": 0.001, "pressure": 17.45, "stiffness": 1e4}))
-        cases.append((folder.name, provenance, None))
-    assert [p.name for p in calibration_sources(cases, tmp_path)] == ["simple0", "simple1", "simple2"]
-    assert [p.name for p in size_checks(cases, tmp_path)] == ["simple3"]
-    calibration = Calibration([dict(p, phi_err=0.001) for p in points(PAPER.friction(I_BRANCH))], {}, [], {}, ())
-    (row,) = simple_shears_against_homogeneous(calibration, size_checks(cases, tmp_path))
-    assert row["n_grains"] == 5200
-    assert row["mu"] - row["mu_hom"] == pytest.approx(0.01, abs=1e-9)
-    assert row["phi"] - row["phi_hom"] == pytest.approx(0.0, abs=1e-9)  # the 4th point's phi is 0.56

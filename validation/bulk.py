@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem_inputs import rundir
+from dem_inputs import monitor, rundir
 from dem_inputs.monitor import block_means
 from validation.profiles import block_error
 
@@ -25,6 +25,11 @@ N_BLOCKS = 8
 LINEARITY_TOL = 0.1
 """Largest deviation of the mean velocity profile from its straight line, as a fraction of
 the velocity difference across the box, for the shear to count as homogeneous (no band)."""
+PRESSURE_TOL = 0.05
+"""Largest relative deviation of the window's mean σyy from the requested p0 for a
+pressure-controlled box to count as holding p0. Held every step, the block means of σyy
+scatter by ~1 % of p0 (rows: 1.5-3.5 % rms at I = 0.01-0.2); a box that never reached p0
+(compaction cut short: σyy ~ 0.001 p0) misses by ~100 %."""
 
 
 @dataclass(frozen=True)
@@ -32,8 +37,12 @@ class BulkResult:
     """Steady homogeneous simple shear, block-averaged over `strain_window`.
 
     I, I_err: inertial number γ̇ d/√(σyy/ρp) from the measured shear rate (tilt rate / ly);
-    mu, mu_err: τxy/σyy; phi, phi_err: volume fraction of the box;
-    pressure: σyy, ρgd (the gradient direction's normal stress, held by the box);
+    mu, mu_err: τxy/σyy; phi, phi_err: volume fraction of the box (the drawn grains'
+    volume / box volume);
+    pressure, pressure_err: σyy, ρgd (the gradient direction's normal stress);
+    control: "pressure" (σyy held at p0) or "volume" (constant volume);
+    pressure_target: p0, ρgd (None under volume control); pressure_reached: the mean σyy
+    within PRESSURE_TOL of p0 (always True under volume control);
     normal_stresses: [σxx, σyy, σzz], ρgd; shear_rate, shear_rate_requested: √(g/d);
     strain_window: [start, end], shear strain from the start of the sheared stage;
     profile_shear_rate: slope of the mean vx(y), √(g/d); profile_deviation: largest
@@ -46,6 +55,10 @@ class BulkResult:
     phi: float
     phi_err: float
     pressure: float
+    pressure_err: float
+    control: str
+    pressure_target: object
+    pressure_reached: bool
     normal_stresses: list
     shear_rate: float
     shear_rate_requested: float
@@ -105,7 +118,7 @@ def bulk_values(rows, params, from_step):
     stresses = [float(rows[k][window].mean() / unit) for k in ("pxx", "pyy", "pzz")]
     return {"I": float(inertial.mean()), "I_err": err(inertial), "mu": float(mu.mean()),
             "mu_err": err(mu), "phi": float(phi.mean()), "phi_err": err(phi),
-            "pressure": stresses[1], "normal_stresses": stresses,
+            "pressure": stresses[1], "pressure_err": err(syy / unit), "normal_stresses": stresses,
             "shear_rate": float(gdot.mean()),
             "strain_window": [float(strain[window][0]), float(strain[window][-1])],
             "stiffness": float(params["kn"] / rows["pyy"][window].mean())}
@@ -126,12 +139,43 @@ def bulk_run(path, from_step=None):
     params = record["parameters"]
     rows = rundir.read_thermo(path / rundir.THERMO)
     values = bulk_values(rows, params, from_step)
+    control = params.get("control", "pressure")
+    target = params["p0"] if control == "pressure" else None
+    reached = target is None or abs(values["pressure"] / target - 1) <= PRESSURE_TOL
     y, vx = velocity_profile(path / rundir.PROFILE, from_step)
     slope, intercept = np.polyfit(y, vx, 1)            # vx per unit fraction of ly
     ly = rows["ly"][rows["step"] >= from_step].mean()
     deviation = float(np.max(np.abs(vx - (slope * y + intercept))) / (values["shear_rate"] * ly))
-    return BulkResult(**values,
+    return BulkResult(**values, control=control, pressure_target=target, pressure_reached=reached,
                       shear_rate_requested=float(params["inertial_number"] * np.sqrt(params["phi"] * params["p0"])),
                       profile_shear_rate=float(slope / ly), profile_deviation=deviation,
                       homogeneous=deviation <= LINEARITY_TOL, n_blocks=N_BLOCKS,
                       steps=(int(from_step), int(rows["step"][-1])))
+
+
+def steady_bulk(run_dir, record, rows, tol):
+    """(window_verdict, BulkResult or None) of a finished simple-shear run: over its steady
+    window, or, when the drift test is only 'noisy' (consistent with `tol` but not resolved
+    to half of it), over everything after the start-up transient. A drifting run, or one
+    with too few rows after the transient for the blocks ("transient"), has no bulk value."""
+    if record["steady"]["reached"]:
+        verdict, start = "steady", record["steady"]["from_step"]
+    else:
+        tail = monitor.judged_rows(record["deck"], rows)
+        if len(tail["step"]) < 2 * N_BLOCKS:
+            return "transient", None
+        verdict = monitor.window_verdict(monitor.watched_series(record["deck"], record["parameters"], tail), tol)
+        start = int(tail["step"][0])
+    if verdict == "drifting":
+        return verdict, None
+    return verdict, bulk_run(run_dir, from_step=start)
+
+
+def pressure_warning(result):
+    """One sentence when a pressure-controlled box did not hold its p0, else None."""
+    if result.pressure_reached:
+        return None
+    return (f"sigma_yy = {result.pressure:.4g} +- {result.pressure_err:.2g} rho g d over the "
+            f"window, p0 = {result.pressure_target:g} asked (more than {PRESSURE_TOL:.0%} off): "
+            "the box never held its pressure (compact_steps too short, or gain too low); "
+            "its mu and phi are not the material's at p0")

@@ -310,18 +310,6 @@ def chute_bulks_against_homogeneous(calibration, cases):
     return [row for row in rows if row is not None]
 
 
-def simple_shears_against_homogeneous(calibration, folders):
-    """The same rows for processed simple-shear cases (folders with bulk.json), with their
-    n_grains: another box against the calibration's."""
-    rows = []
-    for folder in map(Path, folders):
-        provenance, bulk = load_run(folder)
-        values = {k: bulk[k] for k in ("I", "I_err", "mu", "mu_err", "phi", "phi_err")}
-        rows.append(against_homogeneous(calibration, folder.name,
-                                        {**values, "n_grains": provenance["parameters"].get("n_grains")}))
-    return [row for row in rows if row is not None]
-
-
 def against_homogeneous(calibration, name, values):
     """`values` (with I) and the calibration's homogeneous mu and phi at that I (mu_hom,
     mu_hom_err, phi_hom, phi_hom_err), as one row named `name`; None outside its I range."""

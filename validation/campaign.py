@@ -353,23 +353,17 @@ def arrest_times(rows):
 
 
 def _write_bulk(record, rows, run_dir, out):
-    """bulk.json of a simple-shear run: over its steady window, or, when its drift test is
-    only 'noisy' (consistent with the tolerance but not resolved to half of it), over
-    everything after the start-up transient, marked so (`window_verdict`). A drifting run
-    gets none. Each case's drifts and their errors are in its provenance."""
-    from validation.bulk import bulk_run
+    """bulk.json of a simple-shear run (validation.bulk.steady_bulk; none for a drifting
+    run), its window verdict in the provenance. Each case's drifts are in its provenance."""
+    from validation.bulk import pressure_warning, steady_bulk
 
-    if record["steady"]["reached"]:
-        verdict, start = "steady", record["steady"]["from_step"]
-    else:
-        tail = monitor.judged_rows(record["deck"], rows)
-        verdict = monitor.window_verdict(monitor.watched_series(record["deck"], record["parameters"], tail), STEADY_TOL)
-        start = int(tail["step"][0]) if len(tail["step"]) else None
+    verdict, result = steady_bulk(run_dir, record, rows, STEADY_TOL)
     record["steady"]["window_verdict"] = verdict
-    if verdict == "drifting" or start is None:
+    if result is None:
         return
-    result = {**bulk_run(run_dir, from_step=start).to_dict(), "window_verdict": verdict}
-    (out / "bulk.json").write_text(json.dumps(to_jsonable(result), indent=1))
+    if pressure_warning(result):
+        print(f"   {record.get('name', run_dir)}: warning: {pressure_warning(result)}", file=sys.stderr)
+    (out / "bulk.json").write_text(json.dumps(to_jsonable({**result.to_dict(), "window_verdict": verdict}), indent=1))
 
 
 def _thin_thermo(source, target):

@@ -13,9 +13,8 @@ import numpy as np
 
 from rheo_model import SelfActivated
 from rheo_model.results import nan_array, to_jsonable
-from validation import dataset, verdict
-from validation.calibration import (calibrate, chute_bulks_against_homogeneous, load_run,
-                                    simple_shears_against_homogeneous)
+from validation import convergence, dataset, verdict
+from validation.calibration import calibrate, chute_bulks_against_homogeneous, load_run
 from validation.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
                                    steady_chute_angles)
 from validation.ondem import OndemOutcome, ondem_outcomes, outcome_lines
@@ -56,40 +55,34 @@ def load_cases(runs=None):
 
 
 def calibration_sources(cases, runs=None):
-    """The cases the laws are calibrated on: the simple-shear cases with a bulk result
-    (the material's homogeneous μ(I)) in the rigid-grain limit (kn/(P d) >= RIGID_LIMIT;
-    the stiffness check at 1e3 is not the material's law) in the box most of them use
-    (`size_checks` are the others), or, without any, the steady flowing chute runs of
-    nominal h ≥ CALIBRATION_MIN_H (their bulk)."""
+    """The cases the laws are calibrated on: the simple-shear ladder (validation.convergence:
+    every numerical knob at the deck's converged default; the other cases are convergence
+    rows) with a bulk result at its p0 (pressure_reached) in the rigid-grain limit
+    (kn/(P d) >= RIGID_LIMIT), or, without any, the steady flowing chute runs of nominal
+    h ≥ CALIBRATION_MIN_H (their bulk)."""
     base = Path(runs) if runs else dataset.DATA_DIR
-    simple = _rigid_simple_shear(cases, base)
+    simple = [(name, p) for name, p, bulk in _simple_shear_bulks(cases, base)
+              if bulk.get("stiffness", math.inf) >= RIGID_LIMIT and bulk.get("pressure_reached", True)
+              and not convergence.varied_knobs(p["parameters"])]
     if simple:
-        box = _standard_box(simple)
-        return [base / name for name, p in simple if p["parameters"].get("n_grains") == box]
+        return [base / name for name, _ in simple]
     return [base / name for name, p, profile in cases
             if p["deck"] == "chute" and p["status"] == "finished" and profile is not None
             and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
 
 
-def size_checks(cases, runs=None):
-    """The rigid simple-shear cases in another box than the calibration's (n_grains),
-    as folders: a check of the box size on μ(I) and φ(I)."""
-    base = Path(runs) if runs else dataset.DATA_DIR
-    simple = _rigid_simple_shear(cases, base)
-    box = _standard_box(simple) if simple else None
-    return [base / name for name, p in simple if p["parameters"].get("n_grains") != box]
+def _simple_shear_bulks(cases, base):
+    """(name, provenance, bulk dict) of the simple-shear cases with a bulk.json."""
+    return [(name, p, json.loads((base / name / "bulk.json").read_text())) for name, p, _ in cases
+            if p["deck"] == "simple_shear" and (base / name / "bulk.json").exists()]
 
 
-def _rigid_simple_shear(cases, base):
-    return [(name, p) for name, p, _ in cases
-            if p["deck"] == "simple_shear" and (base / name / "bulk.json").exists()
-            and json.loads((base / name / "bulk.json").read_text()).get("stiffness", math.inf) >= RIGID_LIMIT]
-
-
-def _standard_box(simple):
-    """The grain count most of the (name, provenance) simple-shear cases use (the smaller on a tie)."""
-    counts = [p["parameters"].get("n_grains") for _, p in simple]
-    return min(set(counts), key=lambda n: (-counts.count(n), n if n is not None else 0))
+def convergence_table(cases, thermo_of, runs=None):
+    """The simple shear's convergence rows (validation.convergence): the knobs varied by
+    the cases, then the thermo cadence of the committed series."""
+    bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
+    return (convergence.convergence_rows(bulks)
+            + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE))
 
 
 def _calibration(cases, runs):
@@ -191,8 +184,7 @@ def validate(out, runs=None, with_model_figures=True):
     data["calibration"] = record if calibration else None
     data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup["cases"])
                            if setup["calibrated"] else [])
-    data["size_checks"] = (simple_shears_against_homogeneous(calibration, size_checks(cases, runs))
-                           if setup["calibrated"] else [])
+    data["convergence"] = convergence_table(cases, thermo_of, runs)
     data["figure_parameters"] = "calibrated" if setup["calibrated"] else "paper"
     data["rheologies"] = {law: r.parameters() for law, r in
                           (setup["calibrated"] or setup["paper"]).items()}
@@ -390,8 +382,6 @@ def _calibration_notes(calibration, data):
                          + (": mu(I) alone did not determine it" if fit.get("length_from_mu_I") is False else ""))
     lines += _gap_lines(CHUTE_BULK_HEADING, data.get("chute_bulks", []),
                         lambda r: f"{r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}")
-    lines += _gap_lines(SIZE_CHECK_HEADING, data.get("size_checks", []),
-                        lambda r: f"{r['n_grains']} grains, I = {r['I']:.3f}")
     densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", [])]
     densities += [("the plate's bed", data["shear"]["density"])] if "shear" in data else []
     lines += ["", "- Layer weight in the model: phi/0.6 = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
@@ -402,9 +392,25 @@ def _calibration_notes(calibration, data):
 CHUTE_BULK_HEADING = ("- Steady chutes' bulk (3 d from base and surface) against the simple shear at "
                       "the bulk's own I: mu = tau/sigma_zz (tan theta by the force balance) and phi, "
                       "chute vs simple shear (difference, in units of the combined 1 sigma):")
-SIZE_CHECK_HEADING = ("- Box-size check: simple shear in another box against the calibration's box at "
-                      "the same I (its errors are block errors of one box; they do not hold the "
-                      "box-to-box scatter):")
+
+
+def convergence_lines(rows):
+    """The report's convergence section: one table row per knob varied (validation.convergence)."""
+    if not rows:
+        return []
+    lines = ["## Numerical convergence of the simple shear", "",
+             "Each numerical knob varied alone at one I, against the ladder's settings (box updated "
+             "every step, dt = 1e-4, 1300 grains, seed 12345, sigma_yy held at p0). Converged: "
+             f"|d mu| <= {convergence.MU_CONVERGED} + 2 sigma and |d phi| <= {convergence.PHI_CONVERGED} "
+             "+ 2 sigma (validation/convergence.py says why).", "",
+             "| case | knob | value (reference) | I | mu | d mu | phi | d phi | core-h | converged |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['knob']} | {r['value']} ({r['reference']}) | {r['I']:.3g} | "
+                     f"{r['mu']:.4f} ± {r['mu_err']:.4f} | {r['d_mu']:+.4f} ± {r['d_mu_err']:.4f} | "
+                     f"{r['phi']:.4f} ± {r['phi_err']:.4f} | {r['d_phi']:+.4f} ± {r['d_phi_err']:.4f} | "
+                     f"{r['core_h']:.2f} | {'yes' if r['converged'] else '**no**'} |")
+    return lines + [""]
 
 
 def _gap_lines(heading, rows, label):
@@ -451,6 +457,7 @@ def write_report(out, metrics, summary, data, figures):
         lines += _calibration_notes(calibration, data)
         for flag in calibration.get("flags", []):
             lines += [f"> {flag}", ""]
+    lines += convergence_lines(data.get("convergence", []))
     if data.get("ondem"):
         lines += ["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
                   "statement and Weinhart et al. 2012's stopping height (validation/ondem.py); t in sqrt(d/g).", ""]

@@ -1,0 +1,75 @@
+"""The simple shear's numerical convergence: which cases are convergence rows and which
+calibrate, the rows' arithmetic, and (on the committed data) that the ladder's settings
+are converged while the old box-update cadence is not."""
+import json
+
+import pytest
+
+from validation import convergence, dataset
+from validation.report import calibration_sources, convergence_table, load_cases
+from validation.synthetic import model_provenance
+
+
+def bulk(I, mu, phi, err=0.002, pressure=17.45, reached=True):
+    return {"I": I, "I_err": 0.01 * I, "mu": mu, "mu_err": err, "phi": phi, "phi_err": err / 2,
+            "pressure": pressure, "stiffness": 1e4, "pressure_reached": reached, "steps": [0, 1]}
+
+
+def case(name, I, knobs=None, **values):
+    provenance = model_provenance("simple_shear", "finished", {})
+    provenance["parameters"].update({"p0": 17.45, "inertial_number": I, **(knobs or {})})
+    provenance["campaign"] = {"cpu_time_s": 3600.0}
+    return name, provenance, bulk(I, **values)
+
+
+def write(tmp_path, cases):
+    for name, provenance, values in cases:
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "provenance.json").write_text(json.dumps(provenance))
+        (tmp_path / name / "bulk.json").write_text(json.dumps(values))
+    return [(n, p, None) for n, p, _ in cases]
+
+
+def test_each_varied_knob_is_a_row_against_the_reference_at_its_own_I():
+    cases = [case("ref", 0.2, mu=0.387, phi=0.580), case("ref_low", 0.014, mu=0.348, phi=0.590),
+             case("c10", 0.2, {"deform_every": 10}, mu=0.348, phi=0.580),
+             case("dt", 0.014, {"dt": 5e-5}, mu=0.349, phi=0.5905),
+             case("box", 0.2, {"n_grains": 5200, "seed": 7}, mu=0.389, phi=0.581),
+             case("cv", 0.2, {"control": "volume", "phi_target": 0.58}, mu=0.386, phi=0.580),
+             case("orphan", 0.5, {"dt": 5e-5}, mu=0.45, phi=0.55)]   # no reference at I = 0.5
+    rows = {r["name"]: r for r in convergence.convergence_rows(cases)}
+    assert set(rows) == {"c10", "dt", "box", "cv"}
+    assert (rows["c10"]["knob"], rows["c10"]["value"]) == ("deform_every", "10")
+    assert rows["c10"]["d_mu"] == pytest.approx(-0.039) and not rows["c10"]["converged"]
+    assert rows["dt"]["mu_ref"] == 0.348 and rows["dt"]["converged"]       # against I = 0.014's
+    assert (rows["box"]["knob"], rows["box"]["value"]) == ("box", "5200 grains, seed 7")
+    assert rows["cv"]["value"] == "constant volume" and rows["cv"]["converged"]
+    assert rows["dt"]["core_h"] == pytest.approx(1.0)
+
+
+def test_converged_means_within_the_tolerance_plus_two_sigma():
+    # d mu = 0.005 + 2 sigma exactly is converged; 0.001 more is not (sigma = 0.002 sqrt 2)
+    sigma = 0.002 * 2 ** 0.5
+    edge = convergence.MU_CONVERGED + 2 * sigma
+    for d_mu, expected in ((edge - 1e-6, True), (edge + 1e-3, False), (-(edge + 1e-3), False)):
+        cases = [case("ref", 0.2, mu=0.38, phi=0.58), case("v", 0.2, {"dt": 5e-5}, mu=0.38 + d_mu, phi=0.58)]
+        (row,) = convergence.convergence_rows(cases)
+        assert row["converged"] is expected
+    cases = [case("ref", 0.2, mu=0.38, phi=0.58), case("v", 0.2, {"dt": 5e-5}, mu=0.38, phi=0.58 + 0.006)]
+    assert not convergence.convergence_rows(cases)[0]["converged"]    # phi off by 0.006 > 0.003 + 2 sigma
+
+
+def test_only_the_ladder_at_its_p0_calibrates(tmp_path):
+    cases = write(tmp_path, [case("a", 0.05, mu=0.36, phi=0.59), case("b", 0.2, mu=0.387, phi=0.58),
+                             case("c", 0.5, mu=0.45, phi=0.55),
+                             case("c10", 0.2, {"deform_every": 10}, mu=0.348, phi=0.58),
+                             case("box", 0.2, {"n_grains": 5200, "seed": 7}, mu=0.389, phi=0.581),
+                             case("loose", 0.1, mu=0.2, phi=0.4, pressure=0.02, reached=False)])
+    assert [p.name for p in calibration_sources(cases, tmp_path)] == ["a", "b", "c"]
+
+
+def test_the_committed_convergence_table_is_the_one_the_data_give():
+    cases, thermo_of = load_cases()
+    rows = convergence_table(cases, thermo_of)
+    committed = (dataset.DATA_DIR / convergence.FILE).read_text()
+    assert committed == convergence.to_csv(rows), "regenerate: rheo dem convergence --write"
