@@ -105,7 +105,7 @@ def convergence_rows(cases):
 def thermo_cadence_rows(cases, thermo_of, stride):
     """The thermo-cadence check of each reference case: μ and φ from its committed thermo
     series (every `stride` steps) over the same steady window, against bulk.json's (every
-    thermo_every steps)."""
+    thermo_every steps). A series without the stress columns has no such check."""
     from validation.bulk import bulk_values
 
     rows = []
@@ -113,6 +113,8 @@ def thermo_cadence_rows(cases, thermo_of, stride):
         if provenance["deck"] != "simple_shear" or bulk is None or varied_knobs(provenance["parameters"]):
             continue
         series = {k: np.asarray(v, float) for k, v in thermo_of(name).items()}
+        if "pxy" not in series:
+            continue
         try:
             thin = bulk_values(series, provenance["parameters"], bulk["steps"][0])
         except ValueError:  # too few thinned rows in the window for the blocks

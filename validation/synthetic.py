@@ -173,11 +173,12 @@ def write_model_made_runs(folder, rheology):
         write_model_case(folder, f"shear_p20_u{us:g}",
                          model_provenance("shear_gravity", "finished", {"p0": 20.0, "us": us}), profile, thermo)
     for I in MODEL_SIMPLE_SHEAR_I:
-        write_model_case(folder, f"simple_I{I:.2g}",
-                         model_provenance("simple_shear", "finished", {"p0": 17.45, "inertial_number": I}),
-                         None, {"step": steps, "ke": [1.0] * len(steps)})
+        provenance = model_provenance("simple_shear", "finished", {"p0": 17.45, "inertial_number": I})
+        provenance["parameters"].update(p0=17.45, inertial_number=float(I))
+        write_model_case(folder, f"simple_I{I:.2g}", provenance, None, {"step": steps, "ke": [1.0] * len(steps)})
         bulk = {"I": I, "I_err": 0.01 * I, "mu": float(rheology.friction(I)), "mu_err": 0.003,
-                "phi": 0.6, "phi_err": 0.001, "pressure": 17.45, "window_verdict": "steady"}
+                "phi": 0.6, "phi_err": 0.001, "pressure": 17.45, "window_verdict": "steady",
+                "steps": [steps[0], steps[-1]]}
         (Path(folder) / f"simple_I{I:.2g}" / "bulk.json").write_text(json.dumps(bulk))
     return Path(folder)
 
