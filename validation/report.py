@@ -17,6 +17,7 @@ from validation.calibration import calibrate, chute_bulks_against_homogeneous, l
 from validation.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
                                    steady_chute_angles)
 from validation.ondem import OndemOutcome, ondem_outcomes, outcome_lines
+from validation.staging import StagedFolder
 
 RIGID_LIMIT = 5e3
 """Smallest stiffness number kn/(P d) of a simple-shear case that calibrates: the chute and
@@ -154,14 +155,15 @@ def _score(cases, rheologies, thermo_of, density):
 
 def validate(out, runs=None, with_model_figures=True):
     """Run everything; return the list of metric dicts (also written to OUT/results.json as
-    {"metrics": [...], "summary": {parameters: {law: {test: ...}}}})."""
-    out = Path(out)
-    if out.exists():  # no stale file from an earlier run survives
-        for name in ("results.json", "comparison.json", "calibration.json", "report.md",
-                     "leaderboard.md", "leaderboard.json", "leaderboard.png"):
-            (out / name).unlink(missing_ok=True)
-        for png in (out / "figures").glob("*.png") if (out / "figures").exists() else []:
-            png.unlink()
+    {"metrics": [...], "summary": {parameters: {law: {test: ...}}}}). The report is written
+    into a stage beside OUT and swapped in only when complete (validation.staging): an
+    interrupted run leaves the previous report whole, and no file of the user's is removed."""
+    with StagedFolder(out) as stage:
+        return _write_validation(stage, runs, with_model_figures)
+
+
+def _write_validation(out, runs, with_model_figures):
+    """Everything `validate` writes, into the folder `out` (its stage); the metric dicts."""
     (out / "figures").mkdir(parents=True, exist_ok=True)
     if with_model_figures:
         from rheo_model.paper_figures import make_all
