@@ -153,8 +153,9 @@ def test_ondem_outcomes_set_each_case_against_both_expectations():
               "ondem_H20_t21": {"time": [0.0, 500.0], "ke": [1.0, 0.3]}}
     rows = ondem_outcomes([case(14, "arrested", 9e-6), case(20, "finished", 0.3),
                            ("chute_std_t21_h9", {"status": "finished"}, None)], thermo.__getitem__)
+    # H20 flows at t = 500, short of the benchmark's 2500: cut short, not shown to flow
     assert [(r.H, r.outcome, r.readme_says, r.weinhart_implies) for r in rows] == [
-        (14, "arrested", "flows", "arrests"), (20, "flowing", "arrests", "flows")]
+        (14, "arrested", "flows", "arrests"), (20, "flowing, cut short", "arrests", "flows")]
     assert rows[0].h == pytest.approx(12.18) and rows[1].t_end == 500.0
     assert "| ondem_H14_t21 | 12.2 | arrested | 120 | 9e-06 | 120 / - | flows | arrests |" in outcome_lines(rows)
 
@@ -181,3 +182,20 @@ def test_calibrate_command_fits_the_branch_asked_for(tmp_path, capsys):
         assert main(["calibrate", *folders, "--branch", branch, "--json"]) == 0
         result = json_.loads(capsys.readouterr().out)
         assert len(result["points"]) == fitted and len(result["excluded"]) == 10 - fitted
+
+
+def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers():
+    def metric(name, law, dem, model, passed, held_out=False):
+        return {"name": name, "law": law, "dem": dem, "dem_err": 0.1, "model": model, "tolerance": 0.2,
+                "passed": passed, "parameters": "calibrated", "held_out": held_out}
+    metrics = ([metric(f"flow/c{k}/u_surface", "nonlocal", 5.0, 10.0, False) for k in range(3)]
+               + [metric(f"concave/c{k}/shape_ratio", "nonlocal", 0.5, 0.5, True) for k in range(2)]
+               + [metric("concave/c2/shape_ratio", "nonlocal", 0.5, 0.8, False),
+                  metric("hstop/theta21", "nonlocal", 5.5, 5.5, True, held_out=True),
+                  metric("hstop/theta22", "nonlocal", 3.5, 3.0, True)])
+    (line,) = verdict.verdict_lines(metrics)
+    assert line.startswith("- **nonlocal, calibrated parameters**")
+    assert "surface speeds (flow rule, fig. 6): **misses** (0/3 within tolerance" in line
+    assert "u_surface model/DEM 2" in line                       # twice the DEM's speed
+    assert "concave profiles (fig. 7): **predicts** (2/3 within tolerance" in line
+    assert "stopping height (fig. 5): **predicts** (1/1 within tolerance" in line   # theta21 held out

@@ -49,26 +49,39 @@ class Metric:
 
 
 def format_metrics(metrics, markdown=False):
-    """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown."""
+    """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown with
+    the parameter set of each row ('paper' | 'calibrated', when marked), held-out rows
+    marked as such (they fitted a parameter and are not counted) and why a value is '-'."""
     rows = [m.to_dict() if isinstance(m, Metric) else m for m in metrics]
     if not rows:
         return "No metrics: the tests need DEM cases."
     f = lambda v, digits=4: "-" if v is None else f"{v:.{digits}g}"
-    cells = [(m["name"], m["law"], f(m["dem"]), f(m["dem_err"], 2), f(m["model"]),
-              "trend" if m["tolerance"] is None else f(m["tolerance"], 2),
-              "yes" if m["passed"] else ("**no**" if markdown else "NO")) for m in rows]
-    header = ("metric", "law", "DEM", "+-", "model", "tolerance", "passed")
+    passed = lambda m: ("held out" if m.get("held_out") else
+                        "yes" if m["passed"] else ("**no**" if markdown else "NO"))
+    cells = [(m["name"], m["law"], m.get("parameters", "-"), f(m["dem"]), f(m["dem_err"], 2), f(m["model"]),
+              "trend" if m["tolerance"] is None else f(m["tolerance"], 2), passed(m)) for m in rows]
+    header = ("metric", "law", "parameters", "DEM", "+-", "model", "tolerance", "passed")
     if markdown:
-        header += ("why '-'",)
-        cells = [c + (m.get("missing") or "",) for c, m in zip(cells, rows)]
+        header += ("why '-' / note",)
+        cells = [c + (_why_dash(m),) for c, m in zip(cells, rows)]
         return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
                          + ["| " + " | ".join(c) + " |" for c in cells])
-    lines = [f"{header[0]:50s} {header[1]:8s} " + " ".join(f"{h:>9s}" for h in header[2:])]
-    lines += [f"{c[0]:50s} {c[1]:8s} " + " ".join(f"{v:>9s}" for v in c[2:]) for c in cells]
+    lines = [f"{header[0]:50s} {header[1]:8s} {header[2]:10s} " + " ".join(f"{h:>9s}" for h in header[3:])]
+    lines += [f"{c[0]:50s} {c[1]:8s} {c[2]:10s} " + " ".join(f"{v:>9s}" for v in c[3:]) for c in cells]
     for law in sorted({m["law"] for m in rows}):
-        mine = [m for m in rows if m["law"] == law]
+        mine = [m for m in rows if m["law"] == law and not m.get("held_out")]
         lines.append(f"{law}: {sum(m['passed'] for m in mine)} of {len(mine)} within tolerance")
     return "\n".join(lines)
+
+
+def _why_dash(m):
+    """Why a metric row shows '-' (or that it is held out), for the Markdown table."""
+    notes = [m["missing"]] if m.get("missing") else []
+    if m["dem_err"] is None and m["dem"] is not None:
+        notes.append("+-: a trend's DEM slope has no error bar of its own here")
+    if m.get("held_out"):
+        notes.append("held out: it fitted the law's free length, so it is not a test")
+    return "; ".join(notes)
 
 
 def _steady_flow(provenance, profile):

@@ -13,8 +13,12 @@ README_SAYS = {14: "flows", 16: "flows", 18: "arrests", 20: "arrests"}
 arrest, whereas the flows at height 16 and 14 should flow (though there might be some
 variation)"."""
 WEINHART_HSTOP_21 = 14.0
-"""d: the stopping height at 21 deg on this base that the issue reads off Weinhart et al.
-2012 (Granular Matter 14:531, fig. 4); a layer thicker than it flows."""
+"""d: the stopping height at 21 deg on this base from a second-hand recollection of Weinhart
+et al. 2012's fit (Granular Matter 14:531; theta1 ~ 17.5 deg, theta2 ~ 32 deg, A ~ 3.8),
+UNVERIFIED: no one here has checked it against the paper; the report labels it so."""
+T_BENCHMARK = 2500.0
+"""sqrt(d/g): the benchmark's own horizon; a case that ends before it flowing is cut short,
+not shown to flow."""
 THICKNESS_PER_H = 0.87
 """h / H: H counts grains per unit area (H = N_flow d³/(Lx Ly)), so h = (π/6) H / φ at
 φ = 0.6."""
@@ -23,9 +27,10 @@ THICKNESS_PER_H = 0.87
 @dataclass(frozen=True)
 class OndemOutcome:
     """One benchmark case: ``H`` (grains per area, d), ``h`` ≈ 0.87 H (d), ``theta`` (deg),
-    ``outcome`` ('arrested' | 'flowing' | 'running'), ``t_end`` (√(d/g)), ``ke_end`` (KE per
-    grain at the end, m g d), ``arrest_times`` ({criterion: t or None}), what the README
-    says and what Weinhart's hstop implies."""
+    ``outcome`` ('arrested' | 'flowing' | 'flowing, cut short' (finished before
+    ``t_benchmark``) | 'running'), ``t_end`` (√(d/g)), ``ke_end`` (KE per grain at the end,
+    m g d), ``arrest_times`` ({criterion: t or None}), what the README says and what the
+    unverified Weinhart hstop implies."""
 
     case: str
     H: int
@@ -37,6 +42,7 @@ class OndemOutcome:
     arrest_times: dict
     readme_says: str | None
     weinhart_implies: str
+    t_benchmark: float = T_BENCHMARK
 
     def to_dict(self):
         return asdict(self)
@@ -50,11 +56,14 @@ def ondem_outcomes(cases, thermo_of):
             continue
         H = int(name.split("_")[1][1:])
         thermo = thermo_of(name)
+        t_end = float(thermo["time"][-1])
         outcome = {"arrested": "arrested", "finished": "flowing"}.get(provenance["status"], "running")
+        if outcome == "flowing" and t_end < T_BENCHMARK:
+            outcome = "flowing, cut short"
         h = THICKNESS_PER_H * H
         theta = provenance["geometry"]["theta"]
         rows.append(OndemOutcome(
-            name, H, h, theta, outcome, float(thermo["time"][-1]), float(thermo["ke"][-1]),
+            name, H, h, theta, outcome, t_end, float(thermo["ke"][-1]),
             provenance.get("arrest_times") or {}, README_SAYS.get(H) if theta == 21 else None,
             ("flows" if h > WEINHART_HSTOP_21 else "arrests") if theta == 21 else "-"))
     return rows
@@ -65,7 +74,7 @@ def outcome_lines(rows):
     if not rows:
         return []
     lines = ["| case | h (d) | outcome | t_end | KE/grain at end | arrest t (KE / E_kin/E_el) | README says | "
-             "Weinhart hstop(21°) = 14 d implies |", "|---|---|---|---|---|---|---|---|"]
+             "unverified: Weinhart hstop(21°) ≈ 14 d implies |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         times = " / ".join("-" if r.arrest_times.get(k) is None else f"{r.arrest_times[k]:.0f}"
                            for k in ("ke", "elastic"))

@@ -271,12 +271,29 @@ def _gaps(r):
     return f"{gap('mu', 3)}; {gap('phi', 4)}"
 
 
+def case_state_lines(cases, ondem):
+    """Report lines naming the DEM cases that are not a finished steady flow or an arrest:
+    finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's."""
+    unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")]
+    short = [f"{r['case']} (flowing at t = {r['t_end']:.0f}, the benchmark runs to {r['t_benchmark']:.0f})"
+             for r in ondem if r["outcome"] == "flowing, cut short"]
+    lines = []
+    if unsteady:
+        lines += [f"Unsteady at their end ({len(unsteady)}; scored only as flowing sides of hstop brackets): "
+                  + ", ".join(unsteady) + ".", ""]
+    if short:
+        lines += [f"Cut short: {', '.join(short)}.", ""]
+    return lines
+
+
 def write_report(out, metrics, summary, data, figures):
-    lines = ["# Validation report: rheologies vs DEM", ""]
+    lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
-    lines += [f"{sum(m['passed'] for m in scored)} of {len(scored)} scored metrics within tolerance "
-              f"({len(metrics) - len(scored)} held out: they fitted a parameter). DEM cases: "
-              f"{len(data['cases'])}.", ""]
+    lines += verdict.verdict_lines(metrics) + [""]
+    lines += case_state_lines(data["cases"], data.get("ondem", []))
+    lines += [f"In all, {sum(m['passed'] for m in scored)} of {len(scored)} scored metrics are within "
+              f"tolerance ({len(metrics) - len(scored)} held out: they fitted a parameter), on "
+              f"{len(data['cases'])} DEM cases.", ""]
     for note in data["notes"]:
         lines += [f"> {note}", ""]
     lines += ["## Leaderboard", "", "Per law and test: metrics passed / scored, and chi2/dof against "
@@ -303,7 +320,8 @@ def write_report(out, metrics, summary, data, figures):
     lines += convergence_lines(data.get("convergence", []))
     if data.get("ondem"):
         lines += ["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
-                  "statement and Weinhart et al. 2012's stopping height (validation/ondem.py); t in sqrt(d/g).", ""]
+                  "statement and an UNVERIFIED recollection of Weinhart et al. 2012's stopping height "
+                  "(validation/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
         lines += outcome_lines([OndemOutcome(**r) for r in data["ondem"]]) + [""]
     lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
     for title, path in figures.items():
