@@ -36,7 +36,22 @@ def cmd_validate(args):
 def cmd_calibrate(args):
     from validation.calibration import calibrate
 
-    emit(calibrate(args.runs, branch=args.branch).to_dict(), args.json)
+    emit(calibrate(args.runs, branch=args.branch).to_dict(), args.json, summary=calibration_text)
+
+
+def calibration_text(result):
+    """A calibration (Calibration.to_dict) as lines: one per law, then the flags."""
+    lines = [f"calibrated on {len(result['points'])} point(s), I = "
+             f"{min(p['I'] for p in result['points']):.3g}-{max(p['I'] for p in result['points']):.3g}"
+             + (f" ({len(result['excluded'])} left out: {result['branch']})" if result["excluded"] else "")]
+    for law, fit in result["laws"].items():
+        errors = fit["errors"] or {}
+        values = ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors else "")
+                           for k, v in fit["parameters"].items())
+        chi = f"{fit['chi2'] / fit['dof']:.3g}" if fit["dof"] > 0 else "undefined"
+        lines.append(f"{law}: {values}; mu_s = {fit['mu_s']:.4f}; chi2/dof = {chi}"
+                     + ("" if fit["constrained"] else f"; not determined: {', '.join(fit['undetermined'])}"))
+    return "\n".join(lines + [f"flag: {flag}" for flag in result["flags"]])
 
 
 def register(commands):

@@ -162,7 +162,7 @@ def load_run(source):
         raise ValueError(f"{source}/provenance.json: no deck or parameters: not a DEM run's provenance")
     if provenance.get("deck") == "simple_shear":
         bulk = source / "bulk.json"
-        return provenance, json.loads(bulk.read_text()) if bulk.exists() else None
+        return provenance, read_bulk_point(bulk) if bulk.exists() else None
     if (source / "profile.json").exists():
         return provenance, json.loads((source / "profile.json").read_text())
     steady = provenance.get("steady") or {}
@@ -172,6 +172,30 @@ def load_run(source):
     from validation.profiles import profile_run
 
     return provenance, profile_run(source).to_dict()
+
+
+POINT_RANGES = {"I": (0.0, False), "I_err": (0.0, True), "mu": (0.0, False), "mu_err": (0.0, False),
+                "phi": (0.0, False), "phi_err": (0.0, True)}
+"""bulk.json fields a calibration point needs: (lower bound, bound allowed); each finite."""
+
+
+def read_bulk_point(path):
+    """A simple-shear bulk.json as a dict, each field a calibration point needs
+    (POINT_RANGES) checked finite and in range: ValueError naming the file and the field."""
+    path = Path(path)
+    try:
+        bulk = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a JSON bulk file ({err})") from None
+    if not isinstance(bulk, dict):
+        raise ValueError(f"{path}: a bulk file holds a JSON object, this one a {type(bulk).__name__}")
+    for key, (low, closed) in POINT_RANGES.items():
+        value = bulk.get(key)
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (number and np.isfinite(value) and (value >= low if closed else value > low)):
+            raise ValueError(f"{path}: {key} = {value!r} is outside the allowed range: a finite "
+                             f"number {'>=' if closed else '>'} {low:g}")
+    return bulk
 
 
 def check_matching(runs):
@@ -273,8 +297,10 @@ def calibrate(sources, branch="rising"):
     processed chute cases) ``sources`` (one kind per calibration); ``branch``: "rising"
     fits above a resolved μ(I) minimum only (rising_branch), "all" every point."""
     runs = [(str(s), load_run(s)) for s in sources]
-    if not runs:
-        raise ValueError("no runs to calibrate on")
+    most = max(len(law[1]) for law in LAWS.values())
+    if len(runs) <= most:
+        raise ValueError(f"{len(runs)} run(s) to calibrate on: at least {most + 1} are needed (the "
+                         f"laws fit up to {most} parameters, and errors need more points than that)")
     contact = check_matching(runs)
     points = []
     for path, (provenance, data) in runs:
@@ -288,6 +314,9 @@ def calibrate(sources, branch="rising"):
     fits = {law: fit_law(law, *_columns(points)) for law in LAWS}
     flags = tuple(f"{law}: {len(points)} points for {len(LAWS[law][1])} parameters: errors undefined"
                   for law in LAWS if len(points) <= len(LAWS[law][1]))
+    flags += tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
+                   + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
+                   + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)
     return Calibration(points, fits, [path for path, _ in runs], contact, flags, excluded, why)
 
 
