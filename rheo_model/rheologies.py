@@ -157,6 +157,10 @@ class SelfActivated:
             raise ModelValidityError(
                 f"alpha={self.alpha}, mu2={self.mu2}: eq. 3.9 gives flow at zero stress (mu_s = 0); "
                 "increase alpha or mu2")
+        if excess(top) <= 0:
+            raise ModelValidityError(
+                f"alpha={self.alpha}, mu2={self.mu2}: eq. 3.9 gives no flow below mu2 (the fluctuations "
+                "are too narrow to activate any rearrangement); decrease alpha")
         return brentq(excess, 1e-12, top, xtol=1e-14)
 
     def friction(self, inertial_number):
@@ -164,6 +168,12 @@ class SelfActivated:
         I = np.atleast_1d(np.asarray(inertial_number, dtype=float))
         _require(np.all(I >= 0), "inertial number must be >= 0")
         top = self.mu2 * (1 - 1e-15)
+        reach = self.inertial_number(top)
+        if np.any(I > reach):
+            raise ModelValidityError(
+                f"I = {np.max(I):.4g} is beyond the largest inertial number eq. 3.9 reaches below mu2 "
+                f"({reach:.3g} with i0 = {self.i0:g}, alpha = {self.alpha:g}): ask for I <= {reach:.3g} "
+                "or a larger i0")
         mu = [self.mu_s if i == 0 else brentq(lambda m: self.inertial_number(m) - i, self.mu_s, top, xtol=1e-14)
               for i in I]
         mu = np.array(mu)

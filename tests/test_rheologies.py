@@ -149,3 +149,16 @@ def test_every_law_declares_its_fields():
     for key, law in LAWS.items():
         assert law.name == key
         assert [p.name for p in law.PARAMETERS] == [f.name for f in fields(law)]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["friction", "--I", "0.1", "--i0", "1e-300"], "I = 0.1 is beyond the largest inertial number eq. 3.9 reaches"),
+    (["mu-s", "--alpha", "1e300"], "eq. 3.9 gives no flow below mu2"),
+])
+def test_parameters_that_leave_eq_3_9_without_a_root_get_one_line(args, words, capsys):
+    # a bracket without a sign change was a bare scipy message ("f(a) and f(b) must have
+    # different signs") reported as an internal error
+    from rheo_cli.main import main
+    assert main(["model", *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "f(a)" not in err and err.count("\n") == 1
