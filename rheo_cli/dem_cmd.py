@@ -69,8 +69,9 @@ def register(commands):
                      help="any other deck variable (e.g. poly=0.2, dump_every=5000)")
     run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: a bare lmp process; more: mpiexec, or srun inside a SLURM job)")
     run.add_argument("--out", required=True, help="run directory")
-    run.add_argument("--resume", action="store_true", help="continue an interrupted run")
-    run.add_argument("--overwrite", action="store_true", help="replace a run in --out")
+    again = run.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    again.add_argument("--overwrite", action="store_true", help="replace a run in --out")
     run.add_argument("--json", action="store_true", help="print the provenance as JSON")
     run.set_defaults(func=run_command)
     return subcommands
@@ -249,8 +250,13 @@ def run_warnings(record):
 
 
 def _summary(record):
-    g = record["geometry"]
+    """One line: the deck, how it ended, where, its steady window and its geometry's
+    reference heights (those the deck has)."""
+    steady = record["steady"]
+    window = (f"steady from step {steady['from_step']}" if steady.get("reached")
+              else "not steady (no window met the criterion)")
+    g = {k: v for k, v in (record.get("geometry") or {}).items() if k in ("z_base", "z_plate") and v is not None}
+    where = "".join(f"; {k} = {v:.4g} d" for k, v in g.items())
     return (f"{record['deck']}: {record['status']} ({record['message']}) at step "
             f"{record['last_step']}, {record['wall_time_s']:.0f} s on {record['cores']} core(s); "
-            f"steady: {record['steady']['reached']} from step {record['steady']['from_step']}; "
-            f"z_base = {g['z_base']}, z_plate = {g['z_plate']}; outputs in {record['run_dir']}")
+            f"{window}{where}; outputs in {record['run_dir']}")

@@ -276,3 +276,23 @@ def test_cli_prints_the_warnings_after_a_finished_run(tmp_path, capsys, monkeypa
     assert main(["dem", "run", "chute", "--out", str(tmp_path / "r")]) == 0
     warnings = [l for l in capsys.readouterr().err.splitlines() if l.startswith("rheo: warning:")]
     assert len(warnings) == 2  # still falling, and 4 frames
+
+
+def test_resume_and_overwrite_together_are_refused(tmp_path, capsys):
+    # --resume --overwrite was accepted and threw the interrupted run away
+    from rheo_cli.main import main
+    assert main(["dem", "run", "chute", "--theta", "24", "--h", "4", "--resume", "--overwrite",
+                 "--out", str(tmp_path / "r")]) == 2
+    assert "not allowed with argument" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_run_summary_says_only_what_the_deck_has():
+    from rheo_cli.dem_cmd import _summary
+    record = {"deck": "simple_shear", "status": "finished", "message": "ran all steps", "last_step": 100,
+              "wall_time_s": 3.0, "cores": 1, "run_dir": "r",
+              "steady": {"reached": False, "from_step": None}, "geometry": {"z_base": None, "z_plate": None}}
+    text = _summary(record)
+    assert "None" not in text and "z_base" not in text and "not steady" in text
+    record.update(deck="chute", steady={"reached": True, "from_step": 4000}, geometry={"z_base": 0.5, "z_plate": None})
+    assert "steady from step 4000; z_base = 0.5 d" in _summary(record) and "z_plate" not in _summary(record)
