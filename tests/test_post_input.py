@@ -291,3 +291,14 @@ def test_foreign_window_from_step(tmp_path):
     profile, _ = profile_dump(dump, "chute", from_step=3000)
     assert profile.n_frames == 5 and profile.steps == (3000, 7000)
     assert "window from step 3000" in profile.flags[0]
+
+
+@pytest.mark.parametrize("content", [b"hello world garbage\n", b"\x00\x01\xff binary"])
+def test_a_file_that_is_not_a_dump_is_called_so(tmp_path, capsys, content):
+    # it was reported as "truncated (run still writing, or killed)"
+    from rheo_cli.main import main
+    path = tmp_path / "garbage.txt"
+    path.write_bytes(content)
+    assert main(["dem", "profile", str(path), "--geometry", "chute"]) == 2
+    err = capsys.readouterr().err
+    assert "not a LAMMPS text dump" in err and "truncated" not in err

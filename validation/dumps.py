@@ -117,6 +117,10 @@ def walk_frames(f):
             return
 
 
+DUMP_START = b"ITEM: TIMESTEP"
+"""The first line of every LAMMPS text dump (dump atom / custom)."""
+
+
 def scan_dump(path, allow_truncated=False):
     """Check a LAMMPS text dump frame by frame and index its headers.
 
@@ -131,6 +135,10 @@ def scan_dump(path, allow_truncated=False):
     columns = n_atoms = None
     truncated = False
     with open(path, "rb") as f:
+        if not f.read(len(DUMP_START)).startswith(DUMP_START):
+            raise ValueError(f"{path}: not a LAMMPS text dump (it does not start with "
+                             f"'{DUMP_START.decode()}')")
+        f.seek(0)
         for frame, raw in enumerate(walk_frames(f)):
             if len(raw.header) < 9:
                 truncated = True
