@@ -9,6 +9,7 @@ named): the library's own checks name its variables (|tau|/P, MAX_DEPTH), not th
 options, and some bad values (inf, NaN, a grid too large for memory) reach numpy or
 LAPACK before any check.
 """
+import sys
 import math
 from dataclasses import fields
 
@@ -227,7 +228,7 @@ def cmd_figures(args):
     if not isinstance(rheology, SelfActivated):
         raise ValueError("figures compare the non-local model with the local law: "
                          "give non-local parameters (--rheology nonlocal)")
-    written = make_all(args.out, rheology, resolution=args.resolution)
+    written = make_all(args.out, rheology, resolution=args.resolution, progress=sys.stderr)
     emit({"out": str(args.out), "files": [str(p) for p in written]}, args.json,
          summary=lambda r: "\n".join(["wrote:"] + r["files"]))
 

@@ -6,6 +6,7 @@ data (JSON, units in the keys' docs below) and drawn from that data.
 Units: lengths in d, velocities in √(gd), stresses in ρgd.
 """
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -218,14 +219,19 @@ def draw(name, data, path):
     plt.close(fig)
 
 
-def make_all(out, rheology, resolution, names=None):
+def make_all(out, rheology, resolution, names=None, progress=None):
     """Compute each figure's data, write ``out/<name>.json``, draw ``out/<name>.png``
-    from the JSON; returns the written paths."""
+    from the JSON; returns the written paths. ``progress``: a text stream (e.g. stderr)
+    that gets one line per figure as it starts, with the time so far."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     others = companions(rheology)
-    written = []
-    for name in names or FIGURES:
+    written, start = [], time.monotonic()
+    names = list(names or FIGURES)
+    for k, name in enumerate(names, 1):
+        if progress is not None:
+            print(f"figures: [{k}/{len(names)}] {name} ({time.monotonic() - start:.0f} s so far)",
+                  file=progress, flush=True)
         compute = FIGURES[name][0]
         data = to_jsonable(compute(rheology, others, resolution))
         data["parameters"] = {**rheology.parameters(), "resolution": resolution}

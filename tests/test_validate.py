@@ -10,7 +10,12 @@ def test_validate_writes_report_results_and_figures(tmp_path, capsys):
     runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
     out = tmp_path / "out"
     assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures", "--json"]) == 0
-    summary = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)                 # stdout: the one JSON object
+    # progress on stderr only (52 s on the committed data were silent to the end)
+    stages = [line for line in captured.err.splitlines() if line.startswith("validate: ")]
+    assert len(stages) >= 4 and all(line.endswith("s so far)") for line in stages)
+    assert "calibrating on the DEM material" in captured.err and "writing the report" in captured.err
     results = json.loads((out / "results.json").read_text())
     metrics = results["metrics"]
     assert summary["metrics"] == len(metrics) > 10
@@ -52,3 +57,4 @@ def test_validate_on_a_folder_with_nothing_usable_says_so(tmp_path, capfd):
     err = capfd.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no usable run in it" in err[0]
     assert not (out / "report.md").exists()
+

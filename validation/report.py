@@ -7,6 +7,8 @@ tolerance, passed, reason), ``comparison.json`` (all numbers the figures are dra
 """
 import json
 import math
+import sys
+import time
 from pathlib import Path
 
 from rheo_model import SelfActivated
@@ -162,18 +164,31 @@ def validate(out, runs=None, with_model_figures=True):
         return _write_validation(stage, runs, with_model_figures)
 
 
+def _stage_printer():
+    """A function printing one progress line on stderr (stdout stays clean for --json),
+    with the seconds since it was made."""
+    start = time.monotonic()
+    return lambda text: print(f"validate: {text} ({time.monotonic() - start:.0f} s so far)",
+                              file=sys.stderr, flush=True)
+
+
 def _write_validation(out, runs, with_model_figures):
     """Everything `validate` writes, into the folder `out` (its stage); the metric dicts."""
+    _stage = _stage_printer()
     (out / "figures").mkdir(parents=True, exist_ok=True)
     if with_model_figures:
         from rheo_model.paper_figures import make_all
 
-        make_all(out / "model", SelfActivated(), resolution=8.0)
+        _stage("the paper's model figures")
+        make_all(out / "model", SelfActivated(), resolution=8.0, progress=sys.stderr)
+    _stage("reading the DEM cases")
     cases, thermo_of = load_cases(runs)
+    _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
     setup = verdict_setup(cases, thermo_of, runs)
     metrics, data = _score(setup["cases"], setup["paper"], thermo_of, setup["density"])
     metrics = verdict.mark(metrics, "paper", setup["held_out"])
     if setup["calibrated"]:
+        _stage(f"scoring with the calibrated parameters of {', '.join(setup['calibrated'])}")
         calibrated, data = _score(setup["cases"], setup["calibrated"], thermo_of, setup["density"])
         metrics += verdict.mark(calibrated, "calibrated", setup["held_out"])
     calibration = setup["calibration"]
@@ -198,6 +213,7 @@ def _write_validation(out, runs, with_model_figures):
     (out / "leaderboard.json").write_text(json.dumps(summary, indent=1))
     draw_leaderboard(json.loads((out / "leaderboard.json").read_text()), out / "leaderboard.png")
     data = json.loads((out / "comparison.json").read_text())  # figures are drawn from the data file
+    _stage("drawing the figures and writing the report")
     write_report(out, metrics, summary, data, draw_figures(data, out / "figures"))
     return metrics
 
