@@ -1,6 +1,6 @@
 """The paper's figures 4-8 redrawn from the model, each beside the local μ(I) prediction
-where the paper draws that contrast, and in figs 6, 7b and 8 beside the non-local granular
-fluidity (NGF, glass-bead parameters: the other non-local law). Every figure is computed as
+where the paper draws that contrast, and in figs 5b, 6, 7b and 8 beside the non-local
+granular fluidity (NGF, glass-bead parameters: the other non-local law). Every figure is computed as
 data (JSON, units in the keys' docs below) and drawn from that data.
 
 Units: lengths in d, velocities in √(gd), stresses in ρgd.
@@ -38,11 +38,14 @@ def figure4_data(rheology, others, resolution):
 
 
 def figure5_data(rheology, others, resolution):
-    """hstop(θ) (d), raw and minus one layer; the local law's single critical angle (deg)."""
+    """hstop(θ) (d), raw and minus one layer, of the self-activated model and of NGF
+    (`hstop_ngf`, inf below its μs); the local law's single critical angle (deg)."""
     theta = np.round(np.linspace(np.degrees(np.arctan(rheology.mu_s)) + 0.3,
                                  np.degrees(np.arctan(rheology.mu2)) - 0.3, 30), 3)
     stop = stopping_height(theta, rheology, resolution)
+    ngf = stopping_height(theta, others["ngf"], resolution)
     return {"theta": theta, "hstop": stop.hstop, "hstop_minus_layer": stop.hstop_minus_layer,
+            "hstop_ngf": ngf.hstop, "hstop_ngf_minus_layer": ngf.hstop_minus_layer,
             "theta_local": float(np.degrees(np.arctan(others["local"].mu_s)))}
 
 
@@ -125,7 +128,9 @@ def plot_figure4(data, ax):
 def plot_figure5(data, ax):
     (ax,) = ax
     ax.plot(data["theta"], data["hstop_minus_layer"], "o-", ms=3, label="non-local: hstop − 1 layer")
-    ax.plot(data["theta"], data["hstop"], ":", label="non-local: raw critical thickness")
+    ax.plot(data["theta"], data["hstop"], ":", color="C0", label="non-local: raw critical thickness")
+    ax.plot(data["theta"], np.asarray(data["hstop_ngf_minus_layer"], float), "-.", color="C2",
+            label="NGF (glass beads): hstop − 1 layer")
     ax.axvline(data["theta_local"], color="C1", ls="--", label="local μ(I): single angle atan μs")
     ax.set(xlabel="θ (deg)", ylabel="hstop / d", title="Fig. 5b: stopping height", ylim=(0, 15))
     ax.legend()
@@ -145,11 +150,13 @@ def plot_figure6(data, axes):
                        color=color, lw=0.8)
     x = np.linspace(0, 20, 2)
     ax_fr.plot(x, data["flow_rule_beta"] * x, "k:", label="Fr = 0.136 h/hstop (glass beads)")
-    ax_u.set(xlabel="h / d", ylabel="ū / √(gd)", title="Fig. 6a: ū (-- local, -. NGF)")
-    ax_fr.set(xlabel="h / hstop", ylabel="Fr = ū/√(gh cosθ)", title="Fig. 6b: flow rule (-. NGF)",
-              xlim=(0, 20))
-    ax_u.legend(fontsize=7)
-    ax_fr.legend(fontsize=7)
+    ax_u.set(xlabel="h / d", ylabel="ū / √(gd)", title="Fig. 6a: depth-averaged velocity")
+    ax_fr.set(xlabel="h / hstop (each law's own hstop)", ylabel="Fr = ū/√(gh cosθ)",
+              title="Fig. 6b: flow rule", xlim=(0, 20))
+    styles = _style_handles({"non-local": "-", "local μ(I)": "--", "NGF": "-."})
+    for ax in (ax_u, ax_fr):
+        handles, _ = ax.get_legend_handles_labels()
+        ax.legend(handles=handles + styles, fontsize=7, handlelength=3, title="colour: θ", title_fontsize=7)
 
 
 def plot_figure7(data, ax):
@@ -160,14 +167,15 @@ def plot_figure7(data, ax):
         if ngf:
             ax.plot(ngf[0]["u_over_surface"], ngf[0]["z_over_h"], "-.", color=f"C{i}", lw=0.8)
     ax.plot(data["bagnold_u"], data["bagnold_z"], "k--", lw=2, label="Bagnold (local)")
-    ax.set(xlabel="u / u_surface", ylabel="z / h", title=f"Fig. 7b: profiles at {data['theta']:g}° (-. NGF)")
-    ax.legend(fontsize=7)
+    ax.set(xlabel="u / u_surface", ylabel="z / h", title=f"Fig. 7b: profiles at {data['theta']:g}°")
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + _style_handles({"non-local": "-", "NGF": "-."}), fontsize=7, handlelength=3)
 
 
 def plot_figure8(data, axes):
     ax_u, ax_log, ax_c, ax_plate, ax_band = axes
     for profile in data["profiles"]:
-        label = f"μ0 = {profile['mu0']:.3f}"
+        label = f"τ0/P0 = {profile['mu0']:.3f}"
         ax_u.plot(profile["u_over_plate"], profile["z"], label=label)
         ax_log.semilogx(profile["u_over_plate"], profile["z"], label=label)
     for ax in (ax_u, ax_log):
@@ -183,17 +191,20 @@ def plot_figure8(data, axes):
     ax_c.legend(fontsize=7)
     for i, sweep in enumerate(data["sweeps"]):
         color = f"C{i}"
-        ax_plate.plot(sweep["mu0"], sweep["u_plate"], color=color, label=f"P0 = {sweep['p0']:g}")
+        ax_plate.plot(sweep["mu0"], sweep["u_plate"], color=color, label=f"P0 = {sweep['p0']:g} ρgd")
         ax_plate.plot(sweep["mu0_local"], sweep["u_plate_local"], "--", color=color, lw=0.8)
         ax_band.semilogx(sweep["u_plate"], sweep["band_width"], "o-", ms=3, color=color,
-                         label=f"P0 = {sweep['p0']:g}")
+                         label=f"P0 = {sweep['p0']:g} ρgd")
         ax_band.semilogx(sweep["u_plate_local"], sweep["band_width_local"], "--", color=color, lw=0.8)
         ax_plate.plot(sweep["mu0_ngf"], sweep["u_plate_ngf"], "-.", color=color, lw=0.8)
         ax_band.semilogx(sweep["u_plate_ngf"], sweep["band_width_ngf"], "-.", color=color, lw=0.8)
-    ax_plate.set(xlabel="τ0/P0", ylabel="u_plate / √(gd)", title="Fig. 8c: plate speed (-- local, -. NGF)")
-    ax_band.set(xlabel="u_plate / √(gd)", ylabel="δ / d (u = 0.1 u_plate)",
-                title="Fig. 8d: band width (-- local, -. NGF)")
-    ax_plate.legend(fontsize=7)
+    ax_plate.set(xlabel="τ0/P0", ylabel="u_plate / √(gd)", title="Fig. 8c: plate speed")
+    ax_band.set(xlabel="u_plate / √(gd)", ylabel="δ / d (u = 0.1 u_plate)", title="Fig. 8d: band width")
+    styles = _style_handles({"non-local": "-", "local μ(I)": "--", "NGF": "-."})
+    for ax in (ax_plate, ax_band):
+        handles, _ = ax.get_legend_handles_labels()
+        ax.legend(handles=handles + styles, fontsize=7, handlelength=3, title="colour: P0 / ρgd",
+                  title_fontsize=7)
 
 
 FIGURES = {
@@ -205,15 +216,30 @@ FIGURES = {
 }
 
 
+def _style_handles(styles):
+    """Legend proxies: a black line per {label: line style}."""
+    from matplotlib.lines import Line2D
+    return [Line2D([], [], color="k", ls=ls, label=label) for label, ls in styles.items()]
+
+
+COLUMNS = 3
+"""Most panels in a row: a figure of more panels wraps onto a grid (fig. 8: 2 x 3)."""
+
+
 def draw(name, data, path):
-    """Draw figure ``name`` from its data (as loaded back from JSON) into ``path`` (PNG)."""
+    """Draw figure ``name`` from its data (as loaded back from JSON) into ``path`` (PNG),
+    its panels on a grid of at most COLUMNS per row (unused cells hidden)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     plot, panels = FIGURES[name][1:]
-    fig, axes = plt.subplots(1, panels, figsize=(4.6 * panels, 4.0), squeeze=False)
-    plot(data, list(axes[0]))
+    rows, columns = -(-panels // COLUMNS), min(panels, COLUMNS)
+    fig, axes = plt.subplots(rows, columns, figsize=(5.2 * columns, 4.4 * rows), squeeze=False)
+    cells = list(axes.flat)
+    for spare in cells[panels:]:
+        spare.set_visible(False)
+    plot(data, cells[:panels])
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
