@@ -120,3 +120,11 @@ def test_console_script_and_figures(tmp_path):
         png = (out / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
         assert str(out / f"{name}.png") in listing["files"]
+    # NGF beside the self-activated model in fig. 5b: its hstop falls with theta, as
+    # (pi/2) A / sqrt(tan theta - mu_s) does (the README advertises it)
+    fig5 = json.loads((out / "figure5b.json").read_text())
+    ngf = np.array(fig5["hstop_ngf"], float)
+    flowing = np.isfinite(ngf)
+    assert flowing.sum() > 10 and np.all(np.diff(ngf[flowing]) < 0)
+    # progress on stderr, one line per figure; stdout stays the JSON
+    assert proc.stderr.count("figures: [") == 5
