@@ -52,10 +52,11 @@ standard: a slice of a random packing (0.19-0.20 d, as ON-DEM's) and the simple-
 material (poly = 0.2), names tagged `std`. The two are never mixed in one score."""
 
 STANDARD_I = {19: 0.175, 20: 0.253, 21: 0.341, 22: 0.461}
-"""Inertial number at which the material's homogeneous μ(I) (the simple-shear cases of
-session 3, interpolated in log I above its minimum near I = 0.085) equals tanθ: the
-steady state a thick layer tends to. Fixed here, not read from the data, so that a case's
-u_init (and its resume) never changes."""
+"""Inertial numbers from which u_init = "bagnold" starts a chute: where session 3's
+simple-shear μ(I) equalled tanθ. That μ(I) was 0.04 low (its box was updated every 10
+steps), so these I are 2-3 times the steady ones (the converged μ(I) reaches tan 22° at
+I ≈ 0.25): a start speed only, never a result. Fixed here, not read from the data, so that
+a case's u_init (and its name and resume) never changes."""
 
 
 def bagnold_surface_speed(theta, h, phi=0.6):
