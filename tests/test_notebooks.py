@@ -110,7 +110,7 @@ def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):
     nb = execute(tmp_path, name, runs=model_made_runs)
     text = text_of(nb)
     assert "17 DEM case(s)" in text  # 9 chute and plate cases, 8 simple-shear points
-    assert "both laws calibrated" in text
+    assert "calibrated on the DEM material (" in text
     if name != "calibration":
         assert "within tolerance" in text  # the metrics table was printed
     assert figures_in(nb) >= 1

@@ -193,9 +193,11 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
                + [metric("concave/c2/shape_ratio", "nonlocal", 0.5, 0.8, False),
                   metric("hstop/theta21", "nonlocal", 5.5, 5.5, True, held_out=True),
                   metric("hstop/theta22", "nonlocal", 3.5, 3.0, True)])
-    (line,) = verdict.verdict_lines(metrics)
-    assert line.startswith("- **nonlocal, calibrated parameters**")
-    assert "surface speeds (flow rule, fig. 6): **misses** (0/3 within tolerance" in line
-    assert "u_surface model/DEM 2" in line                       # twice the DEM's speed
-    assert "concave profiles (fig. 7): **predicts** (2/3 within tolerance" in line
-    assert "stopping height (fig. 5): **predicts** (1/1 within tolerance" in line   # theta21 held out
+    header, rule, row = verdict.verdict_lines(metrics)
+    assert header == ("| law, parameters | concave profiles (fig. 7) | surface speeds (flow rule, fig. 6) | "
+                      "stopping height (fig. 5) |")
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[0] == "nonlocal, calibrated"
+    assert cells[1] == "**predicts** 2/3; u(h/2)/u_s model/DEM 1.00 (1.00-1.60)"
+    assert cells[2] == "**misses** 0/3; u_s model/DEM 2.00 (2.00-2.00)"       # twice the DEM's speed
+    assert cells[3] == "**predicts** 1/1; hstop model/DEM 0.86"                # theta21 held out

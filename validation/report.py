@@ -124,12 +124,14 @@ def verdict_setup(cases, thermo_of, runs=None):
             record.update(used=False, why=f"not applied: the scored cases are {series_note}, "
                                           "not the calibration's material")
     rheologies = {law: calibrated.get(law, r) for law, r in paper.items()}
-    both = {"local", "nonlocal"} <= set(calibrated)
     loose = {law: r.get("why") for law, r in records.items() if not r["used"]}
-    note = (f"both laws calibrated on the DEM material ({why}); scored on {series_note}" if both else
-            f"NOT calibrated, the paper's parameters are used for "
-            f"{', '.join(sorted(set(paper) - set(calibrated)))}: {why}; {loose or ''}; "
-            f"scored on {series_note}")
+    if calibrated:
+        note = (f"calibrated on the DEM material ({why}): {', '.join(calibrated)}"
+                + "".join(f"; {law} NOT calibrated, its paper parameters are used: {text}" for law, text in loose.items())
+                + f"; scored on {series_note}; every law is also scored with its paper parameters")
+    else:
+        note = (f"NOT calibrated ({why}{'; ' + str(loose) if loose else ''}): every law is scored with its "
+                f"paper parameters only; scored on {series_note}")
     held_out = sorted({name for r in records.values() if r["used"] for name in r["held_out"]})
     density = calibration.density if own_material else (lambda mu=None: 1.0)
     return {"cases": scored, "paper": paper, "calibrated": calibrated, "rheologies": rheologies,
@@ -204,6 +206,7 @@ def _write_validation(out, runs, with_model_figures):
                           (setup["calibrated"] or setup["paper"]).items()}
     data["cases"] = [{"name": n, "deck": p["deck"], "status": p["status"], "steady": p["steady"],
                       "geometry": p["geometry"]} for n, p, _ in cases]
+    data["scored"] = [n for n, _, _ in setup["cases"]]
     data["notes"] = [setup["note"]]
     data["ondem"] = [r.to_dict() for r in ondem_outcomes(cases, thermo_of)]
     summary = verdict.summarize(metrics)
@@ -290,7 +293,8 @@ def _gaps(r):
 def case_state_lines(cases, ondem):
     """Report lines naming the DEM cases that are not a finished steady flow or an arrest:
     finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's."""
-    unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")]
+    unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")
+                and c["deck"] != "simple_shear"]
     short = [f"{r['case']} (flowing at t = {r['t_end']:.0f}, the benchmark runs to {r['t_benchmark']:.0f})"
              for r in ondem if r["outcome"] == "flowing, cut short"]
     lines = []
@@ -306,7 +310,10 @@ def write_report(out, metrics, summary, data, figures):
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
     lines += verdict.verdict_lines(metrics) + [""]
-    lines += case_state_lines(data["cases"], data.get("ondem", []))
+    lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
+              "**misses** below 1/3; the metrics within tolerance over those scored, and the model/DEM "
+              "ratio of the test's main quantity (median, range over the DEM cases).", ""]
+    lines += case_state_lines([c for c in data["cases"] if c["name"] in data["scored"]], data.get("ondem", []))
     lines += [f"In all, {sum(m['passed'] for m in scored)} of {len(scored)} scored metrics are within "
               f"tolerance ({len(metrics) - len(scored)} held out: they fitted a parameter), on "
               f"{len(data['cases'])} DEM cases.", ""]

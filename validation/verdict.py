@@ -211,39 +211,48 @@ def leaderboard_lines(summary):
 FAMILIES = {"concave": "concave profiles (fig. 7)", "flow": "surface speeds (flow rule, fig. 6)",
             "hstop": "stopping height (fig. 5)", "shear": "shear band under a plate (fig. 8)"}
 """The tests, by the metric family (the name's first part), as the report names them."""
+HEADLINE = {"concave": ("shape_ratio", "u(h/2)/u_s"), "flow": ("u_surface", "u_s"),
+            "hstop": (None, "hstop"), "shear": ("band_width", "band width")}
+"""Per family, the quantity (metric name's last part; None: every non-trend metric) whose
+model/DEM ratio the verdict quotes, and its short name."""
 PREDICTS, MISSES = 2 / 3, 1 / 3
 """A law predicts a test when at least PREDICTS of its scored metrics are within tolerance,
 misses it below MISSES, and gets it in part in between."""
 
 
-def _ratio_text(metrics):
-    """'quantity model/DEM median m (range a-b)' per quantity (the name's last part)."""
-    parts = []
-    for quantity in sorted({m["name"].split("/")[-1] for m in metrics}):
-        ratios = [m["model"] / m["dem"] for m in metrics if m["name"].endswith("/" + quantity)
-                  and m["model"] is not None and m["dem"]]
-        if ratios:
-            lo, mid, hi = np.percentile(ratios, [0, 50, 100])
-            parts.append(f"{quantity} model/DEM {mid:.2g}" + (f" ({lo:.2g}-{hi:.2g})" if len(ratios) > 1 else ""))
-    return "; ".join(parts)
+def _ratio_text(family, metrics):
+    """'<quantity> model/DEM median (range)' of the family's headline quantity, or ''."""
+    quantity, label = HEADLINE.get(family, (None, family))
+    ratios = [m["model"] / m["dem"] for m in metrics if m["tolerance"] is not None and m["model"] is not None
+              and m["dem"] and (quantity is None or m["name"].endswith("/" + quantity))]
+    if not ratios:
+        return ""
+    lo, mid, hi = np.percentile(ratios, [0, 50, 100])
+    return f"{label} model/DEM {mid:.2f}" + (f" ({lo:.2f}-{hi:.2f})" if len(ratios) > 1 else "")
 
 
 def verdict_lines(metrics):
-    """The report's opening verdict, one Markdown line per law and parameter set: per test
-    (FAMILIES) predicts / in part / misses, the metrics within tolerance over those scored,
-    chi2/dof and the model/DEM ratio of each quantity. Held-out metrics are not counted."""
+    """The report's opening verdict, a Markdown table: one row per law and parameter set,
+    one column per test (FAMILIES): predicts / in part / misses, the metrics within
+    tolerance over those scored, and the model/DEM ratio of the test's headline quantity
+    (HEADLINE). Held-out metrics are not counted."""
     summary = summarize(metrics)
-    lines = []
+    families = [f for f in FAMILIES if any(f in tests for laws in summary.values() for tests in laws.values())]
+    lines = ["| law, parameters | " + " | ".join(FAMILIES[f] for f in families) + " |",
+             "|---|" + "---|" * len(families)]
     for parameters, laws in summary.items():
         for law, tests in laws.items():
             cells = []
-            for family, cell in tests.items():
+            for family in families:
+                cell = tests.get(family)
+                if cell is None:
+                    cells.append("not scored")
+                    continue
                 share = cell["passed"] / cell["scored"]
                 word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
-                chi = "" if cell["chi2_dof"] is None else f", chi2/dof {cell['chi2_dof']:.2g}"
                 mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
                         and not m["held_out"] and m["name"].split("/")[0] == family]
-                cells.append(f"{FAMILIES.get(family, family)}: **{word}** ({cell['passed']}/{cell['scored']} "
-                             f"within tolerance{chi}; {_ratio_text(mine)})")
-            lines.append(f"- **{law}, {parameters} parameters**: " + "; ".join(cells) + ".")
+                ratio = _ratio_text(family, mine)
+                cells.append(f"**{word}** {cell['passed']}/{cell['scored']}" + (f"; {ratio}" if ratio else ""))
+            lines.append(f"| {law}, {parameters} | " + " | ".join(cells) + " |")
     return lines
