@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dem_inputs.errors import BadInput
+
 ONDEM_BASE = 289
 MERCURY_COLUMNS = 14
 RHO_P = 6 / np.pi
@@ -53,17 +55,34 @@ class Initial:
 
 
 def _fail(path, what):
-    raise ValueError(f"initial configuration {path}: {what}")
+    raise BadInput(f"initial configuration {path}: {what}")
+
+
+def _text(path):
+    """The text of a configuration file; BadInput naming it when it is not text (UTF-8)."""
+    try:
+        return Path(path).read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        _fail(path, f"not a text file (byte {err.start} is not UTF-8)")
+
+
+def _numbers(words, path):
+    """The words of one line as floats; BadInput naming the file and the line otherwise."""
+    try:
+        return [float(w) for w in words]
+    except ValueError:
+        _fail(path, f"{' '.join(words)!r}: a value that is not a number")
 
 
 def read_mercury(path, base_count=ONDEM_BASE):
     """Initial from a MercuryDPM .data file whose first `base_count` particles are the base."""
-    lines = Path(path).read_text().split("\n")
+    lines = _text(path).split("\n")
     head = lines[0].split()
     if len(head) != 8:
         _fail(path, f"the header has {len(head)} fields, a MercuryDPM .data header has 8 "
                     "(N t xmin ymin zmin xmax ymax zmax)")
-    n = int(float(head[0]))
+    numbers = _numbers(head, path)
+    n = int(numbers[0])
     rows = [line.split() for line in lines[1:] if line.strip()]
     if len(rows) != n:
         _fail(path, f"the header announces {n} particles, the file holds {len(rows)}")
@@ -73,10 +92,10 @@ def read_mercury(path, base_count=ONDEM_BASE):
                     f"least 7 are needed (x y z vx vy vz radius; MercuryDPM writes {MERCURY_COLUMNS})")
     if n <= base_count:
         _fail(path, f"{n} particles, but the first {base_count} are the base: no flowing grains")
-    data = np.array([r[:7] for r in rows], dtype=float)
+    data = np.array([_numbers(r[:7], path) for r in rows])
     if not np.all(np.isfinite(data)) or np.any(data[:, 6] <= 0):
         _fail(path, "a non-finite value or a radius <= 0")
-    x0, y0, _, x1, y1, _ = map(float, head[2:])
+    x0, y0, _, x1, y1, _ = numbers[2:]
     is_base = np.arange(n) < base_count
     return Initial(data[:, :3], data[:, 3:6], data[:, 6], is_base, (x0, x1, y0, y1), str(path))
 
@@ -84,22 +103,22 @@ def read_mercury(path, base_count=ONDEM_BASE):
 def read_lammps(path, base_type=2):
     """Initial from a LAMMPS data file (atom_style sphere: id type diameter density x y z),
     the base being the atoms of type `base_type`; velocities from its Velocities section."""
-    text = Path(path).read_text().splitlines()
+    text = _text(path).splitlines()
     box, atoms, velocities, section = {}, [], {}, None
     for line in text:
         words = line.split("#")[0].split()
         if not words:
             continue
         if len(words) >= 4 and words[2] in ("xlo", "ylo", "zlo"):
-            box[words[2]] = (float(words[0]), float(words[1]))
+            box[words[2]] = tuple(_numbers(words[:2], path))
         elif words[0] in ("Atoms", "Velocities", "Masses"):
             section = words[0]
         elif section == "Atoms" and words[0][0].isdigit():
             if len(words) < 7:
                 _fail(path, f"an Atoms line has {len(words)} columns, atom_style sphere needs 7")
-            atoms.append([float(w) for w in words[:7]])
+            atoms.append(_numbers(words[:7], path))
         elif section == "Velocities" and words[0][0].isdigit():
-            velocities[int(words[0])] = [float(w) for w in words[1:4]]
+            velocities[int(_numbers(words[:1], path)[0])] = _numbers(words[1:4], path)
     if not atoms or "xlo" not in box or "ylo" not in box:
         _fail(path, "no Atoms section or no box (xlo xhi, ylo yhi): not a LAMMPS data file")
     data = np.array(atoms)
@@ -114,11 +133,11 @@ def read_lammps(path, base_type=2):
 
 def read_initial(path):
     """Initial from a MercuryDPM .data (name containing '.data' and a MercuryDPM header) or
-    a LAMMPS data file; ValueError with the reason otherwise."""
+    a LAMMPS data file; BadInput with the reason otherwise."""
     path = Path(path)
     if not path.is_file():
         _fail(path, "no such file")
-    first = path.read_text().split("\n", 1)[0].split()
+    first = _text(path).split("\n", 1)[0].split()
     if len(first) == 8 and all(_is_number(w) for w in first):
         return read_mercury(path)
     return read_lammps(path)

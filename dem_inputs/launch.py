@@ -6,16 +6,20 @@ The PyPI wheel's liblammps needs the MPICH wheel's libmpi, which lives in the ve
 lib/ and is not on the loader path: the module path preloads it, the process path sets
 LD_LIBRARY_PATH. A launched job exposes `poll()` (None while running, else an error
 message or ""), `wait(timeout)` (the same, after waiting up to `timeout` s for the end,
-or for ever) and `pid`.
+or for ever), `pid`, and `killed_by`: the name of the signal from outside that ended
+lmp (SIGTERM, SIGUSR2, ...: a job's steps signalled, a kill; the run can resume), or None.
 """
 import ctypes
 import importlib.util
 import os
+import shutil
 import signal
 import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+
+from dem_inputs.errors import Unavailable
 
 VENV_LIB = Path(sys.prefix) / "lib"
 
@@ -33,7 +37,7 @@ def lmp_binary():
     """The lmp executable shipped inside the lammps wheel."""
     spec = importlib.util.find_spec("lammps")
     if spec is None:
-        raise RuntimeError("the lammps package is not installed: pip install -e '.[dem]'")
+        raise Unavailable("the lammps package is not installed: pip install -e '.[dem]'")
     return Path(spec.submodule_search_locations[0]) / "lmp"
 
 
@@ -45,14 +49,28 @@ def lammps_version():
         lmp.close()
 
 
+class UnreadableRestart(Exception):
+    """LAMMPS cannot read a restart file (cut short by a crash, or not one)."""
+
+
+LAMMPS_ERRORS = ("Exception", "MPIAbortException")
+"""The classes the lammps module raises a LAMMPS error as (lammps.core._lammps_exception):
+the bare Exception, or MPIAbortException. Any other exception is not LAMMPS's verdict on
+the file (a broken module, a bug) and is not taken for an unreadable restart."""
+
+
 def restart_step(path):
-    """Time step stored in a LAMMPS restart file (RuntimeError if it cannot be read)."""
+    """Time step stored in a LAMMPS restart file (UnreadableRestart with LAMMPS's reason
+    if LAMMPS cannot read it)."""
     lmp = lammps_module().lammps(cmdargs=["-screen", "none", "-log", "none", "-nocite"])
     try:
         lmp.command(f"read_restart {path}")
-        return int(lmp.extract_global("ntimestep"))
     except Exception as err:
-        raise RuntimeError(f"unreadable restart file {path}: {err}") from None
+        if type(err).__name__ not in LAMMPS_ERRORS:
+            raise
+        raise UnreadableRestart(str(err) or "LAMMPS cannot read it") from None
+    else:
+        return int(lmp.extract_global("ntimestep"))
     finally:
         lmp.close()
 
@@ -95,13 +113,35 @@ class Launcher:
 
 def launcher_for(cores, environ=None):
     """The launcher of a run on `cores` MPI ranks: `srun -n cores` inside a SLURM job
-    (SLURM_JOB_ID set), else the venv's `mpiexec -n cores` for cores > 1, else bare lmp."""
+    (SLURM_JOB_ID set), else the venv's `mpiexec -n cores` for cores > 1, else bare lmp.
+    Unavailable (exit status 4) when its program is not there, before anything is written."""
     environ = os.environ if environ is None else environ
     if "SLURM_JOB_ID" in environ:
+        if shutil.which("srun", path=environ.get("PATH", os.defpath)) is None:
+            raise Unavailable(f"SLURM_JOB_ID = {environ['SLURM_JOB_ID']} says this is a SLURM job, "
+                              "but srun is not on PATH: run inside the job's environment, or unset "
+                              "SLURM_JOB_ID to run here without srun")
         return Launcher(("srun", "-n", str(cores)))
     if cores > 1:
-        return Launcher((str(Path(sys.prefix) / "bin" / "mpiexec"), "-n", str(cores)))
+        mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
+        if not mpiexec.is_file():
+            raise Unavailable(f"--cores {cores} needs the mpich wheel's {mpiexec}: pip install -e '.[dem]'")
+        return Launcher((str(mpiexec), "-n", str(cores)))
     return Launcher()
+
+
+OUTSIDE_SIGNALS = (signal.SIGTERM, signal.SIGKILL, signal.SIGINT, signal.SIGHUP, signal.SIGUSR1,
+                   signal.SIGUSR2, signal.SIGXCPU)
+"""Signals that end lmp from outside (a kill, a job's steps signalled by SLURM, a limit):
+the run stopped, it did not fail. SIGSEGV, SIGABRT, SIGFPE, SIGBUS are LAMMPS failing."""
+
+
+def outside_signal(code):
+    """The signal from outside (OUTSIDE_SIGNALS) that an exit status says ended lmp: a
+    negative status (the child itself killed), or 128 + n (reported by srun or mpiexec
+    for a rank killed by signal n); else None."""
+    number = -code if code < 0 else code - 128 if code > 128 else None
+    return signal.Signals(number).name if number in OUTSIDE_SIGNALS else None
 
 
 class Process:
@@ -124,6 +164,7 @@ class Process:
                                       preexec_fn=_end_with_parent)
         self.pid = self._proc.pid
         self._log = Path(run_dir) / log
+        self.killed_by = None
 
     def poll(self):
         code = self._proc.poll()
@@ -131,6 +172,9 @@ class Process:
             return None
         self._stderr.close()
         if code == 0:
+            return ""
+        self.killed_by = outside_signal(code)
+        if self.killed_by:
             return ""
         errors = [l for l in self._log.read_text().splitlines() if "ERROR" in l] if self._log.exists() else []
         return errors[-1] if errors else f"lmp exited with status {code}"

@@ -1,17 +1,55 @@
-"""What a run records about itself next to its outputs (provenance.json)."""
+"""What a run records about itself next to its outputs (provenance.json), and reading it
+back."""
+import json
 import platform
+import subprocess
 import sys
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 
 from dem_inputs.decks import contact_set_of
+from dem_inputs.errors import BadInput
 from dem_inputs.roughness import roughness
 
 UNITS = "lj: d=1, g=1, rho_p=6/pi, m=1"
 PHI_FOR_STRESS_UNITS = 0.6
 TOP_LAYER = 0.5   # d: depth below the highest base centre that counts as the base's top layer
 PACKAGES = ("lammps", "mpich", "numpy", "MDAnalysis", "rheo-harness")
+
+
+HARNESS = Path(__file__).resolve().parents[1]
+"""The harness's source tree (a git checkout, or an installed copy without .git)."""
+
+
+def read(path):
+    """The provenance dict in `path`, or None if there is no such file; BadInput naming
+    the file when it is not UTF-8 JSON holding an object."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        return None
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise BadInput(f"{path}: not a provenance file (not UTF-8 JSON: {err})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("status"), str):
+        raise BadInput(f"{path}: not a provenance file (a JSON {type(data).__name__}, "
+                       "not an object with a status)")
+    return data
+
+
+def harness_revision():
+    """{"revision": the harness's git commit, "dirty": whether tracked files differ from
+    it}, both None where the harness is not a git checkout (or git is missing)."""
+    def git(*args):
+        return subprocess.run(["git", "-C", str(HARNESS), *args], capture_output=True, text=True,
+                              timeout=30, check=True).stdout.strip()
+    try:
+        return {"revision": git("rev-parse", "HEAD"),
+                "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
+    except (OSError, subprocess.SubprocessError):
+        return {"revision": None, "dirty": None}
 
 
 def package_versions():
@@ -89,6 +127,7 @@ def record(deck, params, cores, lammps_version, deck_sha256, command_line):
         "last_step": None,
         "segments": [],
         "versions": package_versions(),
+        "harness": harness_revision(),
         "platform": platform.platform(),
         "command_line": command_line or " ".join(sys.argv),
     }

@@ -26,11 +26,42 @@ OUTPUTS = (THERMO, THERMO_RESUMED, LOG, LOG_RESUMED, DUMP, PAIRS, FORCES, PROFIL
            PROGRESS, STOP, MPI_ERR, SETTLED) + RESTARTS
 
 
+def fsync_folder(folder):
+    """Flush a folder's entries (a rename into it, a new file) to the disk."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def write_atomic(path, text):
-    """Write `text` to `path` through a temporary file and a rename."""
-    tmp = Path(f"{path}.tmp")
-    tmp.write_text(text)
+    """Write `text` to `path` through a temporary file, flushed to the disk, and a rename:
+    a reader, or a crash, sees the old file or the new one, never a part."""
+    path = Path(path)
+    tmp = path.with_name(f"{path.name}.tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
+    fsync_folder(path.parent)
+
+
+def read_bytes(path):
+    """The content of `path`, or None if there is no such file."""
+    try:
+        return Path(path).read_bytes()
+    except FileNotFoundError:
+        return None
+
+
+def restore(path, content):
+    """Put `path` back as it was: `content` (bytes, from read_bytes), or no file (None)."""
+    if content is None:
+        Path(path).unlink(missing_ok=True)
+    else:
+        write_atomic(path, content.decode())
 
 
 def write_json(path, data):

@@ -4,8 +4,13 @@ steady state, and a provenance.json that says which of these happened.
 
 A run is one object (Run) that goes through prepare, launch, watch and finish; how
 LAMMPS is started is injected (dem_inputs.launch: bare lmp, mpiexec, srun in a SLURM
-job). A broken run ends with status "failed" in provenance.json and a RuntimeError: it
+job). A broken run ends with status "failed" in provenance.json and a RunFailed: it
 is never reported as a result.
+
+Signals to the runner (main thread only): SIGINT and SIGTERM stop the run cleanly at its
+next thermo row (it stays "running": `--resume` continues it); so does SIGUSR2, the
+warning a SLURM job gets before its time limit (`--signal=B:USR2@120`), and the segment
+then records that the time limit stopped it (a campaign requeues such a case).
 """
 import contextlib
 import errno
@@ -22,10 +27,13 @@ import filelock
 import numpy as np
 
 from dem_inputs import decks, launch, monitor, provenance, rundir
+from dem_inputs.errors import BadInput, RunFailed
 from dem_inputs.initial import place_initial
 from dem_inputs.validate_input import check, processor_grid
 
 DONE = ("finished", "arrested")
+TIME_LIMIT = "time limit"
+"""A segment's `stopped_by` when the job's time-limit warning (SIGUSR2) stopped it."""
 LOCK = "run.lock"
 SOFT_LOCK = "run.softlock"
 
@@ -34,8 +42,7 @@ def _previous_run(run_dir, resume, overwrite, steps=None):
     """The provenance of the run to resume, or None for a fresh start. A finished run is
     resumed only to extend it (``steps`` beyond its last step), e.g. one that did not
     reach steady state."""
-    path = run_dir / rundir.PROVENANCE
-    old = json.loads(path.read_text()) if path.exists() else None
+    old = provenance.read(run_dir / rundir.PROVENANCE)
     if overwrite:
         return None  # the outputs go once the run directory is locked (Run.prepare)
     if old is None:
@@ -52,26 +59,41 @@ def _previous_run(run_dir, resume, overwrite, steps=None):
         raise FileExistsError(f"{run_dir} holds a {old['status']} run: use --overwrite to replace it"
                               + (", or --resume with more --steps to extend it" if old["status"] == "finished" else ""))
     if old["status"] == "failed":
-        raise RuntimeError(f"the run in {run_dir} failed ({old['message']}); it cannot be "
-                           "resumed: change its input and use --overwrite")
+        raise RunFailed(f"the run in {run_dir} failed ({old['message']}); it cannot be "
+                        "resumed: change its input and use --overwrite")
     if not resume:
         raise FileExistsError(f"{run_dir} holds an unfinished run: use --resume to continue "
                               "it or --overwrite to start again")
     return old
 
 
-def _resume_point(run_dir):
-    """(restart file, its step) to continue from: the latest readable one, or (None, None)."""
-    found = []
+def _resume_point(run_dir, profile_every):
+    """(restart file, its step) to continue from: the latest readable restart at a
+    multiple of `profile_every` (steps) if it is at most one profile block behind the
+    latest readable one, else that latest one. LAMMPS's fix ave/chunk restarted inside a
+    profile block skips that block (the segment then records it, `profile_block_lost`):
+    redoing at most one block's steps keeps every block. (None, None) when the run never
+    got as far as a restart
+    nor a thermo row (it starts again: nothing is lost). RunFailed naming each file when
+    the run has outputs but no readable restart: a fresh start would overwrite them."""
+    found, unreadable = [], []
     for name in rundir.RESTARTS + (rundir.SETTLED,):
         if (run_dir / name).exists():
             try:
                 found.append((launch.restart_step(run_dir / name), name))
-            except RuntimeError:
-                continue  # a restart cut short by a crash: use the other one
+            except launch.UnreadableRestart as err:  # cut short by a crash: use another
+                unreadable.append(f"{name}: {err}")
     if not found:
+        if unreadable or (run_dir / rundir.THERMO).exists():
+            raise RunFailed(f"cannot resume {run_dir}: no readable restart file ("
+                            + "; ".join(unreadable or [f"none of {', '.join(rundir.RESTARTS + (rundir.SETTLED,))}"])
+                            + f"), and starting again would overwrite its {rundir.THERMO}: "
+                            "use --overwrite to start again")
         return None, None
-    step, name = max(found)
+    latest = max(found)
+    aligned = [(step, name) for step, name in found
+               if step % profile_every == 0 and latest[0] - step <= profile_every]
+    step, name = max(aligned or [latest])
     return name, step
 
 
@@ -133,7 +155,13 @@ class _Progress:
 
 
 def _interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+STOPPING_SIGNALS = (signal.SIGTERM, signal.SIGUSR2)
+"""Handled by the watcher as Ctrl-C is (SIGINT): a clean stop. SIGTERM: `kill`, a job
+cancelled or a session ending (background jobs started from a non-interactive shell
+ignore SIGINT); SIGUSR2: a SLURM job's time-limit warning."""
 
 
 @dataclass(frozen=True)
@@ -149,8 +177,9 @@ class Watch:
     progress_every: float = 10.0  # s between progress lines
 
 
-class RunInUse(RuntimeError):
-    """The run directory is locked by another live runner."""
+class RunInUse(BadInput):
+    """The run directory is locked by another live runner (exit status 2: pick another
+    --out, or wait)."""
 
 
 @contextlib.contextmanager
@@ -203,7 +232,7 @@ def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwri
     (dem_inputs.launch.Launcher; default launch.launcher_for(cores)).
     """
     if watch.arrest not in monitor.ARREST_CRITERIA:
-        raise ValueError(f"arrest = {watch.arrest!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
+        raise BadInput(f"arrest = {watch.arrest!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
     return Run(deck, out, cores, watch, launcher, progress).execute(overrides, resume, overwrite,
                                                                     command_line)
 
@@ -225,7 +254,11 @@ class Run:
         with contextlib.ExitStack() as held:
             variables = self.prepare(overrides, resume, overwrite, command_line, held)
             started = time.monotonic()
-            job = self.launch(variables)
+            try:
+                job = self.launch(variables)
+            except BaseException:  # nothing ran: the provenance is put back as it was
+                rundir.restore(self.run_dir / rundir.PROVENANCE, self.previous_provenance)
+                raise
             error, verdict, interrupted = self.watch(job, held)
             return self.finish(error, verdict, interrupted, time.monotonic() - started)
 
@@ -246,12 +279,14 @@ class Run:
         self.record = old or provenance.record(self.deck, self.params, self.cores, launch.lammps_version(),
                                                decks.sha256(self.deck), command_line)
         self.record.update(parameters=self.params, cores=self.cores, status="running", message="",
-                           run_dir=str(self.run_dir))
-        self.restart, self.start = _resume_point(self.run_dir) if old else (None, None)
+                           run_dir=str(self.run_dir), harness=provenance.harness_revision())
+        self.restart, self.start = (_resume_point(self.run_dir, int(self.params["profile_every"]))
+                                    if old else (None, None))
         self.resumed = bool(self.restart) and self.start > 0
         self._reset_outputs()
         self.log = rundir.LOG_RESUMED if old and (self.run_dir / rundir.LOG).exists() else rundir.LOG
         self.deck_file = decks.snapshot(self.deck, self.run_dir / rundir.DECKS)
+        self.previous_provenance = rundir.read_bytes(self.run_dir / rundir.PROVENANCE)
         rundir.write_json(self.run_dir / rundir.PROVENANCE, self.record)
         return {**self.params, "inc": self.deck_file.parent, "px": grid[0], "py": grid[1],
                 "restart_from": self.restart or "none", "append": "yes" if self.resumed else "no",
@@ -304,12 +339,12 @@ class Run:
         """Follow the job's new thermo rows until it ends, touching STOP once the series
         calls for a stop; returns (LAMMPS error or "", the verdict or None, interrupted).
         A STOP made from outside (a campaign stopping its jobs) is an interruption too."""
-        if threading.current_thread() is threading.main_thread():
-            # SIGTERM (e.g. `kill`, or a job ending) stops cleanly like Ctrl-C: background jobs
-            # started from a non-interactive shell ignore SIGINT, so Ctrl-C alone is not enough.
-            # The caller's handler is restored when the run ends.
-            held.callback(signal.signal, signal.SIGTERM, signal.signal(signal.SIGTERM, _interrupt))
-        verdict, stop = None, self.run_dir / rundir.STOP
+        main = threading.current_thread() is threading.main_thread()
+        if main:  # the caller's handlers come back when the run ends
+            held.callback(signal.signal, signal.SIGINT, signal.getsignal(signal.SIGINT))
+            for signum in STOPPING_SIGNALS:
+                held.callback(signal.signal, signum, signal.signal(signum, _interrupt))
+        verdict, stop, self.stopped_by = None, self.run_dir / rundir.STOP, None
         try:
             series = _Series(self.run_dir, self.resumed)
             while (error := job.wait(self.settings.poll)) is None:
@@ -320,14 +355,24 @@ class Run:
                 verdict = _verdict(self.deck, self.params, rows, self.settings)
                 if verdict:
                     stop.touch()
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as signalled:
             stop.touch()
+            self.stopped_by = TIME_LIMIT if str(signalled) == "SIGUSR2" else str(signalled) or "SIGINT"
+            if main:  # a second signal (SLURM's SIGTERM at the limit, after its warning) must
+                for signum in (signal.SIGINT, *STOPPING_SIGNALS):  # not cut the record short
+                    signal.signal(signum, signal.SIG_IGN)
             return job.wait(), verdict, True
         except BaseException:  # the watcher failed: stop LAMMPS before unwinding, or it runs on
             stop.touch()
             job.wait()
             raise
-        return error, verdict, verdict is None and stop.exists()  # STOP from outside: a pause
+        killed_by = getattr(job, "killed_by", None)
+        if killed_by:  # lmp ended by a signal from outside (a job's steps signalled): a pause
+            self.stopped_by = f"lmp killed by {killed_by}"
+            return "", verdict, True
+        if verdict is None and stop.exists():  # STOP from outside (a campaign stopping): a pause
+            self.stopped_by = rundir.STOP
+        return error, verdict, self.stopped_by is not None
 
     def finish(self, error, verdict, interrupted, wall):
         """Merge the segment's outputs, judge the whole series, write provenance.json;
@@ -343,11 +388,14 @@ class Run:
             # failure or arrest over the whole series; else the watcher's steady stop stands
             verdict = _verdict(self.deck, self.params, rows,
                                replace(self.settings, until_steady=False)) or verdict
-        status, message = _status(error, verdict, interrupted)
+        if interrupted and not error and rows is not None and len(rows["step"]) and \
+                rows["step"][-1] >= self.params["steps"]:
+            interrupted = False  # stopped as it ended: it ran all its steps
+        status, message = _status(error, verdict, interrupted, self.stopped_by)
         self._record_segment(rows, status, message, wall)
         rundir.write_json(run_dir / rundir.PROVENANCE, self.record)
         if status == "failed":
-            raise RuntimeError(f"DEM run failed: {message} (see {run_dir / rundir.LOG})")
+            raise RunFailed(f"DEM run failed: {message} (see {run_dir / rundir.LOG})")
         if interrupted:
             print(f"interrupted at step {self.record['last_step']}: continue with --resume",
                   file=sys.stderr)
@@ -360,9 +408,14 @@ class Run:
         record.update(status=status, message=message, arrest_criterion=self.settings.arrest)
         record["wall_time_s"] = record["wall_time_s"] + wall
         record["last_step"] = int(rows["step"][-1]) if has_rows else None
-        record["segments"].append({"from_step": self.start or 0, "to_step": record["last_step"],
-                                   "restart": self.restart, "cores": self.cores, "wall_time_s": wall,
-                                   "started": self.started, "launcher": list(self.launcher.prefix)})
+        segment = {"from_step": self.start or 0, "to_step": record["last_step"],
+                   "restart": self.restart, "cores": self.cores, "wall_time_s": wall,
+                   "started": self.started, "launcher": list(self.launcher.prefix),
+                   "stopped_by": self.stopped_by, "harness": record["harness"]}
+        every = int(self.params["profile_every"])
+        if self.resumed and self.start % every:
+            segment["profile_block_lost"] = (self.start // every + 1) * every
+        record["segments"].append(segment)
         window = self.settings.window
         record["steady"] = steady = (monitor.steady_record(self.deck, self.params, rows, window,
                                                            self.settings.tol) if has_rows else
@@ -402,11 +455,11 @@ def _verdict(deck, params, rows, watch):
     return None
 
 
-def _status(error, verdict, interrupted):
+def _status(error, verdict, interrupted, stopped_by=None):
     if error:
         return "failed", f"LAMMPS stopped with an error: {error}"
     if verdict and verdict[0] in ("failed", "arrested"):
         return verdict
     if interrupted:
-        return "running", "interrupted: resume with --resume"
+        return "running", f"interrupted ({stopped_by or 'stopped'}): resume with --resume"
     return "finished", verdict[1] if verdict else "ran all steps"

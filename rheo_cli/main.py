@@ -21,7 +21,9 @@ import sys
 from pathlib import Path
 
 from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
-from rheo_cli.output import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL, Unavailable
+from dem_inputs.errors import BadInput, RunFailed, Unavailable, deliberate
+from rheo_cli.output import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL
+from rheo_model.errors import ConvergenceError, ModelValidityError
 
 
 class Parser(argparse.ArgumentParser):
@@ -112,7 +114,10 @@ def _os_message(err, parser, args):
 
 
 def classify(err, parser=None, args=None):
-    """(exit status, one-line message) for an exception that reached the boundary."""
+    """(exit status, one-line message) for an exception that reached the boundary: by its
+    project type (dem_inputs.errors, rheo_model.errors), an OSError by its errno, and a
+    builtin ValueError or RuntimeError only when the project raised it on purpose
+    (errors.deliberate); anything else is a bug (status 1, with the hint to report it)."""
     if isinstance(err, KeyboardInterrupt):
         return EXIT_FAILED, "interrupted"
     if isinstance(err, Unavailable):
@@ -130,11 +135,12 @@ def classify(err, parser=None, args=None):
         return EXIT_BAD_INPUT, _os_message(err, parser, args)
     if isinstance(err, OSError):
         return EXIT_ENVIRONMENT, _os_message(err, parser, args)
-    # dem_inputs.runner.RunInUse (a RuntimeError): another process runs that --out
-    if isinstance(err, ValueError) or type(err).__name__ == "RunInUse":
+    if isinstance(err, (BadInput, ModelValidityError)):
         return EXIT_BAD_INPUT, str(err)
-    if isinstance(err, RuntimeError):
+    if isinstance(err, (RunFailed, ConvergenceError)):
         return EXIT_FAILED, str(err)
+    if deliberate(err):  # a module that still raises the builtin types on purpose
+        return (EXIT_BAD_INPUT if isinstance(err, ValueError) else EXIT_FAILED), str(err)
     return EXIT_INTERNAL, (f"internal error (a bug: please report it; RHEO_TRACEBACK=1 shows "
                            f"the traceback): {type(err).__name__}: {err}")
 

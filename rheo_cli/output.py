@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dem_inputs.errors import BadInput, Unavailable  # noqa: F401  (Unavailable: the sub-commands' exit status 4)
 from rheo_model.results import to_jsonable
 
 EXIT_OK = 0
@@ -20,10 +21,6 @@ EXIT_INTERNAL = 1      # a bug: an exception the boundary does not expect
 EXIT_BAD_INPUT = 2     # a parameter, file or folder given is wrong (argparse's own status)
 EXIT_FAILED = 3        # a run or computation failed, or was interrupted
 EXIT_ENVIRONMENT = 4   # a missing dependency (LAMMPS, MDAnalysis), memory, disk
-
-
-class Unavailable(Exception):
-    """Something the command needs is not installed or not usable here (exit status 4)."""
 
 
 def jsonable(obj):
@@ -49,7 +46,7 @@ def emit(result, as_json, summary=None):
 
 def check_number(flag, value, low=-math.inf, high=math.inf, low_closed=False,
                  high_closed=False, unit="", integer=False):
-    """`value` if it is a finite number in the range, else ValueError naming `flag` and
+    """`value` if it is a finite number in the range, else BadInput naming `flag` and
     the range (a list or tuple of values is checked value by value). None passes."""
     if value is None:
         return value
@@ -60,7 +57,7 @@ def check_number(flag, value, low=-math.inf, high=math.inf, low_closed=False,
     above = value >= low if low_closed else value > low
     below = value <= high if high_closed else value < high
     if not (math.isfinite(value) and above and below):
-        raise ValueError(f"{flag} = {value:g} is outside the allowed range: "
+        raise BadInput(f"{flag} = {value:g} is outside the allowed range: "
                          f"{describe_range(low, high, low_closed, high_closed, unit, integer)}")
     return value
 
