@@ -2,7 +2,22 @@
 project's own (validation/cases.toml, processed into validation/data/dem) or a user's
 (--cases FILE, processed into --data, by default a folder beside --runs), each case one
 job of an engine (validation.campaign: submitit, local processes or SLURM)."""
+import re
 from pathlib import Path
+
+from dem_inputs.errors import BadInput
+
+MEMORY = re.compile(r"[1-9][0-9]*[KMGT]?")
+"""sbatch's --mem: a whole number of megabytes, or with a unit K, M, G or T ("64G")."""
+SBATCH_NAME = re.compile(r"[a-z][a-z0-9-]*")
+SET_BY_CAMPAIGN = {"job-name": None, "nodes": None, "ntasks": "--cores", "cpus-per-task": None,
+                   "time": "--time", "signal": None, "array": "--max-parallel", "output": None,
+                   "error": None, "open-mode": None, "partition": "--partition",
+                   "account": "--account", "qos": "--qos", "constraint": "--constraint",
+                   "mem": "--mem", "exclusive": "--exclusive"}
+"""sbatch options the campaign sets itself (and the option of its own that sets them):
+not given again through --sbatch-arg."""
+SLURM_ONLY = ("--partition", "--account", "--qos", "--constraint", "--mem", "--time")
 
 
 def register(dem_commands):
@@ -28,23 +43,59 @@ def register(dem_commands):
                    help="wall-time limit per job, minutes (SLURM, required there)")
     p.add_argument("--partition", help="SLURM partition")
     p.add_argument("--account", help="SLURM account")
+    p.add_argument("--qos", help="SLURM quality of service")
+    p.add_argument("--constraint", help="SLURM node features (sbatch --constraint, e.g. 'skylake')")
+    p.add_argument("--mem", help="SLURM memory per node (sbatch --mem: megabytes, or 64G)")
+    p.add_argument("--exclusive", action="store_true", help="SLURM: each job has its node to itself")
+    p.add_argument("--setup", action="append", default=[], metavar="LINE",
+                   help="SLURM: a shell line each job runs before the runner (repeatable: "
+                        "'module load gcc', 'source ~/venv/bin/activate')")
+    p.add_argument("--sbatch-arg", action="append", default=[], metavar="NAME[=VALUE]",
+                   help="SLURM: any further sbatch option, without its dashes (repeatable: "
+                        "mail-type=END, reservation=R, requeue)")
     p.add_argument("--process-only", action="store_true", help="re-process finished runs")
     p.add_argument("--list", action="store_true", help="list the cases and exit")
     p.set_defaults(func=campaign)
 
 
+def sbatch_args(items):
+    """(name, value or None) pairs of --sbatch-arg NAME[=VALUE]; BadInput for a name that
+    is not an option's, or one the campaign sets itself."""
+    pairs = []
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.lstrip("-")
+        if not SBATCH_NAME.fullmatch(name) or (sep and not value):
+            raise BadInput(f"--sbatch-arg {item!r}: expected NAME or NAME=VALUE with an sbatch "
+                           "option's name (lower-case letters, digits, -), e.g. mail-type=END")
+        if name in SET_BY_CAMPAIGN:
+            own = SET_BY_CAMPAIGN[name]
+            raise BadInput(f"--sbatch-arg {item!r}: the campaign sets --{name} itself"
+                           + (f"; use {own}" if own else ""))
+        pairs.append((name, value if sep else None))
+    return tuple(pairs)
+
+
 def check_options(args):
-    """The campaign's own options: ValueError naming the option."""
+    """The campaign's own options: BadInput naming the option."""
     from rheo_cli.output import check_folder, check_number
 
     for flag, value in (("--max-parallel", args.max_parallel), ("--cores", args.cores),
                         ("--time", args.time)):
         check_number(flag, value, 1, low_closed=True, integer=True)
     if args.executor != "slurm":
-        for flag, value in (("--partition", args.partition), ("--account", args.account),
-                            ("--time", args.time)):
-            if value is not None:
-                raise ValueError(f"{flag} applies to --executor slurm only")
+        given = [flag for flag in SLURM_ONLY if getattr(args, flag[2:]) is not None]
+        given += [flag for flag in ("--exclusive", "--setup", "--sbatch-arg")
+                  if getattr(args, flag[2:].replace("-", "_"))]
+        if given:
+            raise BadInput(f"{given[0]} applies to --executor slurm only")
+    if args.mem is not None and not MEMORY.fullmatch(args.mem):
+        raise BadInput(f"--mem {args.mem!r}: a whole number of megabytes, or with a unit K, M, G "
+                       "or T (sbatch's --mem, e.g. 64G)")
+    for line in args.setup:
+        if "\n" in line or not line.strip():
+            raise BadInput(f"--setup {line!r}: one non-empty shell line per --setup")
+    sbatch_args(args.sbatch_arg)
     if args.cases is not None and not Path(args.cases).is_file():
         import errno
 
@@ -52,7 +103,7 @@ def check_options(args):
         raise (FileNotFoundError if missing else IsADirectoryError)(
             errno.ENOENT if missing else errno.EISDIR, "not a case file", args.cases)
     if args.executor == "slurm" and args.time is None and not (args.list or args.process_only):
-        raise ValueError("--time MINUTES is needed with --executor slurm: a job asking for more "
+        raise BadInput("--time MINUTES is needed with --executor slurm: a job asking for more "
                          "than its partition's MaxTime stays pending for ever")
     if not args.list:
         check_folder("--runs", args.runs)
@@ -103,6 +154,8 @@ def campaign(args):
         for case in selected:
             print(f"{case['name']:22s} {case['purpose']}  {case['overrides']}")
         return 0
+    if args.executor == "slurm" and not args.process_only:
+        camp.check_slurm()  # exit status 4 before anything is queued
     data = data_folder(args, table_file)
     say = functools.partial(print, file=sys.stderr, flush=True)
     if args.process_only:
@@ -111,7 +164,9 @@ def campaign(args):
     else:
         engine = camp.Engine(executor=args.executor, max_parallel=args.max_parallel,
                              cores=args.cores, time_min=args.time or camp.Engine.time_min,
-                             partition=args.partition, account=args.account,
+                             partition=args.partition, account=args.account, qos=args.qos,
+                             constraint=args.constraint, mem=args.mem, exclusive=args.exclusive,
+                             setup=tuple(args.setup), sbatch_args=sbatch_args(args.sbatch_arg),
                              poll_s=30.0 if args.executor == "slurm" else 2.0)
         outcomes = _stopping_on_sigterm(camp.run_campaign, selected, args.runs, data, engine,
                                         table, say)

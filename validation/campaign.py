@@ -6,23 +6,34 @@ runner's, plus the processing parameters and CPU time), ``thermo.csv`` (the KE /
 series thinned), and for flowing runs ``profile.json`` (the steady-window depth profile
 of `rheo dem profile`, with block-average error bars). Arrested runs keep their series:
 the arrest is the result. Processing runs where the campaign was submitted, after the
-case's run (one submitit job, local or SLURM: `executor`) has ended.
+case's run (one submitit job, local or SLURM: `executor`) has ended. A case that a
+job's time limit stopped (the runner's clean stop on SLURM's warning, or SLURM's
+TIMEOUT) is submitted again and resumes from its restart, as long as each job advances it.
+
+Nothing processed is lost: a case is processed into a folder beside its old data and the
+two are swapped only once every file is written (and flushed), so a processing that fails
+(a truncated dump) leaves the old profile, thermo and provenance as they were.
 
 Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ = 0.6 ρp).
 """
 import csv
+import io
 import json
+import os
 import re
+import shlex
 import shutil
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-
-from dem_inputs import monitor
+from dem_inputs import monitor, provenance, rundir
+from dem_inputs.errors import BadInput, Unavailable, deliberate
 from dem_inputs.monitor import STEADY_TOL
-from dem_inputs.runner import DONE
+from dem_inputs.runner import DONE, TIME_LIMIT
 from rheo_model.results import to_jsonable
 from validation.dataset import FLOWING_KE, LAST_ROWS, THERMO_STRIDE, write_index
 
@@ -36,21 +47,32 @@ class Engine:
     """Where the cases' jobs run (submitit). executor: "local" (processes on this machine)
     or "slurm" (one array task per case, each on one node); max_parallel: jobs at once (a
     local cap; on SLURM the array's %N); cores: MPI ranks per case; time_min: wall-time
-    limit per job, minutes; partition, account: SLURM's; poll_s: s between looks at the
-    jobs (SLURM: a sacct call)."""
+    limit per job, minutes; poll_s: s between looks at the jobs (SLURM: a sacct call);
+    signal_s: s before the time limit at which SLURM warns the job (SIGUSR2 to the batch
+    shell, `--signal=B:USR2@signal_s`), for its runner to stop LAMMPS at a restart.
+    SLURM's own: partition, account, qos, constraint, mem (sbatch's --mem, e.g. "64G"),
+    exclusive (a node to itself), setup (shell lines run in the job before the runner:
+    module loads, environment activation), sbatch_args ((name, value) pairs, any further
+    sbatch option: ("mail-type", "END"); value None for a flag)."""
     executor: str = "local"
     max_parallel: int = 1
     cores: int = 1
     time_min: int = 7 * 24 * 60
     partition: str | None = None
     account: str | None = None
+    qos: str | None = None
+    constraint: str | None = None
+    mem: str | None = None
+    exclusive: bool = False
+    setup: tuple = ()
+    sbatch_args: tuple = ()
+    signal_s: int = 120
     poll_s: float = 2.0
 
 
 def previous_run(case, runs):
     """The provenance of the case's run directory RUNS/<name>, or None."""
-    path = Path(runs) / case["name"] / "provenance.json"
-    return json.loads(path.read_text()) if path.exists() else None
+    return provenance.read(Path(runs) / case["name"] / rundir.PROVENANCE)
 
 
 def needs_run(case, record):
@@ -96,28 +118,69 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None):
         overrides.update(chute_overrides(case["initial"]) if old is None else
                          {"initial": str((run_dir / INITIAL_DATA).resolve())})
     watch = Watch(window=case["steady_window"], tol=STEADY_TOL, arrest=case.get("arrest", "ke"))
+    if threading.current_thread() is threading.main_thread():
+        # a job's time-limit warning is the runner's to handle while LAMMPS runs (it stops it
+        # at a restart); before and after that it is ignored (WARNING_IGNORED)
+        signal.signal(signal.SIGUSR2, signal.SIG_IGN)
     return run(case["deck"], run_dir, overrides, cores=cores, watch=watch, resume=old is not None,
                progress=progress, command_line=rerun_command(case, runs),
                launcher=launcher)
 
 
+SLURM_PROGRAMS = ("sbatch", "sacct", "srun")
+"""What the SLURM engine calls: sbatch to submit, sacct to follow the jobs (submitit),
+and, inside each job, srun to start LAMMPS on its tasks."""
+
+
+def check_slurm():
+    """Unavailable (exit status 4) naming the SLURM programs not on PATH."""
+    missing = [name for name in SLURM_PROGRAMS if shutil.which(name) is None]
+    if missing:
+        raise Unavailable(f"--executor slurm needs {', '.join(SLURM_PROGRAMS)} on PATH; not found: "
+                          f"{', '.join(missing)} (run on the cluster's login node, or --executor local)")
+
+
+WARNING_IGNORED = "trap '' USR2  # the time-limit warning is the runner's (the job's Python inherits this until then)"
+"""The batch script's first line: SIGUSR2 ignored until the runner watches LAMMPS, so that
+a warning that comes while the job starts (setup lines, Python importing the harness) is
+neither fatal to the shell nor taken by submitit's own handler (which would end the job as
+failed, its run unrecorded); SLURM's TIMEOUT then requeues the case."""
+
+
+def sbatch_options(engine):
+    """The sbatch options of a case's job beyond submitit's own: `cores` tasks on one node
+    (one Python, use_srun=False, which starts `srun -n cores lmp` on them), the time-limit
+    warning to the batch shell (B:), and the user's options; wckey left to the site."""
+    options = {"ntasks": engine.cores, "signal": f"B:USR2@{engine.signal_s}"}
+    for name, value in engine.sbatch_args:
+        options[name] = True if value is None else value
+    return options
+
+
 def executor(engine, runs):
-    """The submitit executor of `engine`, its job files under RUNS/.submitit/<job id>."""
+    """The submitit executor of `engine`, its job files under RUNS/.submitit/<job id>.
+
+    On SLURM the job's Python is exec'd by the batch script, so that it is the batch shell
+    that `--signal=B:USR2@...` warns (a shell running it as a child would die of the
+    signal and end the job); its runner then stops LAMMPS cleanly at a restart."""
     import submitit
 
     folder = Path(runs).resolve() / JOBS / "%j"
     if engine.executor == "local":
         local = submitit.LocalExecutor(folder=folder)
-        local.update_parameters(timeout_min=engine.time_min, tasks_per_node=1)
+        local.update_parameters(timeout_min=engine.time_min, tasks_per_node=1,
+                                signal_delay_s=engine.signal_s)
         return local
-    slurm = submitit.SlurmExecutor(folder=folder, max_num_timeout=0)
-    # `cores` tasks on one node, one Python (use_srun=False, and submitit follows one task),
-    # which starts `srun -n cores lmp` on them (launch.launcher_for)
+    check_slurm()
+    slurm = submitit.SlurmExecutor(folder=folder, max_num_timeout=0,
+                                   python=f"exec {shlex.quote(sys.executable)}")
+    chosen = {"partition": engine.partition, "account": engine.account, "qos": engine.qos,
+              "constraint": engine.constraint, "mem": engine.mem,
+              "exclusive": True if engine.exclusive else None}
     slurm.update_parameters(job_name="rheo-dem", nodes=1, cpus_per_task=1, time=engine.time_min,
-                            use_srun=False, array_parallelism=engine.max_parallel,
-                            signal_delay_s=120, additional_parameters={"ntasks": engine.cores},
-                            **{k: v for k, v in (("partition", engine.partition),
-                                                 ("account", engine.account)) if v})
+                            use_srun=False, array_parallelism=engine.max_parallel, wckey=None,
+                            setup=[WARNING_IGNORED, *engine.setup], additional_parameters=sbatch_options(engine),
+                            **{k: v for k, v in chosen.items() if v is not None})
     return slurm
 
 
@@ -136,6 +199,26 @@ def submit(engine, jobs_of, todo, runs):
     started = [(case, runner.submit(run_case, case, runs, engine.cores)) for case in todo[:free]]
     del todo[:free]
     return started
+
+
+def last_step(case, runs):
+    """The last step a case's run has recorded (-1 if none): a job's progress."""
+    record = previous_run(case, runs)
+    return -1 if record is None or record.get("last_step") is None else record["last_step"]
+
+
+def stopped_by_time_limit(case, job, runs, step_before):
+    """Whether a case's job ended at its time limit with the run resumable and advanced
+    beyond `step_before`: the runner stopped on SLURM's warning (a segment stopped by
+    runner.TIME_LIMIT, or lmp killed by SIGUSR2 where the warning reached the job's steps),
+    or SLURM ended the job (TIMEOUT). Such a case is submitted again; one whose job made no
+    progress is not (its --time is too short to reach a restart)."""
+    record = previous_run(case, runs)
+    if record is None or record["status"] != "running" or not record["segments"]:
+        return False
+    stopped = record["segments"][-1].get("stopped_by")
+    by_limit = stopped in (TIME_LIMIT, "lmp killed by SIGUSR2") or job.state == "TIMEOUT"
+    return by_limit and last_step(case, runs) > step_before
 
 
 def plan(cases, runs):
@@ -175,24 +258,30 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
                                       if stale(case, runs, data_dir) else "up to date")
         while todo or jobs_of:
             time.sleep(engine.poll_s)
-            for name, (case, job) in list(jobs_of.items()):
+            for name, (case, job, step_before) in list(jobs_of.items()):
                 if job.done():  # submitit's cached state: one sacct per poll on SLURM
                     del jobs_of[name]
+                    if stopped_by_time_limit(case, job, runs, step_before):
+                        todo.append(case)
+                        say(f"== {name}: stopped by its time limit at step {last_step(case, runs)}: "
+                            "submitted again, to resume")
+                        continue
                     outcomes[name] = collect(case, job, runs, data_dir, table)
                     say(f"== {name}: {outcomes[name]}")
             _start(engine, jobs_of, todo, runs, say)
     except BaseException:  # Ctrl-C, SIGTERM: local runs stop cleanly (resumable)
         stop(engine, jobs_of, runs, say)
         if engine.executor == "local":
-            for name, (case, job) in jobs_of.items():
+            for name, (case, job, _) in jobs_of.items():
                 say(f"== {name}: {collect(case, job, runs, data_dir, table)}")
         raise
     return outcomes
 
 
 def _start(engine, jobs_of, todo, runs, say):
+    steps = {case["name"]: last_step(case, runs) for case in todo}
     for case, job in submit(engine, jobs_of, todo, runs):
-        jobs_of[case["name"]] = (case, job)
+        jobs_of[case["name"]] = (case, job, steps[case["name"]])
         say(f"== {case['name']}: submitted as job {job.job_id} (log {job.paths.stderr})")
 
 
@@ -214,16 +303,16 @@ def stop(engine, jobs_of, runs, say):
     kills the job a second later: the run resumes from its last restart file, its last
     segment unrecorded). SLURM jobs run on, and are said to."""
     if engine.executor != "local":
-        for name, (_, job) in jobs_of.items():
+        for name, (_, job, _) in jobs_of.items():
             say(f"== {name}: job {job.job_id} still queued or running (scancel it to stop it)")
         return
     for name in jobs_of:
         if (Path(runs) / name).is_dir():
             (Path(runs) / name / "STOP").touch()
     deadline = time.monotonic() + STOP_GRACE_S
-    while time.monotonic() < deadline and not all(job.done() for _, job in jobs_of.values()):
+    while time.monotonic() < deadline and not all(job.done() for _, job, _ in jobs_of.values()):
         time.sleep(0.5)
-    for name, (_, job) in jobs_of.items():
+    for name, (_, job, _) in jobs_of.items():
         if not job.done():
             say(f"== {name}: did not stop within {STOP_GRACE_S:g} s: cancelled")
             job.cancel(check=False)
@@ -272,11 +361,15 @@ def raised_line(error):
 
 
 def process(case, runs, data_dir, table):
-    """Process a finished or arrested case into data_dir and re-index it; the outcome."""
+    """Process a finished or arrested case into data_dir and re-index it; the outcome. A
+    processing that fails on purpose (a corrupt or truncated output, a file error) is that
+    case's outcome and the others go on; a bug is not hidden as one: it propagates."""
     try:
         record = process_case(case, Path(runs) / case["name"], data_dir)
         write_index(data_dir, table)
-    except Exception as err:  # one case's processing never stops the others
+    except (ValueError, RuntimeError, OSError) as err:
+        if not (isinstance(err, OSError) or deliberate(err)):
+            raise
         return f"processing failed: {type(err).__name__}: {err}"
     if record["status"] == "failed":
         return failure(case, runs, record["message"])
@@ -288,7 +381,7 @@ def lammps_loop_time(log_path):
     DEM cost of settling and production over all completed segments (a segment killed
     before its end writes no such line and is not counted)."""
     total = 0.0
-    for line in Path(log_path).read_text().splitlines():
+    for line in Path(log_path).read_text(errors="replace").splitlines():
         if line.startswith("Loop time of"):
             words = line.split()
             total += float(words[3]) * int(words[5])
@@ -301,14 +394,16 @@ def process_case(case, run_dir, data_dir):
     that reached steady state gets a profile: a finished run that did not is kept as
     evidence that the layer went on flowing (the flowing side of an hstop bracket), and
     is extended by raising its steps."""
-    from dem_inputs import rundir
     from validation.profiles import profile_run
 
     out = Path(data_dir) / case["name"]
-    record = json.loads((Path(run_dir) / "provenance.json").read_text())
+    recover(out)
+    record = provenance.read(Path(run_dir) / rundir.PROVENANCE)
+    if record is None:
+        raise BadInput(f"{run_dir}: no {rundir.PROVENANCE}, not a run directory")
     if record["status"] not in DONE:
         return record  # running or failed: nothing to commit
-    rows = rundir.read_thermo(Path(run_dir) / "thermo.csv")
+    rows = rundir.read_thermo(Path(run_dir) / rundir.THERMO)
     if record["status"] == "finished":  # judged again with the current criterion
         record["steady"] = monitor.steady_record(record["deck"], record["parameters"], rows,
                                                  case["steady_window"], STEADY_TOL)
@@ -316,24 +411,57 @@ def process_case(case, run_dir, data_dir):
             and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE):
         shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
         return record
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "profile.json").unlink(missing_ok=True)
-    (out / "bulk.json").unlink(missing_ok=True)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
                           "steady_window": case["steady_window"], "steady_tol": STEADY_TOL,
                           "thermo_stride": THERMO_STRIDE,
-                          "cpu_time_s": lammps_loop_time(Path(run_dir) / "log.lammps"),
+                          "cpu_time_s": lammps_loop_time(Path(run_dir) / rundir.LOG),
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     if record["deck"] == "chute":
         record["arrest_times"] = arrest_times(rows)
-    _thin_thermo(Path(run_dir) / "thermo.csv", out / "thermo.csv")
+    files = {"thermo.csv": _thin_thermo(Path(run_dir) / rundir.THERMO)}
     if record["deck"] == "simple_shear" and record["status"] == "finished":
-        _write_bulk(record, rows, run_dir, out)
+        bulk = _bulk(record, rows, run_dir)
+        if bulk is not None:
+            files["bulk.json"] = json.dumps(to_jsonable(bulk), indent=1)
     elif record["status"] == "finished" and record["steady"]["reached"]:
         profile = profile_run(run_dir, from_step=record["steady"]["from_step"]).to_dict()
-        (out / "profile.json").write_text(json.dumps(to_jsonable(profile)))
-    (out / "provenance.json").write_text(json.dumps(record, indent=1))
+        files["profile.json"] = json.dumps(to_jsonable(profile))
+    files["provenance.json"] = json.dumps(record, indent=1)
+    replace_folder(out, files)
     return record
+
+
+def _sibling(folder, tag):
+    """A hidden folder beside `folder` (not a case: dataset.processed_cases skips it)."""
+    return folder.with_name(f".{folder.name}.{tag}")
+
+
+def replace_folder(folder, files):
+    """Make `folder` hold exactly `files` ({name: text}): written and flushed into a new
+    folder beside it, which then takes its place (two renames; `recover` finishes a swap a
+    crash cut in between). Until then the old folder is whole."""
+    folder = Path(folder)
+    new, old = _sibling(folder, "new"), _sibling(folder, "old")
+    shutil.rmtree(new, ignore_errors=True)
+    new.mkdir(parents=True)
+    for name, text in files.items():
+        rundir.write_atomic(new / name, text)
+    shutil.rmtree(old, ignore_errors=True)
+    if folder.exists():
+        os.rename(folder, old)
+    os.rename(new, folder)
+    rundir.fsync_folder(folder.parent)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def recover(folder):
+    """After a crash inside replace_folder: the old data back if the new never took its
+    place, and no half-written new folder left."""
+    folder = Path(folder)
+    old = _sibling(folder, "old")
+    if old.exists() and not folder.exists():
+        os.rename(old, folder)
+    shutil.rmtree(_sibling(folder, "new"), ignore_errors=True)
 
 
 def arrest_times(rows):
@@ -352,24 +480,27 @@ def arrest_times(rows):
     return times
 
 
-def _write_bulk(record, rows, run_dir, out):
-    """bulk.json of a simple-shear run (validation.bulk.steady_bulk; none for a drifting
-    run), its window verdict in the provenance. Each case's drifts are in its provenance."""
+def _bulk(record, rows, run_dir):
+    """The bulk.json content of a simple-shear run (validation.bulk.steady_bulk; None for a
+    drifting run), its window verdict in the provenance. Each case's drifts are in its
+    provenance."""
     from validation.bulk import pressure_warning, steady_bulk
 
     verdict, result = steady_bulk(run_dir, record, rows, STEADY_TOL)
     record["steady"]["window_verdict"] = verdict
     if result is None:
-        return
+        return None
     if pressure_warning(result):
         print(f"   {record.get('name', run_dir)}: warning: {pressure_warning(result)}", file=sys.stderr)
-    (out / "bulk.json").write_text(json.dumps(to_jsonable({**result.to_dict(), "window_verdict": verdict}), indent=1))
+    return {**result.to_dict(), "window_verdict": verdict}
 
 
-def _thin_thermo(source, target):
-    """Copy the thermo rows at multiples of THERMO_STRIDE steps, and the last row (where an
-    arrested run stopped: the arrest test holds there, not always a stride before)."""
-    with open(source) as f, open(target, "w", newline="") as g:
+def _thin_thermo(source):
+    """The thermo rows at multiples of THERMO_STRIDE steps, and the last row (where an
+    arrested run stopped: the arrest test holds there, not always a stride before), as
+    CSV text."""
+    g = io.StringIO(newline="")
+    with open(source) as f:
         rows = csv.reader(f)
         writer = csv.writer(g)
         writer.writerow(next(rows))
@@ -381,5 +512,6 @@ def _thin_thermo(source, target):
                 last = None
         if last is not None:
             writer.writerow(last)
+    return g.getvalue()
 
 

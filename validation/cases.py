@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from dem_inputs import decks
-from dem_inputs.monitor import STEADY_WINDOW
+from dem_inputs.errors import BadInput, deliberate
+from dem_inputs.monitor import ARREST_CRITERIA, STEADY_WINDOW
 from dem_inputs.validate_input import check
 from rheo_model.parameters import Parameter
 
@@ -195,37 +196,64 @@ NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in 
     ("p0", math.inf, "rho g d"), ("us", math.inf, "sqrt(g d)"), ("inertial_number", math.inf, ""),
     ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
     ("seed", math.inf, ""), ("H", math.inf, "d"), ("deform_every", math.inf, "steps"),
-    ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, "")))
+    ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, ""), ("steady_window", math.inf, "sqrt(d/g)")))
 """The kinds' numeric keys and their open ranges (help = unit): checked before anything is
 derived from them (a negative h would reach a square root)."""
+INTEGERS = ("steps", "n_grains", "seed", "deform_every", "H")
+"""Numeric keys that count something: whole numbers."""
+CHOICES = (Parameter("arrest", "", choices=ARREST_CRITERIA), Parameter("base", "", choices=tuple(BASES)),
+           Parameter("deck", "", choices=tuple(decks.DECKS)))
+TEXTS = ("name", "purpose")
+TABLES = ("overrides", "set")
 
 
-def _check_numbers(fields, where):
+def _check_fields(fields, where):
+    """BadInput naming the key, its value and what is allowed, for the first key of a
+    [[case]] table (after sweeping) whose value is not of its kind: numbers finite and in
+    range (whole for counts), choices among theirs, texts strings, tables tables."""
+    def refuse(name, allowed, what="is not allowed"):
+        raise BadInput(f"{where}: {name} = {fields[name]!r} {what}: {allowed}")
+
     for parameter in NUMBERS:
         value = fields.get(parameter.name)
         if value is None:
             continue
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if not (number and math.isfinite(value) and parameter.contains(value)):
-            raise ValueError(f"{where}: {parameter.name} = {value!r} is outside the allowed "
-                             f"range: a finite number {parameter.range} {parameter.help}".rstrip())
+        kind = "an integer" if parameter.name in INTEGERS else "a finite number"
+        if not (number and math.isfinite(value) and parameter.contains(value)
+                and (parameter.name not in INTEGERS or isinstance(value, int))):
+            refuse(parameter.name, f"{kind} {parameter.range} {parameter.help}".rstrip(),
+                   "is outside the allowed range")
+    for parameter in CHOICES:
+        if parameter.name in fields and not (isinstance(fields[parameter.name], str)
+                                             and parameter.contains(fields[parameter.name])):
+            refuse(parameter.name, f"one of {', '.join(map(repr, parameter.choices))}")
+    for name in TEXTS:
+        if name in fields and not isinstance(fields[name], str):
+            refuse(name, "a text (in quotes)")
+    for name in TABLES:
+        if name in fields and not isinstance(fields[name], dict):
+            refuse(name, "a table of deck variables ({name = value, ...})")
+    u_init = fields.get("u_init")
+    if u_init is not None and u_init != "bagnold" and not (
+            isinstance(u_init, (int, float)) and not isinstance(u_init, bool)
+            and math.isfinite(u_init) and u_init >= 0):
+        refuse("u_init", "a finite speed >= 0 sqrt(g d), or \"bagnold\"", "is outside the allowed range")
 
 
 def _build(fields, where):
     """One expanded case from a [[case]] table's fields (after sweeping)."""
     fields = dict(fields)
     kind = fields.pop("kind", None)
-    if kind not in KINDS:
-        raise ValueError(f"{where}: kind = {kind!r}: one of {', '.join(KINDS)}")
-    _check_numbers(fields, where)
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise BadInput(f"{where}: kind = {kind!r}: one of {', '.join(KINDS)}")
+    _check_fields(fields, where)
     extra = fields.pop("set", {})
-    if not isinstance(extra, dict):
-        raise ValueError(f"{where}: set must be a table of deck variables")
     signature = inspect.signature(KINDS[kind])
     unknown = [k for k in fields if k not in signature.parameters]
     missing = [n for n, p in signature.parameters.items() if p.default is p.empty and n not in fields]
     if unknown or missing:
-        raise ValueError(f"{where} (kind {kind}): " + "; ".join(
+        raise BadInput(f"{where} (kind {kind}): " + "; ".join(
             ([f"unknown key {', '.join(map(repr, unknown))}"] if unknown else [])
             + ([f"missing key {', '.join(map(repr, missing))}"] if missing else []))
             + f" (keys of {kind}: {', '.join(signature.parameters)}, set)")
@@ -233,60 +261,68 @@ def _build(fields, where):
         try:
             fields["purpose"] = str(fields["purpose"]).format(**fields)
         except (KeyError, IndexError, ValueError) as err:
-            raise ValueError(f"{where} (kind {kind}): purpose = {fields['purpose']!r} cannot be "
+            raise BadInput(f"{where} (kind {kind}): purpose = {fields['purpose']!r} cannot be "
                              f"filled ({type(err).__name__}: {err}); braces may name the keys "
                              f"{', '.join(k for k in fields if k != 'purpose')}, and {{{{ }}}} "
                              "writes a literal brace") from None
     try:
         case = KINDS[kind](**fields)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{where} (kind {kind}): {err}") from None
+    except ValueError as err:  # the kind's own refusal; anything else is a bug and propagates
+        if not deliberate(err):
+            raise
+        raise BadInput(f"{where} (kind {kind}): {err}") from None
     case["overrides"].update(extra)
     _check_case(case, where)
     return case
 
 
 def _check_case(case, where):
-    """ValueError unless the case's name is one path component (NAME) and its deck
+    """BadInput unless the case's name is one path component (NAME) and its deck
     variables are the deck's own and within their ranges (dem_inputs.validate_input), so
     that a typo fails here, not in a queued job."""
     name = str(case["name"])
     if not NAME.fullmatch(name):
-        raise ValueError(f"{where}: name = {name!r} is not a folder name: letters, digits, "
+        raise BadInput(f"{where}: name = {name!r} is not a folder name: letters, digits, "
                          "_ . - only, starting with a letter or a digit")
     known = decks.defaults(case["deck"])
     unknown = sorted(set(case["overrides"]) - set(known))
     if unknown:
-        raise ValueError(f"{where} (case {name}): {', '.join(unknown)} "
+        raise BadInput(f"{where} (case {name}): {', '.join(unknown)} "
                          f"{'is not a variable' if len(unknown) == 1 else 'are not variables'} "
                          f"of the {case['deck']} deck (dem_inputs/README.md lists them)")
     try:
         check(case["deck"], {**known, **case["overrides"]})
     except ValueError as err:
-        raise ValueError(f"{where} (case {name}): {err}") from None
+        if not deliberate(err):
+            raise
+        raise BadInput(f"{where} (case {name}): {err}") from None
 
 
 def load(path):
-    """The cases of a case file (list of dicts, in file order); ValueError naming the
+    """The cases of a case file (list of dicts, in file order); BadInput naming the
     file, the case and the key for anything the schema does not allow."""
     path = Path(path)
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as err:
+        raise BadInput(f"--cases {path}: not a text file (byte {err.start} is not UTF-8)") from None
     except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"--cases {path}: not valid TOML: {err}") from None
+        raise BadInput(f"--cases {path}: not valid TOML: {err}") from None
     unknown = [k for k in table if k != "case"]
     if unknown or not isinstance(table.get("case"), list):
-        raise ValueError(f"--cases {path}: expected [[case]] tables only"
+        raise BadInput(f"--cases {path}: expected [[case]] tables only"
                          + (f", found key {', '.join(map(repr, unknown))}" if unknown else ""))
     cases = []
     for number, entry in enumerate(table["case"], 1):
         where = f"--cases {path}: case {number}"
+        if not isinstance(entry, dict):
+            raise BadInput(f"{where}: not a [[case]] table")
         for fields in _expand(entry, where):
             cases.append(dict(_build(fields, where), cases_file=str(path.resolve())))
     seen = set()
     for case in cases:
         if case["name"] in seen:
-            raise ValueError(f"--cases {path}: two cases named {case['name']!r}")
+            raise BadInput(f"--cases {path}: two cases named {case['name']!r}")
         seen.add(case["name"])
     return cases
 

@@ -13,6 +13,7 @@ import csv
 import json
 from pathlib import Path
 
+from dem_inputs import provenance, rundir
 from dem_inputs.monitor import STEADY_TOL, STEADY_WINDOW
 from validation.cases import project_cases
 
@@ -30,7 +31,9 @@ default thermo_every = 100 steps)."""
 def load_case(name, data_dir=DATA_DIR):
     """(provenance, profile or None, thermo rows as dict of lists) of a processed case."""
     folder = Path(data_dir) / name
-    record = json.loads((folder / "provenance.json").read_text())
+    record = provenance.read(folder / "provenance.json")
+    if record is None:
+        raise FileNotFoundError(2, "no processed case here (no provenance.json)", str(folder))
     profile_path = folder / "profile.json"
     profile = json.loads(profile_path.read_text()) if profile_path.exists() else None
     with open(folder / "thermo.csv") as f:
@@ -42,7 +45,8 @@ def load_case(name, data_dir=DATA_DIR):
 def processed_cases(data_dir=DATA_DIR, cases=None):
     """Names of the cases processed into ``data_dir``: in the order of ``cases`` (a case
     list, validation.cases; default the project's table), then any others by name."""
-    done = {p.parent.name for p in Path(data_dir).glob("*/provenance.json")}
+    done = {p.parent.name for p in Path(data_dir).glob("*/provenance.json")
+            if not p.parent.name.startswith(".")}  # a folder being swapped in (campaign)
     order = [c["name"] for c in (project_cases() if cases is None else cases)]
     return [n for n in order if n in done] + sorted(done - set(order))
 
@@ -69,7 +73,8 @@ def _bulk_table(data_dir, names):
 def write_index(data_dir=DATA_DIR, cases=None):
     """Write ``data_dir/README.md``: every processed case with its status, steady window,
     error-bar size and CPU time (regenerated after each case, so it cannot go stale), and
-    the cases of ``cases`` (default the project's table) not in it yet."""
+    the cases of ``cases`` (default the project's table) not in it yet. The folder is
+    created if missing; the file is replaced atomically."""
     cases = project_cases() if cases is None else cases
     names = processed_cases(data_dir, cases)
     lines = ["# DEM reference dataset", "",
@@ -119,4 +124,5 @@ def write_index(data_dir=DATA_DIR, cases=None):
                   "runs, resumes or extends them): not run yet, or run and left out as undecided "
                   f"(a chute with KE per grain between the arrest threshold and {FLOWING_KE:g} "
                   "at its end, neither steady, stopped nor clearly flowing): " + ", ".join(missing)]
-    (Path(data_dir) / "README.md").write_text("\n".join(lines) + "\n")
+    Path(data_dir).mkdir(parents=True, exist_ok=True)
+    rundir.write_atomic(Path(data_dir) / "README.md", "\n".join(lines) + "\n")
