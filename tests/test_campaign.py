@@ -48,8 +48,7 @@ def test_thinned_thermo_keeps_the_last_row(tmp_path):
     # an arrested run stops between strides: its last row, where the arrest test held, stays
     source = tmp_path / "thermo.csv"
     source.write_text("step,time,ke\n" + "".join(f"{s},{s * 1e-4},1\n" for s in range(0, 2501, 100)))
-    campaign._thin_thermo(source, tmp_path / "thin.csv")
-    steps = [line.split(",")[0] for line in (tmp_path / "thin.csv").read_text().splitlines()[1:]]
+    steps = [line.split(",")[0] for line in campaign._thin_thermo(source).splitlines()[1:]]
     assert steps == ["0", "1000", "2000", "2500"]
 
 

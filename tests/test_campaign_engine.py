@@ -26,7 +26,7 @@ pytestmark = pytest.mark.dem
 
 RHEO = Path(sys.executable).parent / "rheo"
 TINY = dict(theta=24, h=8, lx=14, ly=14, base="sparse", poly=0, settle_steps=1000, steps=8000,
-            u_init=1.0, thermo_every=100, restart_every=1000, dump_every=4000, profile_every=4000,
+            u_init=1.0, thermo_every=100, restart_every=1000, dump_every=4000, profile_every=1000,
             profile_sample=100)
 """A 1800-grain chute, ~5 s of one core: long enough for two jobs to overlap whatever the
 start-up jitter, short enough for a test. Its grains still fall (settle_steps = 1000):
@@ -238,12 +238,16 @@ def test_launch_command_of_a_case(tmp_path):
     deck, variables = tmp_path / "decks" / "in.chute", {"theta": 24, "h": 10}
     tail = [str(launch.lmp_binary()), "-in", str(deck), "-screen", "none", "-log", "log.lammps",
             "-nocite", "-var", "theta", "24", "-var", "h", "10"]
-    inside_job = launch.launcher_for(4, {"SLURM_JOB_ID": "77"})
+    (tmp_path / "srun").write_text("#!/bin/sh\n")
+    (tmp_path / "srun").chmod(0o755)
+    inside_job = launch.launcher_for(4, {"SLURM_JOB_ID": "77", "PATH": str(tmp_path)})
     assert inside_job.command(deck, variables, "log.lammps") == ["srun", "-n", "4", *tail]
     local = launch.launcher_for(2, {})
     assert local.command(deck, variables, "log.lammps") == [
         str(Path(sys.prefix) / "bin" / "mpiexec"), "-n", "2", *tail]
     assert launch.launcher_for(1, {}).command(deck, variables, "log.lammps") == tail
+    with pytest.raises(launch.Unavailable, match="srun is not on PATH"):  # exit status 4
+        launch.launcher_for(4, {"SLURM_JOB_ID": "77", "PATH": str(tmp_path / "none")})
 
 
 def test_two_runs_in_threads_keep_to_their_folders(tmp_path, monkeypatch):

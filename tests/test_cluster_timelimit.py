@@ -1,0 +1,100 @@
+"""Time limits that resume (issue 22, item 1), through the stub scheduler of
+tests/test_cluster_stub.py: a case whose job hits its --time is warned (SIGUSR2), stops
+at a restart, is submitted again and resumes, until it ends with the series of an
+uninterrupted run. With the warning sent to the batch shell (B:, the campaign's), the
+runner stops LAMMPS cleanly; sent to the job's steps (no B:, SLURM's default), lmp dies
+of it and the case resumes from its last periodic restart."""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("lammps")
+pytest.importorskip("submitit")
+
+from dem_inputs import rundir, runner  # noqa: E402
+from test_cluster_stub import events, install  # noqa: E402
+from validation import campaign, cases  # noqa: E402
+
+pytestmark = pytest.mark.dem
+
+CHUTE = dict(theta=24, h=4, lx=8, ly=8, base="sparse", poly=0, settle_steps=500, u_init=1.0,
+             thermo_every=100, restart_every=500, dump_every=5000, profile_every=500,
+             profile_sample=100)
+"""A 300-grain chute (8000-13000 steps/s of one core here, with the other core's load)."""
+SCALE, TIME_MIN, SIGNAL_S = 0.15, 1, 20
+"""The stub's jobs: --time=1 at STUB_SCALE 0.15 is 9 s, warned 20 s = 3 s before the limit,
+6 s after the start; a job's Python takes 2-4 s to start LAMMPS here, so each job runs it
+for 2-4 s."""
+LAMMPS_S = 16.0
+"""s of one core the case's steps take, the rate measured on a short run first: 4-8 jobs."""
+
+
+@pytest.fixture(scope="module")
+def chute(tmp_path_factory):
+    """CHUTE with the steps that take LAMMPS_S here now (the machine's load varies)."""
+    probe = runner.run("chute", tmp_path_factory.mktemp("probe") / "run", dict(CHUTE, steps=16000),
+                       progress=None)
+    rate = (16000 + CHUTE["settle_steps"]) / probe["wall_time_s"]
+    return dict(CHUTE, steps=int(rate * LAMMPS_S / 1000) * 1000)
+
+
+def case_file(path, chute):
+    overrides = ", ".join(f"{k} = {json.dumps(v)}" for k, v in chute.items())
+    path.write_text(f'[[case]]\nkind = "deck"\nname = "limited"\ndeck = "chute"\n'
+                    f'purpose = "time-limit test"\noverrides = {{{overrides}}}\n')
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, chute):
+    """The thermo series of the case run uninterrupted."""
+    folder = tmp_path_factory.mktemp("reference") / "run"
+    runner.run("chute", folder, chute, progress=None)
+    return rundir.read_thermo(folder / rundir.THERMO)
+
+
+@pytest.mark.parametrize("batch_only", [True, False], ids=["B:USR2", "USR2 to the steps"])
+def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
+        tmp_path, monkeypatch, chute, reference, batch_only):
+    env = install(tmp_path / "bin", tmp_path / "slurm", SCALE)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{__import__('os').environ['PATH']}")
+    if not batch_only:  # SLURM's default: the warning goes to the job's steps (srun lmp)
+        options = campaign.sbatch_options
+        monkeypatch.setattr(campaign, "sbatch_options", lambda e: {
+            **options(e), "signal": options(e)["signal"].removeprefix("B:")})
+    table = cases.load(case_file(tmp_path / "cases.toml", chute))
+    engine = campaign.Engine(executor="slurm", cores=1, time_min=TIME_MIN, signal_s=SIGNAL_S, poll_s=0.2)
+    lines = []
+    outcomes = campaign.run_campaign(table, tmp_path / "runs", tmp_path / "data", engine, say=lines.append)
+    assert outcomes == {"limited": "processed"}, lines
+
+    record = json.loads((tmp_path / "runs" / "limited" / rundir.PROVENANCE).read_text())
+    segments = record["segments"]
+    stopped = [s["stopped_by"] for s in segments]
+    limit = runner.TIME_LIMIT if batch_only else "lmp killed by SIGUSR2"
+    # twice at least; the last job ran to the end (or was warned as it ended)
+    assert len(segments) >= 3 and stopped[:-1] == [limit] * (len(segments) - 1), stopped
+    assert sum("stopped by its time limit" in l for l in lines) == len(segments) - 1, lines
+    warned = [what for _, _, what in events(tmp_path / "slurm") if what.startswith("signal")]
+    assert len(warned) >= len(segments) - 1  # the last job may end before its warning
+    assert set(warned) == {f"signal SIGUSR2 {'batch' if batch_only else 'steps'}"}
+    for before, after in zip(segments, segments[1:]):  # each resumed where the last stopped
+        assert after["from_step"] <= before["to_step"] and after["restart"] in rundir.RESTARTS
+        assert after["from_step"] > before["from_step"]
+    assert record["status"] == "finished" and record["last_step"] == chute["steps"]
+
+    rows = rundir.read_thermo(tmp_path / "runs" / "limited" / rundir.THERMO)
+    assert np.array_equal(rows["step"], reference["step"])  # every row once, none missing
+    # the same series: identical up to the first resume; positions and velocities restart
+    # exactly, but the forces recomputed there add one increment to sliding contacts'
+    # tangential history (dem_inputs/README.md): 1e-7 100 steps later, <= 1e-5 after 1000
+    # (measured), which this thin, chaotic layer then amplifies (a few % after 3e4 steps,
+    # as two seeds differ), so later rows are not compared one by one
+    first = segments[1]["from_step"]
+    ke, ref, step = rows["ke"], reference["ke"], rows["step"]
+    assert np.array_equal(ke[step <= first], ref[step <= first])
+    near = (step > first) & (step <= first + 1000)
+    assert np.allclose(ke[near], ref[near], rtol=1e-4, atol=0), np.max(abs(ke[near] / ref[near] - 1))
