@@ -154,8 +154,10 @@ def campaign(args):
         for case in selected:
             print(f"{case['name']:22s} {case['purpose']}  {case['overrides']}")
         return 0
-    if args.executor == "slurm" and not args.process_only:
-        camp.check_slurm()  # exit status 4 before anything is queued
+    if not args.process_only:  # before anything is queued
+        camp.check_cores(selected, args.cores)
+        if args.executor == "slurm":
+            camp.check_slurm()
     data = data_folder(args, table_file)
     say = functools.partial(print, file=sys.stderr, flush=True)
     if args.process_only:

@@ -209,3 +209,12 @@ def test_every_provenance_records_the_harness_revision():
     assert revision["revision"] == head and isinstance(revision["dirty"], bool)
     record = provenance.record("chute", {"seed": 1, "dt": 1e-4}, 1, 20250722, "x", "rheo")
     assert record["harness"] == revision
+
+
+def test_a_case_the_cores_cannot_split_is_refused_before_queueing(tmp_path, capfd):
+    """The ON-DEM boxes are 20 x 10 d: 64 ranks cannot split them into sub-domains of 2 d."""
+    assert main(["dem", "campaign", "--cases", str(cases.CLUSTER_CASES), "--cores", "64",
+                 "--runs", str(tmp_path / "runs")]) == 2
+    err = capfd.readouterr().err
+    assert f"--cases {cases.CLUSTER_CASES}: case ondem_H40_t18: cores = 64 cannot split" in err, err
+    assert not (tmp_path / "runs").exists()

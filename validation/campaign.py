@@ -157,6 +157,25 @@ def sbatch_options(engine):
     return options
 
 
+def check_cores(cases, cores):
+    """BadInput naming the case and its file for a case that `cores` MPI ranks cannot run
+    (a box they cannot split into sub-domains of at least 2 d: an ON-DEM 20 x 10 d box
+    takes at most 50): refused before anything is queued, not in a job."""
+    from dem_inputs import decks
+    from dem_inputs.initial import chute_overrides
+    from dem_inputs.validate_input import check
+
+    for case in cases:
+        variables = {**decks.defaults(case["deck"]), **case["overrides"],
+                     **(chute_overrides(case["initial"]) if "initial" in case else {})}
+        try:
+            check(case["deck"], variables, cores)
+        except ValueError as err:
+            if not deliberate(err):
+                raise
+            raise BadInput(f"--cases {case.get('cases_file')}: case {case['name']}: {err}") from None
+
+
 def executor(engine, runs):
     """The submitit executor of `engine`, its job files under RUNS/.submitit/<job id>.
 
