@@ -325,7 +325,7 @@ def write_report(out, metrics, summary, data, figures):
     calibration = data["calibration"]
     if calibration:
         lines += ["## Calibration on the DEM material", "",
-                  "| law | used | fitted parameters (± 1σ) | paper parameters | μs | χ² / dof | held out | why not used |",
+                  "| law | status | fitted parameters (± 1σ) | paper parameters | μs | χ² / dof | held out | fit quality |",
                   "|---|---|---|---|---|---|---|---|"]
         paper = verdict.paper_rheologies()
         for law, fit in calibration["laws"].items():
@@ -333,9 +333,10 @@ def write_report(out, metrics, summary, data, figures):
             text = ", ".join(f"{k} = {v:.4g}" + (f" ± {errors[k]:.2g}" if k in errors else "")
                              for k, v in fit["parameters"].items())
             ref = ", ".join(f"{k} = {getattr(paper[law], k):.4g}" for k in fit["parameters"])
-            lines.append(f"| {law} | {'yes' if fit['used'] else 'no'} | {text} | {ref} | {fit['mu_s']:.3f} | "
+            status = "used, calibrated" if fit["used"] else f"not used (paper parameters scored): {fit.get('why', '')}"
+            lines.append(f"| {law} | {status} | {text} | {ref} | {fit['mu_s']:.3f} | "
                          f"{fit['chi2']:.2f} / {fit['dof']} | {', '.join(fit['held_out']) or '-'} | "
-                         f"{'; '.join(x for x in (fit.get('why', ''), fit.get('fit_quality', '')) if x)} |")
+                         f"{fit.get('fit_quality') or f'fits the DEM points (chi2/dof <= {verdict.POOR_FIT:g})'} |")
         lines.append("")
         lines += _calibration_notes(calibration, data)
         for flag in calibration.get("flags", []):
