@@ -32,6 +32,18 @@ PHI_CONVERGED = 0.003
 KNOBS = ("deform_every", "dt", "n_grains", "seed", "control")
 """The deck variables a convergence row varies, one at a time (n_grains comes with its
 seed: another box is also another packing)."""
+UNVARIED = {
+    "chute and plate dt": "the same contact law and dt = 1e-4 as the simple shear, at a similar "
+                          "stiffness number kn/(P d) ~ 1e4 near the base of a 16 d layer: the simple "
+                          "shear's dt row stands for them (not run separately)",
+    "plate drive, base freeze, gravity": "applied every step by their fixes (setforce/aveforce, freeze, "
+                                         "gravity): no cadence to vary",
+    "neighbour list": "rebuilt when a grain has moved half the 0.2 d skin, checked every step: no "
+                      "contact is missed by construction",
+    "profile and dump sampling": "read the state without acting on it: they set the noise of a mean, "
+                                 "not the mean (the thermo-cadence rows measure it for the stresses)",
+}
+"""The numerical knobs of the chute and plate decks not varied by a DEM run, and why."""
 FILE = "convergence.csv"
 COLUMNS = ("name", "knob", "value", "reference", "I", "mu", "mu_err", "phi", "phi_err",
            "mu_ref", "mu_ref_err", "phi_ref", "phi_ref_err", "d_mu", "d_mu_err", "d_phi",

@@ -272,6 +272,8 @@ def convergence_lines(rows):
                      f"{r['mu']:.4f} ± {r['mu_err']:.4f} | {r['d_mu']:+.4f} ± {r['d_mu_err']:.4f} | "
                      f"{r['phi']:.4f} ± {r['phi_err']:.4f} | {r['d_phi']:+.4f} ± {r['d_phi_err']:.4f} | "
                      f"{r['core_h']:.2f} | {'yes' if r['converged'] else '**no**'} |")
+    lines += ["", "Knobs of the chute and plate decks not varied by a run:", ""]
+    lines += [f"- {knob}: {why}." for knob, why in convergence.UNVARIED.items()]
     return lines + [""]
 
 
