@@ -73,9 +73,9 @@ def _resume_point(run_dir, profile_every):
     latest readable one, else that latest one. LAMMPS's fix ave/chunk restarted inside a
     profile block skips that block (the segment then records it, `profile_block_lost`):
     redoing at most one block's steps keeps every block. (None, None) when the run never
-    got as far as a restart
-    nor a thermo row (it starts again: nothing is lost). RunFailed naming each file when
-    the run has outputs but no readable restart: a fresh start would overwrite them."""
+    got as far as a restart nor a thermo row (it starts again: nothing is lost). RunFailed
+    naming each file when the run has outputs but no readable restart: a fresh start would
+    overwrite them."""
     found, unreadable = [], []
     for name in rundir.RESTARTS + (rundir.SETTLED,):
         if (run_dir / name).exists():

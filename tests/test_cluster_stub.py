@@ -47,7 +47,8 @@ def sbatch(args):
     script = Path(args[-1]).resolve()
     options = _options(script)
     number_file = STATE / "next_job"
-    number = int(number_file.read_text()) if number_file.exists() else 4242
+    # job ids never repeat (submitit caches the states of ended jobs by id, per process)
+    number = int(number_file.read_text()) if number_file.exists() else int(time.time() * 100) % 10**9
     number_file.write_text(str(number + 1))
     tasks, parallel = [None], 1
     if "array" in options:

@@ -26,8 +26,9 @@ SCALE, TIME_MIN, SIGNAL_S = 0.15, 1, 20
 """The stub's jobs: --time=1 at STUB_SCALE 0.15 is 9 s, warned 20 s = 3 s before the limit,
 6 s after the start; a job's Python takes 2-4 s to start LAMMPS here, so each job runs it
 for 2-4 s."""
-LAMMPS_S = 16.0
-"""s of one core the case's steps take, the rate measured on a short run first: 4-8 jobs."""
+LAMMPS_S = 20.0
+"""s of one core the case's steps take, the rate measured on a short run first: 4-8 jobs
+(3 if the machine runs twice as fast after the measurement)."""
 
 
 @pytest.fixture(scope="module")
