@@ -164,6 +164,14 @@ cancelled or a session ending (background jobs started from a non-interactive sh
 ignore SIGINT); SIGUSR2: a SLURM job's time-limit warning."""
 
 
+def _ignore_stopping_signals(main):
+    """From the first stop on (or LAMMPS's end) until the run is recorded, SIGINT and the
+    STOPPING_SIGNALS are ignored (the caller's handlers come back when the run ends)."""
+    if main:
+        for signum in (signal.SIGINT, *STOPPING_SIGNALS):
+            signal.signal(signum, signal.SIG_IGN)
+
+
 @dataclass(frozen=True)
 class Watch:
     """What the watcher stops a run on, and how often it looks. until_steady: stop once the
@@ -355,13 +363,12 @@ class Run:
                 verdict = _verdict(self.deck, self.params, rows, self.settings)
                 if verdict:
                     stop.touch()
+            _ignore_stopping_signals(main)  # LAMMPS has ended: nothing may cut the record short
         except KeyboardInterrupt as signalled:
             stop.touch()
             self.stopped_by = TIME_LIMIT if str(signalled) == "SIGUSR2" else str(signalled) or "SIGINT"
-            if main:  # a second signal (SLURM's SIGTERM at the limit, after its warning) must
-                for signum in (signal.SIGINT, *STOPPING_SIGNALS):  # not cut the record short
-                    signal.signal(signum, signal.SIG_IGN)
-            return job.wait(), verdict, True
+            _ignore_stopping_signals(main)  # a second one (SLURM's SIGTERM at the limit, after
+            return job.wait(), verdict, True  # its warning) must not cut the record short
         except BaseException:  # the watcher failed: stop LAMMPS before unwinding, or it runs on
             stop.touch()
             job.wait()
