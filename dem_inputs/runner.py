@@ -14,7 +14,6 @@ then records that the time limit stopped it (a campaign requeues such a case).
 """
 import contextlib
 import errno
-import json
 import signal
 import sys
 import threading

@@ -1,6 +1,5 @@
 """Exit statuses by error type (issue 22, item 2), case files checked before anything is
 queued (item 4), and the SLURM options of a campaign (item 5)."""
-import json
 import os
 import subprocess
 import sys

@@ -254,8 +254,6 @@ if __name__ == "__main__":
 # --- the stub's own tests: it behaves as SLURM does (no LAMMPS) ---------------------------
 
 def _stub(tmp_path, monkeypatch, scale):
-    import pytest  # noqa: F401  (only the tests need pytest; the commands do not)
-
     env = install(tmp_path / "bin", tmp_path / "slurm", scale)
     for name, value in env.items():
         monkeypatch.setenv(name, value)
