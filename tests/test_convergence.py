@@ -3,6 +3,7 @@ calibrate, the rows' arithmetic, and (on the committed data) that the ladder's s
 are converged while the old box-update cadence is not."""
 import json
 
+import numpy as np
 import pytest
 
 from validation import convergence, dataset
@@ -66,6 +67,61 @@ def test_only_the_ladder_at_its_p0_calibrates(tmp_path):
                              case("box", 0.2, {"n_grains": 5200, "seed": 7}, mu=0.389, phi=0.581),
                              case("loose", 0.1, mu=0.2, phi=0.4, pressure=0.02, reached=False)])
     assert [p.name for p in calibration_sources(cases, tmp_path)] == ["a", "b", "c"]
+
+
+COMMITTED = convergence.convergence_rows(
+    [(n, p, b) for n, p, b in
+     ((f.name, *convergence.read_bulk(f)) for f in sorted(dataset.DATA_DIR.glob("simple_*")) if f.is_dir())])
+
+
+def _rows(knob, value=None, near=None):
+    return [r for r in COMMITTED if r["knob"] == knob and (value is None or r["value"] == value)
+            and (near is None or abs(r["I"] / near - 1) < 0.2)]
+
+
+def test_the_study_holds_every_knob_at_i_0_2():
+    # an empty study would pass the next test vacuously
+    for knob, value in (("deform_every", "2"), ("deform_every", "10"), ("dt", "5e-05"),
+                        ("control", "constant volume")):
+        assert _rows(knob, value, near=0.19), (knob, value)
+
+
+def test_the_ladders_settings_are_converged():
+    """Every knob varied away from the ladder's settings (box updated every step, dt 1e-4,
+    1300 grains, seed 12345, sigma_yy held at p0) gives the same mu within MU_CONVERGED +
+    2 sigma and phi within PHI_CONVERGED + 2 sigma, except the box updated every 10 steps,
+    the artefact this study found."""
+    for row in COMMITTED:
+        if (row["knob"], row["value"]) != ("deform_every", "10"):
+            assert row["converged"], row
+
+
+def test_the_box_updated_every_10_steps_is_the_artefact():
+    # mu 0.04 low at I ~ 0.2 (0.348 against 0.387 in the issue): resolved at > 5 sigma
+    (row,) = _rows("deform_every", "10", near=0.19)
+    assert row["d_mu"] < -0.02 and row["d_mu"] + 5 * row["d_mu_err"] < 0
+
+
+def _dlnp_dphi(I):
+    """d ln sigma_yy / d phi at fixed shear rate near I, from the ladder's phi(I): p =
+    (gammadot / I)^2 / phi, so d ln p / d phi = -2 / (d phi / d ln I) (- 1/phi, small)."""
+    ladder = sorted((b["I"], b["phi"]) for f in dataset.DATA_DIR.glob("simple_*")
+                    for p, b in [convergence.read_bulk(f)] if b and not convergence.varied_knobs(p["parameters"]))
+    below = max(x for x in ladder if x[0] <= I)
+    above = min(x for x in ladder if x[0] > I)
+    slope = (above[1] - below[1]) / np.log(above[0] / below[0])
+    return -2 / slope - 1 / below[1]
+
+
+def test_constant_volume_at_the_same_phi_holds_p0():
+    """The independent drive (fix deform at constant volume, no pressure control, so no
+    ly rate for remap v to misuse) at the pressure-controlled run's mean phi gives sigma_yy
+    = p0 within 2 sigma, sigma holding its own block error and the target phi's (the
+    reference's phi error times d ln p/d phi, ~130 near I = 0.2: 0.0003 in phi is 4 % in
+    sigma_yy); its mu is tested with the other knobs."""
+    for row in _rows("control", "constant volume"):
+        sigma = np.hypot(row["pressure_err"] / 17.45, _dlnp_dphi(row["I"]) * row["phi_ref_err"])
+        assert abs(row["pressure"] / 17.45 - 1) <= 2 * sigma, (row, sigma)
 
 
 def test_the_committed_convergence_table_is_the_one_the_data_give():

@@ -46,8 +46,8 @@ UNVARIED = {
 """The numerical knobs of the chute and plate decks not varied by a DEM run, and why."""
 FILE = "convergence.csv"
 COLUMNS = ("name", "knob", "value", "reference", "I", "mu", "mu_err", "phi", "phi_err",
-           "mu_ref", "mu_ref_err", "phi_ref", "phi_ref_err", "d_mu", "d_mu_err", "d_phi",
-           "d_phi_err", "core_h", "converged")
+           "pressure", "pressure_err", "mu_ref", "mu_ref_err", "phi_ref", "phi_ref_err", "d_mu",
+           "d_mu_err", "d_phi", "d_phi_err", "core_h", "converged")
 
 
 def _defaults():
@@ -91,6 +91,7 @@ def _row(name, knob, value, reference, bulk, ref_bulk, core_h):
     converged = abs(d_mu) <= MU_CONVERGED + 2 * d_mu_err and abs(d_phi) <= PHI_CONVERGED + 2 * d_phi_err
     return {"name": name, "knob": knob, "value": value, "reference": reference, "I": bulk["I"],
             "mu": bulk["mu"], "mu_err": bulk["mu_err"], "phi": bulk["phi"], "phi_err": bulk["phi_err"],
+            "pressure": bulk["pressure"], "pressure_err": bulk.get("pressure_err"),
             "mu_ref": ref_bulk["mu"], "mu_ref_err": ref_bulk["mu_err"], "phi_ref": ref_bulk["phi"],
             "phi_ref_err": ref_bulk["phi_err"], "d_mu": float(d_mu), "d_mu_err": float(d_mu_err),
             "d_phi": float(d_phi), "d_phi_err": float(d_phi_err), "core_h": core_h,
@@ -117,7 +118,9 @@ def convergence_rows(cases):
 def thermo_cadence_rows(cases, thermo_of, stride):
     """The thermo-cadence check of each reference case: μ and φ from its committed thermo
     series (every `stride` steps) over the same steady window, against bulk.json's (every
-    thermo_every steps). A series without the stress columns has no such check."""
+    thermo_every steps). A series without the stress columns has no such check. Both are
+    one series: their errors, added in quadrature, overstate the error of the difference,
+    which is the number to read."""
     from validation.bulk import bulk_values
 
     rows = []
