@@ -64,7 +64,8 @@ def test_a_job_error_is_a_failure_unless_the_job_was_stopped(tmp_path):
     (tmp_path / "x" / "provenance.json").write_text(json.dumps({"status": "running"}))
 
     def job(error):
-        return SimpleNamespace(exception=lambda: error, paths=SimpleNamespace(stderr=tmp_path / "x.err"))
+        return SimpleNamespace(exception=lambda: error, state="FAILED",
+                               paths=SimpleNamespace(stderr=tmp_path / "x.err"))
 
     raised = FailedJobError("Traceback (most recent call last):\n  File ...\n"
                             "ValueError: --resume: these differ from the run's: h")

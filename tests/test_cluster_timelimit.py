@@ -22,13 +22,13 @@ CHUTE = dict(theta=24, h=4, lx=8, ly=8, base="sparse", poly=0, settle_steps=500,
              thermo_every=100, restart_every=500, dump_every=5000, profile_every=500,
              profile_sample=100)
 """A 300-grain chute (8000-13000 steps/s of one core here, with the other core's load)."""
-SCALE, TIME_MIN, SIGNAL_S = 0.15, 1, 20
-"""The stub's jobs: --time=1 at STUB_SCALE 0.15 is 9 s, warned 20 s = 3 s before the limit,
-6 s after the start; a job's Python takes 2-4 s to start LAMMPS here, so each job runs it
-for 2-4 s."""
-LAMMPS_S = 20.0
-"""s of one core the case's steps take, the rate measured on a short run first: 4-8 jobs
-(3 if the machine runs twice as fast after the measurement)."""
+SCALE, TIME_MIN, SIGNAL_S = 0.2, 1, 20
+"""The stub's jobs: --time=1 at STUB_SCALE 0.2 is 12 s, warned 20 s = 4 s before the limit,
+8 s after the start; a job's Python takes 2-4 s to start LAMMPS here (more when the machine
+is busiest), so each job runs it for 4-6 s."""
+LAMMPS_S = 24.0
+"""s of one core the case's steps take, the rate measured on a short run first: 4-6 jobs
+(3 if the machine runs 1.5 times as fast after the measurement)."""
 
 
 @pytest.fixture(scope="module")

@@ -34,7 +34,6 @@ from dem_inputs import monitor, provenance, rundir
 from dem_inputs.errors import BadInput, Unavailable, deliberate
 from dem_inputs.monitor import STEADY_TOL
 from dem_inputs.runner import DONE, TIME_LIMIT
-from rheo_model.results import to_jsonable
 from validation.dataset import FLOWING_KE, LAST_ROWS, THERMO_STRIDE, write_index
 
 
@@ -102,12 +101,19 @@ def _same(a, b):
     return abs(a - b) <= 1e-9 * max(abs(a), abs(b), 1) if numbers else str(a) == str(b)
 
 
-def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None):
+def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_line=None):
     """Run (or resume, or extend) one case in RUNS/<name>; returns its provenance. This is
-    what a job runs: it does not process the case."""
+    what a job runs: it does not process the case. command_line: what its provenance
+    records as the command that reruns it (default cases.rerun_command; the campaign
+    passes it, so that a job does not import the case tables' modules, scipy among them:
+    seconds of a job's start on a loaded node)."""
     from dem_inputs.initial import INITIAL_DATA, chute_overrides
     from dem_inputs.runner import Watch, run
-    from validation.cases import rerun_command
+
+    if command_line is None:
+        from validation.cases import rerun_command
+
+        command_line = rerun_command(case, runs)
 
     run_dir = Path(runs) / case["name"]
     old = previous_run(case, runs)
@@ -123,7 +129,7 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None):
         # at a restart); before and after that it is ignored (WARNING_IGNORED)
         signal.signal(signal.SIGUSR2, signal.SIG_IGN)
     return run(case["deck"], run_dir, overrides, cores=cores, watch=watch, resume=old is not None,
-               progress=progress, command_line=rerun_command(case, runs),
+               progress=progress, command_line=command_line,
                launcher=launcher)
 
 
@@ -206,16 +212,22 @@ def executor(engine, runs):
 def submit(engine, jobs_of, todo, runs):
     """Submit cases from `todo` (emptied as they go): on SLURM all at once as one array
     (the engine caps it at max_parallel); locally, as many as free slots allow."""
+    from validation.cases import rerun_command
+
     if not todo:
         return []
     runner = executor(engine, runs)
+
+    def job(case):
+        return runner.submit(run_case, case, runs, engine.cores, command_line=rerun_command(case, runs))
+
     if engine.executor == "slurm":
         with runner.batch():
-            started = [(case, runner.submit(run_case, case, runs, engine.cores)) for case in todo]
+            started = [(case, job(case)) for case in todo]
         todo.clear()
         return started
     free = engine.max_parallel - len(jobs_of)
-    started = [(case, runner.submit(run_case, case, runs, engine.cores)) for case in todo[:free]]
+    started = [(case, job(case)) for case in todo[:free]]
     del todo[:free]
     return started
 
@@ -346,6 +358,9 @@ def failure(case, runs, message, log=None):
 
 def collect(case, job, runs, data_dir, table):
     """The outcome of a case whose job has ended: processed, interrupted or failed."""
+    if job.state == "TIMEOUT":  # and not advanced (stopped_by_time_limit): no use resubmitting
+        return (f"interrupted: its job reached the time limit without advancing the run "
+                f"(raise --time; log {job.paths.stderr})")
     error = job.exception()
     if error is not None:
         raised = raised_line(error)
@@ -413,6 +428,7 @@ def process_case(case, run_dir, data_dir):
     that reached steady state gets a profile: a finished run that did not is kept as
     evidence that the layer went on flowing (the flowing side of an hstop bracket), and
     is extended by raising its steps."""
+    from rheo_model.results import to_jsonable
     from validation.profiles import profile_run
 
     out = Path(data_dir) / case["name"]

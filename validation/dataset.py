@@ -15,7 +15,6 @@ from pathlib import Path
 
 from dem_inputs import provenance, rundir
 from dem_inputs.monitor import STEADY_TOL, STEADY_WINDOW
-from validation.cases import project_cases
 
 DATA_DIR = Path(__file__).resolve().parent / "data" / "dem"
 THERMO_STRIDE = 1000   # steps between the committed thermo rows
@@ -45,6 +44,8 @@ def load_case(name, data_dir=DATA_DIR):
 def processed_cases(data_dir=DATA_DIR, cases=None):
     """Names of the cases processed into ``data_dir``: in the order of ``cases`` (a case
     list, validation.cases; default the project's table), then any others by name."""
+    from validation.cases import project_cases
+
     done = {p.parent.name for p in Path(data_dir).glob("*/provenance.json")
             if not p.parent.name.startswith(".")}  # a folder being swapped in (campaign)
     order = [c["name"] for c in (project_cases() if cases is None else cases)]
@@ -75,6 +76,8 @@ def write_index(data_dir=DATA_DIR, cases=None):
     error-bar size and CPU time (regenerated after each case, so it cannot go stale), and
     the cases of ``cases`` (default the project's table) not in it yet. The folder is
     created if missing; the file is replaced atomically."""
+    from validation.cases import project_cases
+
     cases = project_cases() if cases is None else cases
     names = processed_cases(data_dir, cases)
     lines = ["# DEM reference dataset", "",
