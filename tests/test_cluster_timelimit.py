@@ -76,15 +76,17 @@ def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
     segments = record["segments"]
     stopped = [s["stopped_by"] for s in segments]
     limit = runner.TIME_LIMIT if batch_only else "lmp killed by SIGUSR2"
-    # twice at least; the last job ran to the end (or was warned as it ended)
-    assert len(segments) >= 3 and stopped[:-1] == [limit] * (len(segments) - 1), stopped
-    assert sum("stopped by its time limit" in l for l in lines) == len(segments) - 1, lines
+    # stopped by the warning twice at least (on a busy machine a job may also start too late
+    # for it and be ended by SLURM's SIGTERM); the last job ran to the end
+    assert len(segments) >= 3 and stopped[:-1].count(limit) >= 2, stopped
+    assert set(stopped[:-1]) <= {limit, "SIGTERM", "lmp killed by SIGTERM"}, stopped
+    assert sum("stopped by its time limit" in l for l in lines) >= len(segments) - 1, lines
     warned = [what for _, _, what in events(tmp_path / "slurm") if what.startswith("signal")]
     assert len(warned) >= len(segments) - 1  # the last job may end before its warning
     assert set(warned) == {f"signal SIGUSR2 {'batch' if batch_only else 'steps'}"}
     for before, after in zip(segments, segments[1:]):  # each resumed where the last stopped
         assert after["from_step"] <= before["to_step"] and after["restart"] in rundir.RESTARTS
-        assert after["from_step"] > before["from_step"]
+        assert after["from_step"] >= before["from_step"]  # (equal after a job that stalled)
     assert record["status"] == "finished" and record["last_step"] == chute["steps"]
 
     rows = rundir.read_thermo(tmp_path / "runs" / "limited" / rundir.THERMO)

@@ -232,24 +232,35 @@ def submit(engine, jobs_of, todo, runs):
     return started
 
 
-def last_step(case, runs):
-    """The last step a case's run has recorded (-1 if none): a job's progress."""
-    record = previous_run(case, runs)
-    return -1 if record is None or record.get("last_step") is None else record["last_step"]
+STALLED_JOBS = 2
+"""Jobs in a row that a case may end at their time limit without advancing its run (a
+node slow to start the job, a restart redone) before it is reported, not resubmitted:
+then its --time is too short to reach a restart."""
 
 
-def stopped_by_time_limit(case, job, runs, step_before):
-    """Whether a case's job ended at its time limit with the run resumable and advanced
-    beyond `step_before`: the runner stopped on SLURM's warning (a segment stopped by
-    runner.TIME_LIMIT, or lmp killed by SIGUSR2 where the warning reached the job's steps),
-    or SLURM ended the job (TIMEOUT). Such a case is submitted again; one whose job made no
-    progress is not (its --time is too short to reach a restart)."""
+def progress_mark(case, runs):
+    """(segments recorded, last step or -1) of a case's run: what a job advances."""
     record = previous_run(case, runs)
-    if record is None or record["status"] != "running" or not record["segments"]:
-        return False
-    stopped = record["segments"][-1].get("stopped_by")
-    by_limit = stopped in (TIME_LIMIT, "lmp killed by SIGUSR2") or job.state == "TIMEOUT"
-    return by_limit and last_step(case, runs) > step_before
+    if record is None:
+        return 0, -1
+    return len(record["segments"]), -1 if record["last_step"] is None else record["last_step"]
+
+
+def time_limit_advance(case, job, runs, before):
+    """The steps by which a case's job advanced its run (>= 0) if the job ended at its time
+    limit with the run resumable: the runner stopped on SLURM's warning (a segment of this
+    job stopped by runner.TIME_LIMIT, or lmp killed by SIGUSR2 where the warning reached
+    the job's steps), or SLURM ended the job (TIMEOUT); else None. `before`: the run's
+    progress_mark when the job was submitted."""
+    record = previous_run(case, runs)
+    if record is not None and record["status"] != "running":
+        return None
+    segments, step = progress_mark(case, runs)
+    warned = segments > before[0] and record["segments"][-1].get("stopped_by") in (
+        TIME_LIMIT, "lmp killed by SIGUSR2")
+    if not (warned or job.state == "TIMEOUT"):
+        return None
+    return max(step - before[1], 0)
 
 
 def plan(cases, runs):
@@ -281,7 +292,7 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
     runs = Path(runs).resolve()
     table = cases if table is None else table
     todo, outcomes, done = plan(cases, runs)
-    jobs_of = {}
+    jobs_of, stalled = {}, {}  # stalled: jobs in a row that ended at their limit, not advanced
     try:
         _start(engine, jobs_of, todo, runs, say)
         for case in done:
@@ -289,13 +300,15 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
                                       if stale(case, runs, data_dir) else "up to date")
         while todo or jobs_of:
             time.sleep(engine.poll_s)
-            for name, (case, job, step_before) in list(jobs_of.items()):
+            for name, (case, job, before) in list(jobs_of.items()):
                 if job.done():  # submitit's cached state: one sacct per poll on SLURM
                     del jobs_of[name]
-                    if stopped_by_time_limit(case, job, runs, step_before):
+                    advance = time_limit_advance(case, job, runs, before)
+                    stalled[name] = 0 if advance else stalled.get(name, 0) + 1
+                    if advance is not None and stalled[name] <= STALLED_JOBS:
                         todo.append(case)
-                        say(f"== {name}: stopped by its time limit at step {last_step(case, runs)}: "
-                            "submitted again, to resume")
+                        say(f"== {name}: stopped by its time limit at step {progress_mark(case, runs)[1]}"
+                            f" (+{advance}): submitted again, to resume")
                         continue
                     outcomes[name] = collect(case, job, runs, data_dir, table)
                     say(f"== {name}: {outcomes[name]}")
@@ -310,9 +323,9 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
 
 
 def _start(engine, jobs_of, todo, runs, say):
-    steps = {case["name"]: last_step(case, runs) for case in todo}
+    marks = {case["name"]: progress_mark(case, runs) for case in todo}
     for case, job in submit(engine, jobs_of, todo, runs):
-        jobs_of[case["name"]] = (case, job, steps[case["name"]])
+        jobs_of[case["name"]] = (case, job, marks[case["name"]])
         say(f"== {case['name']}: submitted as job {job.job_id} (log {job.paths.stderr})")
 
 
@@ -358,8 +371,8 @@ def failure(case, runs, message, log=None):
 
 def collect(case, job, runs, data_dir, table):
     """The outcome of a case whose job has ended: processed, interrupted or failed."""
-    if job.state == "TIMEOUT":  # and not advanced (stopped_by_time_limit): no use resubmitting
-        return (f"interrupted: its job reached the time limit without advancing the run "
+    if job.state == "TIMEOUT":  # and STALLED_JOBS before it did not advance the run either
+        return (f"interrupted: its jobs reached their time limit without advancing the run "
                 f"(raise --time; log {job.paths.stderr})")
     error = job.exception()
     if error is not None:
