@@ -1,6 +1,6 @@
 """`rheo model …` and `rheo figures`: the continuum model from the command line.
 
-The rheology options are built from the registry ``rheo_model.rheologies.LAWS``: each
+The rheology options are built from the registry ``rheo_model.law.LAWS``: each
 parameter a registered law declares becomes an option, each law keeps its own defaults,
 and an option of another law is refused.
 
@@ -19,7 +19,7 @@ from rheo_cli.output import check_folder, check_number, emit
 from rheo_model import DEFAULT_RESOLUTION, InclinedPlane, PlaneShearGravity, SelfActivated, solve
 from rheo_model.domain import MAX_DEPTH
 from rheo_model.grid import MIN_RESOLUTION
-from rheo_model.rheologies import LAWS
+from rheo_model.law import LAWS
 from rheo_model.thresholds import H_MIN, critical_friction, stopping_height
 
 MAX_CELLS = 6400

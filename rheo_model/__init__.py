@@ -1,7 +1,7 @@
 """Continuum solvers for dense granular flows: local μ(I), the self-activated non-local
 model of Pouliquen & Forterre (2009) and the nonlocal granular fluidity (NGF) of Kamrin &
 Koval (2012), on homogeneous plane shear, the inclined plane and plane shear under gravity.
-Every law is registered by name in ``LAWS``.
+Every law registers itself by name in ``LAWS`` when its class is defined (rheo_model.law).
 
 Units: lengths in d, velocities in √(gd), shear rates in √(g/d), stresses in ρgd with
 ρ = φρp the bulk density; I = γ̇/√(φP), μ = τ/P.
@@ -10,7 +10,9 @@ from rheo_model.errors import ConvergenceError, ModelValidityError
 from rheo_model.geometries import InclinedPlane, PlaneShear, PlaneShearGravity
 from rheo_model.results import (FlowProfile, HomogeneousShear, InclineProfile, ShearGravityProfile,
                                 StoppingHeight)
-from rheo_model.rheologies import LAWS, NGF, LocalMuI, SelfActivated
+from rheo_model.law import LAWS
+from rheo_model.rheologies import LocalMuI, SelfActivated
+from rheo_model.ngf import NGF  # after the two above: LAWS keeps local, nonlocal, ngf
 from rheo_model.steady_flow import DEFAULT_RESOLUTION, solve
 
 __all__ = [

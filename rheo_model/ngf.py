@@ -63,6 +63,7 @@ from scipy.linalg import eigh_tridiagonal, solve_banded
 
 from rheo_model.errors import ConvergenceError
 from rheo_model.geometries import ROUGH_BASE
+from rheo_model.law import Law
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RTOL, FixedPoint, RestState, SteadyShearRate
 
@@ -71,7 +72,7 @@ ZERO_FLUX = "zero-flux"
 
 
 @dataclass(frozen=True)
-class NGF:
+class NGF(Law):
     """Nonlocal granular fluidity; see the module docstring for the equations.
 
     Parameters (dimensionless): ``mu_s`` the static friction, ``b`` the slope of the
@@ -89,13 +90,17 @@ class NGF:
 
     name = "ngf"
     PARAMETERS = (
-        Parameter("mu_s", "static friction mu_s of mu(I) = mu_s + b I", low=0.0),
-        Parameter("b", "slope b of the homogeneous law mu(I) = mu_s + b I", low=0.0),
-        Parameter("a", "nonlocal amplitude A: cooperativity length A d/sqrt|mu - mu_s|", low=0.0),
+        Parameter("mu_s", "static friction mu_s of mu(I) = mu_s + b I", low=0.0, search=(0.05, 1.0)),
+        Parameter("b", "slope b of the homogeneous law mu(I) = mu_s + b I", low=0.0, search=(1e-3, 10.0)),
+        Parameter("a", "nonlocal amplitude A: cooperativity length A d/sqrt|mu - mu_s|", low=0.0,
+                  search=(0.01, 5.0)),
         PHI,
         Parameter("bc", "fluidity boundary conditions: g = 0 on a rough base (dirichlet-base) "
                         "or zero flux at every wall (zero-flux)", choices=(DIRICHLET_BASE, ZERO_FLUX)),
     )
+    HOMOGENEOUS = ("mu_s", "b")
+    FREE_LENGTH = "a"
+    """A never enters μ(I): it is always fitted on the held-out observable."""
     stress_ratio_limit = np.inf
     """μ(I) = μs + bI has a steady state at every stress ratio."""
 

@@ -3,7 +3,7 @@
 Each law lists its parameters in a class attribute ``PARAMETERS`` (a tuple of
 :class:`Parameter`, in the order of its dataclass fields). The law checks itself with
 :func:`check_parameters`; the CLI builds its options from the same list, and calibration
-can take its search bounds from it.
+takes each fitted parameter's search range from it (``search``).
 """
 import math
 from dataclasses import dataclass
@@ -13,7 +13,9 @@ from dataclasses import dataclass
 class Parameter:
     """One parameter: ``name`` (the law's attribute and, with ``_`` as ``-``, its CLI flag),
     ``help`` (meaning and units), and either a numeric range from ``low`` to ``high``
-    (open ends unless ``low_closed`` / ``high_closed``) or a tuple of allowed ``choices``."""
+    (open ends unless ``low_closed`` / ``high_closed``) or a tuple of allowed ``choices``;
+    ``search``: the (low, high) range calibration searches when it fits this parameter
+    (narrower than the allowed range: where a fit to DEM data can meaningfully land)."""
 
     name: str
     help: str
@@ -22,6 +24,7 @@ class Parameter:
     low_closed: bool = False
     high_closed: bool = False
     choices: tuple = ()
+    search: tuple | None = None
 
     @property
     def flag(self):

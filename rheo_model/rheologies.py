@@ -10,11 +10,13 @@ rates in √(g/d), so the inertial number is I = γ̇d/√(P/ρp) = γ̇/√(φP
 - :class:`~rheo_model.ngf.NGF`: the nonlocal granular fluidity of Kamrin & Koval (2012)
   and Henann & Kamrin (2013), in :mod:`rheo_model.ngf`.
 
-What a law provides (a frozen dataclass whose fields are its parameters):
+What a law provides (a frozen dataclass whose fields are its parameters, subclassing
+:class:`~rheo_model.law.Law`, which registers it in :data:`LAWS`):
 
 - ``name`` (its key in :data:`LAWS`) and ``PARAMETERS``, a tuple of
-  :class:`~rheo_model.parameters.Parameter` with their ranges (for the CLI and calibration);
-  ``parameters()``, the dict recorded with every result;
+  :class:`~rheo_model.parameters.Parameter` with their ranges and search ranges (for the
+  CLI and calibration); ``HOMOGENEOUS`` (what calibration fits on μ(I)) and
+  ``FREE_LENGTH``; ``parameters()``, the dict recorded with every result;
 - its homogeneous law: ``friction(I)``, ``inertial_number(mu)``, ``mu_s`` (no layer flows
   below it) and ``stress_ratio_limit`` (the |τ|/P beyond which it has no steady state, μ2
   or inf);
@@ -23,7 +25,7 @@ What a law provides (a frozen dataclass whose fields are its parameters):
 - ``rest_state(domain)`` → :class:`~rheo_model.solvers.RestState`, the stability of the
   state at rest, from which :mod:`rheo_model.thresholds` finds hstop and the yield threshold.
 
-A new law is one module with such a class and one line in :data:`LAWS`.
+A new law is one module with such a class: defining it registers it.
 """
 from dataclasses import asdict, dataclass
 from functools import cached_property
@@ -33,7 +35,7 @@ from scipy.optimize import brentq
 
 from rheo_model import kernel
 from rheo_model.errors import ModelValidityError
-from rheo_model.ngf import NGF
+from rheo_model.law import Law
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RTOL, RestState, SteadyShearRate, perron_root
 
@@ -44,7 +46,7 @@ def _require(condition, message):
 
 
 @dataclass(frozen=True)
-class LocalMuI:
+class LocalMuI(Law):
     """Local μ(I) rheology, μ(I) = μs + (μ2 − μs)/(I0/I + 1) (Jop et al. 2006).
 
     Parameters (dimensionless): ``mu_s`` static friction, ``mu2`` limiting friction at
@@ -60,11 +62,14 @@ class LocalMuI:
 
     name = "local"
     PARAMETERS = (
-        Parameter("mu_s", "static friction mu_s, the yield stress ratio (local: below mu2)", low=0.0),
-        Parameter("mu2", "limiting friction at large I", low=0.0),
-        Parameter("i0", "inertial number I0 where mu is half-way from mu_s to mu2", low=0.0),
+        Parameter("mu_s", "static friction mu_s, the yield stress ratio (local: below mu2)", low=0.0,
+                  search=(0.05, 1.0)),
+        Parameter("mu2", "limiting friction at large I", low=0.0, search=(0.1, 1.5)),
+        Parameter("i0", "inertial number I0 where mu is half-way from mu_s to mu2", low=0.0,
+                  search=(1e-3, 5.0)),
         PHI,
     )
+    HOMOGENEOUS = ("mu_s", "mu2", "i0")
 
     def __post_init__(self):
         check_parameters(self)
@@ -103,7 +108,7 @@ class LocalMuI:
 
 
 @dataclass(frozen=True)
-class SelfActivated:
+class SelfActivated(Law):
     """Self-activated non-local model of Pouliquen & Forterre (2009), eq. 3.8.
 
     Parameters (dimensionless): ``mu2`` the microscopic (local yield) friction, ``i0``
@@ -120,11 +125,17 @@ class SelfActivated:
 
     name = "nonlocal"
     PARAMETERS = (
-        Parameter("mu2", "microscopic (local yield) friction coefficient", low=0.0),
-        Parameter("i0", "inertial number of the rest probability F = 1/(1 + I/I0), eq. 3.3", low=0.0),
-        Parameter("alpha", "spatial extent of the stress fluctuations, eq. 3.5", low=0.0),
+        Parameter("mu2", "microscopic (local yield) friction coefficient", low=0.0, search=(0.2, 1.5)),
+        Parameter("i0", "inertial number of the rest probability F = 1/(1 + I/I0), eq. 3.3", low=0.0,
+                  search=(1e-3, 5.0)),
+        Parameter("alpha", "spatial extent of the stress fluctuations, eq. 3.5", low=0.0,
+                  search=(0.1, 30.0)),
         PHI,
     )
+    HOMOGENEOUS = ("mu2", "i0", "alpha")
+    FREE_LENGTH = "alpha"
+    """α enters μ(I) (eq. 3.9), and is fitted on the held-out observable only where μ(I)
+    leaves it undetermined (over two decades of I it does not: tests/test_calibration.py)."""
 
     def __post_init__(self):
         check_parameters(self)
@@ -207,6 +218,3 @@ def check_stress_ratio(rheology, ratio_max):
             f"steady state there; |tau|/P must stay below mu2 everywhere")
 
 
-LAWS = {"local": LocalMuI, "nonlocal": SelfActivated, "ngf": NGF}
-"""Every rheology by name (its ``name`` attribute). The CLI, thresholds and calibration
-loop over it; registering a law here is all it takes to make it available."""

@@ -24,21 +24,13 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import curve_fit
 
-from rheo_model import LocalMuI, SelfActivated
-from rheo_model.ngf import NGF
+from rheo_model.law import LAWS
 from validation.chute_data import bulk_point
 
 CONTACT_KEYS = ("kn", "kt_kn", "gamman", "gammat_gamman", "mu", "contact", "damping", "poly",
                 "dt", "phi")
 """Deck variables that must agree between the runs of one calibration."""
 
-LAWS = {
-    "local": (LocalMuI, ("mu_s", "mu2", "i0"), (0.38, 0.64, 0.28), ([0.05, 0.1, 1e-3], [1.0, 1.5, 5.0])),
-    "nonlocal": (SelfActivated, ("mu2", "i0", "alpha"), (0.62, 0.26, 3.3), ([0.2, 1e-3, 0.1], [1.5, 5.0, 30.0])),
-    "ngf": (NGF, ("mu_s", "b"), (0.3819, 0.9377), ([0.05, 1e-3], [1.0, 10.0])),
-}
-"""Per law: its class, the parameters μ(I) fits, their starting values (glass beads) and
-search bounds."""
 EFFECTIVE_VARIANCE_PASSES = 2
 PHI_UNITS = 0.6
 """The stress unit's volume fraction: stresses are in ρgd with ρ = 0.6 ρp."""
@@ -82,12 +74,12 @@ class Fit:
         return self.dof > 0 and not self.undetermined
 
     def rheology(self, phi=0.6):
-        return LAWS[self.law][0](**self.parameters, phi=phi)
+        return LAWS[self.law](**self.parameters, phi=phi)
 
 
 @dataclass(frozen=True)
 class Calibration:
-    """The fits of every law of LAWS (``fits``: law -> Fit) on the same ``points`` (dicts
+    """The fits of every registered law (``fits``: law -> Fit) on the same ``points`` (dicts
     with I, I_err, mu, mu_err, and the case ``run``) from ``runs`` (paths); ``excluded``:
     points left out of the fits (below a resolved μ(I) minimum), ``branch``: why or None;
     ``contact``: the runs' shared contact parameters (the material); ``flags``: caveats."""
@@ -219,9 +211,8 @@ def check_matching(runs):
 
 def _friction(law, I, *values):
     """μ(I) of ``law`` with the fitted ``values`` (large where they leave its range)."""
-    cls, names = LAWS[law][:2]
     try:
-        return cls(**dict(zip(names, values))).friction(I)
+        return LAWS[law](**dict(zip(LAWS[law].HOMOGENEOUS, values))).friction(I)
     except ValueError:  # parameters outside the law's range
         return np.full_like(np.asarray(I, float), 1e3)
 
@@ -233,19 +224,21 @@ def _slope(law, I, values):
 
 
 def fit_law(law, I, I_err, mu, mu_err, fixed=None):
-    """Fit of ``law`` (a key of LAWS) to points (I ± I_err, μ ± μ_err), by curve_fit with
-    absolute sigma and the effective variance of the errors of I; the parameters in
+    """Fit of ``law`` (a key of rheo_model.law.LAWS) to points (I ± I_err, μ ± μ_err): its
+    HOMOGENEOUS parameters, from their defaults, within their search ranges, by curve_fit
+    with absolute sigma and the effective variance of the errors of I; the parameters in
     ``fixed`` ({name: value}) are held and carry no error."""
     fixed = fixed or {}
-    all_names, start, (lower, upper) = LAWS[law][1:]
-    free = [i for i, n in enumerate(all_names) if n not in fixed]
-    names = [all_names[i] for i in free]
-    bounds = ([lower[i] for i in free], [upper[i] for i in free])
+    cls = LAWS[law]
+    all_names = cls.HOMOGENEOUS
+    names = [n for n in all_names if n not in fixed]
+    start = [cls.default(n) for n in names]
+    bounds = ([cls.search_range(n)[0] for n in names], [cls.search_range(n)[1] for n in names])
 
-    def full(values):  # every parameter of the law, in LAWS order
+    def full(values):  # every fitted parameter of the law, in HOMOGENEOUS order
         return [fixed[n] if n in fixed else values[names.index(n)] for n in all_names]
 
-    values, sigma = np.array([start[i] for i in free], float), np.asarray(mu_err, float)
+    values, sigma = np.array(start, float), np.asarray(mu_err, float)
     for _ in range(EFFECTIVE_VARIANCE_PASSES):
         values, covariance = curve_fit(lambda x, *p: _friction(law, x, *full(p)), I, mu, p0=values,
                                        sigma=sigma, absolute_sigma=True, bounds=bounds)
@@ -258,7 +251,7 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
     at_bound = [n for n, v, lo, hi in zip(names, values, *bounds)
                 if np.isclose(v, lo, rtol=1e-6) or np.isclose(v, hi, rtol=1e-6)]
     return Fit(law, parameters, errors, float(np.sum(residuals ** 2)), dof,
-               float(LAWS[law][0](**parameters).mu_s), at_bound, tuple(fixed))
+               float(cls(**parameters).mu_s), at_bound, tuple(fixed))
 
 
 def rising_branch(points):
@@ -266,7 +259,7 @@ def rising_branch(points):
     when a point below it lies higher by more than MINIMUM_SIGMA combined σ, else all the
     points (why None). Below such a minimum μ falls with I: steady flow there is unstable
     under an imposed stress (chutes and stress-driven plates cannot stay on it; DeGiuli &
-    Wyart, PNAS 114, 2017), and no law of LAWS has that branch."""
+    Wyart, PNAS 114, 2017), and no registered law has that branch."""
     lowest = min(points, key=lambda p: p["mu"])
     above = [p for p in points if p["I"] < lowest["I"]
              and p["mu"] - lowest["mu"] > MINIMUM_SIGMA * np.hypot(p["mu_err"], lowest["mu_err"])]
@@ -293,11 +286,11 @@ def _point(path, provenance, data):
 
 
 def calibrate(sources, branch="rising"):
-    """Calibration of every law of LAWS on the simple-shear cases or on the chute runs (or
+    """Calibration of every registered law on the simple-shear cases or on the chute runs (or
     processed chute cases) ``sources`` (one kind per calibration); ``branch``: "rising"
     fits above a resolved μ(I) minimum only (rising_branch), "all" every point."""
     runs = [(str(s), load_run(s)) for s in sources]
-    most = max(len(law[1]) for law in LAWS.values())
+    most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
     if len(runs) <= most:
         raise ValueError(f"{len(runs)} run(s) to calibrate on: at least {most + 1} are needed (the "
                          f"laws fit up to {most} parameters, and errors need more points than that)")
@@ -312,8 +305,8 @@ def calibrate(sources, branch="rising"):
         points.append({**_point(path, provenance, data), "run": path})
     points, excluded, why = rising_branch(points) if branch == "rising" else (points, [], None)
     fits = {law: fit_law(law, *_columns(points)) for law in LAWS}
-    flags = tuple(f"{law}: {len(points)} points for {len(LAWS[law][1])} parameters: errors undefined"
-                  for law in LAWS if len(points) <= len(LAWS[law][1]))
+    flags = tuple(f"{law}: {len(points)} points for {len(cls.HOMOGENEOUS)} parameters: errors undefined"
+                  for law, cls in LAWS.items() if len(points) <= len(cls.HOMOGENEOUS))
     flags += tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
                    + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
                    + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)

@@ -207,7 +207,7 @@ def calibration_figure(calibration, chute_bulks):
     steady chutes' bulk (tan θ at their bulk I), and each law's fit, drawn solid when the
     scoring used it and thin when it did not (with why)."""
     plt = _pyplot()
-    from validation.calibration import LAWS
+    from rheo_model.law import LAWS
 
     fig, ax = plt.subplots(figsize=(7, 5))
     points = calibration["points"]
@@ -225,7 +225,7 @@ def calibration_figure(calibration, chute_bulks):
                     fmt="^", color="tab:blue", ms=4, capsize=2, label="DEM steady chutes' bulk (not fitted)")
     I = np.logspace(-3.5, 0, 100)
     for law, fit in calibration["laws"].items():
-        rheology = LAWS[law][0](**{k: v for k, v in fit["parameters"].items() if k in LAWS[law][1]})
+        rheology = LAWS[law](**{k: v for k, v in fit["parameters"].items() if k in LAWS[law].HOMOGENEOUS})
         status = "used" if fit["used"] else "not used: " + (fit.get("why") or "")[:40]
         ax.semilogx(I, rheology.friction(I), STYLES.get(law, "-"), color="k", lw=1.5 if fit["used"] else 0.7,
                     label=f"{law} fit, mu_s = {fit['mu_s']:.3f} ({status})")

@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
-from rheo_model.rheologies import LAWS as RHEOLOGIES
+from rheo_model.law import LAWS as RHEOLOGIES
 from rheo_model.thresholds import stopping_height
 from validation.calibration import CONTACT_KEYS
 
@@ -30,11 +30,6 @@ angle with the tightest arrest bracket (metric hstop/theta<angle>), the same for
 POOR_FIT = 5.0
 """chi2/dof of a μ(I) fit above which the record says the law does not describe the
 material (the 99.9 % point of chi2/dof is below 4.7 for 3 or more dof)."""
-FREE_LENGTH = {"ngf": ("a", (0.01, 5.0)), "nonlocal": ("alpha", (0.1, 30.0))}
-"""Per law: the length that homogeneous μ(I) may not determine, and its search range for
-the held-out fit. NGF's A never enters μ(I); the self-activated α does (eq. 3.9) and is
-fitted on the held-out observable only when μ(I) leaves it undetermined (on model-made
-points over two decades of I it does not: tests/test_calibration.py)."""
 LENGTH_SCAN = 16
 """Trial lengths, evenly in log over the search range, between which held_out_fit looks
 for the roots of hstop(length) − DEM hstop."""
@@ -92,13 +87,15 @@ def hstop_bracket(hstop_rows):
 
 
 def held_out_fit(law, fit, calibration, target):
-    """(Fit, rheology) of `law` with its free length (FREE_LENGTH) set so that its stopping
+    """(Fit, rheology) of `law` with its free length (the law's FREE_LENGTH, within its
+    search range) set so that its stopping
     height at target = (theta, hstop) is the DEM's. A length that enters μ(I) (α) is held
     at each trial value while the other parameters are refitted on μ(I), so that the root
     satisfies both; hstop(α) then need not be monotonic (for the paper's law at 24° it has
     a minimum near α = 5), so the range is scanned (LENGTH_SCAN) and, of several roots,
     the one whose μ(I) fit has the smallest χ² is kept. ValueError if there is none."""
-    name, (low, high) = FREE_LENGTH[law]
+    name = RHEOLOGIES[law].FREE_LENGTH
+    low, high = RHEOLOGIES[law].search_range(name)
     theta, hstop = target
     fit_at = (lru_cache(lambda value: calibration.refit(law, {name: value})) if name in fit.parameters
               else (lambda value: fit))
@@ -125,8 +122,8 @@ def laws_used(calibration, hstop_rows):
     used, records = {}, {}
     target = hstop_bracket(hstop_rows)
     for law, fit in (calibration.fits.items() if calibration else []):
-        length = FREE_LENGTH.get(law, (None,))[0]
-        needs_length = law in FREE_LENGTH and (length not in fit.parameters or length in fit.undetermined)
+        length = RHEOLOGIES[law].FREE_LENGTH
+        needs_length = length is not None and (length not in fit.parameters or length in fit.undetermined)
         held = needs_length and target is not None and set(fit.undetermined) <= {length}
         try:
             fit, rheology = held_out_fit(law, fit, calibration, target) if held else (fit, fit.rheology())
@@ -134,7 +131,7 @@ def laws_used(calibration, hstop_rows):
             records[law] = {**_record(fit, calibration), "why": str(err)}
             continue
         records[law] = record = _record(fit, calibration)
-        if law in FREE_LENGTH and length in fit.parameters:
+        if length is not None and length in fit.parameters:
             record["length_from_mu_I"] = not needs_length
         if held:
             record["parameters"] = {**fit.parameters, length: getattr(rheology, length)}
