@@ -256,11 +256,29 @@ def time_limit_advance(case, job, runs, before):
     if record is not None and record["status"] != "running":
         return None
     segments, step = progress_mark(case, runs)
-    warned = segments > before[0] and record["segments"][-1].get("stopped_by") in (
-        TIME_LIMIT, "lmp killed by SIGUSR2")
-    if not (warned or job.state == "TIMEOUT"):
+    stopped = record["segments"][-1].get("stopped_by") if segments > before[0] else None
+    if not (stopped in (TIME_LIMIT, "lmp killed by SIGUSR2") or final_state(job) == "TIMEOUT"):
         return None
     return max(step - before[1], 0)
+
+
+FINAL_STATE_WAIT_S = 90.0
+"""s to wait for SLURM to record how a job ended once its result is written: the job's
+Python may finish (its runner stopped by SIGTERM at the limit) before SLURM, which then
+still shows RUNNING for up to its KillWait (30 s by default), marks it TIMEOUT."""
+
+
+def final_state(job):
+    """The state a job ended in (SLURM: asked again until it is no longer RUNNING, up to
+    FINAL_STATE_WAIT_S; a local job's state as it is)."""
+    from submitit.slurm.slurm import SlurmJob
+
+    deadline = time.monotonic() + FINAL_STATE_WAIT_S
+    state = job.state
+    while state in ("RUNNING", "COMPLETING") and isinstance(job, SlurmJob) and time.monotonic() < deadline:
+        time.sleep(1.0)
+        state = job.get_info(mode="force").get("State", state)
+    return state
 
 
 def plan(cases, runs):
@@ -371,7 +389,7 @@ def failure(case, runs, message, log=None):
 
 def collect(case, job, runs, data_dir, table):
     """The outcome of a case whose job has ended: processed, interrupted or failed."""
-    if job.state == "TIMEOUT":  # and STALLED_JOBS before it did not advance the run either
+    if final_state(job) == "TIMEOUT":  # and STALLED_JOBS before it did not advance the run either
         return (f"interrupted: its jobs reached their time limit without advancing the run "
                 f"(raise --time; log {job.paths.stderr})")
     error = job.exception()
