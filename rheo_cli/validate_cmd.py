@@ -36,14 +36,13 @@ def cmd_validate(args):
 def cmd_calibrate(args):
     from validation.calibration import calibrate
 
-    emit(calibrate(args.runs, branch=args.branch).to_dict(), args.json, summary=calibration_text)
+    emit(calibrate(args.runs).to_dict(), args.json, summary=calibration_text)
 
 
 def calibration_text(result):
     """A calibration (Calibration.to_dict) as lines: one per law, then the flags."""
     lines = [f"calibrated on {len(result['points'])} point(s), I = "
-             f"{min(p['I'] for p in result['points']):.3g}-{max(p['I'] for p in result['points']):.3g}"
-             + (f" ({len(result['excluded'])} left out: {result['branch']})" if result["excluded"] else "")]
+             f"{min(p['I'] for p in result['points']):.3g}-{max(p['I'] for p in result['points']):.3g}"]
     for law, fit in result["laws"].items():
         errors = fit["errors"] or {}
         values = ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors else "")
@@ -66,8 +65,5 @@ def register(commands):
     p = commands.add_parser("calibrate", help="fit every law's homogeneous mu(I) to DEM points")
     p.add_argument("runs", nargs="+", metavar="RUN_DIR",
                    help="processed simple-shear cases (bulk.json), or steady chute run directories or processed cases")
-    p.add_argument("--branch", choices=("rising", "all"), default="rising",
-                   help="rising (default): above a resolved minimum of mu(I) only, as rheo validate "
-                        "fits; all: every point (no law here follows a minimum)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_calibrate)

@@ -10,7 +10,7 @@ from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.ngf import NGF
 from rheo_model.thresholds import stopping_height
 from validation import verdict
-from validation.calibration import Calibration, chute_bulks_against_homogeneous, fit_law, rising_branch
+from validation.calibration import Calibration, chute_bulks_against_homogeneous, fit_law
 
 PAPER = SelfActivated(mu2=0.62, i0=0.26, alpha=3.3)
 I_BRANCH = np.geomspace(0.05, 1.0, 7)
@@ -20,26 +20,6 @@ def points(mu, I=I_BRANCH, mu_err=0.003, phi=None):
     phi = np.linspace(0.59, 0.53, len(I)) if phi is None else phi
     return [{"I": float(i), "I_err": 0.01 * float(i), "mu": float(m), "mu_err": mu_err, "phi": float(f),
              "run": f"run{k}"} for k, (i, m, f) in enumerate(zip(I, mu, phi))]
-
-
-def test_points_below_a_resolved_mu_minimum_are_left_out():
-    # A rising branch from I = 0.05 (the law's) and, below it, a weakening branch whose mu
-    # lies 0.012 = 4 sigma above the branch's lowest point: those points leave the fit.
-    weak_I = np.array([1e-3, 5e-3, 0.02])
-    branch = points(PAPER.friction(I_BRANCH))
-    weak = points(PAPER.friction(0.05) + 0.012 + 0 * weak_I, I=weak_I, phi=[0.595] * 3)
-    kept, excluded, why = rising_branch(weak + branch)
-    assert [p["I"] for p in kept] == [p["I"] for p in branch]
-    assert [p["I"] for p in excluded] == list(weak_I)
-    assert "minimum" in why and "I >= 0.05" in why
-
-
-def test_a_monotonic_mu_keeps_every_point():
-    # Within 2 sigma of the lowest mu, a higher point at lower I is noise, not a minimum.
-    mu = PAPER.friction(I_BRANCH)
-    near = points([mu[0] + 0.8 * 2 * np.hypot(0.003, 0.003)], I=[1e-3], phi=[0.595])
-    kept, excluded, why = rising_branch(near + points(mu))
-    assert len(kept) == 8 and excluded == [] and why is None
 
 
 def test_a_held_parameter_is_not_fitted_and_has_no_error():
@@ -158,30 +138,6 @@ def test_ondem_outcomes_set_each_case_against_both_expectations():
         (14, "arrested", "flows", "arrests"), (20, "flowing, cut short", "arrests", "flows")]
     assert rows[0].h == pytest.approx(12.18) and rows[1].t_end == 500.0
     assert "| ondem_H14_t21 | 12.2 | arrested | 120 | 9e-06 | 120 / - | flows | arrests |" in outcome_lines(rows)
-
-
-def test_calibrate_command_fits_the_branch_asked_for(tmp_path, capsys):
-    # Model-made simple-shear points with a weakening branch below I = 0.05 (0.012 = 4 sigma
-    # above the law): `rheo calibrate` leaves those out by default and keeps them with
-    # --branch all.
-    import json as json_
-    from rheo_cli.main import main
-    from validation.synthetic import model_provenance
-
-    I = np.concatenate([[1e-3, 5e-3, 0.02], I_BRANCH])
-    mu = PAPER.friction(I) + np.where(I < 0.05, PAPER.friction(0.05) - PAPER.friction(I) + 0.012, 0)
-    folders = []
-    for k, (i, m) in enumerate(zip(I, mu)):
-        folder = tmp_path / f"simple{k}"
-        folder.mkdir()
-        (folder / "provenance.json").write_text(json_.dumps(model_provenance("simple_shear", "finished", {})))
-        (folder / "bulk.json").write_text(json_.dumps({"I": i, "I_err": 0.01 * i, "mu": m, "mu_err": 0.003,
-                                                       "phi": 0.59, "phi_err": 0.001, "pressure": 17.45}))
-        folders.append(str(folder))
-    for branch, fitted in (("rising", 7), ("all", 10)):
-        assert main(["calibrate", *folders, "--branch", branch, "--json"]) == 0
-        result = json_.loads(capsys.readouterr().out)
-        assert len(result["points"]) == fitted and len(result["excluded"]) == 10 - fitted
 
 
 def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers():

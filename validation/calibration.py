@@ -12,10 +12,8 @@ fit, iterated twice):
     NGF (Kamrin & Koval 2012) homogeneous:  μ = μs + b I                  (μs, b)
 NGF's length A, like the self-activated α where μ(I) does not pin it, only shows in
 inhomogeneous flows. With no more points than parameters the errors are undefined.
-
-A μ(I) with a resolved minimum (the DEM material has one near I = 0.085) is fitted on its
-rising branch only (`rising_branch`): none of these laws has a weakening branch, and the
-points below the minimum are recorded as left out, with why.
+Every point is fitted: the converged μ(I) of the DEM material rises monotonically (an
+earlier ladder's minimum near I = 0.085 was the artefact of a box updated every 10 steps).
 """
 import json
 from dataclasses import asdict, dataclass
@@ -34,9 +32,6 @@ CONTACT_KEYS = ("kn", "kt_kn", "gamman", "gammat_gamman", "mu", "contact", "damp
 EFFECTIVE_VARIANCE_PASSES = 2
 PHI_UNITS = 0.6
 """The stress unit's volume fraction: stresses are in ρgd with ρ = 0.6 ρp."""
-MINIMUM_SIGMA = 2.0
-"""A μ(I) minimum is resolved when a point at lower I lies above the lowest μ by more than
-this many combined 1σ errors (2σ: a 2.3 % chance per point that noise alone makes one)."""
 
 
 @dataclass(frozen=True)
@@ -80,17 +75,14 @@ class Fit:
 @dataclass(frozen=True)
 class Calibration:
     """The fits of every registered law (``fits``: law -> Fit) on the same ``points`` (dicts
-    with I, I_err, mu, mu_err, and the case ``run``) from ``runs`` (paths); ``excluded``:
-    points left out of the fits (below a resolved μ(I) minimum), ``branch``: why or None;
-    ``contact``: the runs' shared contact parameters (the material); ``flags``: caveats."""
+    with I, I_err, mu, mu_err, and the case ``run``) from ``runs`` (paths); ``contact``: the
+    runs' shared contact parameters (the material); ``flags``: caveats."""
 
     points: list
     fits: dict
     runs: list
     contact: dict
     flags: tuple
-    excluded: list = ()
-    branch: str | None = None
 
     def refit(self, law, fixed):
         """The fit of ``law`` on the same points with the parameters ``fixed`` ({name:
@@ -99,29 +91,26 @@ class Calibration:
 
     def density(self, mu=None):
         """φ/φu (φu = 0.6, the stress unit's) of the material: flowing steadily at stress
-        ratio ``mu`` (φ(I) interpolated in log I at the I where the measured rising-branch
-        μ(I) equals mu, clamped to the measured range), or at rest or creeping (mu None or
-        below the branch: the φ of the slowest point). The weight of a layer is φ̂ times
+        ratio ``mu`` (φ(I) interpolated in log I at the I where the measured μ(I), made
+        monotone, equals mu, clamped to the measured range), or at rest or creeping (mu None
+        or below the slowest point's μ: that point's φ). The weight of a layer is φ̂ times
         the unit convention's (geometries.InclinedPlane, PlaneShearGravity)."""
-        everything = self.every_point
-        branch = sorted(self.points, key=lambda p: p["I"])
-        mus = np.maximum.accumulate([p["mu"] for p in branch])
+        points = self.sorted_points
+        mus = np.maximum.accumulate([p["mu"] for p in points])
+        log_i = np.log([p["I"] for p in points])
         if mu is None or mu < mus[0]:
-            return everything[0]["phi"] / PHI_UNITS
-        log_i = np.interp(mu, mus, np.log([p["I"] for p in branch]))
-        return float(np.interp(log_i, np.log([p["I"] for p in everything]),
-                               [p["phi"] for p in everything])) / PHI_UNITS
+            return points[0]["phi"] / PHI_UNITS
+        return float(np.interp(np.interp(mu, mus, log_i), log_i, [p["phi"] for p in points])) / PHI_UNITS
 
     @property
-    def every_point(self):
-        """The fitted and the left-out points, in increasing I."""
-        return sorted(list(self.points) + list(self.excluded), key=lambda p: p["I"])
+    def sorted_points(self):
+        """The points in increasing I."""
+        return sorted(self.points, key=lambda p: p["I"])
 
     def homogeneous_at(self, I):
         """{mu, mu_err, phi, phi_err} of the material's homogeneous flow at inertial number
-        I, interpolated in log I over every point (the fitted and the left-out ones); None
-        outside their range."""
-        points = self.every_point
+        I, interpolated in log I over the points; None outside their range."""
+        points = self.sorted_points
         log_i = np.log([p["I"] for p in points])
         if not log_i[0] <= np.log(I) <= log_i[-1]:
             return None
@@ -134,7 +123,7 @@ class Calibration:
         return [p["run"] for p in self.points]
 
     def to_dict(self):
-        return {"points": self.points, "excluded": list(self.excluded), "branch": self.branch,
+        return {"points": self.points,
                 "laws": {law: asdict(fit) | {"undetermined": fit.undetermined, "constrained": fit.constrained}
                          for law, fit in self.fits.items()},
                 "runs": self.runs, "contact": self.contact, "flags": list(self.flags)}
@@ -254,26 +243,6 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
                float(cls(**parameters).mu_s), at_bound, tuple(fixed))
 
 
-def rising_branch(points):
-    """(kept, excluded, why): the points at and above the inertial number of the lowest μ
-    when a point below it lies higher by more than MINIMUM_SIGMA combined σ, else all the
-    points (why None). Below such a minimum μ falls with I: steady flow there is unstable
-    under an imposed stress (chutes and stress-driven plates cannot stay on it; DeGiuli &
-    Wyart, PNAS 114, 2017), and no registered law has that branch."""
-    lowest = min(points, key=lambda p: p["mu"])
-    above = [p for p in points if p["I"] < lowest["I"]
-             and p["mu"] - lowest["mu"] > MINIMUM_SIGMA * np.hypot(p["mu_err"], lowest["mu_err"])]
-    if not above:
-        return list(points), [], None
-    kept = [p for p in points if p["I"] >= lowest["I"]]
-    excluded = [p for p in points if p["I"] < lowest["I"]]
-    peak = max(above, key=lambda p: p["mu"])
-    why = (f"mu(I) has a minimum, mu = {lowest['mu']:.4f} +- {lowest['mu_err']:.4f} at I = {lowest['I']:.3g}, "
-           f"below mu = {peak['mu']:.4f} +- {peak['mu_err']:.4f} at I = {peak['I']:.3g}: fitted on the rising "
-           f"branch I >= {lowest['I']:.3g} ({len(kept)} points); the {len(excluded)} points below it are left out")
-    return kept, excluded, why
-
-
 def _columns(points):
     return tuple(np.array([p[k] for p in points]) for k in ("I", "I_err", "mu", "mu_err"))
 
@@ -285,10 +254,9 @@ def _point(path, provenance, data):
     return asdict(bulk_point(data, provenance["geometry"]["theta"]))
 
 
-def calibrate(sources, branch="rising"):
+def calibrate(sources):
     """Calibration of every registered law on the simple-shear cases or on the chute runs (or
-    processed chute cases) ``sources`` (one kind per calibration); ``branch``: "rising"
-    fits above a resolved μ(I) minimum only (rising_branch), "all" every point."""
+    processed chute cases) ``sources`` (one kind per calibration)."""
     runs = [(str(s), load_run(s)) for s in sources]
     most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
     if len(runs) <= most:
@@ -303,14 +271,13 @@ def calibrate(sources, branch="rising"):
             raise ValueError(f"{path}: status {provenance['status']}, steady "
                              f"{provenance['steady']['reached']}: only steady flowing runs calibrate")
         points.append({**_point(path, provenance, data), "run": path})
-    points, excluded, why = rising_branch(points) if branch == "rising" else (points, [], None)
     fits = {law: fit_law(law, *_columns(points)) for law in LAWS}
     flags = tuple(f"{law}: {len(points)} points for {len(cls.HOMOGENEOUS)} parameters: errors undefined"
                   for law, cls in LAWS.items() if len(points) <= len(cls.HOMOGENEOUS))
     flags += tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
                    + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
                    + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)
-    return Calibration(points, fits, [path for path, _ in runs], contact, flags, excluded, why)
+    return Calibration(points, fits, [path for path, _ in runs], contact, flags)
 
 
 def chute_bulks_against_homogeneous(calibration, cases):

@@ -203,7 +203,7 @@ def shear_figure(cases, laws, parameters):
 
 
 def calibration_figure(calibration, chute_bulks):
-    """The material's homogeneous μ(I): the simple-shear points (fitted, left out), the
+    """The material's homogeneous μ(I): the simple-shear points (all fitted), the
     steady chutes' bulk (tan θ at their bulk I), and each law's fit, drawn solid when the
     scoring used it and thin when it did not (with why)."""
     plt = _pyplot()
@@ -213,12 +213,7 @@ def calibration_figure(calibration, chute_bulks):
     points = calibration["points"]
     ax.errorbar([p["I"] for p in points], [p["mu"] for p in points], xerr=[2 * p["I_err"] for p in points],
                 yerr=[2 * p["mu_err"] for p in points], fmt="ko", ms=4, capsize=2,
-                label="DEM simple shear, fitted (2 sigma)")
-    left = calibration.get("excluded") or []
-    if left:
-        ax.errorbar([p["I"] for p in left], [p["mu"] for p in left], xerr=[2 * p["I_err"] for p in left],
-                    yerr=[2 * p["mu_err"] for p in left], fmt="o", mfc="none", color="0.4", ms=4,
-                    label="DEM simple shear, left out")
+                label="DEM simple shear, fitted (2 sigma bars)")
     if chute_bulks:
         ax.errorbar([r["I"] for r in chute_bulks], [r["mu"] for r in chute_bulks],
                     xerr=[2 * r["I_err"] for r in chute_bulks], yerr=[2 * r["mu_err"] for r in chute_bulks],
@@ -229,7 +224,7 @@ def calibration_figure(calibration, chute_bulks):
         status = "used" if fit["used"] else "not used: " + (fit.get("why") or "")[:40]
         ax.semilogx(I, rheology.friction(I), STYLES.get(law, "-"), color="k", lw=1.5 if fit["used"] else 0.7,
                     label=f"{law} fit, mu_s = {fit['mu_s']:.3f} ({status})")
-    mus = [p["mu"] for p in points + left] + [r["mu"] for r in chute_bulks]
+    mus = [p["mu"] for p in points] + [r["mu"] for r in chute_bulks]
     ax.set_ylim(min(mus) - 0.04, max(mus) + 0.06)
     ax.set(xlabel="I", ylabel="mu = tau / P",
            title="calibration: the DEM material's homogeneous mu(I)")

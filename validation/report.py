@@ -92,8 +92,7 @@ def _calibration(cases, runs):
         return None, f"only {len(sources)} calibration case(s): at least 2 are needed"
     try:
         calibration = calibrate(sources)
-        return calibration, (f"fitted on {len(calibration.points)} of {len(sources)} cases"
-                             + (", the rising branch of mu(I)" if calibration.excluded else ""))
+        return calibration, f"fitted on {len(calibration.points)} of {len(sources)} cases"
     except ValueError as err:
         return None, f"calibration failed: {err}"
 
@@ -222,18 +221,9 @@ def _write_validation(out, runs, with_model_figures):
 
 
 def _calibration_notes(calibration, data):
-    """Report lines: the fitted μ(I) branch, the free lengths (from μ(I) or the held-out
+    """Report lines: the free lengths (from μ(I) or the held-out
     observable) and the layers' densities the scoring used."""
     lines = []
-    if calibration.get("branch"):
-        left = ", ".join(f"I = {p['I']:.3g}: mu = {p['mu']:.4f} +- {p['mu_err']:.4f}" for p in calibration["excluded"])
-        lines += [f"- Fit range: {calibration['branch']} ({left}).", ""]
-        lowest = min(calibration["points"], key=lambda p: p["mu"])
-        lines += [f"- The material's lowest steady friction is mu_min = {lowest['mu']:.4f} at I = {lowest['I']:.3g} "
-                  "(no homogeneous steady flow below it). The fitted laws' mu_s: "
-                  + ", ".join(f"{law} {fit['mu_s']:.3f}" for law, fit in calibration["laws"].items())
-                  + ". A mu_s below mu_min extrapolates the rising branch: that law flows at angles where "
-                    "every DEM layer arrests (tan theta < mu_min).", ""]
     for law, fit in calibration["laws"].items():
         if "length_from_mu_I" in fit and fit["length_from_mu_I"]:
             lines.append(f"- {law}: mu(I) alone determined its length (the fit above).")
