@@ -84,8 +84,12 @@ def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
     warned = [what for _, _, what in events(tmp_path / "slurm") if what.startswith("signal")]
     assert len(warned) >= len(segments) - 1  # the last job may end before its warning
     assert set(warned) == {f"signal SIGUSR2 {'batch' if batch_only else 'steps'}"}
-    for before, after in zip(segments, segments[1:]):  # each resumed where the last stopped
-        assert after["from_step"] <= before["to_step"] and after["restart"] in rundir.RESTARTS
+    reached = [s for s in segments if s["to_step"] is not None]  # (a job warned before
+    for before, after in zip(reached, reached[1:]):  # LAMMPS's first row has none)
+        # each resumed where the last stopped: from a periodic restart, restart.last, or
+        # the settled state when stopped before the first periodic restart
+        assert after["from_step"] <= before["to_step"]
+        assert after["restart"] in rundir.RESTARTS + (rundir.SETTLED,)
         assert after["from_step"] >= before["from_step"]  # (equal after a job that stalled)
     assert record["status"] == "finished" and record["last_step"] == chute["steps"]
 
