@@ -83,7 +83,7 @@ def test_the_study_holds_every_knob_at_i_0_2():
     # an empty study would pass the next test vacuously
     for knob, value in (("deform_every", "2"), ("deform_every", "10"), ("dt", "5e-05"),
                         ("control", "constant volume"), ("box", "5200 grains, seed 7"),
-                        ("box", "1300 grains, seed 7")):
+                        ("seed", "7")):
         assert _rows(knob, value, near=0.19), (knob, value)
 
 
