@@ -118,19 +118,30 @@ class Task:
         path = STATE / f"steps_{self.slurm_job_id}"
         return [int(p) for p in path.read_text().split()] if path.exists() else []
 
-    def signal_steps(self, signum):
-        for group in self.steps():
+    def ours(self, group):
+        """Whether process group `group` is still this job's: its leader lives and has the
+        job's SLURM_JOB_ID (a group that ended may have its number reused by anyone's)."""
+        try:
+            environ = Path(f"/proc/{group}/environ").read_bytes().split(b"\0")
+        except OSError:
+            return False
+        return f"SLURM_JOB_ID={self.slurm_job_id}".encode() in environ
+
+    def signal_group(self, group, signum):
+        if self.ours(group):
             try:
                 os.killpg(group, signum)
             except ProcessLookupError:
                 pass
 
+    def signal_steps(self, signum):
+        for group in self.steps():
+            self.signal_group(group, signum)
+
     def signal_all(self, signum):
-        """Every process of the job: the batch shell's session and each step."""
-        try:
-            os.killpg(self.shell.pid, signum)
-        except ProcessLookupError:
-            pass
+        """Every process of the job still alive: the batch shell's session and each step."""
+        if self.shell.poll() is None:
+            self.signal_group(self.shell.pid, signum)
         self.signal_steps(signum)
 
     def tick(self):
@@ -140,7 +151,8 @@ class Task:
             self.warned = True
             batch_only, signum, _ = self.warning
             if batch_only:
-                os.kill(self.shell.pid, signum)
+                if self.shell.poll() is None:
+                    os.kill(self.shell.pid, signum)
             else:
                 self.signal_steps(signum)
             with open(STATE / "events.log", "a") as f:
