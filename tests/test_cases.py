@@ -27,9 +27,11 @@ def test_toml_table_keeps_every_case_of_the_python_table(path, key):
     # same deck variables (json.dumps: of the same types, 24 is not 24.0), steady window,
     # arrest and initial file, so that its run directory resumes and its committed data
     # is found. Only `steps` may change, and only upwards (a case extended), and the
-    # purpose (its reason) may be rewritten; new cases may be added.
+    # purpose (its reason) may be rewritten; new cases may be added. The simple-shear cases
+    # are the exception: they ran with the box updated every 10 steps (mu 0.04 low) and were
+    # replaced by the converged ladder (session 7); git history keeps their data.
     table = {c["name"]: c for c in frozen(cases.load(path))}
-    for old in SESSION3[key]:
+    for old in (c for c in SESSION3[key] if c["deck"] != "simple_shear"):
         new = table[old["name"]]
         assert new["overrides"]["steps"] >= old["overrides"]["steps"], old["name"]
         assert new.pop("cases_file") == str(path)  # added since, not a deck variable
