@@ -187,8 +187,23 @@ def _has_bulk(record, profile):
     return True
 
 
+def _bulk_I(record, profile):
+    from validation.chute_data import bulk_point
+    return bulk_point(profile, record["geometry"]["theta"]).I
+
+
+LADDER_TOP = max(json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text())["I"] for c in SIMPLE)
 BULK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
                           and _same_material(r, SIMPLE[0][1]) and _has_bulk(r, p))
+"""The steady chutes of the material with a bulk; those whose bulk I lies above the
+ladder's top (24 deg h = 8, above I = 0.58; the ladder point asked at I = 1 is queued)
+have no simple shear to compare with and are counted, not tested, below."""
+BULK_CHUTES_IN_RANGE = [c for c in BULK_CHUTES if _bulk_I(c.values[0][1], c.values[0][2]) <= LADDER_TOP]
+
+
+def test_at_most_one_bulk_chute_lies_beyond_the_ladder():
+    # the phi test must not lose its cases silently as the ladder changes
+    assert len(BULK_CHUTES) - len(BULK_CHUTES_IN_RANGE) <= 1 and len(BULK_CHUTES_IN_RANGE) >= 6
 PHI_TOLERANCE = 0.01
 """Allowed gap between a chute's bulk volume fraction and the simple-shear phi(I) at the
 chute's measured I, beyond the error bars. The simple-shear phi falls by 0.011 from I = 0.21
@@ -196,7 +211,7 @@ to 0.28 and by 0.05 from 0.21 to 0.5, so 0.01 resolves I to a factor ~1.3; local
 segregation of the poly = 0.2 grains may shift a chute's packing by a few 1e-3."""
 
 
-@pytest.mark.parametrize("case", BULK_CHUTES)
+@pytest.mark.parametrize("case", BULK_CHUTES_IN_RANGE)
 def test_simple_shear_phi_matches_chute_bulk(case):
     """One material, and the chute's I read right: the bulk phi of every steady chute of
     the simple-shear material with a bulk (BULK_MARGIN from base and surface) lies on the
