@@ -190,12 +190,12 @@ def write_bulk(record, tol):
     from validation.bulk import pressure_warning, steady_bulk
 
     run_dir = Path(record["run_dir"])
-    verdict, result = steady_bulk(run_dir, record, rundir.read_thermo(run_dir / rundir.THERMO), tol)
+    rows = rundir.read_thermo(run_dir / rundir.THERMO)
+    verdict, result = steady_bulk(run_dir, record, rows, tol)
     if result is None:
         why = ("the run ends inside the start-up transient (strain "
                f"{monitor.SIMPLE_SHEAR_TRANSIENT:g})" if verdict == "transient"
                else "mu or sigma_yy still drift after the start-up transient")
-        rows = rundir.read_thermo(run_dir / rundir.THERMO)
         unit = record["parameters"]["phi"] * 6 / math.pi           # LAMMPS stress per rho g d
         print(f"rheo: warning: {why}: no bulk.json (sigma_yy = {rows['pyy'][-1] / unit:.3g} rho g d "
               f"at the end, p0 = {record['parameters']['p0']:g}); run longer (--steps, --strain or "

@@ -179,7 +179,8 @@ def convergence_table(args):
     from validation.report import load_cases
 
     if args.runs is not None and not Path(args.runs).is_dir():
-        raise ValueError(f"--runs {args.runs}: no such folder")
+        raise ValueError(f"--runs {args.runs}: no such folder" if not Path(args.runs).exists()
+                         else f"--runs {args.runs}: not a folder")
     cases, thermo_of = load_cases(args.runs)
     rows = table(cases, thermo_of, args.runs)
     if args.write:

@@ -163,13 +163,10 @@ POINT_RANGES = {"I": (0.0, False), "I_err": (0.0, True), "mu": (0.0, False), "mu
 def read_bulk_point(path):
     """A simple-shear bulk.json as a dict, each field a calibration point needs
     (POINT_RANGES) checked finite and in range: ValueError naming the file and the field."""
+    from validation.dumps import read_json_object
+
     path = Path(path)
-    try:
-        bulk = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path}: not a JSON bulk file ({err})") from None
-    if not isinstance(bulk, dict):
-        raise ValueError(f"{path}: a bulk file holds a JSON object, this one a {type(bulk).__name__}")
+    bulk = read_json_object(path, "bulk")
     for key, (low, closed) in POINT_RANGES.items():
         value = bulk.get(key)
         number = isinstance(value, (int, float)) and not isinstance(value, bool)

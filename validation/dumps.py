@@ -234,17 +234,24 @@ def has_stress(index, stress_columns=STRESS_COLUMNS):
     return all(c in index.columns for c in stress_columns)
 
 
+def read_json_object(path, kind):
+    """The JSON object in the file `path` (a `kind` file: provenance, bulk, ...): ValueError
+    naming the file when it is not UTF-8 JSON or holds another JSON value."""
+    path = Path(path)
+    try:
+        value = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a JSON {kind} file ({err})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{path}: a {kind} file holds a JSON object, this one a {type(value).__name__}")
+    return value
+
+
 def read_provenance(path):
     """provenance.json as a dict, with every field that the post-processing reads checked
     for its type: ValueError naming the file and the field otherwise."""
     path = Path(path)
-    try:
-        prov = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{path}: not a JSON provenance file ({err})") from None
-    if not isinstance(prov, dict):
-        raise ValueError(f"{path}: a provenance file holds a JSON object, this one a "
-                         f"{type(prov).__name__}")
+    prov = read_json_object(path, "provenance")
     for key in ("geometry", "steady"):
         if prov.get(key) is not None and not isinstance(prov[key], dict):
             raise ValueError(f"{path}: '{key}' should be an object, got {prov[key]!r:.60}")
