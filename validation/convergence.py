@@ -12,6 +12,7 @@ the committed series themselves (every THERMO_STRIDE steps against the full seri
 Units: μ and φ dimensionless, I = γ̇ d/√(σyy/ρp), cost in core-hours.
 """
 import csv
+import functools
 import io
 import json
 from pathlib import Path
@@ -50,7 +51,9 @@ COLUMNS = ("name", "knob", "value", "reference", "I", "mu", "mu_err", "phi", "ph
            "d_mu_err", "d_phi", "d_phi_err", "core_h", "converged")
 
 
+@functools.lru_cache(maxsize=1)
 def _defaults():
+    """The simple-shear deck's typed defaults, parsed once per process (every case asks)."""
     return check("simple_shear", decks.defaults("simple_shear"))
 
 
