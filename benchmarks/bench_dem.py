@@ -30,7 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from dem_inputs import decks, launch, provenance, runner
+from dem_inputs import decks
+from dem_inputs.engine import launch, provenance, runner
 
 RESULTS = Path(__file__).resolve().with_name("bench_dem.json")
 MIN_SECONDS, MIN_PAIRS = 30.0, 5
@@ -126,8 +127,8 @@ def steps_lasting(prepared, root, seconds):
 
 def executor_speedup(root, steps):
     """(wall one after the other, wall two at a time), s, of two fresh chute cases of
-    `steps` through validation.campaign's local executor."""
-    from validation import campaign
+    `steps` through validation.campaigns.jobs's local executor."""
+    from validation.campaigns import jobs
 
     table = [{"name": f"bench{k}", "deck": "chute", "purpose": "bench", "steady_window": 60.0,
               "overrides": {**SETUP, **OUTPUT, "steps": steps, "seed": 11 + k}} for k in range(2)]
@@ -135,8 +136,8 @@ def executor_speedup(root, steps):
     for parallel in (1, 2):
         runs = root / f"campaign{parallel}"
         start = time.perf_counter()
-        campaign.run_campaign(table, runs, root / f"data{parallel}",
-                              campaign.Engine(max_parallel=parallel, poll_s=0.5), say=lambda line: None)
+        jobs.run_campaign(table, runs, root / f"data{parallel}",
+                          jobs.Engine(max_parallel=parallel, poll_s=0.5), say=lambda line: None)
         walls.append(time.perf_counter() - start)
     return tuple(walls)
 
@@ -159,7 +160,7 @@ def loop_rate(log):
 def other_decks(root, n):
     """{label: (steps/s, atoms)} of the simple-shear deck (after a short compaction) and of
     the ON-DEM H = 14 chute from its initial file."""
-    from dem_inputs.initial import chute_overrides
+    from dem_inputs.engine.initial import chute_overrides
 
     shear = root / "simple"
     runner.run("simple_shear", shear, {"inertial_number": 0.01, "compact_steps": 20000,

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from validation.dumps import STRESS_COLUMNS, open_dump
-from validation.profiles import profile_run
-from validation.synthetic import simple_cubic, write_run
+from validation.post.dumps import STRESS_COLUMNS, open_dump
+from validation.post.profiles import profile_run
+from support.synthetic import simple_cubic, write_run
 
 N_FRAMES, SIDE, LAYERS = 100, 25, 8  # 25 x 25 x 8 = 5000 grains
 REPEATS = 2
@@ -86,7 +86,7 @@ def main():
 # Peak resident memory of one profile_run in a fresh process: the kernel's high-water
 # mark is reset after the imports (/proc/self/clear_refs), so the figure is the run's.
 PEAK = '''
-from validation.profiles import profile_run
+from validation.post.profiles import profile_run
 def status(key):
     return next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith(key))
 open("/proc/self/clear_refs", "w").write("5")

@@ -1,11 +1,11 @@
-"""`rheo dem campaign`: run and process a table of DEM cases (validation.cases), the
-project's own (validation/cases.toml, processed into validation/data/dem) or a user's
+"""`rheo dem campaign`: run and process a table of DEM cases (validation.campaigns.cases), the
+project's own (validation/campaigns/cases.toml, processed into validation/data/dem) or a user's
 (--cases FILE, processed into --data, by default a folder beside --runs), each case one
-job of an engine (validation.campaign: submitit, local processes or SLURM)."""
+job of an engine (validation.campaigns.jobs: submitit, local processes or SLURM)."""
 import re
 from pathlib import Path
 
-from dem_inputs.errors import BadInput
+from dem_inputs.engine.errors import BadInput
 
 MEMORY = re.compile(r"[1-9][0-9]*[KMGT]?")
 """sbatch's --mem: a whole number of megabytes, or with a unit K, M, G or T ("64G")."""
@@ -21,15 +21,15 @@ SLURM_ONLY = ("--partition", "--account", "--qos", "--constraint", "--mem", "--t
 
 
 def register(dem_commands):
-    """Add `campaign` (validation.campaign) under `rheo dem`."""
+    """Add `campaign` (validation.campaigns.jobs) under `rheo dem`."""
     p = dem_commands.add_parser(
         "campaign", help="run and process a table of DEM cases (resumable)",
         description="Runs each case of a case file (default the project's, "
-                    "validation/cases.toml) in RUNS/<case> as one job (resuming an "
+                    "validation/campaigns/cases.toml) in RUNS/<case> as one job (resuming an "
                     "interrupted one, extending one whose steps were raised, skipping "
                     "finished ones) and processes it on this machine when its job ends.")
     p.add_argument("--cases", metavar="FILE",
-                   help="a case file (TOML, schema in validation/cases.toml; default that file)")
+                   help="a case file (TOML, schema in validation/campaigns/cases.toml; default that file)")
     p.add_argument("--queue", choices=["chute", "shear", "simple", "all"], default="all")
     p.add_argument("--case", action="append", help="only this case (repeatable)")
     p.add_argument("--runs", default="runs", help="folder for the raw run directories")
@@ -113,8 +113,8 @@ def check_options(args):
 
 def data_folder(args, table_file):
     """--data, or the default: the committed dataset for the project's table only."""
-    from validation.cases import PROJECT_CASES
-    from validation.dataset import DATA_DIR
+    from validation.campaigns.cases import PROJECT_CASES
+    from validation.campaigns.dataset import DATA_DIR
 
     if args.data:
         return Path(args.data)
@@ -143,8 +143,8 @@ def campaign(args):
     import functools
     import sys
 
-    from validation import campaign as camp
-    from validation.cases import PROJECT_CASES, load, select
+    from validation.campaigns import jobs
+    from validation.campaigns.cases import PROJECT_CASES, load, select
 
     check_options(args)
     table = load(args.cases or PROJECT_CASES)  # named as given in its errors
@@ -155,22 +155,22 @@ def campaign(args):
             print(f"{case['name']:22s} {case['purpose']}  {case['overrides']}")
         return 0
     if not args.process_only:  # before anything is queued
-        camp.check_cores(selected, args.cores)
+        jobs.check_cores(selected, args.cores)
         if args.executor == "slurm":
-            camp.check_slurm()
+            jobs.check_slurm()
     data = data_folder(args, table_file)
     say = functools.partial(print, file=sys.stderr, flush=True)
     if args.process_only:
-        outcomes = {c["name"]: camp.process(c, args.runs, data, table) if camp.previous_run(c, args.runs)
+        outcomes = {c["name"]: jobs.process(c, args.runs, data, table) if jobs.previous_run(c, args.runs)
                     else "not run yet" for c in selected}
     else:
-        engine = camp.Engine(executor=args.executor, max_parallel=args.max_parallel,
-                             cores=args.cores, time_min=args.time or camp.Engine.time_min,
+        engine = jobs.Engine(executor=args.executor, max_parallel=args.max_parallel,
+                             cores=args.cores, time_min=args.time or jobs.Engine.time_min,
                              partition=args.partition, account=args.account, qos=args.qos,
                              constraint=args.constraint, mem=args.mem, exclusive=args.exclusive,
                              setup=tuple(args.setup), sbatch_args=sbatch_args(args.sbatch_arg),
                              poll_s=30.0 if args.executor == "slurm" else 2.0)
-        outcomes = _stopping_on_sigterm(camp.run_campaign, selected, args.runs, data, engine,
+        outcomes = _stopping_on_sigterm(jobs.run_campaign, selected, args.runs, data, engine,
                                         table, say)
     for name, outcome in outcomes.items():
         say(f"== {name}: {outcome}")

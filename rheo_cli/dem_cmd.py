@@ -1,7 +1,7 @@
 """`rheo dem ...`: LAMMPS runs of the project's decks (`rheo dem run chute|shear-gravity`).
 
 Options the decks do not see (--steady-window, --steady-tol, --max-steps, --cores, --out)
-are checked here; the deck variables by dem_inputs.validate_input, both before anything
+are checked here; the deck variables by dem_inputs.engine.checks, both before anything
 is written or launched. After a run, what would make it useless for a profile is said in
 one warning line each on stderr (grains not resting on the base, too few dump frames).
 """
@@ -12,8 +12,10 @@ import shlex
 import sys
 from pathlib import Path
 
-from dem_inputs import decks, monitor
+from dem_inputs import decks
+from dem_inputs.engine import monitor
 from rheo_cli.output import Unavailable, check_folder, check_number, emit
+from rheo_model.units import PHI_UNITS, from_lammps_stress, shear_rate
 
 PROFILE_BLOCKS = 5
 """Frames the default `rheo dem profile` needs in the window (its --blocks)."""
@@ -29,7 +31,7 @@ def register(commands):
         "run", help="run a deck in a run directory (resumable)",
         description="Run the chute, plane-shear-under-gravity or homogeneous simple-shear "
                     "deck. Lengths in d, velocities in sqrt(g d), stresses in rho g d "
-                    "(rho = 0.6 rho_p).")
+                    f"(rho = {PHI_UNITS:g} rho_p).")
     run.add_argument("deck", choices=sorted(DECK_NAMES))
     run.add_argument("--theta", type=float, help="chute tilt, degrees (0 < theta < 90)")
     run.add_argument("--h", type=float, help="layer thickness / bed depth, d")
@@ -59,7 +61,7 @@ def register(commands):
                      help="cap with --until-steady (default 2e6)")
     run.add_argument("--steady-window", type=float, default=monitor.STEADY_WINDOW,
                      help="steady-state window, sqrt(d/g) (default 60: a chute's KE needs 60 "
-                          "to bound a drift to +-1-2.5 %%, dem_inputs.monitor.STEADY_WINDOW)")
+                          "to bound a drift to +-1-2.5 %%, dem_inputs.engine.monitor.STEADY_WINDOW)")
     run.add_argument("--steady-tol", type=float, default=monitor.STEADY_TOL,
                      help="largest relative drift of the watched series over the window (default 0.05)")
     run.add_argument("--arrest", choices=("ke", "elastic"), default="ke",
@@ -102,7 +104,7 @@ def initial_overrides(deck, args):
     """The deck variables of a chute started from --initial (the runner writes its data
     file into --out once every input is checked); --h and --box are set by the file and
     refused beside it."""
-    from dem_inputs.initial import chute_overrides
+    from dem_inputs.engine.initial import chute_overrides
 
     if deck != "chute":
         raise ValueError("--initial applies to the chute only")
@@ -124,9 +126,9 @@ def steps_for_strain(deck, values, strain):
     if not (math.isfinite(strain) and strain > 0):
         raise ValueError(f"--strain = {strain} is outside the allowed range: a finite strain > 0")
     p = {**decks.defaults(deck), **{k: v for k, v in values.items() if v is not None}}
-    from dem_inputs.validate_input import check
+    from dem_inputs.engine.checks import check
     p = check(deck, {**p, "steps": 1})
-    rate = p["inertial_number"] * math.sqrt(p["phi"] * p["p0"])
+    rate = shear_rate(p["inertial_number"], p["p0"], p["phi"])
     return math.ceil(strain / (rate * p["dt"]))
 
 
@@ -150,8 +152,8 @@ def check_lammps():
 
 def run_command(args):
     check_options(args)
-    from dem_inputs import runner
-    from dem_inputs.validate_input import check
+    from dem_inputs.engine import runner
+    from dem_inputs.engine.checks import check
 
     deck = DECK_NAMES[args.deck]
     overrides = _overrides(args)
@@ -182,12 +184,12 @@ def run_command(args):
 
 
 def write_bulk(record, tol):
-    """bulk.json (validation.bulk.BulkResult and its window verdict) in a finished
+    """bulk.json (validation.post.bulk.BulkResult and its window verdict) in a finished
     simple-shear run's folder; exit status 3, with a warning, when the window drifts (no
     bulk value) or the box did not hold its p0 (the bulk.json says pressure_reached: false)."""
-    from dem_inputs import rundir
+    from dem_inputs.engine import rundir
     from rheo_model.results import to_jsonable
-    from validation.bulk import pressure_warning, steady_bulk
+    from validation.post.bulk import pressure_warning, steady_bulk
 
     run_dir = Path(record["run_dir"])
     rows = rundir.read_thermo(run_dir / rundir.THERMO)
@@ -196,8 +198,7 @@ def write_bulk(record, tol):
         why = ("the run ends inside the start-up transient (strain "
                f"{monitor.SIMPLE_SHEAR_TRANSIENT:g})" if verdict == "transient"
                else "mu or sigma_yy still drift after the start-up transient")
-        unit = record["parameters"]["phi"] * 6 / math.pi           # LAMMPS stress per rho g d
-        print(f"rheo: warning: {why}: no bulk.json (sigma_yy = {rows['pyy'][-1] / unit:.3g} rho g d "
+        print(f"rheo: warning: {why}: no bulk.json (sigma_yy = {from_lammps_stress(rows['pyy'][-1], record['parameters']['phi']):.3g} rho g d "
               f"at the end, p0 = {record['parameters']['p0']:g}); run longer (--steps, --strain or "
               "--until-steady)", file=sys.stderr)
         return 3
@@ -218,7 +219,7 @@ def run_warnings(record):
     a depth profile, one sentence each: grains not resting on the base at the end of the
     run (base_fz = 0: still falling, the settling too short) or at the start of the tilted
     stage, and fewer dump frames in the window than the profile's blocks."""
-    from dem_inputs import rundir
+    from dem_inputs.engine import rundir
 
     if record.get("deck") not in ("chute", "shear_gravity") or record.get("status") != "finished":
         return []

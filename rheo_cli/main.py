@@ -21,7 +21,8 @@ import sys
 from pathlib import Path
 
 from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
-from dem_inputs.errors import BadInput, RunFailed, Unavailable, deliberate
+from dem_inputs.engine.errors import BadInput, RunFailed, Unavailable, deliberate
+from rheo_model.law import load_installed_laws
 from rheo_cli.output import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL
 from rheo_model.errors import ConvergenceError, ModelValidityError
 
@@ -115,7 +116,7 @@ def _os_message(err, parser, args):
 
 def classify(err, parser=None, args=None):
     """(exit status, one-line message) for an exception that reached the boundary: by its
-    project type (dem_inputs.errors, rheo_model.errors), an OSError by its errno, and a
+    project type (dem_inputs.engine.errors, rheo_model.errors), an OSError by its errno, and a
     builtin ValueError or RuntimeError only when the project raised it on purpose
     (errors.deliberate); anything else is a bug (status 1, with the hint to report it)."""
     if isinstance(err, KeyboardInterrupt):
@@ -150,6 +151,7 @@ def one_line(text):
 
 
 def main(argv=None):
+    load_installed_laws(warn=lambda line: print(f"rheo: warning: {line}", file=sys.stderr))
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -219,7 +219,7 @@ def _emit_profile(flow, kind, as_json):
 
 
 def cmd_figures(args):
-    from rheo_model.paper_figures import make_all  # matplotlib only when drawing
+    from rheo_model.figures.pouliquen_forterre_2009 import make_all  # matplotlib only when drawing
 
     check_folder("--out", args.out)
     rheology = rheology_from(args)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem_inputs.errors import BadInput, Unavailable  # noqa: F401  (Unavailable: the sub-commands' exit status 4)
+from dem_inputs.engine.errors import BadInput, Unavailable  # noqa: F401  (Unavailable: the sub-commands' exit status 4)
 from rheo_model.results import to_jsonable
 
 EXIT_OK = 0

@@ -1,7 +1,8 @@
-"""`rheo dem profile`: depth profiles of a DEM run from its dump (validation.profiles), or
+"""`rheo dem profile`: depth profiles of a DEM run from its dump (validation.post.profiles), or
 of any LAMMPS dump with its geometry given (--geometry); `rheo dem convergence`: the
-simple shear's numerical-convergence table (validation.convergence)."""
+simple shear's numerical-convergence table (validation.campaigns.convergence)."""
 from rheo_cli.output import check_number, emit
+from rheo_model.units import PHI_UNITS
 
 GEOMETRY_NAMES = {"chute": "chute", "shear-gravity": "shear_gravity"}  # as `rheo dem run`
 
@@ -25,7 +26,7 @@ def register_dem(dem_commands):
     p.add_argument("--blocks", type=int, default=5, help="blocks in time for error bars")
     p.add_argument("--phi", type=float, help="volume fraction of the stress unit rho g d (a "
                    "convention, not the measured phi; default: the run's phi_for_stress_units, "
-                   "0.6 for a dump without provenance)")
+                   f"{PHI_UNITS:g} for a dump without provenance)")
     p.add_argument("--z-max", type=float, help="extent of the profile, d")
     p.add_argument("--allow-unsteady", action="store_true", help="average a run that is "
                    "unfinished or not steady; the result carries 'flags'")
@@ -61,7 +62,7 @@ def register_dem(dem_commands):
         description="Each simple-shear case that varies one numerical knob (box update "
         "cadence, dt, box size, seed, constant volume) against the ladder case at its I, and "
         "the thermo cadence of the stress averages: mu and phi, their differences (1 sigma), "
-        "core-hours, converged or not (validation/convergence.py).")
+        "core-hours, converged or not (validation/campaigns/convergence.py).")
     c.add_argument("--runs", metavar="DIR", help="run directories or processed cases to read "
                    "(default: the committed dataset, validation/data/dem)")
     c.add_argument("--write", action="store_true", help="write the table to the dataset's "
@@ -108,8 +109,8 @@ def check_options(args):
 
 def profile(args):
     check_options(args)
-    from validation.dumps import stress_columns_for
-    from validation.profiles import profile_dump, profile_run
+    from validation.post.dumps import stress_columns_for
+    from validation.post.profiles import profile_dump, profile_run
 
     common = dict(bin=args.bin, from_step=args.from_step, width=args.width,
                   n_blocks=args.blocks, phi_units=args.phi, z_max=args.z_max,
@@ -121,7 +122,7 @@ def profile(args):
         found, missing = profile_dump(args.path, GEOMETRY_NAMES[args.geometry], args.base_type,
                                       args.plate_type,
                                       stress_columns=stress_columns_for(args.stress_columns),
-                                      **{**common, "phi_units": args.phi or 0.6})
+                                      **{**common, "phi_units": args.phi or PHI_UNITS})
         result = found.to_dict()
         result["geometry"] = {"geometry": GEOMETRY_NAMES[args.geometry], "theta": args.theta,
                               "base_type": args.base_type, "plate_type": args.plate_type,
@@ -133,7 +134,7 @@ def profile(args):
             result["geometry"]["tan_theta"] = math.tan(math.radians(args.theta))
         result["missing"] = missing
     if args.check_insitu:
-        from validation.insitu import cross_check
+        from validation.post.insitu import cross_check
 
         result["insitu_check"] = cross_check(
             args.path, from_step=args.from_step, n_blocks=args.blocks,
@@ -174,9 +175,9 @@ def _summary(r):
 def convergence_table(args):
     from pathlib import Path
 
-    from validation import convergence, dataset
-    from validation.report import convergence_table as table
-    from validation.report import load_cases
+    from validation.campaigns import convergence, dataset
+    from validation.scoring.report import convergence_table as table
+    from validation.scoring.report import load_cases
 
     if args.runs is not None and not Path(args.runs).is_dir():
         raise ValueError(f"--runs {args.runs}: no such folder" if not Path(args.runs).exists()

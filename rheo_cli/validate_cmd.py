@@ -7,10 +7,11 @@ def cmd_validate(args):
     from pathlib import Path
 
     from rheo_cli.output import check_folder
-    from validation.report import load_cases, validate
-    from validation.verdict import leaderboard_lines
+    from validation.scoring.report import load_cases, validate
+    from validation.scoring.verdict import leaderboard_lines
 
     check_folder("--out", args.out)
+    load_laws(args.law)
     if args.runs is not None and not Path(args.runs).exists():
         raise FileNotFoundError(f"--runs {args.runs}: no such file or folder")
     if args.runs is not None and not Path(args.runs).is_dir():
@@ -34,8 +35,9 @@ def cmd_validate(args):
 
 
 def cmd_calibrate(args):
-    from validation.calibration import calibrate
+    from validation.scoring.calibration import calibrate
 
+    load_laws(args.law)
     emit(calibrate(args.runs).to_dict(), args.json, summary=calibration_text)
 
 
@@ -53,17 +55,32 @@ def calibration_text(result):
     return "\n".join(lines + [f"flag: {flag}" for flag in result["flags"]])
 
 
+def load_laws(specs):
+    """Register the laws given as --law package.module:Class (or path/to/file.py:Class)."""
+    from rheo_model.law import load_law
+
+    for spec in specs:
+        load_law(spec)
+
+
+LAW_HELP = ("a law of your own, scored beside the built-in ones: package.module:Class or "
+            "path/to/file.py:Class, a rheo_model.law.Law subclass (repeatable; installed "
+            "packages' laws come in through the entry-point group rheo.laws)")
+
+
 def register(commands):
     p = commands.add_parser("validate", help="the main job: model, calibration, model-vs-DEM report")
     p.add_argument("--out", default="validation_output", help="output folder")
     p.add_argument("--runs", help="folder of your own run directories (default: the committed "
                                    "reference data in validation/data/dem)")
     p.add_argument("--no-model-figures", action="store_true", help="skip the paper's model figures")
+    p.add_argument("--law", action="append", default=[], metavar="MODULE:CLASS", help=LAW_HELP)
     p.add_argument("--json", action="store_true", help="one JSON summary on stdout")
     p.set_defaults(func=cmd_validate)
 
     p = commands.add_parser("calibrate", help="fit every law's homogeneous mu(I) to DEM points")
     p.add_argument("runs", nargs="+", metavar="RUN_DIR",
                    help="processed simple-shear cases (bulk.json), or steady chute run directories or processed cases")
+    p.add_argument("--law", action="append", default=[], metavar="MODULE:CLASS", help=LAW_HELP)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_calibrate)

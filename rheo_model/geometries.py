@@ -8,6 +8,7 @@ from typing import Optional
 import numpy as np
 
 from rheo_model.results import InclineProfile, ShearGravityProfile
+from rheo_model.units import PHI_UNITS
 
 
 ROUGH_BASE = "rough base"
@@ -45,7 +46,7 @@ class InclinedPlane:
 
     Rough base at z = 0 ("the first row of particles"), free surface at z = h; eq. 2.2:
     P = φ̂ cosθ (h − z), τ = φ̂ sinθ (h − z) in ρgd, so τ/P = tanθ throughout. ``density``
-    φ̂ = φ/φu is the layer's volume fraction over the stress unit's φu = 0.6 (1: the
+    φ̂ = φ/φu is the layer's volume fraction over the stress unit's φu (units.PHI_UNITS; 1: the
     paper's convention; a DEM material's φ(I) otherwise). The integral of eq. 3.8 runs
     over the layer 0 ≤ z' ≤ h and u(0) = 0.
     """
@@ -61,7 +62,7 @@ class InclinedPlane:
     def __post_init__(self):
         _require(0 < self.theta < 90, f"theta must lie in (0, 90) degrees, got {self.theta}")
         _require(self.h > 0, f"h must be > 0 (in d), got {self.h}")
-        _require(self.density > 0, f"density must be > 0 (phi / 0.6), got {self.density}")
+        _require(self.density > 0, f"density must be > 0 (phi / {PHI_UNITS:g}), got {self.density}")
 
     @property
     def length(self):
@@ -113,7 +114,7 @@ class PlaneShearGravity:
     ``p0`` (ρgd) and shear stress τ0 = ``mu0``·p0 over a bed; z is the depth below the
     plate, P = p0 + φ̂ z, τ = τ0. ``depth`` (d) is the bed's depth; None lets the solver
     deepen the bed until the answer no longer depends on it. u = 0 at the bottom.
-    ``density`` φ̂ = φ/φu: the bed's volume fraction over the stress unit's φu = 0.6.
+    ``density`` φ̂ = φ/φu: the bed's volume fraction over the stress unit's φu (units.PHI_UNITS).
     """
 
     p0: float
@@ -129,7 +130,7 @@ class PlaneShearGravity:
         _require(self.p0 > 0, f"p0 must be > 0 (confining pressure in rho g d), got {self.p0}")
         _require(self.mu0 >= 0, f"mu0 = tau0/p0 must be >= 0, got {self.mu0}")
         _require(self.depth is None or self.depth > 0, f"depth must be > 0 (in d), got {self.depth}")
-        _require(self.density > 0, f"density must be > 0 (phi / 0.6), got {self.density}")
+        _require(self.density > 0, f"density must be > 0 (phi / {PHI_UNITS:g}), got {self.density}")
 
     @property
     def length(self):

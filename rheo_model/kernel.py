@@ -15,6 +15,7 @@ import numpy as np
 from rheo_model.errors import ConvergenceError
 from rheo_model.solvers import (RTOL, SteadyShearRate, perron_root, solve_adaptive, solve_newton,
                                 supersolution)
+from rheo_model.units import shear_rate
 
 
 def self_activated_kernel(rheology, grid, pressure, shear_stress):
@@ -38,7 +39,7 @@ def self_activated_kernel(rheology, grid, pressure, shear_stress):
 
 def rest_scale(rheology, pressure):
     """c(z) = I0 √(φP) in √(g/d): the shear rate at which the rest probability is 1/2."""
-    return rheology.i0 * np.sqrt(rheology.phi * pressure)
+    return shear_rate(rheology.i0, pressure, rheology.phi)
 
 
 def steady_shear_rate(rheology, grid, pressure, shear_stress, rtol=RTOL):
@@ -55,7 +56,7 @@ def steady_shear_rate(rheology, grid, pressure, shear_stress, rtol=RTOL):
     root = perron_root(K)
     if root.value <= 1.0:
         return SteadyShearRate(np.zeros(grid.n), False, 0.0, 0, root.vector)
-    homogeneous = rheology.inertial_number(shear_stress / pressure) * np.sqrt(rheology.phi * pressure)
+    homogeneous = shear_rate(rheology.inertial_number(shear_stress / pressure), pressure, rheology.phi)
     try:
         fixed = solve_adaptive(K, c, homogeneous + c * root.vector, rtol=rtol)
     except ConvergenceError:

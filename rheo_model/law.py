@@ -11,8 +11,19 @@ defined), every subclass of :class:`Law` with a ``name`` of its own is entered i
 - ``FREE_LENGTH``: a length that the homogeneous μ(I) may leave undetermined, fitted
   instead on the held-out observable (the DEM stopping height), or None.
 
-A new law is one module defining such a class; importing it registers it.
+A new law is one module defining such a class; importing it registers it. A law from
+another package is found through its entry point in the group ``rheo.laws``
+(:func:`load_installed_laws`), or named as ``package.module:Class`` or
+``path/to/file.py:Class`` (:func:`load_law`).
 """
+import importlib
+import importlib.metadata
+import importlib.util
+import sys
+from pathlib import Path
+
+ENTRY_POINT_GROUP = "rheo.laws"
+"""The entry-point group of laws from other packages: ``name = "package.module:Class"``."""
 
 LAWS = {}
 """Every registered rheology class by its ``name``, in the order they were defined."""
@@ -29,6 +40,9 @@ class Law:
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         if "name" in cls.__dict__ and cls.name:
+            taken = LAWS.get(cls.name)
+            if taken is not None and _origin(taken) != _origin(cls):
+                raise ValueError(f"law name {cls.name!r} of {_origin(cls)} is taken by {_origin(taken)}")
             LAWS[cls.name] = cls
 
     @classmethod
@@ -51,3 +65,60 @@ class Law:
     def default(cls, name):
         """The dataclass default of parameter ``name``: calibration's starting value."""
         return cls.__dataclass_fields__[name].default
+
+
+def _origin(cls):
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def load_law(spec):
+    """Import the law named by ``spec`` (which registers it) and return its class: spec is
+    ``package.module:Class`` or ``path/to/file.py:Class``. ValueError naming the spec for
+    anything else."""
+    where, sep, name = spec.rpartition(":")
+    if not sep or not where or not name.isidentifier():
+        raise ValueError(f"--law {spec}: expected package.module:Class or path/to/file.py:Class")
+    module = _import_file(where, spec) if where.endswith(".py") else _import_module(where, spec)
+    cls = getattr(module, name, None)
+    if not (isinstance(cls, type) and issubclass(cls, Law) and cls.__dict__.get("name")):
+        raise ValueError(f"--law {spec}: {where} has no class {name} that is a "
+                         "rheo_model.law.Law with a name of its own")
+    return cls
+
+
+def _import_module(name, spec):
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as err:
+        if err.name and name.startswith(err.name):
+            raise ValueError(f"--law {spec}: no module named {err.name}") from None
+        raise
+
+
+def _import_file(path, spec):
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"--law {spec}: no such file {path}")
+    module_name = f"rheo_law_{path.stem}"
+    if module_name in sys.modules:
+        return sys.modules[module_name]
+    loader = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(loader)
+    sys.modules[module_name] = module
+    loader.loader.exec_module(module)
+    return module
+
+
+def load_installed_laws(warn=None):
+    """Register the laws that installed packages declare in the entry-point group
+    ``rheo.laws``. A plugin that fails to load is reported through ``warn(line)`` (the
+    CLI's stderr) and skipped, so that one broken package does not stop every command."""
+    for entry in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            loaded = entry.load()
+            if isinstance(loaded, type) and not (issubclass(loaded, Law) and loaded.__dict__.get("name")):
+                raise ValueError(f"{entry.value} is not a rheo_model.law.Law with a name of its own")
+        except Exception as err:  # a third party's bug: said, not raised
+            if warn is not None:
+                warn(f"law {entry.name!r} ({entry.value}, entry point {ENTRY_POINT_GROUP}) "
+                     f"not loaded: {type(err).__name__}: {err}")

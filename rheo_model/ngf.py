@@ -66,6 +66,7 @@ from rheo_model.geometries import ROUGH_BASE
 from rheo_model.law import Law
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RTOL, FixedPoint, RestState, SteadyShearRate
+from rheo_model.units import PHI_UNITS
 
 DIRICHLET_BASE = "dirichlet-base"
 ZERO_FLUX = "zero-flux"
@@ -85,7 +86,7 @@ class NGF(Law):
     mu_s: float = 0.3819
     b: float = 0.9377
     a: float = 0.48
-    phi: float = 0.6
+    phi: float = PHI_UNITS
     bc: str = DIRICHLET_BASE
 
     name = "ngf"

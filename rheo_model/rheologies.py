@@ -38,6 +38,7 @@ from rheo_model.errors import ModelValidityError
 from rheo_model.law import Law
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RTOL, RestState, SteadyShearRate, perron_root
+from rheo_model.units import PHI_UNITS, shear_rate
 
 
 def _require(condition, message):
@@ -58,7 +59,7 @@ class LocalMuI(Law):
     mu_s: float = 0.34
     mu2: float = 0.62
     i0: float = 0.26
-    phi: float = 0.6
+    phi: float = PHI_UNITS
 
     name = "local"
     PARAMETERS = (
@@ -97,7 +98,7 @@ class LocalMuI(Law):
 
     def steady_shear_rate(self, domain, rtol=None):
         """γ̇ = I(τ/P) √(φP) pointwise (eq. 2.1); zero where τ/P ≤ μs."""
-        gamma_dot = self.inertial_number(domain.stress_ratio) * np.sqrt(self.phi * domain.pressure)
+        gamma_dot = shear_rate(self.inertial_number(domain.stress_ratio), domain.pressure, self.phi)
         return SteadyShearRate(gamma_dot, bool(np.any(gamma_dot > 0)), 0.0, 0, gamma_dot)
 
     def rest_state(self, domain):
@@ -121,7 +122,7 @@ class SelfActivated(Law):
     mu2: float = 0.62
     i0: float = 0.26
     alpha: float = 3.3
-    phi: float = 0.6
+    phi: float = PHI_UNITS
 
     name = "nonlocal"
     PARAMETERS = (

@@ -13,6 +13,7 @@ from rheo_model.results import HomogeneousShear
 from rheo_model.rheologies import SelfActivated
 from rheo_model.solvers import RTOL
 from rheo_model.thresholds import critical_friction, friction_steps
+from rheo_model import units
 
 __all__ = ["DEFAULT_RESOLUTION", "solve", "solve_plate_speed"]
 
@@ -38,7 +39,7 @@ def _homogeneous(geometry, rheology):
     inertial_number = float(rheology.inertial_number(geometry.mu))
     return HomogeneousShear(
         mu=geometry.mu, pressure=geometry.pressure, inertial_number=inertial_number,
-        gamma_dot=inertial_number * np.sqrt(rheology.phi * geometry.pressure),
+        gamma_dot=units.shear_rate(inertial_number, geometry.pressure, rheology.phi),
         flowing=inertial_number > 0,
         parameters={**rheology.parameters(), **geometry.parameters()})
 
@@ -50,7 +51,7 @@ def _solve_on(geometry, rheology, resolution, rtol):
     u = geometry.velocity(grid, rate.gamma_dot)
     flow = geometry.result_type(
         z=grid.z, u=u, gamma_dot=rate.gamma_dot,
-        inertial_number=rate.gamma_dot / np.sqrt(rheology.phi * pressure),
+        inertial_number=units.inertial_number(rate.gamma_dot, pressure, rheology.phi),
         mu=domain.shear_stress / pressure, pressure=pressure, flowing=rate.flowing,
         residual=rate.residual, iterations=rate.iterations, resolution=resolution,
         parameters={**rheology.parameters(), **geometry.parameters()},
@@ -60,7 +61,7 @@ def _solve_on(geometry, rheology, resolution, rtol):
 
 def solve_plate_speed(p0, u_plate, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL, density=1.0):
     """Plane shear under gravity driven at plate speed ``u_plate`` (√(gd)) under ``p0``
-    (ρgd), over a bed of ``density`` φ/0.6 (PlaneShearGravity), as a velocity-driven DEM
+    (ρgd), over a bed of ``density`` φ/φu (PlaneShearGravity), as a velocity-driven DEM
     run is: the τ0/P0 that gives that speed (u_plate
     rises monotonically with μ0, fig. 8c), found by bracketing root search on μ0 above
     the yield threshold (up to μ2 for laws that have it). Returns the

@@ -90,7 +90,7 @@ def friction_steps(rheology, lo, fractions=CRITICAL_FRACTIONS):
 
 def critical_friction(p0, rheology=None, resolution=DEFAULT_RESOLUTION, density=1.0):
     """Smallest τ0/P0 for the plate to move under confining pressure ``p0`` (ρgd), plane
-    shear under gravity (fig. 8b), over a bed of ``density`` φ/0.6. The local law gives μs
+    shear under gravity (fig. 8b), over a bed of ``density`` φ/φu (rheo_model.units). The local law gives μs
     whatever p0. Returns inf when the rest state stays stable up to the model's limit
     τ0/P0 → μ2 (small p0: for the paper's parameters below p0 ≈ 2 ρgd the plate cannot
     be moved)."""

@@ -28,7 +28,7 @@ needs_lammps = pytest.mark.skipif(not HAS_LAMMPS, reason="needs lammps (the [dem
 @pytest.fixture(autouse=True)
 def no_launch(monkeypatch):
     """Any attempt to start LAMMPS fails the test (bad input is refused before it)."""
-    from dem_inputs import launch
+    from dem_inputs.engine import launch
 
     def launched(*args, **kwargs):
         raise AssertionError("LAMMPS was launched for bad input")
@@ -48,7 +48,7 @@ def files(tmp_path, monkeypatch):
     Path("badkey.toml").write_text('[[case]]\nkind = "chute"\ntheta = 24\nh = 5\nsteps = 10\n'
                                    'purpose = "p"\nthetta = 3\n')
     if HAS_MDA:
-        from validation.synthetic import simple_cubic, write_run
+        from support.synthetic import simple_cubic, write_run
 
         pos = simple_cubic(4, 4, 4, z0=0.5)
         rng = np.random.default_rng(0)
@@ -261,7 +261,7 @@ def test_the_battery_covers_every_sub_command():
 
 @needs_lammps
 def test_a_failed_run_is_status_3(capfd, files, monkeypatch):
-    from dem_inputs import runner
+    from dem_inputs.engine import runner
 
     def failing(*args, **kwargs):
         raise RuntimeError("DEM run failed: Lost atoms: original 566 current 560 (see log.lammps)")
@@ -305,7 +305,7 @@ def test_missing_lammps_is_status_4(capfd, files, monkeypatch):
 def test_missing_mdanalysis_is_status_4(capfd, files, monkeypatch):
     import sys
 
-    for name in [m for m in sys.modules if m == "validation.profiles" or m.startswith("MDAnalysis")]:
+    for name in [m for m in sys.modules if m == "validation.post.profiles" or m.startswith("MDAnalysis")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "MDAnalysis", None)  # import MDAnalysis -> ImportError
     argv = ["dem", "profile", "nosuch"]

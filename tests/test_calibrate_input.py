@@ -7,7 +7,7 @@ import pytest
 
 from rheo_cli.main import main
 from rheo_model import SelfActivated
-from validation.synthetic import model_provenance
+from support.synthetic import model_provenance
 
 LAW = SelfActivated()
 

@@ -5,7 +5,7 @@ import pytest
 
 from rheo_model import LocalMuI, SelfActivated
 from rheo_model.ngf import NGF
-from validation.calibration import fit_law
+from validation.scoring.calibration import fit_law
 
 # Eight points spaced evenly in log I over 1e-3 - 0.4, as the simple-shear campaign plans,
 # with the DEM's error bars: mu to 0.003 (block errors of the simple-shear cases), I to 1 %.

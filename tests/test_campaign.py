@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rheo_model.results import nan_array
-from validation import campaign, dataset
-from validation.synthetic import simple_cubic, write_run
+from validation.campaigns import jobs, dataset
+from support.synthetic import simple_cubic, write_run
 
 
 def test_process_case(tmp_path):
@@ -28,7 +28,7 @@ def test_process_case(tmp_path):
     rows = "\n".join(f"{s},{s * 1e-4},{0.5},0,0,-1" for s in range(0, 400001, 100))
     (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz\n" + rows + "\n")
     case = {"name": "synthetic", "purpose": "test", "overrides": {}, "steady_window": 30.0}
-    campaign.process_case(case, run_dir, tmp_path / "data")
+    jobs.process_case(case, run_dir, tmp_path / "data")
     dataset.write_index(tmp_path / "data", [case])
     stored, profile, thermo = dataset.load_case("synthetic", tmp_path / "data")
     assert thermo["step"] == [float(s) for s in range(0, 400001, dataset.THERMO_STRIDE)]
@@ -48,7 +48,7 @@ def test_thinned_thermo_keeps_the_last_row(tmp_path):
     # an arrested run stops between strides: its last row, where the arrest test held, stays
     source = tmp_path / "thermo.csv"
     source.write_text("step,time,ke\n" + "".join(f"{s},{s * 1e-4},1\n" for s in range(0, 2501, 100)))
-    steps = [line.split(",")[0] for line in campaign._thin_thermo(source).splitlines()[1:]]
+    steps = [line.split(",")[0] for line in jobs._thin_thermo(source).splitlines()[1:]]
     assert steps == ["0", "1000", "2000", "2500"]
 
 
@@ -69,10 +69,10 @@ def test_a_job_error_is_a_failure_unless_the_job_was_stopped(tmp_path):
 
     raised = FailedJobError("Traceback (most recent call last):\n  File ...\n"
                             "ValueError: --resume: these differ from the run's: h")
-    outcome = campaign.collect(case, job(raised), tmp_path, tmp_path / "data", [case])
+    outcome = jobs.collect(case, job(raised), tmp_path, tmp_path / "data", [case])
     assert outcome.startswith("failed: ValueError: --resume: these differ"), outcome
-    stopped = campaign.collect(case, job(UncompletedJobError("job 7 has not produced any output")),
-                               tmp_path, tmp_path / "data", [case])
+    stopped = jobs.collect(case, job(UncompletedJobError("job 7 has not produced any output")),
+                           tmp_path, tmp_path / "data", [case])
     assert stopped.startswith("interrupted"), stopped
 
 
@@ -82,10 +82,10 @@ def test_a_case_edited_since_its_run_is_not_run_or_processed_as_it():
     used. Numbers compare as numbers (21 and 21.0 are the same tilt)."""
     case = {"name": "x", "overrides": {"theta": 21, "h": 12, "steps": 8_000_000}}
     run = {"parameters": {"theta": 21.0, "h": 12.0, "steps": 4_000_000}}
-    assert campaign.changed_since_run(case, run) == ""
-    assert campaign.changed_since_run(case, None) == ""
+    assert jobs.changed_since_run(case, run) == ""
+    assert jobs.changed_since_run(case, None) == ""
     case["overrides"]["h"] = 14
-    assert campaign.changed_since_run(case, run) == "h = 14, the run's 12.0"
+    assert jobs.changed_since_run(case, run) == "h = 14, the run's 12.0"
 
 
 @pytest.mark.parametrize("record, runs", [
@@ -97,7 +97,7 @@ def test_a_case_edited_since_its_run_is_not_run_or_processed_as_it():
     ({"status": "failed", "last_step": 600}, False),           # never run again
 ])
 def test_which_runs_need_running(record, runs):
-    assert campaign.needs_run({"overrides": {"steps": 1000}}, record) is runs
+    assert jobs.needs_run({"overrides": {"steps": 1000}}, record) is runs
 
 
 def test_an_undecided_chute_leaves_no_data(tmp_path):
@@ -115,5 +115,5 @@ def test_an_undecided_chute_leaves_no_data(tmp_path):
     stale = tmp_path / "data" / "undecided"
     stale.mkdir(parents=True)
     (stale / "provenance.json").write_text("{}")
-    record = campaign.process_case({"name": "undecided", "steady_window": 5.0}, run_dir, tmp_path / "data")
+    record = jobs.process_case({"name": "undecided", "steady_window": 5.0}, run_dir, tmp_path / "data")
     assert not record["steady"]["reached"] and not stale.exists()

@@ -1,4 +1,4 @@
-"""Campaigns through the job engine (validation/campaign.py, submitit): a user's case file
+"""Campaigns through the job engine (validation/campaigns/jobs.py, submitit): a user's case file
 runs on the local backend two jobs at a time and is processed, a killed case resumes, a
 re-submission skips finished cases; the SLURM path submits one array task per case (a
 stub sbatch runs the script as SLURM would, a stub srun stands for the cluster's);
@@ -19,8 +19,8 @@ import pytest
 pytest.importorskip("lammps")  # needs the [dem] extra
 pytest.importorskip("submitit")
 
-from dem_inputs import launch, rundir, runner  # noqa: E402
-from validation import campaign, cases  # noqa: E402
+from dem_inputs.engine import launch, rundir, runner  # noqa: E402
+from validation.campaigns import jobs, cases  # noqa: E402
 
 pytestmark = pytest.mark.dem
 
@@ -205,10 +205,10 @@ def test_slurm_submission_through_a_stub_scheduler(tmp_path, monkeypatch):
     monkeypatch.setenv("MPIEXEC", str(Path(sys.prefix) / "bin" / "mpiexec"))
     table = cases.load(case_file(tmp_path / "cluster.toml", (["s0", "s1"], 2000)))
     runs, data = tmp_path / "runs", tmp_path / "data"
-    engine = campaign.Engine(executor="slurm", max_parallel=1, cores=2, time_min=30,
-                             partition="debug", account="granular", poll_s=0.5)
+    engine = jobs.Engine(executor="slurm", max_parallel=1, cores=2, time_min=30,
+                         partition="debug", account="granular", poll_s=0.5)
     lines = []
-    outcomes = campaign.run_campaign(table, runs, data, engine, say=lines.append)
+    outcomes = jobs.run_campaign(table, runs, data, engine, say=lines.append)
     assert outcomes == {"s0": "processed", "s1": "processed"}, (outcomes, (capture / "jobs.out").read_text())
 
     script = (capture / "job.sh").read_text().splitlines()
@@ -219,7 +219,7 @@ def test_slurm_submission_through_a_stub_scheduler(tmp_path, monkeypatch):
     assert sbatch["--time"] == "30" and sbatch["--partition"] == "debug"
     assert sbatch["--account"] == "granular"
     assert sbatch["--array"] == "0-1%1"  # one task per case, at most max_parallel at once
-    jobs = runs.resolve() / campaign.JOBS
+    jobs = runs.resolve() / jobs.JOBS
     assert sbatch["--output"] == f"{jobs}/%A_%a/%A_%a_0_log.out"
     assert sbatch["--error"] == f"{jobs}/%A_%a/%A_%a_0_log.err"
     command = [l for l in script if "submitit.core._submit" in l]

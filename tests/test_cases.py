@@ -1,4 +1,4 @@
-"""Case files (validation/cases.py): the project's TOML table reproduces the Python table
+"""Case files (validation/campaigns/cases.py): the project's TOML table reproduces the Python table
 it replaced, kinds derive their numbers, sweeps expand, and a bad file is refused naming
 the file, the case and the key."""
 import json
@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from validation import cases
+from validation.campaigns import cases
 
 ROOT = Path(__file__).resolve().parents[1]
 SESSION3 = json.loads((Path(__file__).parent / "data" / "campaign_table_session3.json").read_text())
-"""validation/campaign.py's CASES and CLUSTER_CASES as they were when the table became
+"""validation/campaigns/jobs.py's CASES and CLUSTER_CASES as they were when the table became
 data (names, overrides, steady windows, arrest, initial files relative to the repository):
 the run directories and the committed data are found by these names and resume with these
 deck variables."""

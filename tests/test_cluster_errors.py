@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from dem_inputs import provenance
-from dem_inputs.errors import BadInput, RunFailed, Unavailable, deliberate
+from dem_inputs.engine import provenance
+from dem_inputs.engine.errors import BadInput, RunFailed, Unavailable, deliberate
 from rheo_cli.main import classify, main
-from validation import campaign, cases
+from validation.campaigns import jobs, cases
 
 RHEO = Path(sys.executable).parent / "rheo"
 
@@ -51,18 +51,18 @@ def test_exit_status_by_type_not_by_builtin_class():
 
 
 def test_processing_does_not_hide_a_bug(tmp_path, monkeypatch):
-    """campaign.process reports a deliberate failure as the case's outcome and lets a bug
+    """jobs.process reports a deliberate failure as the case's outcome and lets a bug
     through (exit status 1 at the boundary), never 'processing failed' for it."""
     case = {"name": "x"}
-    monkeypatch.setattr(campaign, "process_case", lambda *a: bug())
+    monkeypatch.setattr(jobs, "process_case", lambda *a: bug())
     with pytest.raises(ValueError, match="invalid literal"):
-        campaign.process(case, tmp_path, tmp_path / "data", [case])
+        jobs.process(case, tmp_path, tmp_path / "data", [case])
 
     def truncated(*args):
         raise ValueError("dump.lammpstrj: frame at step 4000 is cut short")
 
-    monkeypatch.setattr(campaign, "process_case", truncated)
-    assert campaign.process(case, tmp_path, tmp_path / "data", [case]).startswith("processing failed")
+    monkeypatch.setattr(jobs, "process_case", truncated)
+    assert jobs.process(case, tmp_path, tmp_path / "data", [case]).startswith("processing failed")
 
 
 @pytest.mark.dem
@@ -98,9 +98,9 @@ def test_missing_slurm_programs_are_exit_4_before_anything_is_queued(tmp_path, p
                        "--time", "10", "--runs", tmp_path / "runs",
                        env={"PATH": f"{bin_dir}:{Path(sys.executable).parent}:/usr/bin:/bin"})
     assert status == 4, err
-    missing = [n for n in campaign.SLURM_PROGRAMS if n not in present]
+    missing = [n for n in jobs.SLURM_PROGRAMS if n not in present]
     assert f"not found: {', '.join(missing)}" in err, err
-    assert not (tmp_path / "runs" / campaign.JOBS).exists()
+    assert not (tmp_path / "runs" / jobs.JOBS).exists()
 
 
 @pytest.mark.parametrize("line, fragment", [
@@ -162,19 +162,19 @@ def test_slurm_options_reach_the_batch_script(tmp_path, monkeypatch):
     (tmp_path / "bin" / "sbatch").write_text(f'#!/bin/sh\ncp "$1" {tmp_path}/job.sh\necho "Submitted batch job 7"\n')
     (tmp_path / "bin" / "sbatch").chmod(0o755)
     monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{os.environ['PATH']}")
-    engine = campaign.Engine(executor="slurm", cores=64, time_min=1440, partition="p", qos="long",
-                             constraint="skylake", mem="64G", exclusive=True,
-                             setup=("module load gcc/12", "source /opt/venv/bin/activate"),
-                             sbatch_args=(("mail-type", "END"), ("requeue", None)))
+    engine = jobs.Engine(executor="slurm", cores=64, time_min=1440, partition="p", qos="long",
+                         constraint="skylake", mem="64G", exclusive=True,
+                         setup=("module load gcc/12", "source /opt/venv/bin/activate"),
+                         sbatch_args=(("mail-type", "END"), ("requeue", None)))
     (tmp_path / "c.toml").write_text(CASE)
     table = cases.load(tmp_path / "c.toml")
-    jobs = campaign.submit(engine, {}, list(table), tmp_path / "runs")
+    jobs = jobs.submit(engine, {}, list(table), tmp_path / "runs")
     assert [job.job_id for _, job in jobs] == ["7"]
     script = (tmp_path / "job.sh").read_text()
     for line in ("#SBATCH --mem=64G", "#SBATCH --qos=long", "#SBATCH --constraint=skylake",
                  "#SBATCH --exclusive", "#SBATCH --mail-type=END", "#SBATCH --requeue",
                  "#SBATCH --ntasks=64", "#SBATCH --time=1440", "#SBATCH --signal=B:USR2@120",
-                 "module load gcc/12", "source /opt/venv/bin/activate", campaign.WARNING_IGNORED):
+                 "module load gcc/12", "source /opt/venv/bin/activate", jobs.WARNING_IGNORED):
         assert line in script.splitlines(), (line, script)
     assert "wckey" not in script
     (command,) = [l for l in script.splitlines() if "submitit.core._submit" in l]

@@ -12,9 +12,9 @@ import pytest
 pytest.importorskip("lammps")
 pytest.importorskip("submitit")
 
-from dem_inputs import rundir, runner  # noqa: E402
+from dem_inputs.engine import rundir, runner  # noqa: E402
 from test_cluster_stub import events, install  # noqa: E402
-from validation import campaign, cases  # noqa: E402
+from validation.campaigns import jobs, cases  # noqa: E402
 
 pytestmark = pytest.mark.dem
 
@@ -63,13 +63,13 @@ def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
         monkeypatch.setenv(name, value)
     monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{__import__('os').environ['PATH']}")
     if not batch_only:  # SLURM's default: the warning goes to the job's steps (srun lmp)
-        options = campaign.sbatch_options
-        monkeypatch.setattr(campaign, "sbatch_options", lambda e: {
+        options = jobs.sbatch_options
+        monkeypatch.setattr(jobs, "sbatch_options", lambda e: {
             **options(e), "signal": options(e)["signal"].removeprefix("B:")})
     table = cases.load(case_file(tmp_path / "cases.toml", chute))
-    engine = campaign.Engine(executor="slurm", cores=1, time_min=TIME_MIN, signal_s=SIGNAL_S, poll_s=0.2)
+    engine = jobs.Engine(executor="slurm", cores=1, time_min=TIME_MIN, signal_s=SIGNAL_S, poll_s=0.2)
     lines = []
-    outcomes = campaign.run_campaign(table, tmp_path / "runs", tmp_path / "data", engine, say=lines.append)
+    outcomes = jobs.run_campaign(table, tmp_path / "runs", tmp_path / "data", engine, say=lines.append)
     assert outcomes == {"limited": "processed"}, lines
 
     record = json.loads((tmp_path / "runs" / "limited" / rundir.PROVENANCE).read_text())

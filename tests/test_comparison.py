@@ -11,10 +11,10 @@ import pytest
 
 from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.thresholds import stopping_height
-from validation.calibration import check_matching, fit_law
-from validation.chute_data import bulk_point, dem_shape
-from validation.comparison import concave_profile_test, hstop_test, shear_band_test
-from validation.synthetic import CONTACT, model_chute_profile, model_provenance, model_shear_case
+from validation.scoring.calibration import check_matching, fit_law
+from validation.post.chute_data import bulk_point, dem_shape
+from validation.scoring.comparison import concave_profile_test, hstop_test, shear_band_test
+from support.synthetic import CONTACT, model_chute_profile, model_provenance, model_shear_case
 
 NONLOCAL = SelfActivated()
 LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)

@@ -1,4 +1,4 @@
-"""The contact-resolved stress (validation.contacts) on a synthetic stack with known forces:
+"""The contact-resolved stress (validation.post.contacts) on a synthetic stack with known forces:
 10 x 10 columns of touching grains (radius 0.5, mass 1) on a frozen base layer of smaller
 grains (radius 0.25), each contact carrying the weight of the grains above plus a known
 damping part."""
@@ -7,9 +7,10 @@ import pytest
 
 pytest.importorskip("MDAnalysis", reason="the post-processing needs the [dem] extra")
 
-from validation.contacts import VIRIAL_RTOL, ContactMismatch, branch_weights
-from validation.profiles import RHO_P, profile_run
-from validation.synthetic import simple_cubic, write_run
+from validation.post.contacts import VIRIAL_RTOL, ContactMismatch, branch_weights
+from rheo_model.units import RHO_P
+from validation.post.profiles import profile_run
+from support.synthetic import simple_cubic, write_run
 
 STRESS_UNIT = 0.6 * RHO_P  # a LAMMPS stress over this is in rho g d (phi_units = 0.6)
 LAYERS, GAMMAN, SLIP, CLOSING, DT, PUSH = 6, 50.0, 0.3, 0.01, 1e-4, 80.0
@@ -127,8 +128,8 @@ def test_pair_dump_must_cover_the_window(tmp_path):
 def test_local_dump_frames_with_no_contacts_and_unknown_ids(tmp_path):
     """A frame without contacts (a loose pour) reads as an empty table of the dump's 9
     columns; an atom id that the atom dump does not hold is refused by name."""
-    from validation.contacts import PAIR_COLUMNS, scan_frames
-    from validation.synthetic import write_local
+    from validation.post.contacts import PAIR_COLUMNS, scan_frames
+    from support.synthetic import write_local
     path = tmp_path / "dump.pairs"
     write_local(path, [(0, np.zeros((0, 9))), (10, np.array([[1, 99, 1.0, 0, 0, 0, 0, 0, 1]]))],
                 PAIR_COLUMNS, "ENTRIES")
@@ -143,8 +144,8 @@ def test_local_dump_frames_with_no_contacts_and_unknown_ids(tmp_path):
 def test_local_dump_cut_in_its_last_frame_or_with_a_corrupt_count(tmp_path):
     """The pair dump of a run still writing ends inside a frame: that frame is left out.
     A count line that is not a number is a corrupt header, named by frame."""
-    from validation.contacts import PAIR_COLUMNS, scan_frames
-    from validation.synthetic import write_local
+    from validation.post.contacts import PAIR_COLUMNS, scan_frames
+    from support.synthetic import write_local
     path = tmp_path / "dump.pairs"
     rows = np.array([[1, 2, 1.0, 0, 0, 0, 0, 0, 1], [2, 3, 2.0, 0, 0, 0, 0, 0, 1]])
     write_local(path, [(0, rows), (10, rows), (20, rows)], PAIR_COLUMNS, "ENTRIES")
@@ -163,7 +164,7 @@ def test_a_ghost_image_is_already_at_the_half_step():
     step, so only the first grain's lag is undone. Here both lag by 0.01 towards each other:
     the correction is gamman m_eff (0.01 + 0.01) for a local pair, gamman m_eff 0.01 for a
     ghost pair (m_eff = 1/2)."""
-    from validation.contacts import DampingLaw, contacts_of
+    from validation.post.contacts import DampingLaw, contacts_of
     table = np.array([[1, 2, 10.0, 0, 0, 0, 1.0, 0, 0]])  # r = x_1 - x_2 along x
     v_end = np.array([[-0.1, 0, 0], [0.1, 0, 0]])
     v_half = np.array([[-0.09, 0, 0], [0.09, 0, 0]])

@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from validation import convergence, dataset
-from validation.report import calibration_sources, convergence_table, load_cases
-from validation.synthetic import model_provenance
+from validation.campaigns import convergence, dataset
+from validation.scoring.report import calibration_sources, convergence_table, load_cases
+from support.synthetic import model_provenance
 
 
 def bulk(I, mu, phi, err=0.002, pressure=17.45, reached=True):

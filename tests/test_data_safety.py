@@ -8,11 +8,11 @@ import os
 import numpy as np
 import pytest
 
-from dem_inputs import launch, rundir, runner
-from dem_inputs.errors import RunFailed
+from dem_inputs.engine import launch, rundir, runner
+from dem_inputs.engine.errors import RunFailed
 from rheo_cli.main import main
-from validation import campaign, dataset
-from validation.synthetic import simple_cubic, write_run
+from validation.campaigns import jobs, dataset
+from support.synthetic import simple_cubic, write_run
 
 CASE = {"name": "synthetic", "purpose": "test", "overrides": {}, "steady_window": 30.0}
 
@@ -43,7 +43,7 @@ def folder_bytes(folder):
 def test_a_failed_reprocessing_keeps_the_old_results_whole(tmp_path):
     runs, data = tmp_path / "runs", tmp_path / "data"
     run_dir = synthetic_chute(runs / CASE["name"])
-    assert campaign.process(CASE, runs, data, [CASE]) == "processed"
+    assert jobs.process(CASE, runs, data, [CASE]) == "processed"
     before = folder_bytes(data / CASE["name"])
     assert {"profile.json", "thermo.csv", "provenance.json"} <= set(before)
     # the run grows a row (the thermo to thin changes) and its dump is cut mid-frame
@@ -51,7 +51,7 @@ def test_a_failed_reprocessing_keeps_the_old_results_whole(tmp_path):
         f.write("400100,40.01,0.5,0,0,-1\n")
     dump = run_dir / rundir.DUMP
     dump.write_bytes(dump.read_bytes()[: int(dump.stat().st_size * 0.55)])
-    outcome = campaign.process(CASE, runs, data, [CASE])
+    outcome = jobs.process(CASE, runs, data, [CASE])
     assert outcome.startswith("processing failed"), outcome
     assert folder_bytes(data / CASE["name"]) == before  # profile, thermo, provenance as they were
     assert sorted(p.name for p in data.iterdir()) == ["README.md", CASE["name"]]  # no stage left
@@ -61,10 +61,10 @@ def test_an_interrupted_swap_is_recovered(tmp_path):
     """A crash between replace_folder's two renames leaves the old data beside the case's
     place: the next processing puts it back before anything else."""
     data = tmp_path / "data"
-    campaign.replace_folder(data / "x", {"a.txt": "old"})
+    jobs.replace_folder(data / "x", {"a.txt": "old"})
     os.rename(data / "x", data / ".x.old")  # as if the crash came after the first rename
     (data / ".x.new").mkdir()
-    campaign.recover(data / "x")
+    jobs.recover(data / "x")
     assert (data / "x" / "a.txt").read_text() == "old"
     assert sorted(p.name for p in data.iterdir()) == ["x"]
     assert dataset.processed_cases(data, []) == []  # (no provenance.json: not a case)
@@ -75,7 +75,7 @@ def test_data_folder_writes_are_flushed_before_they_replace(tmp_path, monkeypatc
     synthetic_chute(runs / CASE["name"])
     flushed, real = [], os.fsync
     monkeypatch.setattr(os, "fsync", lambda fd: (flushed.append(os.readlink(f"/proc/self/fd/{fd}")), real(fd)))
-    assert campaign.process(CASE, runs, data, [CASE]) == "processed"
+    assert jobs.process(CASE, runs, data, [CASE]) == "processed"
     names = {os.path.basename(p) for p in flushed}
     # every file of the case (through its temporary name) and the index, and the folders
     assert {"profile.json.tmp", "thermo.csv.tmp", "provenance.json.tmp", "README.md.tmp"} <= names

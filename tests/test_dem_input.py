@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from dem_inputs import decks, monitor, rundir
-from dem_inputs.validate_input import check, processor_grid
+from dem_inputs import decks
+from dem_inputs.engine import monitor, rundir
+from dem_inputs.engine.checks import check, processor_grid
 from rheo_cli.main import main
 
 
@@ -72,7 +73,7 @@ ONDEM_H14 = decks.DECK_DIR / "ondem" / "H14.data.0"
 
 
 def test_ondem_file_gives_box_base_and_thickness():
-    from dem_inputs.initial import read_initial
+    from dem_inputs.engine.initial import read_initial
     init = read_initial(ONDEM_H14)
     assert init.box == (0.0, 20.0, 0.0, 10.0)
     assert init.is_base.sum() == 289 and init.n_flow == 2800      # N - 289 = 200 H
@@ -91,7 +92,7 @@ def test_ondem_file_gives_box_base_and_thickness():
      "1 1 1 1.9 5 5 5\n2 1 1 1.9 5 5 7\n", "base type 2"),
 ])
 def test_bad_initial_file_is_refused(tmp_path, text, word):
-    from dem_inputs.initial import read_initial
+    from dem_inputs.engine.initial import read_initial
     path = tmp_path / "bad.data"
     path.write_text(text)
     with pytest.raises(ValueError, match=word):
@@ -108,7 +109,7 @@ def test_initial_cli_refuses_a_bad_file_before_launching(tmp_path, capsys):
 
 
 def test_lammps_data_round_trip(tmp_path):
-    from dem_inputs.initial import read_initial, write_lammps
+    from dem_inputs.engine.initial import read_initial, write_lammps
     init = read_initial(ONDEM_H14)
     write_lammps(init, tmp_path / "h14.data")
     again = read_initial(tmp_path / "h14.data")
@@ -141,7 +142,7 @@ def test_probe_roughness_of_a_square_layer():
     """A square layer of touching unit grains: a unit probe rests at the top of a grain
     (z = 1) above a centre and at z = sqrt(1 - 1/2) = 0.707 above a hole (hole corner to
     centre 1/sqrt 2): a spread of ~0.1 d; a flat-topped single grain per cell is smoother."""
-    from dem_inputs.roughness import probe_heights, roughness
+    from dem_inputs.engine.roughness import probe_heights, roughness
     g = np.arange(10) + 0.5
     centres = np.array([(x, y, 0.0) for x in g for y in g])
     h = probe_heights(centres, np.full(100, 0.5), (0, 10, 0, 10))
@@ -185,7 +186,7 @@ def test_outputs_are_cut_back_to_the_restart_step(tmp_path):
 def test_a_run_directory_is_run_by_one_process_at_a_time(tmp_path):
     import fcntl
 
-    from dem_inputs import runner
+    from dem_inputs.engine import runner
 
     with open(tmp_path / "run.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another runner holds it
@@ -265,7 +266,7 @@ def test_finished_run_warns_when_the_dump_is_too_short(tmp_path):
 
 
 def test_cli_prints_the_warnings_after_a_finished_run(tmp_path, capsys, monkeypatch):
-    from dem_inputs import runner
+    from dem_inputs.engine import runner
 
     steps = list(range(0, 3001, 100))
     record = _finished(tmp_path, [0.0] * len(steps), steps)

@@ -14,7 +14,8 @@ import pytest
 
 pytest.importorskip("lammps")  # needs the [dem] extra
 
-from dem_inputs import decks, rundir, runner
+from dem_inputs import decks
+from dem_inputs.engine import rundir, runner
 
 pytestmark = pytest.mark.dem
 
@@ -305,7 +306,7 @@ SIMPLE = dict(p0=17.45, inertial_number=0.1, compact_steps=30000, steps=15000, t
 def simple_shear(tmp_path_factory):
     """A short homogeneous simple shear (1238 grains, I = 0.1: strain 0.5 then resumed to
     strain 1; about 15 s on one core), profiled over its resumed half."""
-    from validation.bulk import bulk_run
+    from validation.post.bulk import bulk_run
     out = tmp_path_factory.mktemp("simple")
     runner.run("simple_shear", out, SIMPLE, progress=None)
     record = runner.run("simple_shear", out, {"steps": 30000}, resume=True, progress=None)
@@ -335,7 +336,7 @@ def test_simple_shear_resume_redefines_the_shear(simple_shear):
     follows the deck's R ly0 / ly in both segments (within 0.5 %: np.gradient of the
     tilt over thermo rows), back up to R after the resume by the dilation since the
     first definition (< 3 %)."""
-    from validation.bulk import measured_shear_rate, unwrapped_tilt
+    from validation.post.bulk import measured_shear_rate, unwrapped_tilt
     out, record, _ = simple_shear
     th = rundir.read_thermo(out / "thermo.csv")
     assert np.array_equal(th["step"], np.arange(0, 30001, 100))
@@ -393,7 +394,7 @@ def test_constant_volume_simple_shear_fills_its_target_phi(tmp_path):
     """control = volume: after compaction the box is resized so that the drawn grains
     (sum of their volumes) fill phi_target, and it shears at constant volume: phi stays
     at the target to 1e-9, and the tilt rate is the requested one (ly does not change)."""
-    from validation.bulk import bulk_run
+    from validation.post.bulk import bulk_run
     out = tmp_path / "cv"
     runner.run("simple_shear", out, dict(SIMPLE, n_grains=300, compact_steps=20000, steps=6000,
                                          control="volume", phi_target=0.585), progress=None)

@@ -1,8 +1,10 @@
 """A law is one module: defining its class registers it (rheo_model.law.LAWS), and
 calibration, the verdict and `rheo validate` read its facts (parameters with search
-ranges, HOMOGENEOUS, FREE_LENGTH) from the class."""
+ranges, HOMOGENEOUS, FREE_LENGTH) from the class. A law from another package comes in
+through its entry point (group rheo.laws) or `--law module:Class`."""
 import importlib.util
 import json
+import sys
 import textwrap
 
 import numpy as np
@@ -11,8 +13,8 @@ import pytest
 from rheo_cli.main import main
 from rheo_model import SelfActivated
 from rheo_model.law import LAWS
-from validation.calibration import fit_law
-from validation.synthetic import MODEL_SIMPLE_SHEAR_I, write_model_made_runs
+from validation.scoring.calibration import fit_law
+from support.synthetic import MODEL_SIMPLE_SHEAR_I, write_model_made_runs
 
 TOY = '''
 """A toy local law, mu = mu_s + k I, in a module of its own."""
@@ -72,6 +74,29 @@ def toy_law(tmp_path):
     LAWS.pop("linear", None)
 
 
+def _package(root, entry_points):
+    """A package `toylaws` holding the toy law, 'installed' on a path: its dist-info
+    declares `entry_points` (importlib.metadata reads it as pip would have written it)."""
+    (root / "toylaws").mkdir(parents=True)
+    (root / "toylaws" / "__init__.py").write_text(textwrap.dedent(TOY))
+    info = root / "toylaws-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: toylaws\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(entry_points)
+    return root
+
+
+@pytest.fixture
+def installed(tmp_path, monkeypatch):
+    """Put a toylaws distribution with the given entry points on sys.path; afterwards
+    unregister what it registered."""
+    def install(entry_points="[rheo.laws]\nlinear = toylaws:Linear\n"):
+        monkeypatch.syspath_prepend(str(_package(tmp_path / "site", entry_points)))
+    yield install
+    LAWS.pop("linear", None)
+    sys.modules.pop("toylaws", None)
+
+
 def test_defining_the_class_registers_it_and_calibration_reads_its_facts(toy_law):
     assert LAWS["linear"] is toy_law and list(LAWS)[:3] == ["local", "nonlocal", "ngf"]
     I = np.array(MODEL_SIMPLE_SHEAR_I)
@@ -81,10 +106,10 @@ def test_defining_the_class_registers_it_and_calibration_reads_its_facts(toy_law
     assert fit.dof == len(I) - 2 and fit.constrained
 
 
-def test_a_toy_law_is_calibrated_and_scored_by_rheo_validate(toy_law, tmp_path, capsys):
+def _validate_scores_linear(tmp_path, capsys, extra=()):
     runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
     out = tmp_path / "out"
-    assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures", "--json"]) == 0
+    assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures", "--json", *extra]) == 0
     capsys.readouterr()
     calibration = json.loads((out / "calibration.json").read_text())
     assert calibration["laws"]["linear"]["used"] is True
@@ -92,6 +117,48 @@ def test_a_toy_law_is_calibrated_and_scored_by_rheo_validate(toy_law, tmp_path, 
     mine = {m["parameters"] for m in metrics if m["law"] == "linear"}
     assert mine == {"paper", "calibrated"}
     assert "| linear, calibrated |" in (out / "report.md").read_text()
+
+
+def test_a_toy_law_is_calibrated_and_scored_by_rheo_validate(toy_law, tmp_path, capsys):
+    _validate_scores_linear(tmp_path, capsys)
+
+
+def test_a_law_from_an_installed_package_is_scored_through_its_entry_point(installed, tmp_path, capsys):
+    installed()
+    assert "linear" not in LAWS           # nothing imports toylaws: only the entry point does
+    _validate_scores_linear(tmp_path, capsys)
+    assert LAWS["linear"].__module__ == "toylaws"
+
+
+def test_a_law_named_on_the_command_line_is_calibrated(tmp_path, capsys):
+    path = tmp_path / "my_law.py"
+    path.write_text(textwrap.dedent(TOY))
+    runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
+    bulks = sorted(str(p) for p in runs.iterdir() if p.name.startswith("simple"))
+    try:
+        assert main(["calibrate", "--law", f"{path}:Linear", *bulks]) == 0
+    finally:
+        LAWS.pop("linear", None)
+        sys.modules.pop("rheo_law_my_law", None)
+    assert "\nlinear: mu_s = " in capsys.readouterr().out
+
+
+def test_a_broken_plugin_is_reported_and_skipped(installed, capsys):
+    installed("[rheo.laws]\nbroken = toylaws:NoSuchClass\n")
+    assert main(["model", "mu-s", "--rheology", "local"]) == 0
+    err = capsys.readouterr().err
+    assert "rheo: warning: law 'broken' (toylaws:NoSuchClass, entry point rheo.laws) not loaded" in err
+
+
+def test_a_law_may_not_take_a_built_in_name(tmp_path, capsys):
+    path = tmp_path / "clash.py"
+    path.write_text(textwrap.dedent(TOY).replace('name = "linear"', 'name = "local"'))
+    try:
+        assert main(["calibrate", "--law", f"{path}:Linear", "x"]) == 2
+    finally:
+        sys.modules.pop("rheo_law_clash", None)
+    assert "law name 'local' of rheo_law_clash.Linear is taken by rheo_model.rheologies.LocalMuI" in capsys.readouterr().err
+    assert LAWS["local"].__module__ == "rheo_model.rheologies"
 
 
 def test_every_registered_law_declares_what_calibration_needs():

@@ -100,7 +100,7 @@ def test_notebook_runs_without_any_data(tmp_path, name):
 @pytest.fixture(scope="module")
 def model_made_runs(tmp_path_factory):
     from rheo_model import SelfActivated
-    from validation.synthetic import write_model_made_runs
+    from support.synthetic import write_model_made_runs
 
     return write_model_made_runs(tmp_path_factory.mktemp("model_made_runs"), SelfActivated())
 

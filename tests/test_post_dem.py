@@ -5,9 +5,9 @@ import pytest
 
 pytest.importorskip("MDAnalysis")  # needs the [dem] extra
 
-from dem_inputs import runner
-from validation.insitu import cross_check
-from validation.profiles import profile_run
+from dem_inputs.engine import runner
+from validation.post.insitu import cross_check
+from validation.post.profiles import profile_run
 
 pytestmark = pytest.mark.dem
 

@@ -8,9 +8,9 @@ import pytest
 pytest.importorskip("MDAnalysis", reason="the post-processing needs the [dem] extra")
 
 from rheo_cli import post_cmd
-from validation.dumps import scan_dump
-from validation.profiles import profile_run
-from validation.synthetic import simple_cubic, write_run
+from validation.post.dumps import scan_dump
+from validation.post.profiles import profile_run
+from support.synthetic import simple_cubic, write_run
 
 
 def frames(n_frames=6, layers=4):
@@ -219,7 +219,7 @@ def test_foreign_dump_with_stress_matches_the_run_directory_profile(tmp_path):
     """The project's own synthetic dump read alone (--geometry chute) and as a run
     directory (provenance z_base = 0.5, the base's centres) is the same computation:
     identical fields."""
-    from validation.profiles import profile_dump
+    from validation.post.profiles import profile_dump
 
     pos = simple_cubic(4, 4, 5, z0=0.5)
     rng = np.random.default_rng(0)
@@ -242,7 +242,7 @@ def test_foreign_shear_dump_depth_below_the_moving_plate(tmp_path):
     """Plane shear without provenance: the origin is the plate's bottom row (type 3,
     centres within 0.5 d of its lowest) averaged over the window, which moves here by
     0.01 d per frame; grains below it at depths 1, 2, 3 d move at u = 1, 0.5, 0.25."""
-    from validation.profiles import profile_dump
+    from validation.post.profiles import profile_dump
 
     flow = simple_cubic(4, 4, 3, z0=6.0)                        # z = 6, 7, 8
     bottom, top = simple_cubic(4, 4, 1, z0=9.0), simple_cubic(4, 4, 1, z0=9.8)
@@ -269,7 +269,7 @@ def test_foreign_shear_dump_depth_below_the_moving_plate(tmp_path):
 
 
 def test_scaled_coordinates_are_refused_by_name(tmp_path):
-    from validation.profiles import profile_dump
+    from validation.post.profiles import profile_dump
 
     dump = hand_written_chute(tmp_path / "scaled.dump", columns="id type xs ys zs vx vy vz radius")
     with pytest.raises(ValueError, match=r"scaled xs ys zs are not read: dump x y z"):
@@ -277,7 +277,7 @@ def test_scaled_coordinates_are_refused_by_name(tmp_path):
 
 
 def test_foreign_dump_without_radius_names_it(tmp_path):
-    from validation.profiles import profile_dump
+    from validation.post.profiles import profile_dump
 
     dump = hand_written_chute(tmp_path / "r.dump", columns="id type x y z vx vy vz")
     with pytest.raises(ValueError, match=r"lacks column\(s\) radius"):
@@ -285,7 +285,7 @@ def test_foreign_dump_without_radius_names_it(tmp_path):
 
 
 def test_foreign_window_from_step(tmp_path):
-    from validation.profiles import profile_dump
+    from validation.post.profiles import profile_dump
 
     dump = hand_written_chute(tmp_path / "w.dump", n_frames=8)
     profile, _ = profile_dump(dump, "chute", from_step=3000)

@@ -4,8 +4,8 @@ import pytest
 
 pytest.importorskip("MDAnalysis")  # needs the [dem] extra
 
-from validation.insitu import cross_check, read_insitu
-from validation.synthetic import simple_cubic, write_chunk, write_run
+from validation.post.insitu import cross_check, read_insitu
+from support.synthetic import simple_cubic, write_chunk, write_run
 
 
 def sheared_run(tmp_path, n_frames=10, zlo=-0.5, bin=1.0):

@@ -5,8 +5,9 @@ from scipy.integrate import quad
 
 pytest.importorskip("MDAnalysis", reason="the post-processing needs the [dem] extra")
 
-from validation.profiles import RHO_P, gaussian_matrix, profile_run, sphere_volume_below
-from validation.synthetic import simple_cubic, write_run
+from rheo_model.units import RHO_P
+from validation.post.profiles import gaussian_matrix, profile_run, sphere_volume_below
+from support.synthetic import simple_cubic, write_run
 
 STRESS_UNIT = 0.6 * RHO_P  # a LAMMPS stress over this is in rho g d (phi_units = 0.6)
 # Velocities are stored as float32 by MDAnalysis: relative rounding 6e-8, so 1e-5

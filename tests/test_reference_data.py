@@ -6,13 +6,13 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from dem_inputs import monitor
+from dem_inputs.engine import monitor
 from rheo_model.results import nan_array
-from validation import dataset
-from validation.calibration import Calibration, against_homogeneous
-from validation.chute_data import dem_shape
-from validation.report import calibration_sources
-from validation.shear_data import shear_band
+from validation.campaigns import dataset
+from validation.scoring.calibration import Calibration, against_homogeneous
+from validation.post.chute_data import dem_shape
+from validation.scoring.report import calibration_sources
+from validation.post.shear_data import shear_band
 
 CASES = dataset.processed_cases()
 LOADED = {name: (name,) + dataset.load_case(name) for name in CASES}
@@ -118,13 +118,13 @@ def test_profile_error_bars(case):
 
 
 def _same_material(a, b):
-    from validation.calibration import CONTACT_KEYS
+    from validation.scoring.calibration import CONTACT_KEYS
     return all(a["parameters"].get(k) == b["parameters"].get(k) for k in CONTACT_KEYS)
 
 
 SIMPLE = [LOADED[folder.name] for folder in calibration_sources([c[:3] for c in LOADED.values()])
           if LOADED[folder.name][1]["deck"] == "simple_shear"]
-"""The material's simple-shear ladder the report calibrates on (validation.convergence: every
+"""The material's simple-shear ladder the report calibrates on (validation.campaigns.convergence: every
 numerical knob at its converged default, sigma_yy at p0)."""
 THICK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
                            and _same_material(r, SIMPLE[0][1]) and r["geometry"]["h"] >= 14)
@@ -144,7 +144,7 @@ HOMOGENEOUS = Calibration([json.loads((dataset.DATA_DIR / c[0] / "bulk.json").re
 def _against_simple_shear(case):
     """calibration.against_homogeneous's row (mu, phi and the simple shear's mu_hom,
     phi_hom at the bulk's I, with errors) of a chute case's bulk, as the report lists it."""
-    from validation.chute_data import bulk_point
+    from validation.post.chute_data import bulk_point
     name, record, profile, _ = case
     row = against_homogeneous(HOMOGENEOUS, name, asdict(bulk_point(profile, record["geometry"]["theta"])))
     assert row is not None, "the chute's I lies outside the simple-shear range"
@@ -179,7 +179,7 @@ def test_simple_shear_mu_matches_thick_chute_bulk(case):
 
 
 def _has_bulk(record, profile):
-    from validation.chute_data import bulk_point
+    from validation.post.chute_data import bulk_point
     try:
         bulk_point(profile, record["geometry"]["theta"])
     except ValueError:  # too thin for BULK_MARGIN on both sides
@@ -188,7 +188,7 @@ def _has_bulk(record, profile):
 
 
 def _bulk_I(record, profile):
-    from validation.chute_data import bulk_point
+    from validation.post.chute_data import bulk_point
     return bulk_point(profile, record["geometry"]["theta"]).I
 
 

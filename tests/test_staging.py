@@ -4,8 +4,8 @@ import pytest
 
 from rheo_cli.main import main
 from rheo_model import SelfActivated
-from validation.staging import MANIFEST, StagedFolder
-from validation.synthetic import write_model_made_runs
+from validation.campaigns.staging import MANIFEST, StagedFolder
+from support.synthetic import write_model_made_runs
 
 
 def report(folder, text, figures):
@@ -61,6 +61,6 @@ def test_rheo_validate_keeps_a_user_file_and_survives_ctrl_c(tmp_path, monkeypat
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
-    monkeypatch.setattr("validation.report.draw_figures", interrupted)   # late: after every data file
+    monkeypatch.setattr("validation.scoring.report.draw_figures", interrupted)   # late: after every data file
     assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures"]) == 3   # interrupted
     assert {str(p): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before

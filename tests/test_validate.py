@@ -3,7 +3,7 @@ import json
 
 from rheo_cli.main import main
 from rheo_model import SelfActivated
-from validation.synthetic import write_model_made_runs
+from support.synthetic import write_model_made_runs
 
 
 def test_validate_writes_report_results_and_figures(tmp_path, capsys):

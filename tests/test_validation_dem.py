@@ -11,9 +11,9 @@ import pytest
 pytest.importorskip("MDAnalysis")  # needs the [dem] extra
 
 from rheo_model import LocalMuI, SelfActivated
-from validation.chute_data import BULK_MARGIN, bulk_point, flowing_thickness
-from validation.comparison import concave_profile_test, hstop_test, shear_band_test, steady_chute_angles
-from validation.report import load_cases
+from validation.post.chute_data import BULK_MARGIN, bulk_point, flowing_thickness
+from validation.scoring.comparison import concave_profile_test, hstop_test, shear_band_test, steady_chute_angles
+from validation.scoring.report import load_cases
 
 CASES, THERMO_OF = load_cases()
 STEADY_CHUTES = [(n, p, prof) for n, p, prof in CASES if p["deck"] == "chute" and prof is not None]

@@ -9,8 +9,8 @@ import pytest
 from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.ngf import NGF
 from rheo_model.thresholds import stopping_height
-from validation import verdict
-from validation.calibration import Calibration, chute_bulks_against_homogeneous, fit_law
+from validation.scoring import verdict
+from validation.scoring.calibration import Calibration, chute_bulks_against_homogeneous, fit_law
 
 PAPER = SelfActivated(mu2=0.62, i0=0.26, alpha=3.3)
 I_BRANCH = np.geomspace(0.05, 1.0, 7)
@@ -122,7 +122,7 @@ def test_a_held_out_metric_is_not_counted():
 
 
 def test_ondem_outcomes_set_each_case_against_both_expectations():
-    from validation.ondem import ondem_outcomes, outcome_lines
+    from validation.scoring.ondem import ondem_outcomes, outcome_lines
 
     def case(H, status, ke_end):
         provenance = {"deck": "chute", "status": status, "geometry": {"theta": 21.0},

@@ -1,0 +1,472 @@
+"""Run a deck in a run directory and watch it: fresh start or resume from the last
+restart, progress on stderr and in progress.log, stop on failure, arrest or (on request)
+steady state, and a provenance.json that says which of these happened.
+
+A run is one object (Run) that goes through prepare, launch, watch and finish; how
+LAMMPS is started is injected (dem_inputs.engine.launch: bare lmp, mpiexec, srun in a SLURM
+job). A broken run ends with status "failed" in provenance.json and a RunFailed: it
+is never reported as a result.
+
+Signals to the runner (main thread only): SIGINT and SIGTERM stop the run cleanly at its
+next thermo row (it stays "running": `--resume` continues it); so does SIGUSR2, the
+warning a SLURM job gets before its time limit (`--signal=B:USR2@120`), and the segment
+then records that the time limit stopped it (a campaign requeues such a case).
+"""
+import contextlib
+import errno
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+import filelock
+import numpy as np
+
+from dem_inputs import decks
+from dem_inputs.engine import launch, monitor, provenance, rundir
+from dem_inputs.engine.errors import BadInput, RunFailed
+from dem_inputs.engine.initial import place_initial
+from dem_inputs.engine.checks import check, processor_grid
+
+DONE = ("finished", "arrested")
+TIME_LIMIT = "time limit"
+"""A segment's `stopped_by` when the job's time-limit warning (SIGUSR2) stopped it."""
+LOCK = "run.lock"
+SOFT_LOCK = "run.softlock"
+
+
+def _previous_run(run_dir, resume, overwrite, steps=None):
+    """The provenance of the run to resume, or None for a fresh start. A finished run is
+    resumed only to extend it (``steps`` beyond its last step), e.g. one that did not
+    reach steady state."""
+    old = provenance.read(run_dir / rundir.PROVENANCE)
+    if overwrite:
+        return None  # the outputs go once the run directory is locked (Run.prepare)
+    if old is None:
+        if resume:
+            raise FileNotFoundError(f"nothing to resume in {run_dir}: no {rundir.PROVENANCE}")
+        leftovers = [n for n in rundir.OUTPUTS if (run_dir / n).exists()]
+        if leftovers:
+            raise FileExistsError(f"{run_dir} holds DEM outputs ({', '.join(leftovers)}) but no "
+                                  "provenance: delete the folder, or replace them (rheo dem run --overwrite)")
+        return None
+    extend = (resume and old["status"] == "finished" and steps is not None
+              and old.get("last_step") is not None and int(steps) > old["last_step"])
+    if old["status"] in DONE and not extend:
+        raise FileExistsError(f"{run_dir} holds a {old['status']} run: use --overwrite to replace it"
+                              + (", or --resume with more --steps to extend it" if old["status"] == "finished" else ""))
+    if old["status"] == "failed":
+        raise RunFailed(f"the run in {run_dir} failed ({old['message']}); it cannot be "
+                        "resumed: change its input and use --overwrite")
+    if not resume:
+        raise FileExistsError(f"{run_dir} holds an unfinished run: use --resume to continue "
+                              "it or --overwrite to start again")
+    return old
+
+
+def _resume_point(run_dir, profile_every):
+    """(restart file, its step) to continue from: the latest readable restart at a
+    multiple of `profile_every` (steps) if it is at most one profile block behind the
+    latest readable one, else that latest one. LAMMPS's fix ave/chunk restarted inside a
+    profile block skips that block (the segment then records it, `profile_block_lost`):
+    redoing at most one block's steps keeps every block. (None, None) when the run never
+    got as far as a restart nor a thermo row (it starts again: nothing is lost). RunFailed
+    naming each file when the run has outputs but no readable restart: a fresh start would
+    overwrite them."""
+    found, unreadable = [], []
+    for name in rundir.RESTARTS + (rundir.SETTLED,):
+        if (run_dir / name).exists():
+            try:
+                found.append((launch.restart_step(run_dir / name), name))
+            except launch.UnreadableRestart as err:  # cut short by a crash: use another
+                unreadable.append(f"{name}: {err}")
+    if not found:
+        if unreadable or (run_dir / rundir.THERMO).exists():
+            raise RunFailed(f"cannot resume {run_dir}: no readable restart file ("
+                            + "; ".join(unreadable or [f"none of {', '.join(rundir.RESTARTS + (rundir.SETTLED,))}"])
+                            + f"), and starting again would overwrite its {rundir.THERMO}: "
+                            "use --overwrite to start again")
+        return None, None
+    latest = max(found)
+    aligned = [(step, name) for step, name in found
+               if step % profile_every == 0 and latest[0] - step <= profile_every]
+    step, name = max(aligned or [latest])
+    return name, step
+
+
+class _Series:
+    """The production thermo series so far: the run's rows, then the running segment's."""
+
+    def __init__(self, run_dir, resumed):
+        names = (rundir.THERMO, rundir.THERMO_RESUMED) if resumed else (rundir.THERMO,)
+        self._files = [rundir.ThermoFollower(run_dir / name) for name in names]
+
+    def read(self):
+        rows = None
+        for follower in self._files:
+            part = follower.read()
+            if part is None:  # not created, or header not written yet
+                continue
+            if rows is None:
+                rows = part
+            else:
+                new = part["step"] > rows["step"][-1] if len(rows["step"]) else slice(None)
+                rows = {k: np.concatenate([rows[k], part[k][new]]) for k in rows}
+        return rows
+
+
+def _can_arrest(deck, params):
+    return deck == "chute" or (deck == "shear_gravity" and params["drive"] == "stress")
+
+
+class _Progress:
+    """Progress lines (step, simulated time, KE, steps/s, time left) every `every` s."""
+
+    def __init__(self, stream, log_path, total, every):
+        self.stream, self.log_path, self.total, self.every = stream, log_path, total, every
+        self.last = None
+
+    def report(self, rows, force=False):
+        if rows is None or not len(rows["step"]):
+            return
+        now, step = time.monotonic(), int(rows["step"][-1])
+        if self.last is None:  # the first row: the production stage has started
+            self.last = (now, step)
+            self.write(f"step {step}/{self.total}  t = {rows['time'][-1]:.2f} sqrt(d/g)  "
+                        f"KE = {rows['ke'][-1]:.4g} m g d/grain  (production stage started)")
+            return
+        if not force and now - self.last[0] < self.every:
+            return
+        rate = (step - self.last[1]) / max(now - self.last[0], 1e-9)
+        left = (self.total - step) / rate if rate > 0 else float("inf")
+        self.last = (now, step)
+        self.write(f"step {step}/{self.total}  t = {rows['time'][-1]:.2f} sqrt(d/g)  "
+                    f"KE = {rows['ke'][-1]:.4g} m g d/grain  {rate:.0f} steps/s  "
+                    f"left ~ {left:.0f} s")
+
+    def write(self, line):
+        with open(self.log_path, "a") as f:
+            f.write(line + "\n")
+        if self.stream is not None:
+            print(line, file=self.stream, flush=True)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+STOPPING_SIGNALS = (signal.SIGTERM, signal.SIGUSR2)
+"""Handled by the watcher as Ctrl-C is (SIGINT): a clean stop. SIGTERM: `kill`, a job
+cancelled or a session ending (background jobs started from a non-interactive shell
+ignore SIGINT); SIGUSR2: a SLURM job's time-limit warning."""
+
+
+def _ignore_stopping_signals(main):
+    """From the first stop on (or LAMMPS's end) until the run is recorded, SIGINT and the
+    STOPPING_SIGNALS are ignored (the caller's handlers come back when the run ends)."""
+    if main:
+        for signum in (signal.SIGINT, *STOPPING_SIGNALS):
+            signal.signal(signum, signal.SIG_IGN)
+
+
+@dataclass(frozen=True)
+class Watch:
+    """What the watcher stops a run on, and how often it looks. until_steady: stop once the
+    last `window` (sqrt(d/g)) is steady (relative drift tolerance `tol`, dem_inputs.engine.monitor);
+    `arrest`: the arrest criterion (monitor.ARREST_CRITERIA)."""
+    until_steady: bool = False
+    window: float = monitor.STEADY_WINDOW
+    tol: float = monitor.STEADY_TOL
+    arrest: str = "ke"
+    poll: float = 0.5            # s between looks at the thermo file
+    progress_every: float = 10.0  # s between progress lines
+
+
+class RunInUse(BadInput):
+    """The run directory is locked by another live runner (exit status 2: pick another
+    --out, or wait)."""
+
+
+@contextlib.contextmanager
+def exclusive(run_dir):
+    """Hold the run directory's lock: two runners (processes or threads) never write one
+    run. filelock.FileLock takes flock on run.lock, the lock earlier runners took (a run
+    they hold stays excluded) and one NFS clients share through the kernel's lock manager.
+    Where the filesystem has no flock (Lustre mounted without -o flock) it is filelock's
+    SoftFileLock on run.softlock: the file's existence is the lock. (filelock 4.5, installed
+    here, would otherwise fall back to a soft lock on run.lock itself, which any run.lock left
+    by an earlier runner then holds for ever.)"""
+    if has_flock(run_dir / LOCK):
+        lock, hint = filelock.FileLock(run_dir / LOCK), ""
+    else:
+        lock = filelock.SoftFileLock(run_dir / SOFT_LOCK)
+        hint = f" (or {SOFT_LOCK} was left by a killed one: remove it if none runs)"
+    try:
+        lock.acquire(timeout=0)
+    except filelock.Timeout:
+        raise RunInUse(f"{run_dir} is being run by another process{hint}") from None
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def has_flock(path):
+    """Whether the filesystem of `path` (a lock file, created if missing) supports flock."""
+    import fcntl
+
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True  # held exclusively by another runner: flock works
+        except OSError as err:
+            if err.errno in (errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOLCK):
+                return False
+            raise
+        fcntl.flock(f, fcntl.LOCK_UN)
+    return True
+
+
+def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwrite=False,
+        progress=sys.stderr, command_line=None, launcher=None):
+    """Run `deck` (a key of decks.DECKS) in `out`; return its provenance dict.
+
+    overrides: deck variables to set (name -> value), see dem_inputs/README.md; with
+    watch.until_steady the variable `steps` is the maximum. launcher: how LAMMPS starts
+    (dem_inputs.engine.launch.Launcher; default launch.launcher_for(cores)).
+    """
+    if watch.arrest not in monitor.ARREST_CRITERIA:
+        raise BadInput(f"arrest = {watch.arrest!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
+    return Run(deck, out, cores, watch, launcher, progress).execute(overrides, resume, overwrite,
+                                                                    command_line)
+
+
+class Run:
+    """One launch of `deck` in `run_dir` on `cores` MPI ranks, stopped as `watch` says
+    (a Watch): prepare (check the input, lock the folder, set up a fresh start or the
+    resume point), launch (the launcher starts LAMMPS), watch (new thermo rows, progress,
+    a stop on failure, arrest or steady state), finish (merge the outputs, judge the
+    series, write provenance.json)."""
+
+    def __init__(self, deck, run_dir, cores=1, watch=Watch(), launcher=None, progress=sys.stderr):
+        self.deck, self.run_dir, self.cores, self.settings = deck, Path(run_dir).resolve(), cores, watch
+        self.launcher = launcher or launch.launcher_for(cores)
+        self.progress = progress
+
+    def execute(self, overrides=None, resume=False, overwrite=False, command_line=None):
+        """prepare, launch, watch, finish; returns the provenance dict."""
+        with contextlib.ExitStack() as held:
+            variables = self.prepare(overrides, resume, overwrite, command_line, held)
+            started = time.monotonic()
+            try:
+                job = self.launch(variables)
+            except BaseException:  # nothing ran: the provenance is put back as it was
+                rundir.restore(self.run_dir / rundir.PROVENANCE, self.previous_provenance)
+                raise
+            error, verdict, interrupted = self.watch(job, held)
+            return self.finish(error, verdict, interrupted, time.monotonic() - started)
+
+    def prepare(self, overrides, resume, overwrite, command_line, held):
+        """Check the input, lock the run directory (held until `held` closes), set up the
+        outputs and provenance; returns the deck variables of the launch."""
+        overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+        old = _previous_run(self.run_dir, resume, overwrite, overrides.get("steps"))
+        self.params = self._parameters(old, overrides)
+        grid = (processor_grid(self.params["lx"], self.params["ly"], self.cores)
+                if self.deck in decks.WITH_BASE else ("*", "*"))
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        held.enter_context(exclusive(self.run_dir))  # before anything is written or removed
+        if overwrite:  # after the lock: a live run's outputs are never deleted under it
+            rundir.remove_outputs(self.run_dir)
+        if self.params.get("initial", "none") != "none":  # the run reads its own copy
+            self.params["initial"] = place_initial(self.params["initial"], self.run_dir)
+        self.record = old or provenance.record(self.deck, self.params, self.cores, launch.lammps_version(),
+                                               decks.sha256(self.deck), command_line)
+        self.record.update(parameters=self.params, cores=self.cores, status="running", message="",
+                           run_dir=str(self.run_dir), harness=provenance.harness_revision())
+        self.restart, self.start = (_resume_point(self.run_dir, int(self.params["profile_every"]))
+                                    if old else (None, None))
+        self.resumed = bool(self.restart) and self.start > 0
+        self._reset_outputs()
+        self.log = rundir.LOG_RESUMED if old and (self.run_dir / rundir.LOG).exists() else rundir.LOG
+        self.deck_file = decks.snapshot(self.deck, self.run_dir / rundir.DECKS)
+        self.previous_provenance = rundir.read_bytes(self.run_dir / rundir.PROVENANCE)
+        rundir.write_json(self.run_dir / rundir.PROVENANCE, self.record)
+        return {**self.params, "inc": self.deck_file.parent, "px": grid[0], "py": grid[1],
+                "restart_from": self.restart or "none", "append": "yes" if self.resumed else "no",
+                "thermo_file": rundir.THERMO_RESUMED if self.resumed else rundir.THERMO}
+
+    def _parameters(self, old, overrides):
+        """The checked deck variables: the defaults with `overrides`, or, on a resume, the
+        run's own, of which only `steps` may change."""
+        deck, cores = self.deck, self.cores
+        if old is None:
+            params = check(deck, {**decks.defaults(deck), **overrides}, cores)
+        else:
+            if old["deck"] != deck:
+                raise ValueError(f"{self.run_dir} holds a {old['deck']} run, not {deck}")
+            # a variable added to the deck since the run started counts with its default
+            before = check(deck, {**decks.defaults(deck), **old["parameters"]}, cores)
+            changed = {k: v for k, v in check(deck, {**before, **overrides}, cores).items()
+                       if k != "steps" and v != before[k]}
+            if changed:
+                raise ValueError(f"--resume continues the run as it was set up; these differ: {changed}")
+            params = check(deck, {**old["parameters"], **overrides}, cores)
+        return {k: v for k, v in params.items() if k not in decks.RUNNER_VARIABLES}
+
+    def _reset_outputs(self):
+        """Cut the outputs back to the resume point (or drop the production stage's when
+        only the settled state is kept), and remove a stale STOP."""
+        run_dir = self.run_dir
+        if self.resumed:
+            rundir.merge_thermo(run_dir)
+            rundir.merge_log(run_dir)
+            rundir.cut_outputs(run_dir, self.start)
+        elif self.restart:  # only the settled state: the production stage starts again at step 0
+            for name in (rundir.THERMO, rundir.THERMO_RESUMED, rundir.DUMP, rundir.PAIRS,
+                         rundir.FORCES, rundir.PROFILE):
+                (run_dir / name).unlink(missing_ok=True)
+        (run_dir / rundir.STOP).unlink(missing_ok=True)
+
+    def launch(self, variables):
+        """Start LAMMPS through the launcher; returns the job (poll, wait, pid)."""
+        self.started = datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+        job = self.launcher.start(self.deck_file, variables, self.run_dir, self.log)
+        self.shown = _Progress(self.progress, self.run_dir / rundir.PROGRESS, self.params["steps"],
+                               self.settings.progress_every)
+        if not self.resumed:
+            self.shown.write(f"launched {self.deck} (pid {job.pid}): building and settling write no "
+                             "thermo rows; progress follows from the production stage")
+        return job
+
+    def watch(self, job, held):
+        """Follow the job's new thermo rows until it ends, touching STOP once the series
+        calls for a stop; returns (LAMMPS error or "", the verdict or None, interrupted).
+        A STOP made from outside (a campaign stopping its jobs) is an interruption too."""
+        main = threading.current_thread() is threading.main_thread()
+        if main:  # the caller's handlers come back when the run ends
+            held.callback(signal.signal, signal.SIGINT, signal.getsignal(signal.SIGINT))
+            for signum in STOPPING_SIGNALS:
+                held.callback(signal.signal, signum, signal.signal(signum, _interrupt))
+        verdict, stop, self.stopped_by = None, self.run_dir / rundir.STOP, None
+        try:
+            series = _Series(self.run_dir, self.resumed)
+            while (error := job.wait(self.settings.poll)) is None:
+                rows = series.read()
+                if rows is None or not len(rows["step"]) or verdict:
+                    continue
+                self.shown.report(rows)
+                verdict = _verdict(self.deck, self.params, rows, self.settings)
+                if verdict:
+                    stop.touch()
+            _ignore_stopping_signals(main)  # LAMMPS has ended: nothing may cut the record short
+        except KeyboardInterrupt as signalled:
+            stop.touch()
+            self.stopped_by = TIME_LIMIT if str(signalled) == "SIGUSR2" else str(signalled) or "SIGINT"
+            _ignore_stopping_signals(main)  # a second one (SLURM's SIGTERM at the limit, after
+            return job.wait(), verdict, True  # its warning) must not cut the record short
+        except BaseException:  # the watcher failed: stop LAMMPS before unwinding, or it runs on
+            stop.touch()
+            job.wait()
+            raise
+        killed_by = getattr(job, "killed_by", None)
+        if killed_by:  # lmp ended by a signal from outside (a job's steps signalled): a pause
+            self.stopped_by = f"lmp killed by {killed_by}"
+            return "", verdict, True
+        if verdict is None and stop.exists():  # STOP from outside (a campaign stopping): a pause
+            self.stopped_by = rundir.STOP
+        return error, verdict, self.stopped_by is not None
+
+    def finish(self, error, verdict, interrupted, wall):
+        """Merge the segment's outputs, judge the whole series, write provenance.json;
+        RuntimeError for a failed run. Returns the provenance dict."""
+        run_dir = self.run_dir
+        rundir.merge_thermo(run_dir)
+        rundir.merge_log(run_dir)
+        rundir.cut_profile(run_dir / rundir.PROFILE, np.iinfo(np.int64).max)  # repeated headers
+        (run_dir / rundir.STOP).unlink(missing_ok=True)
+        rows = rundir.read_thermo(run_dir / rundir.THERMO) if (run_dir / rundir.THERMO).exists() else None
+        stopped_on_failure_or_arrest = verdict is not None and verdict[0] != "steady"
+        if not error and rows is not None and len(rows["step"]) and not stopped_on_failure_or_arrest:
+            # failure or arrest over the whole series; else the watcher's steady stop stands
+            verdict = _verdict(self.deck, self.params, rows,
+                               replace(self.settings, until_steady=False)) or verdict
+        if interrupted and not error and rows is not None and len(rows["step"]) and \
+                rows["step"][-1] >= self.params["steps"]:
+            interrupted = False  # stopped as it ended: it ran all its steps
+        status, message = _status(error, verdict, interrupted, self.stopped_by)
+        self._record_segment(rows, status, message, wall)
+        rundir.write_json(run_dir / rundir.PROVENANCE, self.record)
+        if status == "failed":
+            raise RunFailed(f"DEM run failed: {message} (see {run_dir / rundir.LOG})")
+        if interrupted:
+            print(f"interrupted at step {self.record['last_step']}: continue with --resume",
+                  file=sys.stderr)
+        return self.record
+
+    def _record_segment(self, rows, status, message, wall):
+        """The provenance of the segment that ended: status, wall time, steps, steady
+        state, and what the final dump and series say of the geometry."""
+        record, has_rows = self.record, rows is not None and len(rows["step"])
+        record.update(status=status, message=message, arrest_criterion=self.settings.arrest)
+        record["wall_time_s"] = record["wall_time_s"] + wall
+        record["last_step"] = int(rows["step"][-1]) if has_rows else None
+        segment = {"from_step": self.start or 0, "to_step": record["last_step"],
+                   "restart": self.restart, "cores": self.cores, "wall_time_s": wall,
+                   "started": self.started, "launcher": list(self.launcher.prefix),
+                   "stopped_by": self.stopped_by, "harness": record["harness"]}
+        every = int(self.params["profile_every"])
+        if self.resumed and self.start % every:
+            segment["profile_block_lost"] = (self.start // every + 1) * every
+        record["segments"].append(segment)
+        window = self.settings.window
+        record["steady"] = steady = (monitor.steady_record(self.deck, self.params, rows, window,
+                                                           self.settings.tol) if has_rows else
+                                     {"reached": False, "from_step": None, "window": window,
+                                      "criterion": monitor.criterion_text(window, self.settings.tol)})
+        self._record_census()
+        if self.deck == "shear_gravity" and has_rows:
+            first = (steady["from_step"] if steady["reached"]
+                     else rows["step"][rows["time"] >= rows["time"][-1] - window][0])
+            record["geometry"]["z_plate"] = float(rows["plate_z"][rows["step"] >= first].mean())
+            record["geometry"]["z_plate_from_step"] = int(first)
+
+    def _record_census(self):
+        """Base height, base roughness and atom counts from the dump's first frame."""
+        dump = self.run_dir / rundir.DUMP
+        census = provenance.dump_census(dump) if dump.exists() else None
+        if census:
+            self.record["geometry"]["z_base"] = census.pop("z_base")
+            self.record["base"] = {"name": "initial file" if self.params.get("initial", "none") != "none"
+                                   else self.params.get("base"), **census.pop("base_roughness")}
+            self.record["atoms"] = census
+
+
+def _verdict(deck, params, rows, watch):
+    """('failed'|'arrested'|'steady', text) once the series calls for a stop, else None."""
+    reason = monitor.failure(rows, params["kn"])
+    if reason:
+        return "failed", reason
+    if _can_arrest(deck, params) and monitor.arrested(rows, watch.arrest):
+        return "arrested", monitor.arrest_text(rows, watch.arrest)
+    if watch.until_steady:
+        reached, _ = monitor.steady_state(rows["step"], rows["time"],
+                                          monitor.watched_series(deck, params, rows),
+                                          watch.window, watch.tol)
+        if reached:
+            return "steady", "steady state reached"
+    return None
+
+
+def _status(error, verdict, interrupted, stopped_by=None):
+    if error:
+        return "failed", f"LAMMPS stopped with an error: {error}"
+    if verdict and verdict[0] in ("failed", "arrested"):
+        return verdict
+    if interrupted:
+        return "running", f"interrupted ({stopped_by or 'stopped'}): resume with --resume"
+    return "finished", verdict[1] if verdict else "ran all steps"

@@ -1,0 +1,1 @@
+"""Figures drawn from the solvers (matplotlib): the solver core never imports this package."""

@@ -1,0 +1,352 @@
+"""Case files: DEM cases as data (TOML, schema in validation/campaigns/cases.toml's header).
+
+A case file lists ``[[case]]`` tables, each of a ``kind`` that states the physics in the
+numbers a physicist chooses (tilt, depth, plate speed, inertial number, strain); the
+loader derives what follows from them the same way for every case: the name, the
+settling steps, the steady window, a Bagnold start, the steps of a strain. A list
+value sweeps (the product over the listed keys, in the order written). Each case is
+expanded into one dict: ``name``, ``deck`` (a key of dem_inputs.decks.DECKS),
+``purpose``, ``steady_window`` (√(d/g)), ``overrides`` (deck variables), and for ON-DEM
+cases ``initial`` (a configuration file) and ``arrest`` (the arrest criterion).
+
+Units as everywhere (rheo_model.units): lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp),
+times in √(d/g); dt = 1e-4 √(d/g) (the decks' default).
+"""
+import inspect
+import itertools
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from dem_inputs import decks
+from dem_inputs.engine.errors import BadInput, deliberate
+from dem_inputs.engine.monitor import ARREST_CRITERIA, STEADY_WINDOW
+from dem_inputs.engine.checks import check
+from rheo_model.parameters import Parameter
+from rheo_model.units import PHI_UNITS, shear_rate
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+PROJECT_CASES = Path(__file__).resolve().parent / "cases.toml"
+"""The project's own table: its processed results are the committed validation/data/dem."""
+CLUSTER_CASES = Path(__file__).resolve().parent / "cluster_cases.toml"
+"""ON-DEM cases in the benchmark's full protocol, too costly for a 2-core session."""
+ONDEM_DIR = Path(__file__).resolve().parents[2] / "dem_inputs" / "ondem"
+QUEUES = {"chute": "chute", "shear": "shear_gravity", "simple": "simple_shear"}
+DT = 1e-4  # √(d/g)
+
+
+def settle_steps(h):
+    """Settling steps: the top grains fall ~2h d from the pour, t ≈ 2√h + 4 √(d/g) at
+    dt = 1e-4, with a 1.5 safety factor."""
+    return int(1.5 * (2 * h ** 0.5 + 4) / DT)
+
+
+BASES = {"sparse": {"base": "sparse", "poly": 0}, "standard": {"base": "standard", "poly": 0.2}}
+"""The two series. sparse: the project's first runs (flat layer + sparse monolayer, 0.14 d
+probe-height std; monodisperse grains), kept as they were run and named as before.
+standard: a slice of a random packing (0.19-0.20 d, as ON-DEM's) and the simple-shear
+material (poly = 0.2), names tagged `std`. The two are never mixed in one score."""
+
+STANDARD_I = {19: 0.175, 20: 0.253, 21: 0.341, 22: 0.461}
+"""Inertial numbers from which u_init = "bagnold" starts a chute: where session 3's
+simple-shear μ(I) equalled tanθ. That μ(I) was 0.04 low (its box was updated every 10
+steps), so these I are 2-3 times the steady ones (the converged μ(I) reaches tan 22° at
+I ≈ 0.25): a start speed only, never a result. Fixed here, not read from the data, so that
+a case's u_init (and its name and resume) never changes."""
+
+
+def bagnold_surface_speed(theta, h, phi=PHI_UNITS):
+    """The local law's steady surface speed (eq. 2.3, √(gd)) of a layer h (d) at θ (deg):
+    u_s = (2/3) I √(φ cosθ) h^{3/2}, I from STANDARD_I."""
+    if theta not in STANDARD_I:
+        raise ValueError(f"u_init = \"bagnold\" needs theta in {sorted(STANDARD_I)} (STANDARD_I), got {theta}")
+    return round(float(2 / 3 * STANDARD_I[theta] * (phi * np.cos(np.radians(theta))) ** 0.5 * h ** 1.5), 2)
+
+
+def _series_name(kind, base, rest):
+    return f"{kind}_{'std_' if base == 'standard' else ''}{rest}"
+
+
+def chute(theta, h, steps, purpose, u_init=0.0, base="standard"):
+    """A chute at θ (deg) with a layer h (d). ``u_init`` > 0 (surface speed, √(gd)), or
+    "bagnold" (the local law's steady profile), starts the layer flowing, so that an arrest
+    measures hstop (a flow stopping) rather than hstart and the transient is shorter."""
+    if u_init == "bagnold":
+        u_init = bagnold_surface_speed(theta, h)
+    name = _series_name("chute", base, f"t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else ""))
+    return {"name": name, "deck": "chute", "purpose": purpose, "steady_window": STEADY_WINDOW,
+            "overrides": {"theta": theta, "h": h, "settle_steps": settle_steps(h), "steps": steps,
+                          **BASES[base], **({"u_init": u_init} if u_init else {})}}
+
+
+def shear(p0, us, h, steps, purpose, base="standard"):
+    """Plane shear under gravity at plate pressure p0 (ρgd) and plate speed ``us``
+    (√(gd)) over a bed h (d). Its steady window spans a plate displacement of 6 d, at
+    least 30 √(d/g): plate friction fluctuates with the rearrangements, which come per
+    distance sheared rather than per time."""
+    return {"name": _series_name("shear", base, f"p{p0:g}_u{us:g}"), "deck": "shear_gravity",
+            "purpose": purpose, "steady_window": max(30.0, 6.0 / us),
+            "overrides": {"p0": p0, "us": us, "h": h, "drive": "velocity",
+                          "settle_steps": 2 * settle_steps(h), "steps": steps, **BASES[base]}}
+
+
+ONDEM_T_MAX = 500.0
+"""√(d/g): MercuryDPM's hstop horizon; the benchmark's own protocol runs to 2500."""
+
+
+def ondem(H, theta, purpose, t_max=ONDEM_T_MAX):
+    """An ON-DEM benchmark case: its initial file H{H}.data.0, tilted to θ (deg) at t = 0
+    (no settling), run to t_max (√(d/g)), the ondem contact set (tangential damping =
+    normal), arrest judged by MercuryDPM's test."""
+    initial = ONDEM_DIR / f"H{H}.data.0"
+    if not initial.is_file():
+        held = sorted(int(f.name[1:].split(".")[0]) for f in ONDEM_DIR.glob("H*.data.0"))
+        raise ValueError(f"H = {H}: no ON-DEM configuration {initial.name} (held: H = "
+                         f"{', '.join(map(str, held))})")
+    return {"name": f"ondem_H{H}_t{theta:g}", "deck": "chute", "purpose": purpose,
+            "steady_window": STEADY_WINDOW, "initial": str(initial),
+            "arrest": "elastic",
+            "overrides": {"theta": theta, "settle_steps": 0, "steps": int(round(t_max / DT)),
+                          "gammat_gamman": 1.0, "poly": 0, "dump_every": 50000, "profile_every": 50000}}
+
+
+SIMPLE_SHEAR_P0 = 17.45
+"""rho g d: sigma_yy of the simple-shear cases, 20 m g/d^2, so that kn/(P d) = 2e5 / 20 = 1e4."""
+SIMPLE_SHEAR_STRAIN = 8.0
+"""Shear strain of each simple-shear case, unless SIMPLE_SHEAR_MIN_TIME is longer; its
+steady window is at least the last SIMPLE_SHEAR_WINDOW of strain (and half the run's time),
+and starts after monitor.SIMPLE_SHEAR_TRANSIENT. Over a window of 3 strain units the drift of mu
+in the 1238-grain box had a 1-sigma error of 2.4-4.2 %, at the 2.5 % the test requires."""
+SIMPLE_SHEAR_WINDOW = 3.0
+SIMPLE_SHEAR_MIN_TIME = 40.0
+"""√(d/g): shortest simple-shear run. The box holds σyy with a response time 1/gain = 2
+√(d/g); from the compacted state it needs ~20 of them at I >= 0.2 (seen: σyy = 4 p0 at
+t = 3 for I = 0.5, 1.45 p0 at t = 7 for I = 0.21)."""
+
+
+def simple_shear(inertial_number, purpose, p0=SIMPLE_SHEAR_P0, strain=SIMPLE_SHEAR_STRAIN,
+                 n_grains=None, seed=None, deform_every=1, dt=DT, phi_target=None):
+    """A homogeneous simple-shear case at the requested inertial number; its steps shear
+    the box by ``strain`` at gammadot = I sqrt(phi p0) (rheo_model.units.shear_rate), for at least
+    SIMPLE_SHEAR_MIN_TIME. The numerical knobs of the convergence study each tag the name
+    when they differ from the converged default: ``n_grains`` and ``seed`` (both: another
+    box, `_nN_sS`), ``deform_every`` (box update cadence, steps: `_cN`), ``dt`` (√(d/g):
+    `_dtX`), ``phi_target`` (constant volume at that grain volume fraction instead of σyy
+    held at p0: `_cvX`)."""
+    rate = shear_rate(inertial_number, p0)
+    duration = max(strain / rate, SIMPLE_SHEAR_MIN_TIME)
+    # output cadence from a fixed reference (strain 5, ~2e4 thermo rows at most), so that
+    # raising a case's strain extends its run instead of changing its set-up
+    every = 100 * max(1, round(5.0 / (rate * dt) / 2e6))
+    if (n_grains is None) != (seed is None):
+        raise ValueError("n_grains and seed go together (another box)")
+    if every % deform_every:
+        raise ValueError(f"deform_every = {deform_every} must divide the thermo cadence {every} steps")
+    knobs = {} if n_grains is None else {"n_grains": n_grains, "seed": seed}
+    suffix = f"_n{n_grains}_s{seed}" if knobs else ""
+    if deform_every != 1:
+        knobs["deform_every"], suffix = deform_every, suffix + f"_c{deform_every:g}"
+    if dt != DT:
+        knobs["dt"], suffix = dt, suffix + f"_dt{dt:g}"
+    if phi_target is not None:
+        knobs.update(control="volume", phi_target=phi_target)
+        suffix += f"_cv{phi_target:g}"
+    return {"name": f"simple_p{p0:g}_I{inertial_number:g}{suffix}", "deck": "simple_shear",
+            "purpose": purpose, "steady_window": max(SIMPLE_SHEAR_WINDOW / rate, duration / 2),
+            "overrides": {"p0": p0, "inertial_number": inertial_number, "steps": int(round(duration / dt)),
+                          "thermo_every": every, "profile_every": 100 * every,
+                          "profile_sample": every, "restart_every": 100 * every, **knobs}}
+
+
+def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
+    """A case given as deck variables (``overrides``) under a name of the user's."""
+    if deck not in decks.DECKS:
+        raise ValueError(f"deck = {deck!r} is not one of {', '.join(decks.DECKS)}")
+    return {"name": name, "deck": deck, "purpose": purpose, "steady_window": float(steady_window),
+            "overrides": dict(overrides), **({"arrest": arrest} if arrest != "ke" else {})}
+
+
+KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
+         "deck": deck_case}
+
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+"""A case name: its run folder RUNS/<name> and data folder, so one path component that
+is neither hidden nor a parent (letters, digits, _ . -, starting with a letter or digit)."""
+
+
+def _expand(entry, where):
+    """The cases of one [[case]] table: a list value sweeps, the product in written order."""
+    swept = {k: v for k, v in entry.items() if isinstance(v, list)}
+    empty = [k for k, v in swept.items() if not v]
+    if empty:
+        raise ValueError(f"{where}: {', '.join(empty)} = []: an empty sweep makes no case "
+                         "(give at least one value)")
+    for values in itertools.product(*swept.values()):
+        yield {**entry, **dict(zip(swept, values))}
+
+
+NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in (
+    ("theta", 90.0, "degrees"), ("h", math.inf, "d"), ("steps", math.inf, "steps"),
+    ("p0", math.inf, "rho g d"), ("us", math.inf, "sqrt(g d)"), ("inertial_number", math.inf, ""),
+    ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
+    ("seed", math.inf, ""), ("H", math.inf, "d"), ("deform_every", math.inf, "steps"),
+    ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, ""), ("steady_window", math.inf, "sqrt(d/g)")))
+"""The kinds' numeric keys and their open ranges (help = unit): checked before anything is
+derived from them (a negative h would reach a square root)."""
+INTEGERS = ("steps", "n_grains", "seed", "deform_every", "H")
+"""Numeric keys that count something: whole numbers."""
+CHOICES = (Parameter("arrest", "", choices=ARREST_CRITERIA), Parameter("base", "", choices=tuple(BASES)),
+           Parameter("deck", "", choices=tuple(decks.DECKS)))
+TEXTS = ("name", "purpose")
+TABLES = ("overrides", "set")
+
+
+def _check_fields(fields, where):
+    """BadInput naming the key, its value and what is allowed, for the first key of a
+    [[case]] table (after sweeping) whose value is not of its kind: numbers finite and in
+    range (whole for counts), choices among theirs, texts strings, tables tables."""
+    def refuse(name, allowed, what="is not allowed"):
+        raise BadInput(f"{where}: {name} = {fields[name]!r} {what}: {allowed}")
+
+    for parameter in NUMBERS:
+        value = fields.get(parameter.name)
+        if value is None:
+            continue
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        kind = "an integer" if parameter.name in INTEGERS else "a finite number"
+        if not (number and math.isfinite(value) and parameter.contains(value)
+                and (parameter.name not in INTEGERS or isinstance(value, int))):
+            refuse(parameter.name, f"{kind} {parameter.range} {parameter.help}".rstrip(),
+                   "is outside the allowed range")
+    for parameter in CHOICES:
+        if parameter.name in fields and not (isinstance(fields[parameter.name], str)
+                                             and parameter.contains(fields[parameter.name])):
+            refuse(parameter.name, f"one of {', '.join(map(repr, parameter.choices))}")
+    for name in TEXTS:
+        if name in fields and not isinstance(fields[name], str):
+            refuse(name, "a text (in quotes)")
+    for name in TABLES:
+        if name in fields and not isinstance(fields[name], dict):
+            refuse(name, "a table of deck variables ({name = value, ...})")
+    u_init = fields.get("u_init")
+    if u_init is not None and u_init != "bagnold" and not (
+            isinstance(u_init, (int, float)) and not isinstance(u_init, bool)
+            and math.isfinite(u_init) and u_init >= 0):
+        refuse("u_init", "a finite speed >= 0 sqrt(g d), or \"bagnold\"", "is outside the allowed range")
+
+
+def _build(fields, where):
+    """One expanded case from a [[case]] table's fields (after sweeping)."""
+    fields = dict(fields)
+    kind = fields.pop("kind", None)
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise BadInput(f"{where}: kind = {kind!r}: one of {', '.join(KINDS)}")
+    _check_fields(fields, where)
+    extra = fields.pop("set", {})
+    signature = inspect.signature(KINDS[kind])
+    unknown = [k for k in fields if k not in signature.parameters]
+    missing = [n for n, p in signature.parameters.items() if p.default is p.empty and n not in fields]
+    if unknown or missing:
+        raise BadInput(f"{where} (kind {kind}): " + "; ".join(
+            ([f"unknown key {', '.join(map(repr, unknown))}"] if unknown else [])
+            + ([f"missing key {', '.join(map(repr, missing))}"] if missing else []))
+            + f" (keys of {kind}: {', '.join(signature.parameters)}, set)")
+    if "purpose" in fields:
+        try:
+            fields["purpose"] = str(fields["purpose"]).format(**fields)
+        except (KeyError, IndexError, ValueError) as err:
+            raise BadInput(f"{where} (kind {kind}): purpose = {fields['purpose']!r} cannot be "
+                             f"filled ({type(err).__name__}: {err}); braces may name the keys "
+                             f"{', '.join(k for k in fields if k != 'purpose')}, and {{{{ }}}} "
+                             "writes a literal brace") from None
+    try:
+        case = KINDS[kind](**fields)
+    except ValueError as err:  # the kind's own refusal; anything else is a bug and propagates
+        if not deliberate(err):
+            raise
+        raise BadInput(f"{where} (kind {kind}): {err}") from None
+    case["overrides"].update(extra)
+    _check_case(case, where)
+    return case
+
+
+def _check_case(case, where):
+    """BadInput unless the case's name is one path component (NAME) and its deck
+    variables are the deck's own and within their ranges (dem_inputs.engine.checks), so
+    that a typo fails here, not in a queued job."""
+    name = str(case["name"])
+    if not NAME.fullmatch(name):
+        raise BadInput(f"{where}: name = {name!r} is not a folder name: letters, digits, "
+                         "_ . - only, starting with a letter or a digit")
+    known = decks.defaults(case["deck"])
+    unknown = sorted(set(case["overrides"]) - set(known))
+    if unknown:
+        raise BadInput(f"{where} (case {name}): {', '.join(unknown)} "
+                         f"{'is not a variable' if len(unknown) == 1 else 'are not variables'} "
+                         f"of the {case['deck']} deck (dem_inputs/README.md lists them)")
+    try:
+        check(case["deck"], {**known, **case["overrides"]})
+    except ValueError as err:
+        if not deliberate(err):
+            raise
+        raise BadInput(f"{where} (case {name}): {err}") from None
+
+
+def load(path):
+    """The cases of a case file (list of dicts, in file order); BadInput naming the
+    file, the case and the key for anything the schema does not allow."""
+    path = Path(path)
+    try:
+        table = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as err:
+        raise BadInput(f"--cases {path}: not a text file (byte {err.start} is not UTF-8)") from None
+    except tomllib.TOMLDecodeError as err:
+        raise BadInput(f"--cases {path}: not valid TOML: {err}") from None
+    unknown = [k for k in table if k != "case"]
+    if unknown or not isinstance(table.get("case"), list):
+        raise BadInput(f"--cases {path}: expected [[case]] tables only"
+                         + (f", found key {', '.join(map(repr, unknown))}" if unknown else ""))
+    cases = []
+    for number, entry in enumerate(table["case"], 1):
+        where = f"--cases {path}: case {number}"
+        if not isinstance(entry, dict):
+            raise BadInput(f"{where}: not a [[case]] table")
+        for fields in _expand(entry, where):
+            cases.append(dict(_build(fields, where), cases_file=str(path.resolve())))
+    seen = set()
+    for case in cases:
+        if case["name"] in seen:
+            raise BadInput(f"--cases {path}: two cases named {case['name']!r}")
+        seen.add(case["name"])
+    return cases
+
+
+def rerun_command(case, runs):
+    """The command that runs (or resumes) `case` again, as its run's provenance records it
+    (--cases only for a case file other than the project's)."""
+    source = Path(case.get("cases_file", PROJECT_CASES))
+    file = "" if source == PROJECT_CASES else f" --cases {source}"
+    return f"rheo dem campaign{file} --runs {Path(runs).resolve()} --case {case['name']}"
+
+
+def select(cases, queue=None, names=None):
+    """The cases of one queue (chute | shear | simple | all) and, if given, of these names."""
+    selected = [c for c in cases if queue in (None, "all") or c["deck"] == QUEUES[queue]]
+    if names:
+        unknown = set(names) - {c["name"] for c in cases}
+        if unknown:
+            raise ValueError(f"unknown case(s) {sorted(unknown)}; see `rheo dem campaign --list`")
+        selected = [c for c in selected if c["name"] in names]
+    return selected
+
+
+def project_cases():
+    """The project's own table (validation/campaigns/cases.toml)."""
+    return load(PROJECT_CASES)

@@ -1,0 +1,162 @@
+"""Numerical convergence of the simple shear: each numerical knob of in.simple_shear
+varied at a fixed inertial number, against the run with every knob at the deck's
+default (the ladder's settings, which calibrate every law).
+
+A knob's row holds the varied run's μ and φ, the reference's, their differences with
+1σ errors (block errors added in quadrature), its cost in core-hours and whether it is
+converged: |Δμ| ≤ MU_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. The knobs: the box
+update cadence (deform_every), the time step (dt), the box (n_grains with its seed), the
+packing (seed) and the drive (control: pressure held at p0, or constant volume at the
+pressure-controlled run's φ), plus the thermo cadence of the stress averages, checked on
+the committed series themselves (every THERMO_STRIDE steps against the full series).
+Units: μ and φ dimensionless, I = γ̇ d/√(σyy/ρp), cost in core-hours.
+"""
+import csv
+import functools
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from dem_inputs import decks
+from dem_inputs.engine import rundir
+from dem_inputs.engine.checks import check
+
+MU_CONVERGED = 0.005
+"""Largest |Δμ| (beyond 2σ) for a knob to count as converged: an eighth of the box-update
+artefact (0.04) and below the 0.01 the single-material test allows between the simple
+shear and a chute's tan θ; at the chutes' bulk I (0.15-0.35) dμ/dI ≈ 0.25, so 0.005 in μ
+moves the I a law predicts at a given tan θ by ~0.02 (~10 %)."""
+PHI_CONVERGED = 0.003
+"""Largest |Δφ| (beyond 2σ): a tenth of the φ range of the ladder (0.56-0.60), below
+φ's spread between the chutes' bulks at one angle."""
+KNOBS = ("deform_every", "dt", "n_grains", "seed", "control")
+"""The deck variables a convergence row varies, one at a time (n_grains comes with its
+seed: another box is also another packing)."""
+UNVARIED = {
+    "chute and plate dt": "the same contact law and dt = 1e-4 as the simple shear, at a similar "
+                          "stiffness number kn/(P d) ~ 1e4 near the base of a 16 d layer: the simple "
+                          "shear's dt row stands for them (not run separately)",
+    "plate drive, base freeze, gravity": "applied every step by their fixes (setforce/aveforce, freeze, "
+                                         "gravity): no cadence to vary",
+    "neighbour list": "rebuilt when a grain has moved half the 0.2 d skin, checked every step: no "
+                      "contact is missed by construction",
+    "profile and dump sampling": "read the state without acting on it: they set the noise of a mean, "
+                                 "not the mean (the thermo-cadence rows measure it for the stresses)",
+}
+"""The numerical knobs of the chute and plate decks not varied by a DEM run, and why."""
+FILE = "convergence.csv"
+COLUMNS = ("name", "knob", "value", "reference", "I", "mu", "mu_err", "phi", "phi_err",
+           "pressure", "pressure_err", "mu_ref", "mu_ref_err", "phi_ref", "phi_ref_err", "d_mu",
+           "d_mu_err", "d_phi", "d_phi_err", "core_h", "converged")
+
+
+@functools.lru_cache(maxsize=1)
+def _defaults():
+    """The simple-shear deck's typed defaults, parsed once per process (every case asks)."""
+    return check("simple_shear", decks.defaults("simple_shear"))
+
+
+def varied_knobs(parameters):
+    """{knob: value} of the KNOBS a simple-shear run's parameters set away from the deck's
+    defaults (empty: a reference run, of the ladder)."""
+    defaults = _defaults()
+    return {k: parameters.get(k, defaults[k]) for k in KNOBS if parameters.get(k, defaults[k]) != defaults[k]}
+
+
+def _label(varied):
+    if "n_grains" in varied:
+        return "box", f"{varied['n_grains']} grains, seed {varied.get('seed', _defaults()['seed'])}"
+    knob = next(iter(varied))
+    if knob == "control":
+        return knob, "constant volume"
+    return knob, f"{varied[knob]:g}"
+
+
+def _reference_label(knob):
+    d = _defaults()
+    return {"box": f"{d['n_grains']} grains, seed {d['seed']}", "control": "sigma_yy held at p0",
+            "seed": f"{d['seed']}"}.get(knob, f"{d.get(knob, '')}")
+
+
+def _core_hours(provenance):
+    seconds = (provenance.get("campaign") or {}).get("cpu_time_s") or provenance.get("wall_time_s") or 0.0
+    return seconds * provenance.get("cores", 1) / 3600.0
+
+
+def _key(parameters):
+    return round(float(parameters["p0"]), 6), round(float(parameters["inertial_number"]), 9)
+
+
+def _row(name, knob, value, reference, bulk, ref_bulk, core_h):
+    d_mu, d_phi = bulk["mu"] - ref_bulk["mu"], bulk["phi"] - ref_bulk["phi"]
+    d_mu_err, d_phi_err = np.hypot(bulk["mu_err"], ref_bulk["mu_err"]), np.hypot(bulk["phi_err"], ref_bulk["phi_err"])
+    converged = abs(d_mu) <= MU_CONVERGED + 2 * d_mu_err and abs(d_phi) <= PHI_CONVERGED + 2 * d_phi_err
+    return {"name": name, "knob": knob, "value": value, "reference": reference, "I": bulk["I"],
+            "mu": bulk["mu"], "mu_err": bulk["mu_err"], "phi": bulk["phi"], "phi_err": bulk["phi_err"],
+            "pressure": bulk["pressure"], "pressure_err": bulk.get("pressure_err"),
+            "mu_ref": ref_bulk["mu"], "mu_ref_err": ref_bulk["mu_err"], "phi_ref": ref_bulk["phi"],
+            "phi_ref_err": ref_bulk["phi_err"], "d_mu": float(d_mu), "d_mu_err": float(d_mu_err),
+            "d_phi": float(d_phi), "d_phi_err": float(d_phi_err), "core_h": core_h,
+            "converged": bool(converged)}
+
+
+def convergence_rows(cases):
+    """The convergence table of `cases` ((name, provenance, bulk dict or None) of processed
+    simple-shear cases): one row per case that varies a knob and has a reference at its
+    p0 and requested I, in the order of the cases."""
+    usable = [(n, p, b) for n, p, b in cases if p["deck"] == "simple_shear" and b is not None]
+    references = {_key(p["parameters"]): (n, p, b) for n, p, b in usable if not varied_knobs(p["parameters"])}
+    rows = []
+    for name, provenance, bulk in usable:
+        varied = varied_knobs(provenance["parameters"])
+        reference = references.get(_key(provenance["parameters"]))
+        if not varied or reference is None:
+            continue
+        knob, value = _label(varied)
+        rows.append(_row(name, knob, value, _reference_label(knob), bulk, reference[2], _core_hours(provenance)))
+    return rows
+
+
+def thermo_cadence_rows(cases, thermo_of, stride):
+    """The thermo-cadence check of each reference case: μ and φ from its committed thermo
+    series (every `stride` steps) over the same steady window, against bulk.json's (every
+    thermo_every steps). A series without the stress columns has no such check. Both are
+    one series: their errors, added in quadrature, overstate the error of the difference,
+    which is the number to read."""
+    from validation.post.bulk import bulk_values
+
+    rows = []
+    for name, provenance, bulk in cases:
+        if provenance["deck"] != "simple_shear" or bulk is None or varied_knobs(provenance["parameters"]):
+            continue
+        series = {k: np.asarray(v, float) for k, v in thermo_of(name).items()}
+        if "pxy" not in series:
+            continue
+        try:
+            thin = bulk_values(series, provenance["parameters"], bulk["steps"][0])
+        except ValueError:  # too few thinned rows in the window for the blocks
+            continue
+        every = provenance["parameters"]["thermo_every"]
+        rows.append(_row(name, "thermo cadence", f"{stride} steps", f"{every} steps", thin, bulk,
+                         0.0))
+    return rows
+
+
+def to_csv(rows):
+    """The rows as CSV text (COLUMNS; floats to 6 significant digits)."""
+    out = io.StringIO()
+    writer = csv.DictWriter(out, COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return out.getvalue()
+
+
+def read_bulk(folder):
+    """(provenance, bulk dict or None) of a processed simple-shear case folder."""
+    folder = Path(folder)
+    provenance = json.loads((folder / rundir.PROVENANCE).read_text())
+    bulk = folder / "bulk.json"
+    return provenance, (json.loads(bulk.read_text()) if bulk.exists() else None)

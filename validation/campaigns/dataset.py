@@ -1,0 +1,132 @@
+"""The DEM dataset as processed by `rheo dem campaign` (validation/campaigns/jobs.py): where it is,
+how to read one case, and its index (README.md).
+
+A processed case is a folder ``DATA/<name>/``: ``provenance.json`` (the runner's, plus a
+``campaign`` block: purpose, overrides, steady window, CPU time), ``thermo.csv`` (the run's
+thermo series thinned to every THERMO_STRIDE steps), and for flowing runs ``profile.json``
+(the steady-window depth profile) or, for simple shear, ``bulk.json``. The project's own
+dataset is DATA_DIR (committed); a user's case file is processed into a folder of its own.
+
+Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp, rheo_model.units).
+"""
+import csv
+import json
+from pathlib import Path
+
+from dem_inputs.engine import provenance, rundir
+from dem_inputs.engine.monitor import STEADY_TOL, STEADY_WINDOW
+from rheo_model.units import PHI_UNITS
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dem"
+THERMO_STRIDE = 1000   # steps between the committed thermo rows
+FLOWING_KE = 1e-3
+"""KE per grain (m g d) above which a chute that did not reach steady state counts as
+still flowing at its end (mean speeds ~0.05 sqrt(gd)); between this and the runner's
+arrest threshold (1e-5) it is undecided (creeping, maybe stopping) and not committed."""
+LAST_ROWS = 200
+"""Thermo rows whose KE must all exceed FLOWING_KE (the last 2 sqrt(d/g) at the decks'
+default thermo_every = 100 steps)."""
+
+
+def load_case(name, data_dir=DATA_DIR):
+    """(provenance, profile or None, thermo rows as dict of lists) of a processed case."""
+    folder = Path(data_dir) / name
+    record = provenance.read(folder / "provenance.json")
+    if record is None:
+        raise FileNotFoundError(2, "no processed case here (no provenance.json)", str(folder))
+    profile_path = folder / "profile.json"
+    profile = json.loads(profile_path.read_text()) if profile_path.exists() else None
+    with open(folder / "thermo.csv") as f:
+        rows = list(csv.DictReader(f))
+    thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
+    return record, profile, thermo
+
+
+def processed_cases(data_dir=DATA_DIR, cases=None):
+    """Names of the cases processed into ``data_dir``: in the order of ``cases`` (a case
+    list, validation.campaigns.cases; default the project's table), then any others by name."""
+    from validation.campaigns.cases import project_cases
+
+    done = {p.parent.name for p in Path(data_dir).glob("*/provenance.json")
+            if not p.parent.name.startswith(".")}  # a folder being swapped in (campaign)
+    order = [c["name"] for c in (project_cases() if cases is None else cases)]
+    return [n for n in order if n in done] + sorted(done - set(order))
+
+
+def _bulk_table(data_dir, names):
+    """Index lines for the simple-shear cases' bulk values (bulk.json)."""
+    rows = []
+    for name in names:
+        path = Path(data_dir) / name / "bulk.json"
+        if path.exists():
+            b = json.loads(path.read_text())
+            rows.append(f"| {name} | {b['I']:.4g} ± {b['I_err']:.2g} | {b['mu']:.4f} ± {b['mu_err']:.4f} | "
+                        f"{b['phi']:.4f} ± {b['phi_err']:.4f} | {b['pressure']:.3g} | {b['stiffness']:.3g} | "
+                        f"{b['strain_window'][0]:.2f}-{b['strain_window'][1]:.2f} | {b['window_verdict']} |")
+    if not rows:
+        return []
+    return ["", "Homogeneous simple shear (validation/post/bulk.py), block averages over the strain window "
+            "after the start-up transient: I from the measured shear rate, mu = tau_xy / sigma_yy, "
+            "phi of the box, sigma_yy in rho g d, stiffness kn / (sigma_yy d); `noisy`: the drift "
+            "test is consistent with the tolerance but does not resolve it to half (see provenance).", "",
+            "| case | I | mu | phi | sigma_yy | kn/(P d) | strain | window |", "|---|---|---|---|---|---|---|---|"] + rows
+
+
+def write_index(data_dir=DATA_DIR, cases=None):
+    """Write ``data_dir/README.md``: every processed case with its status, steady window,
+    error-bar size and CPU time (regenerated after each case, so it cannot go stale), and
+    the cases of ``cases`` (default the project's table) not in it yet. The folder is
+    created if missing; the file is replaced atomically."""
+    from validation.campaigns.cases import project_cases
+
+    cases = project_cases() if cases is None else cases
+    names = processed_cases(data_dir, cases)
+    lines = ["# DEM reference dataset", "",
+             "Produced by `rheo dem campaign` from a case table with the project's decks and",
+             "runner (cores and launcher per run in its provenance); the raw dumps stay in the runs",
+             "folder. Per case: `provenance.json` (all parameters, seed, LAMMPS version, deck hash,",
+             f"wall and CPU time, steady window), `thermo.csv` (every {THERMO_STRIDE} steps), `profile.json` (flowing runs:",
+             "the depth profile over the steady window with block-average error bars; a run",
+             "that kept flowing without reaching steady state has none and only shows that",
+             "the layer did not stop).",
+             f"Units: lengths in d, velocities in sqrt(g d), stresses in rho g d (rho = {PHI_UNITS:g} rho_p).", "",
+             "Steady state (dem_inputs/engine/monitor.py): over the steady window (at least `window`",
+             f"sqrt(d/g) long: {STEADY_WINDOW:g} for chutes, a plate displacement of 6 d and at least 30 for plane",
+             "shear) the watched series (chute: KE; plane shear: the plate's shear force) changes",
+             f"by at most {STEADY_TOL:g} of its mean along a line through 8 block means, known to within",
+             f"{STEADY_TOL / 2:g} (1 sigma). `drift` is that change ± its error over the steady",
+             "window, or over the last window of a run that did not reach steady state; `KE drift`",
+             "the same for the KE (plane shear: recorded, not judged).", "",
+             "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
+             "max u_err / u_max | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for name in names:
+        record, profile, _ = load_case(name, data_dir)
+        steady = record["steady"]
+        t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
+        if not steady["reached"] and record["status"] == "finished":
+            t0 = "not steady" + (" (kept flowing)" if record["deck"] == "chute" else "")
+        frames = err = "—"
+        if profile:
+            u = [abs(v) for v in profile["u"] if v is not None]
+            e = [v for v in profile["u_err"] if v is not None]
+            frames = profile["n_frames"]
+            err = f"{max(e) / max(u):.2g}" if u and e else "—"
+        cpu = record.get("campaign", {}).get("cpu_time_s")
+        window = drift = ke_drift = "—"
+        if "drift" in steady:
+            window = f"{steady['window']:g}"
+            drift = ", ".join(f"{d:+.3f} ± {e:.3f}" for d, e in zip(steady["drift"], steady["drift_err"]))
+            ke_drift = f"{steady['ke_drift']:+.3f} ± {steady['ke_drift_err']:.3f}"
+        lines.append(f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
+                     f"{t0} | {window} | {drift} | {ke_drift} | {frames} | {err} | "
+                     f"{'—' if cpu is None else f'{cpu:.0f}'} |")
+    lines += _bulk_table(data_dir, names)
+    missing = [c["name"] for c in cases if c["name"] not in names]
+    if missing:
+        lines += ["", "Not in the dataset (planned in the case table; `rheo dem campaign` "
+                  "runs, resumes or extends them): not run yet, or run and left out as undecided "
+                  f"(a chute with KE per grain between the arrest threshold and {FLOWING_KE:g} "
+                  "at its end, neither steady, stopped nor clearly flowing): " + ", ".join(missing)]
+    Path(data_dir).mkdir(parents=True, exist_ok=True)
+    rundir.write_atomic(Path(data_dir) / "README.md", "\n".join(lines) + "\n")

@@ -1,0 +1,305 @@
+"""Calibration of the rheologies' homogeneous μ(I) on DEM data: the homogeneous simple
+shear of the DEM material (`bulk.json`, validation.post.bulk) or, for the old sparse-base
+series, the bulk of thick chute flows (away from base and surface).
+
+Each case gives one point (I ± I_err, μ ± μ_err). Each law's homogeneous friction μ(I)
+is fitted by scipy.optimize.curve_fit (trust-region reflective, within the search
+bounds), with `absolute_sigma`: the errors are the DEM block errors, and the effective
+variance σ² = μ_err² + (dμ/dI · I_err)² carries the error of I (dμ/dI from the previous
+fit, iterated twice):
+    local (Jop et al. 2006):  μ = μs + (μ2 − μs)/(I0/I + 1)             (μs, μ2, I0)
+    non-local, eq. 3.9:       I/I0 = −1 + √(π/α)[e^{−(μ2−μ)}/√(μ2−μ) − …]  (μ2, I0, α)
+    NGF (Kamrin & Koval 2012) homogeneous:  μ = μs + b I                  (μs, b)
+NGF's length A, like the self-activated α where μ(I) does not pin it, only shows in
+inhomogeneous flows. With no more points than parameters the errors are undefined.
+Every point is fitted: the converged μ(I) of the DEM material rises monotonically (an
+earlier ladder's minimum near I = 0.085 was the artefact of a box updated every 10 steps).
+"""
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import curve_fit
+
+from rheo_model.law import LAWS
+from rheo_model.units import PHI_UNITS
+from validation.post.chute_data import bulk_point
+
+CONTACT_KEYS = ("kn", "kt_kn", "gamman", "gammat_gamman", "mu", "contact", "damping", "poly",
+                "dt", "phi")
+"""Deck variables that must agree between the runs of one calibration."""
+
+EFFECTIVE_VARIANCE_PASSES = 2
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A fitted law: ``parameters`` and their 1σ ``errors`` (None if underdetermined),
+    ``chi2`` of the weighted residuals, ``dof`` = points − fitted parameters, ``mu_s`` of
+    the fitted law (dimensionless), ``at_bound``: parameters that ended on the edge of the
+    search range (the data do not pin them), ``fixed``: parameters held, not fitted (no
+    error; e.g. a length fitted on an inhomogeneous flow)."""
+
+    law: str
+    parameters: dict
+    errors: dict | None
+    chi2: float
+    dof: int
+    mu_s: float
+    at_bound: list
+    fixed: tuple = ()
+
+    @property
+    def undetermined(self):
+        """Parameters the data do not pin: at the edge of the search range, or with a 1σ
+        error above half the value (not 2σ from zero). A 1σ below the value alone let a
+        degenerate fit through: over I = 0.15-0.4 it gave I0 = 0.15 ± 0.12 for a truth of 2."""
+        loose = list(self.at_bound)
+        fitted = {n: v for n, v in self.parameters.items() if n not in self.fixed and n not in loose}
+        if self.errors is None:
+            return loose + list(fitted)
+        return loose + [n for n, v in fitted.items() if not self.errors[n] < abs(v) / 2]
+
+    @property
+    def constrained(self):
+        """True when the data determine the parameters: more points than parameters and
+        none undetermined."""
+        return self.dof > 0 and not self.undetermined
+
+    def rheology(self, phi=PHI_UNITS):
+        return LAWS[self.law](**self.parameters, phi=phi)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The fits of every registered law (``fits``: law -> Fit) on the same ``points`` (dicts
+    with I, I_err, mu, mu_err, and the case ``run``) from ``runs`` (paths); ``contact``: the
+    runs' shared contact parameters (the material); ``flags``: caveats."""
+
+    points: list
+    fits: dict
+    runs: list
+    contact: dict
+    flags: tuple
+
+    def refit(self, law, fixed):
+        """The fit of ``law`` on the same points with the parameters ``fixed`` ({name:
+        value}) held, e.g. a length fitted on an inhomogeneous flow."""
+        return fit_law(law, *_columns(self.points), fixed=fixed)
+
+    def density(self, mu=None):
+        """φ/φu (φu = PHI_UNITS, the stress unit's) of the material: flowing steadily at stress
+        ratio ``mu`` (φ(I) interpolated in log I at the I where the measured μ(I), made
+        monotone, equals mu, clamped to the measured range), or at rest or creeping (mu None
+        or below the slowest point's μ: that point's φ). The weight of a layer is φ̂ times
+        the unit convention's (geometries.InclinedPlane, PlaneShearGravity)."""
+        points = self.sorted_points
+        mus = np.maximum.accumulate([p["mu"] for p in points])
+        log_i = np.log([p["I"] for p in points])
+        if mu is None or mu < mus[0]:
+            return points[0]["phi"] / PHI_UNITS
+        return float(np.interp(np.interp(mu, mus, log_i), log_i, [p["phi"] for p in points])) / PHI_UNITS
+
+    @property
+    def sorted_points(self):
+        """The points in increasing I."""
+        return sorted(self.points, key=lambda p: p["I"])
+
+    def homogeneous_at(self, I):
+        """{mu, mu_err, phi, phi_err} of the material's homogeneous flow at inertial number
+        I, interpolated in log I over the points; None outside their range."""
+        points = self.sorted_points
+        log_i = np.log([p["I"] for p in points])
+        if not log_i[0] <= np.log(I) <= log_i[-1]:
+            return None
+        return {k: float(np.interp(np.log(I), log_i, [p[k] for p in points]))
+                for k in ("mu", "mu_err", "phi", "phi_err")}
+
+    @property
+    def fitted_on(self):
+        """The runs whose points entered the fits."""
+        return [p["run"] for p in self.points]
+
+    def to_dict(self):
+        return {"points": self.points,
+                "laws": {law: asdict(fit) | {"undetermined": fit.undetermined, "constrained": fit.constrained}
+                         for law, fit in self.fits.items()},
+                "runs": self.runs, "contact": self.contact, "flags": list(self.flags)}
+
+
+def load_run(source):
+    """(provenance, data) of a processed case folder or a run directory: a simple-shear
+    case's bulk.json (None if it has none), or a chute's depth profile (profile.json, or
+    profiled here from a run's dump)."""
+    from validation.post.dumps import read_provenance
+
+    source = Path(source)
+    if not (source / "provenance.json").exists():
+        raise FileNotFoundError(f"{source}: no provenance.json (not a run or processed case)")
+    provenance = read_provenance(source / "provenance.json")
+    if not isinstance(provenance.get("parameters"), dict) or "deck" not in provenance:
+        raise ValueError(f"{source}/provenance.json: no deck or parameters: not a DEM run's provenance")
+    if provenance.get("deck") == "simple_shear":
+        bulk = source / "bulk.json"
+        return provenance, read_bulk_point(bulk) if bulk.exists() else None
+    if (source / "profile.json").exists():
+        return provenance, json.loads((source / "profile.json").read_text())
+    steady = provenance.get("steady") or {}
+    if provenance.get("status") != "finished" or not steady.get("reached"):
+        raise ValueError(f"{source}: status {provenance.get('status')}, steady {steady.get('reached')}: "
+                         "only steady flowing runs calibrate")
+    from validation.post.profiles import profile_run
+
+    return provenance, profile_run(source).to_dict()
+
+
+POINT_RANGES = {"I": (0.0, False), "I_err": (0.0, True), "mu": (0.0, False), "mu_err": (0.0, False),
+                "phi": (0.0, False), "phi_err": (0.0, True)}
+"""bulk.json fields a calibration point needs: (lower bound, bound allowed); each finite."""
+
+
+def read_bulk_point(path):
+    """A simple-shear bulk.json as a dict, each field a calibration point needs
+    (POINT_RANGES) checked finite and in range: ValueError naming the file and the field."""
+    from validation.post.dumps import read_json_object
+
+    path = Path(path)
+    bulk = read_json_object(path, "bulk")
+    for key, (low, closed) in POINT_RANGES.items():
+        value = bulk.get(key)
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (number and np.isfinite(value) and (value >= low if closed else value > low)):
+            raise ValueError(f"{path}: {key} = {value!r} is outside the allowed range: a finite "
+                             f"number {'>=' if closed else '>'} {low:g}")
+    return bulk
+
+
+def check_matching(runs):
+    """The shared contact parameters of `runs`; ValueError unless they are all chute runs
+    or all simple-shear runs, with the same contact parameters."""
+    kinds = {provenance["deck"] for _, (provenance, _) in runs}
+    if not kinds <= {"chute", "simple_shear"} or len(kinds) > 1:
+        raise ValueError(f"calibration takes simple-shear cases or chute runs, one kind at a "
+                         f"time; got {', '.join(sorted(kinds))}")
+    names = [path for path, _ in runs]
+    if len(set(names)) < len(names):
+        raise ValueError("the same run is given more than once: each case is one point")
+    reference_path, (reference, _) = runs[0]
+    for path, (provenance, _) in runs[1:]:
+        for key in CONTACT_KEYS:
+            a, b = reference["parameters"].get(key), provenance["parameters"].get(key)
+            if a != b:
+                raise ValueError(f"mismatched runs: {key} = {a} in {reference_path} but {b} in {path}")
+    return {key: reference["parameters"].get(key) for key in CONTACT_KEYS}
+
+
+def _friction(law, I, *values):
+    """μ(I) of ``law`` with the fitted ``values`` (large where they leave its range)."""
+    try:
+        return LAWS[law](**dict(zip(LAWS[law].HOMOGENEOUS, values))).friction(I)
+    except ValueError:  # parameters outside the law's range
+        return np.full_like(np.asarray(I, float), 1e3)
+
+
+def _slope(law, I, values):
+    """dμ/dI at the points, by a relative central difference."""
+    step = 1e-3 * I
+    return (_friction(law, I + step, *values) - _friction(law, I - step, *values)) / (2 * step)
+
+
+def fit_law(law, I, I_err, mu, mu_err, fixed=None):
+    """Fit of ``law`` (a key of rheo_model.law.LAWS) to points (I ± I_err, μ ± μ_err): its
+    HOMOGENEOUS parameters, from their defaults, within their search ranges, by curve_fit
+    with absolute sigma and the effective variance of the errors of I; the parameters in
+    ``fixed`` ({name: value}) are held and carry no error."""
+    fixed = fixed or {}
+    cls = LAWS[law]
+    all_names = cls.HOMOGENEOUS
+    names = [n for n in all_names if n not in fixed]
+    start = [cls.default(n) for n in names]
+    bounds = ([cls.search_range(n)[0] for n in names], [cls.search_range(n)[1] for n in names])
+
+    def full(values):  # every fitted parameter of the law, in HOMOGENEOUS order
+        return [fixed[n] if n in fixed else values[names.index(n)] for n in all_names]
+
+    values, sigma = np.array(start, float), np.asarray(mu_err, float)
+    for _ in range(EFFECTIVE_VARIANCE_PASSES):
+        values, covariance = curve_fit(lambda x, *p: _friction(law, x, *full(p)), I, mu, p0=values,
+                                       sigma=sigma, absolute_sigma=True, bounds=bounds)
+        sigma = np.hypot(mu_err, _slope(law, I, full(values)) * I_err)
+    residuals = (mu - _friction(law, I, *full(values))) / sigma
+    dof = len(I) - len(names)
+    errors = (dict(zip(names, np.sqrt(np.diag(covariance)).tolist()))
+              if dof > 0 and np.all(np.isfinite(covariance)) else None)
+    parameters = dict(zip(all_names, [float(v) for v in full(values)]))
+    at_bound = [n for n, v, lo, hi in zip(names, values, *bounds)
+                if np.isclose(v, lo, rtol=1e-6) or np.isclose(v, hi, rtol=1e-6)]
+    return Fit(law, parameters, errors, float(np.sum(residuals ** 2)), dof,
+               float(cls(**parameters).mu_s), at_bound, tuple(fixed))
+
+
+def _columns(points):
+    return tuple(np.array([p[k] for p in points]) for k in ("I", "I_err", "mu", "mu_err"))
+
+
+def _point(path, provenance, data):
+    """(I, I_err, μ, μ_err, φ) of a processed simple-shear case (bulk.json) or a chute's bulk."""
+    if provenance["deck"] == "simple_shear":
+        return {k: data[k] for k in ("I", "I_err", "mu", "mu_err", "phi", "phi_err", "pressure")}
+    return asdict(bulk_point(data, provenance["geometry"]["theta"]))
+
+
+def calibrate(sources):
+    """Calibration of every registered law on the simple-shear cases or on the chute runs (or
+    processed chute cases) ``sources`` (one kind per calibration)."""
+    runs = [(str(s), load_run(s)) for s in sources]
+    most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
+    if len(runs) <= most:
+        raise ValueError(f"{len(runs)} run(s) to calibrate on: at least {most + 1} are needed (the "
+                         f"laws fit up to {most} parameters, and errors need more points than that)")
+    contact = check_matching(runs)
+    points = []
+    for path, (provenance, data) in runs:
+        usable = provenance["status"] == "finished" and (
+            provenance["steady"]["reached"] if provenance["deck"] == "chute" else data is not None)
+        if not usable:
+            raise ValueError(f"{path}: status {provenance['status']}, steady "
+                             f"{provenance['steady']['reached']}: only steady flowing runs calibrate")
+        points.append({**_point(path, provenance, data), "run": path})
+    fits = {law: fit_law(law, *_columns(points)) for law in LAWS}
+    flags = tuple(f"{law}: {len(points)} points for {len(cls.HOMOGENEOUS)} parameters: errors undefined"
+                  for law, cls in LAWS.items() if len(points) <= len(cls.HOMOGENEOUS))
+    flags += tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
+                   + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
+                   + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)
+    return Calibration(points, fits, [path for path, _ in runs], contact, flags)
+
+
+def chute_bulks_against_homogeneous(calibration, cases):
+    """For each steady chute of `cases` ((name, provenance, profile) triples) with a bulk
+    (chute_data.bulk_point) at an I the calibration covers: {name, theta, h, and the bulk's
+    I, mu, phi with errors, and mu_hom, phi_hom (with errors): the homogeneous flow's at
+    the bulk's I}. A chute whose bulk mu exceeds mu_hom while its phi matches phi_hom flows
+    with more friction at the same I and phi than the simple shear (fig. 4's mu(I) is then
+    not the chute's)."""
+    rows = []
+    for name, provenance, profile in cases:
+        if provenance["deck"] != "chute" or profile is None:
+            continue
+        try:
+            point = bulk_point(profile, provenance["geometry"]["theta"])
+        except ValueError:  # too thin for a bulk
+            continue
+        rows.append(against_homogeneous(calibration, name, asdict(point)))
+    return [row for row in rows if row is not None]
+
+
+def against_homogeneous(calibration, name, values):
+    """`values` (with I) and the calibration's homogeneous mu and phi at that I (mu_hom,
+    mu_hom_err, phi_hom, phi_hom_err), as one row named `name`; None outside its I range."""
+    hom = calibration.homogeneous_at(values["I"])
+    if hom is None:
+        return None
+    return {"name": name, **values, "mu_hom": hom["mu"], "mu_hom_err": hom["mu_err"],
+            "phi_hom": hom["phi"], "phi_hom_err": hom["phi_err"]}

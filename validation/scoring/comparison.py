@@ -1,0 +1,318 @@
+"""Model against DEM: the concave-profile test, the stopping height, and the shear-band
+test, each model (local and non-local, calibrated on the same DEM data) in turn.
+
+Every comparison is a :class:`Metric`: the DEM value with its error, the model's value,
+a tolerance with its reason, and whether the model is within it. Quantitative gaps are
+recorded, not hidden: the paper itself expects only qualitative agreement for the
+thinnest flows, and the report says so with the numbers. Trend metrics check the sign of
+a dependence (profile shape vs thickness, band width vs plate speed).
+"""
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from dem_inputs.engine.monitor import STEADY_TOL, STEADY_WINDOW, drift
+from rheo_model import InclinedPlane, solve
+from rheo_model.steady_flow import solve_plate_speed
+from rheo_model.thresholds import stopping_height
+from rheo_model.geometries import decay_length
+from validation.post.chute_data import bin_average, dem_shape, shape_numbers
+from validation.post.shear_data import plate_speed, shear_band
+
+BAND_READING = 0.5
+"""d: the reading error of a band width δ taken on 0.5 d bins, a quarter bin at each end of
+the speed range (0.25 d + 0.25 d) on top of the DEM u errors at δ."""
+H_UNCERTAINTY = 0.5
+"""d: the DEM flowing thickness ∫φdz/φ_bulk is uncertain by about one bin (0.5 d) through
+the base and surface bins; model values are taken at h ± H_UNCERTAINTY to fold it in."""
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One comparison: ``name``, ``law`` (a key of rheo_model.rheologies.LAWS), ``dem`` ±
+    ``dem_err``, ``model``, ``tolerance`` (None for a trend), ``passed``, ``reason`` (of the
+    tolerance), ``missing``: why ``model`` is None (e.g. the speed is beyond the model's
+    largest steady speed), else None."""
+
+    name: str
+    law: str
+    dem: float | None
+    dem_err: float | None
+    model: float | None
+    tolerance: float | None
+    passed: bool
+    reason: str
+    missing: str | None = None
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def format_metrics(metrics, markdown=False):
+    """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown with
+    the parameter set of each row ('paper' | 'calibrated', when marked), held-out rows
+    marked as such (they fitted a parameter and are not counted) and why a value is '-'."""
+    rows = [m.to_dict() if isinstance(m, Metric) else m for m in metrics]
+    if not rows:
+        return "No metrics: the tests need DEM cases."
+    f = lambda v, digits=4: "-" if v is None else f"{v:.{digits}g}"
+    passed = lambda m: ("held out" if m.get("held_out") else
+                        "yes" if m["passed"] else ("**no**" if markdown else "NO"))
+    cells = [(m["name"], m["law"], m.get("parameters", "-"), f(m["dem"]), f(m["dem_err"], 2), f(m["model"]),
+              "trend" if m["tolerance"] is None else f(m["tolerance"], 2), passed(m)) for m in rows]
+    header = ("metric", "law", "parameters", "DEM", "+-", "model", "tolerance", "passed")
+    if markdown:
+        header += ("why '-' / note",)
+        cells = [c + (_why_dash(m),) for c, m in zip(cells, rows)]
+        return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+                         + ["| " + " | ".join(c) + " |" for c in cells])
+    lines = [f"{header[0]:50s} {header[1]:8s} {header[2]:10s} " + " ".join(f"{h:>9s}" for h in header[3:])]
+    lines += [f"{c[0]:50s} {c[1]:8s} {c[2]:10s} " + " ".join(f"{v:>9s}" for v in c[3:]) for c in cells]
+    for law in sorted({m["law"] for m in rows}):
+        mine = [m for m in rows if m["law"] == law and not m.get("held_out")]
+        lines.append(f"{law}: {sum(m['passed'] for m in mine)} of {len(mine)} within tolerance")
+    return "\n".join(lines)
+
+
+def _why_dash(m):
+    """Why a metric row shows '-' (or that it is held out), for the Markdown table."""
+    notes = [m["missing"]] if m.get("missing") else []
+    if m["dem_err"] is None and m["dem"] is not None:
+        notes.append("+-: a trend's DEM slope has no error bar of its own here")
+    if m.get("held_out"):
+        notes.append("held out: it fitted the law's free length, so it is not a test")
+    return "; ".join(notes)
+
+
+def _steady_flow(provenance, profile):
+    """Only finished runs that reached steady state, with a profile, enter a comparison."""
+    return provenance["status"] == "finished" and provenance["steady"]["reached"] and profile is not None
+
+
+def _within(dem, model, tolerance):
+    return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
+
+
+def _dem_slope(x, y, sigma):
+    """(slope, 1σ) of the DEM's y(x) by least squares with weights 1/σ: the error is the
+    larger of the one from the error bars and (with more than 3 points) the one from the
+    scatter about the line."""
+    x, y, sigma = (np.asarray(v, float) for v in (x, y, sigma))
+    (slope, _), cov = np.polyfit(x, y, 1, w=1 / sigma, cov="unscaled")
+    slope_err = float(np.sqrt(cov[0, 0]))
+    if len(x) > 3:
+        slope_err = max(slope_err, float(np.sqrt(np.polyfit(x, y, 1, w=1 / sigma, cov=True)[1][0, 0])))
+    return float(slope), slope_err
+
+
+def _model_slope(x, model_y):
+    return float(np.polyfit(np.asarray(x, float), model_y, 1)[0]) if None not in model_y else None
+
+
+def _missing(model_y):
+    n = sum(v is None for v in model_y)
+    return f"the model has no value at {n} of the {len(model_y)} points" if n else None
+
+
+def _trend(name, law, x, dem_y, dem_err, model_y, what):
+    """Sign of the least-squares slope of y(x), DEM vs model. Passes when the DEM slope
+    is resolved (beyond its error, _dem_slope), the model's slope has the same sign, and
+    the model's slope is itself beyond that error: a model whose y does not depend on x
+    (the local law's profile shape) must not pass on the sign of its round-off."""
+    dem_slope, slope_err = _dem_slope(x, dem_y, dem_err)
+    model_slope = _model_slope(x, model_y)
+    passed = (model_slope is not None and abs(dem_slope) > slope_err
+              and np.sign(model_slope) == np.sign(dem_slope) and abs(model_slope) > slope_err)
+    return Metric(name, law, dem_slope, slope_err, model_slope, None, bool(passed),
+                  f"trend: sign of d({what}) must agree, both slopes beyond the DEM slope's 1 sigma",
+                  _missing(model_y))
+
+
+def _slope(name, law, x, dem_y, dem_err, model_y, what, reading):
+    """The least-squares slope of y(x), DEM (_dem_slope) vs model, within 2σ of the DEM
+    slope plus ``reading`` (the y reading error, e.g. half a bin, over the span of x)."""
+    dem_slope, slope_err = _dem_slope(x, dem_y, dem_err)
+    model_slope = _model_slope(x, model_y)
+    tolerance = 2 * slope_err + reading / float(np.ptp(x))
+    return Metric(name, law, dem_slope, slope_err, model_slope, tolerance,
+                  _within(dem_slope, model_slope, tolerance),
+                  f"slope d({what}): 2 sigma of the DEM slope + {reading:g} d over the span of x",
+                  _missing(model_y))
+
+
+def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
+    """Metrics and figure data for the flowing chute cases at ``theta`` (deg).
+
+    cases: list of (name, provenance, profile) of processed runs; rheologies: {law: rheology};
+    density: the layer's φ/φu in the model (InclinedPlane), the DEM material's at θ.
+    Shape ratio u(h/2)/u_surface and surface shear ratio (see ChuteShape), DEM vs model at
+    the DEM thickness, the model averaged over the DEM bins; and the flow rule's surface speed
+    u_surface (√(gd), metrics flow/…). Tolerance: 2σ of the DEM value plus the model's
+    change for h ± H_UNCERTAINTY.
+    """
+    flowing = [(n, p, prof) for n, p, prof in cases
+               if p["deck"] == "chute" and _steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
+    flowing.sort(key=lambda c: c[1]["geometry"]["h"])
+    metrics, rows = [], []
+    for name, _, profile in flowing:
+        dem = dem_shape(profile)
+        row = {"case": name, "dem": asdict(dem), "z": profile["z"], "u": profile["u"],
+               "u_err": profile["u_err"], "models": {}}
+        for law, rheology in rheologies.items():
+            shapes = [_model_shape(InclinedPlane(theta, dem.h + dh, density), rheology, profile)
+                      for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
+            row["models"][law] = shapes[0] and asdict(shapes[0][0])
+            if shapes[0]:
+                row["models"][law]["z"], row["models"][law]["u"] = shapes[0][1].z.tolist(), shapes[0][1].u.tolist()
+            for test, key in (("concave", "shape_ratio"), ("concave", "surface_shear_ratio"),
+                              ("flow", "u_surface")):
+                values = [s[0] and getattr(s[0], key) for s in shapes] if all(shapes) else [None]
+                spread = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
+                tolerance = 2 * getattr(dem, f"{key}_err") + spread
+                metrics.append(Metric(
+                    f"{test}/{name}/{key}", law, getattr(dem, key), getattr(dem, f"{key}_err"),
+                    values[0], tolerance, _within(getattr(dem, key), values[0], tolerance),
+                    f"2 sigma of DEM block errors + model change for h +- {H_UNCERTAINTY} d",
+                    None if values[0] is not None else
+                    f"the model's layer of h = {dem.h:.3g} +- {H_UNCERTAINTY} d does not flow at {theta:g} deg"))
+        rows.append(row)
+    if len(rows) >= 3:
+        h = [r["dem"]["h"] for r in rows]
+        for law in rheologies:
+            model = [r["models"][law] and r["models"][law]["shape_ratio"] for r in rows]
+            metrics.append(_trend(f"concave/theta{theta:g}/shape_ratio_vs_h", law, h,
+                                  [r["dem"]["shape_ratio"] for r in rows],
+                                  [r["dem"]["shape_ratio_err"] for r in rows], model, "shape ratio)/dh"))
+    return metrics, {"theta": theta, "density": density, "bagnold_shape_ratio": 1 - 0.5 ** 1.5, "cases": rows}
+
+
+def steady_chute_angles(cases):
+    """The inclinations (deg, ascending) that have at least one steady flowing chute case:
+    each gets its own concave-profile test."""
+    return sorted({p["geometry"]["theta"] for _, p, profile in cases
+                   if p["deck"] == "chute" and _steady_flow(p, profile)})
+
+
+def _model_shape(incline, rheology, profile):
+    """The model's ChuteShape on ``incline`` read off the DEM profile's bins (bin_average),
+    and its flow."""
+    flow = solve(incline, rheology)
+    if not flow.flowing:
+        return None
+    centres = np.asarray(profile["z"], float)
+    binned = bin_average(flow.z, flow.u, flow.u_surface, incline.h, centres, profile["bin"])
+    return shape_numbers(centres, binned, incline.h), flow
+
+
+def hstop_test(cases, rheologies, thermo_of):
+    """DEM arrest bracket per angle (thickest run started flowing that arrested, thinnest
+    run that kept flowing to its end: steady, or not slowing down; nominal
+    thickness h = grain volume/(φu × base area) for both, since an arrested run has no
+    flowing profile) against the model's hstop. ``thermo_of(name)`` gives a case's thermo
+    series. Tolerance: the bracket's half-width plus H_UNCERTAINTY."""
+    by_angle = {}
+    for name, p, profile in cases:
+        if p["deck"] != "chute" or p["status"] not in ("finished", "arrested"):
+            continue
+        theta = p["geometry"]["theta"]
+        if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
+            continue  # a layer at rest that did not start bounds hstart, not hstop
+        if p["status"] == "arrested":
+            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
+        elif p["steady"]["reached"] or _not_slowing_down(thermo_of(name)):
+            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(p["geometry"]["h"])
+    metrics, rows = [], []
+    for theta in sorted(by_angle):
+        runs = by_angle[theta]
+        if not runs["flowing"] or not runs["arrested"]:
+            continue
+        lo, hi = max(runs["arrested"]), min(runs["flowing"])
+        row = {"theta": theta, "arrested_h": lo, "flowing_h": hi, "models": {}}
+        for law, rheology in rheologies.items():
+            h_model = float(stopping_height(theta, rheology).hstop[0])
+            row["models"][law] = h_model
+            tolerance = abs(hi - lo) / 2 + H_UNCERTAINTY
+            metrics.append(Metric(
+                f"hstop/theta{theta:g}", law, (lo + hi) / 2, abs(hi - lo) / 2,
+                h_model if np.isfinite(h_model) else None, tolerance,
+                _within((lo + hi) / 2, h_model if np.isfinite(h_model) else None, tolerance),
+                f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty",
+                None if np.isfinite(h_model) else f"no layer flows at {theta:g} deg in the model "
+                                                  f"(tan theta <= mu_s = {rheology.mu_s:.3g}, or hstop > 200 d)"))
+        rows.append(row)
+    return metrics, {"angles": rows}
+
+
+def _not_slowing_down(thermo):
+    """Whether a finished chute run that did not reach steady state still shows sustained
+    flow: its KE over the last STEADY_WINDOW does not fall by more than STEADY_TOL beyond 2σ
+    of the drift (monitor.drift); a larger fall is a layer on its way to arrest."""
+    time, ke = np.asarray(thermo["time"], float), np.asarray(thermo["ke"], float)
+    change, error = drift(ke[time >= time[-1] - STEADY_WINDOW])
+    return change + 2 * error >= -STEADY_TOL
+
+
+def shear_band_test(cases, rheologies, thermo_of, density=1.0):
+    """Plane shear under gravity: band width δ at the DEM plate speed, creeping-tail length,
+    and the plate friction μ0 the model needs for that speed, per case and law; the slope
+    dδ/dlog10 u_plate at each P0 with 3 or more speeds (a band that stays finite as
+    u_plate → 0 has a small slope; the local law's, which collapses, a large one). ``thermo_of(name)`` gives a case's thermo series;
+    ``density`` the bed's φ/φu in the model (PlaneShearGravity)."""
+    metrics, rows = [], []
+    for name, p, profile in cases:
+        if p["deck"] != "shear_gravity" or not _steady_flow(p, profile):
+            continue
+        p0, start = p["geometry"]["p0"], p["steady"]["from_step"] or 0
+        # a stress-driven plate (geometry us None, mu0 set) is scored at its measured speed
+        us = p["geometry"]["us"] or plate_speed(thermo_of(name), start)[0]
+        band = shear_band(profile, thermo_of(name), us, p0, from_step=start)
+        row = {"case": name, "p0": p0, "dem": asdict(band), "z": profile["z"], "u": profile["u"],
+               "u_err": profile["u_err"], "models": {}}
+        for law, rheology in rheologies.items():
+            try:
+                flow = solve_plate_speed(p0, us, rheology, density=density)
+            except ValueError as err:
+                row["models"][law] = {"error": str(err)}
+                flow = None
+            if flow is not None:
+                tail = decay_length(flow.z, flow.u, band.tail_lower, band.tail_upper)
+                row["models"][law] = {"mu0": flow.parameters["mu0"], "band_width": flow.band_width,
+                                      "tail_length": tail, "z": flow.z.tolist(), "u": flow.u.tolist()}
+            model = row["models"][law]
+            why = lambda key, text=None: None if model.get(key) is not None else model.get("error", text)
+            metrics += [
+                Metric(f"shear/{name}/band_width", law, band.band_width, band.band_width_err,
+                       model.get("band_width"), 2 * band.band_width_err + 0.5,
+                       _within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
+                       "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
+                       why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
+                Metric(f"shear/{name}/plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
+                       2 * band.mu0_err + 0.005,
+                       _within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
+                       "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
+                       why("mu0")),
+            ]
+            if band.tail_length is not None and band.tail_length_err is not None:
+                tolerance = 2 * band.tail_length_err
+                metrics.append(Metric(
+                    f"shear/{name}/tail_length", law, band.tail_length, band.tail_length_err,
+                    model.get("tail_length"), tolerance,
+                    _within(band.tail_length, model.get("tail_length"), tolerance),
+                    "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
+                    "the model fitted on the same u window",
+                    why("tail_length", f"the model's u has fewer than 3 points in the DEM's fit window "
+                                       f"{band.tail_lower:.2g}-{band.tail_upper:.2g} (a local law's "
+                                       "flow stops at a finite depth: no creeping tail)")))
+        rows.append(row)
+    for p0 in sorted({r["p0"] for r in rows}):
+        group = sorted((r for r in rows if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
+        if len(group) < 3:
+            continue
+        x = np.log10([r["dem"]["u_plate"] for r in group])
+        for law in rheologies:
+            model = [r["models"][law].get("band_width") for r in group]
+            metrics.append(_slope(f"shear/p0_{p0:g}/band_width_vs_log_u_plate", law, x,
+                                  [r["dem"]["band_width"] for r in group],
+                                  [r["dem"]["band_width_err"] for r in group], model,
+                                  "delta)/dlog10 u_plate", BAND_READING))
+    return metrics, {"density": density, "cases": rows}

@@ -1,0 +1,83 @@
+"""The ON-DEM inclined-plane benchmark (dem_inputs/ondem/, from weinhart/GranularChuteFlows):
+what each case did against what the benchmark's README and Weinhart et al. 2012 lead one
+to expect.
+
+A case flows or arrests. Arrest is judged by both criteria (campaign.arrest_times): the
+project's KE per grain < 1e-5 m g d and MercuryDPM's E_kin/E_elastic < 1e-5, each after
+t = 10 √(d/g); the run stops at the one it was watched by (`arrest` in its case).
+"""
+from dataclasses import asdict, dataclass
+
+README_SAYS = {14: "flows", 16: "flows", 18: "arrests", 20: "arrests"}
+"""At 21 deg, as the benchmark's README writes it: "the flows of height 20 and 18 should
+arrest, whereas the flows at height 16 and 14 should flow (though there might be some
+variation)"."""
+WEINHART_HSTOP_21 = 14.0
+"""d: the stopping height at 21 deg on this base from a second-hand recollection of Weinhart
+et al. 2012's fit (Granular Matter 14:531; theta1 ~ 17.5 deg, theta2 ~ 32 deg, A ~ 3.8),
+UNVERIFIED: no one here has checked it against the paper; the report labels it so."""
+T_BENCHMARK = 2500.0
+"""sqrt(d/g): the benchmark's own horizon; a case that ends before it flowing is cut short,
+not shown to flow."""
+THICKNESS_PER_H = 0.87
+"""h / H: H counts grains per unit area (H = N_flow d³/(Lx Ly)), so h = (π/6) H / φ at
+φ = φu (rheo_model.units)."""
+
+
+@dataclass(frozen=True)
+class OndemOutcome:
+    """One benchmark case: ``H`` (grains per area, d), ``h`` ≈ 0.87 H (d), ``theta`` (deg),
+    ``outcome`` ('arrested' | 'flowing' | 'flowing, cut short' (finished before
+    ``t_benchmark``) | 'running'), ``t_end`` (√(d/g)), ``ke_end`` (KE per grain at the end,
+    m g d), ``arrest_times`` ({criterion: t or None}), what the README says and what the
+    unverified Weinhart hstop implies."""
+
+    case: str
+    H: int
+    h: float
+    theta: float
+    outcome: str
+    t_end: float
+    ke_end: float
+    arrest_times: dict
+    readme_says: str | None
+    weinhart_implies: str
+    t_benchmark: float = T_BENCHMARK
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def ondem_outcomes(cases, thermo_of):
+    """OndemOutcome of every ON-DEM case among (name, provenance, profile) ``cases``."""
+    rows = []
+    for name, provenance, _ in cases:
+        if not name.startswith("ondem_H"):
+            continue
+        H = int(name.split("_")[1][1:])
+        thermo = thermo_of(name)
+        t_end = float(thermo["time"][-1])
+        outcome = {"arrested": "arrested", "finished": "flowing"}.get(provenance["status"], "running")
+        if outcome == "flowing" and t_end < T_BENCHMARK:
+            outcome = "flowing, cut short"
+        h = THICKNESS_PER_H * H
+        theta = provenance["geometry"]["theta"]
+        rows.append(OndemOutcome(
+            name, H, h, theta, outcome, t_end, float(thermo["ke"][-1]),
+            provenance.get("arrest_times") or {}, README_SAYS.get(H) if theta == 21 else None,
+            ("flows" if h > WEINHART_HSTOP_21 else "arrests") if theta == 21 else "-"))
+    return rows
+
+
+def outcome_lines(rows):
+    """Markdown table of OndemOutcome rows."""
+    if not rows:
+        return []
+    lines = ["| case | h (d) | outcome | t_end | KE/grain at end | arrest t (KE / E_kin/E_el) | README says | "
+             "unverified: Weinhart hstop(21°) ≈ 14 d implies |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        times = " / ".join("-" if r.arrest_times.get(k) is None else f"{r.arrest_times[k]:.0f}"
+                           for k in ("ke", "elastic"))
+        lines.append(f"| {r.case} | {r.h:.1f} | {r.outcome} | {r.t_end:.0f} | {r.ke_end:.2g} | {times} | "
+                     f"{r.readme_says or '-'} | {r.weinhart_implies} |")
+    return lines

@@ -1,0 +1,353 @@
+"""`rheo validate`: the model on the paper's cases, calibration on DEM, the concave-profile,
+stopping-height and shear-band comparisons, and a Markdown report with its figures.
+
+Outputs in OUT/: ``results.json`` (one entry per metric: name, law, dem, dem_err, model,
+tolerance, passed, reason), ``comparison.json`` (all numbers the figures are drawn from),
+``calibration.json``, ``report.md``, ``figures/*.png`` and ``model/`` (the paper's figures).
+"""
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from rheo_model import SelfActivated
+from rheo_model.results import to_jsonable
+from rheo_model.units import PHI_UNITS
+from validation.campaigns import convergence, dataset
+from validation.scoring import verdict
+from validation.scoring.figures import draw_figures, draw_leaderboard
+from validation.scoring.calibration import calibrate, chute_bulks_against_homogeneous, load_run
+from validation.scoring.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
+                                   steady_chute_angles)
+from validation.scoring.ondem import OndemOutcome, ondem_outcomes, outcome_lines
+from validation.campaigns.staging import StagedFolder
+
+RIGID_LIMIT = 5e3
+"""Smallest stiffness number kn/(P d) of a simple-shear case that calibrates: the chute and
+plate flows run at 1e4 and above; a softer packing is denser (seen: phi 0.597 at 1e3 against
+0.590 at 1e4, I = 0.014)."""
+CALIBRATION_MIN_H = 10.0
+"""Thinnest chute run (nominal h, d) whose bulk enters the calibration."""
+
+
+def load_cases(runs=None):
+    """(name, provenance, profile or None) of every case, and a thermo lookup by name:
+    the committed reference data, or the finished and arrested run directories under
+    ``runs`` (running and failed ones are left out)."""
+    cases, thermo = [], {}
+    if runs is None:
+        for name in dataset.processed_cases():
+            provenance, profile, rows = dataset.load_case(name)
+            cases.append((name, provenance, profile))
+            thermo[name] = rows
+        return cases, thermo.__getitem__
+    from dem_inputs.engine.rundir import read_thermo
+
+    for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
+        provenance = json.loads((run_dir / "provenance.json").read_text())
+        if provenance["status"] not in ("finished", "arrested") or not (run_dir / "thermo.csv").exists():
+            continue  # still running, failed, or never reached its production stage
+        profile = None
+        if provenance["status"] == "finished":
+            profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
+        cases.append((run_dir.name, provenance, profile))
+        thermo[run_dir.name] = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
+    return cases, thermo.__getitem__
+
+
+def calibration_sources(cases, runs=None):
+    """The cases the laws are calibrated on: the simple-shear ladder (validation.campaigns.convergence:
+    every numerical knob at the deck's converged default; the other cases are convergence
+    rows) with a bulk result at its p0 (pressure_reached) in the rigid-grain limit
+    (kn/(P d) >= RIGID_LIMIT), or, without any, the steady flowing chute runs of nominal
+    h ≥ CALIBRATION_MIN_H (their bulk)."""
+    base = Path(runs) if runs else dataset.DATA_DIR
+    simple = [(name, p) for name, p, bulk in _simple_shear_bulks(cases, base)
+              if bulk.get("stiffness", math.inf) >= RIGID_LIMIT and bulk.get("pressure_reached", True)
+              and not convergence.varied_knobs(p["parameters"])]
+    if simple:
+        return [base / name for name, _ in simple]
+    return [base / name for name, p, profile in cases
+            if p["deck"] == "chute" and p["status"] == "finished" and profile is not None
+            and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
+
+
+def _simple_shear_bulks(cases, base):
+    """(name, provenance, bulk dict) of the simple-shear cases with a bulk.json."""
+    return [(name, p, json.loads((base / name / "bulk.json").read_text())) for name, p, _ in cases
+            if p["deck"] == "simple_shear" and (base / name / "bulk.json").exists()]
+
+
+def convergence_table(cases, thermo_of, runs=None):
+    """The simple shear's convergence rows (validation.campaigns.convergence): the knobs varied by
+    the cases, then the thermo cadence of the committed series."""
+    bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
+    return (convergence.convergence_rows(bulks)
+            + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE))
+
+
+def _calibration(cases, runs):
+    """(Calibration or None, note) on calibration_sources."""
+    sources = calibration_sources(cases, runs)
+    if len(sources) < 2:
+        return None, f"only {len(sources)} calibration case(s): at least 2 are needed"
+    try:
+        calibration = calibrate(sources)
+        return calibration, f"fitted on {len(calibration.points)} of {len(sources)} cases"
+    except ValueError as err:
+        return None, f"calibration failed: {err}"
+
+
+def select_rheologies(cases, runs=None, thermo_of=None):
+    """({law: rheology}, Calibration or None, note): each law calibrated on the DEM material
+    where the calibration determines it (validation.scoring.verdict.laws_used) and the scored
+    cases are of that material, else with the paper's parameters; the note says which.
+    thermo_of(name): a case's thermo series (default: read again by load_cases)."""
+    setup = verdict_setup(cases, thermo_of or load_cases(runs)[1], runs)
+    return setup["rheologies"], setup["calibration"], setup["note"]
+
+
+def verdict_setup(cases, thermo_of, runs=None):
+    """Everything the scoring needs: the scored `cases` (one series), the `paper` and
+    `calibrated` law sets, `rheologies` (calibrated where used, else paper), the per-law
+    `records` for calibration.json, the `held_out` metric names and a `note`."""
+    calibration, why = _calibration(cases, runs)
+    scored, series_note = verdict.series(cases, calibration)
+    paper = verdict.paper_rheologies()
+    own_material = calibration is not None and series_note.startswith("the calibration's")
+    if own_material:
+        hstop_rows = hstop_test(scored, {}, thermo_of)[1]["angles"]
+        calibrated, records = verdict.laws_used(calibration, hstop_rows)
+    else:
+        calibrated, records = {}, verdict.laws_used(calibration, [])[1] if calibration else {}
+        for record in records.values():
+            record.update(used=False, why=f"not applied: the scored cases are {series_note}, "
+                                          "not the calibration's material")
+    rheologies = {law: calibrated.get(law, r) for law, r in paper.items()}
+    loose = {law: r.get("why") for law, r in records.items() if not r["used"]}
+    if calibrated:
+        note = (f"calibrated on the DEM material ({why}): {', '.join(calibrated)}"
+                + "".join(f"; {law} NOT calibrated, its paper parameters are used: {text}" for law, text in loose.items())
+                + f"; scored on {series_note}; every law is also scored with its paper parameters")
+    else:
+        note = (f"NOT calibrated ({why}{'; ' + str(loose) if loose else ''}): every law is scored with its "
+                f"paper parameters only; scored on {series_note}")
+    held_out = sorted({name for r in records.values() if r["used"] for name in r["held_out"]})
+    density = calibration.density if own_material else (lambda mu=None: 1.0)
+    return {"cases": scored, "paper": paper, "calibrated": calibrated, "rheologies": rheologies,
+            "records": records, "held_out": held_out, "calibration": calibration, "note": note,
+            "density": density}
+
+
+def _score(cases, rheologies, thermo_of, density):
+    """(metric dicts, figure data) of every test on `cases` for the laws `rheologies`; the
+    layers weigh density(μ) = φ/φu of the material (verdict_setup: the DEM's φ(I) on its
+    own material, else 1: the paper's convention)."""
+    metrics, data = [], {"concave": []}
+    for theta in steady_chute_angles(cases) or [24.0]:
+        found, figure_data = concave_profile_test(cases, rheologies, theta=theta,
+                                                  density=density(math.tan(math.radians(theta))))
+        metrics += [m.to_dict() for m in found]
+        data["concave"].append(figure_data)
+    for key, (found, figure_data) in {
+            "hstop": hstop_test(cases, rheologies, thermo_of),
+            "shear": shear_band_test(cases, rheologies, thermo_of, density=density())}.items():
+        metrics += [m.to_dict() for m in found]
+        data[key] = figure_data
+    return metrics, data
+
+
+def validate(out, runs=None, with_model_figures=True):
+    """Run everything; return the list of metric dicts (also written to OUT/results.json as
+    {"metrics": [...], "summary": {parameters: {law: {test: ...}}}}). The report is written
+    into a stage beside OUT and swapped in only when complete (validation.campaigns.staging): an
+    interrupted run leaves the previous report whole, and no file of the user's is removed."""
+    with StagedFolder(out) as stage:
+        return _write_validation(stage, runs, with_model_figures)
+
+
+def _stage_printer():
+    """A function printing one progress line on stderr (stdout stays clean for --json),
+    with the seconds since it was made."""
+    start = time.monotonic()
+    return lambda text: print(f"validate: {text} ({time.monotonic() - start:.0f} s so far)",
+                              file=sys.stderr, flush=True)
+
+
+def _write_validation(out, runs, with_model_figures):
+    """Everything `validate` writes, into the folder `out` (its stage); the metric dicts."""
+    _stage = _stage_printer()
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    if with_model_figures:
+        from rheo_model.figures.pouliquen_forterre_2009 import make_all
+
+        _stage("the paper's model figures")
+        make_all(out / "model", SelfActivated(), resolution=8.0, progress=sys.stderr)
+    _stage("reading the DEM cases")
+    cases, thermo_of = load_cases(runs)
+    _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
+    setup = verdict_setup(cases, thermo_of, runs)
+    metrics, data = _score(setup["cases"], setup["paper"], thermo_of, setup["density"])
+    metrics = verdict.mark(metrics, "paper", setup["held_out"])
+    if setup["calibrated"]:
+        _stage(f"scoring with the calibrated parameters of {', '.join(setup['calibrated'])}")
+        calibrated, data = _score(setup["cases"], setup["calibrated"], thermo_of, setup["density"])
+        metrics += verdict.mark(calibrated, "calibrated", setup["held_out"])
+    calibration = setup["calibration"]
+    record = {"laws": setup["records"], "note": setup["note"], "held_out": setup["held_out"],
+              **({k: v for k, v in calibration.to_dict().items() if k != "laws"} if calibration else {})}
+    (out / "calibration.json").write_text(json.dumps(to_jsonable(record), indent=1))
+    data["calibration"] = record if calibration else None
+    data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup["cases"])
+                           if setup["calibrated"] else [])
+    data["convergence"] = convergence_table(cases, thermo_of, runs)
+    data["figure_parameters"] = "calibrated" if setup["calibrated"] else "paper"
+    data["rheologies"] = {law: r.parameters() for law, r in
+                          (setup["calibrated"] or setup["paper"]).items()}
+    data["cases"] = [{"name": n, "deck": p["deck"], "status": p["status"], "steady": p["steady"],
+                      "geometry": p["geometry"]} for n, p, _ in cases]
+    data["scored"] = [n for n, _, _ in setup["cases"]]
+    data["notes"] = [setup["note"]]
+    data["ondem"] = [r.to_dict() for r in ondem_outcomes(cases, thermo_of)]
+    summary = verdict.summarize(metrics)
+    (out / "results.json").write_text(json.dumps({"metrics": metrics, "summary": summary}, indent=1))
+    (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))
+    (out / "leaderboard.md").write_text("\n".join(["# Leaderboard", ""] + verdict.leaderboard_lines(summary)) + "\n")
+    (out / "leaderboard.json").write_text(json.dumps(summary, indent=1))
+    draw_leaderboard(json.loads((out / "leaderboard.json").read_text()), out / "leaderboard.png")
+    data = json.loads((out / "comparison.json").read_text())  # figures are drawn from the data file
+    _stage("drawing the figures and writing the report")
+    write_report(out, metrics, summary, data, draw_figures(data, out / "figures"))
+    return metrics
+
+
+def _calibration_notes(calibration, data):
+    """Report lines: the free lengths (from μ(I) or the held-out
+    observable) and the layers' densities the scoring used."""
+    lines = []
+    for law, fit in calibration["laws"].items():
+        if "length_from_mu_I" in fit and fit["length_from_mu_I"]:
+            lines.append(f"- {law}: mu(I) alone determined its length (the fit above).")
+        if fit.get("free_length"):
+            f = fit["free_length"]
+            lines.append(f"- {law}: {f['parameter']} = {fit['parameters'][f['parameter']]:.4g} fitted on the held-out "
+                         f"{f['observable']} (DEM hstop {f['dem_hstop']:.3g} d)"
+                         + (": mu(I) alone did not determine it" if fit.get("length_from_mu_I") is False else ""))
+    lines += _gap_lines(CHUTE_BULK_HEADING, data.get("chute_bulks", []),
+                        lambda r: f"{r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}")
+    densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", [])]
+    densities += [("the plate's bed", data["shear"]["density"])] if "shear" in data else []
+    lines += ["", f"- Layer weight in the model: phi/{PHI_UNITS:g} = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
+              + " (the DEM material's phi(I); 1 when the scored series is not the calibration's material).", ""]
+    return lines
+
+
+CHUTE_BULK_HEADING = ("- Steady chutes' bulk (3 d from base and surface) against the simple shear at "
+                      "the bulk's own I: mu = tau/sigma_zz (tan theta by the force balance) and phi, "
+                      "chute vs simple shear (difference, in units of the combined 1 sigma):")
+
+
+def convergence_lines(rows):
+    """The report's convergence section: one table row per knob varied (validation.campaigns.convergence)."""
+    if not rows:
+        return []
+    lines = ["## Numerical convergence of the simple shear", "",
+             "Each numerical knob varied alone at one I, against the ladder's settings (box updated "
+             "every step, dt = 1e-4, 1300 grains, seed 12345, sigma_yy held at p0). Converged: "
+             f"|d mu| <= {convergence.MU_CONVERGED} + 2 sigma and |d phi| <= {convergence.PHI_CONVERGED} "
+             "+ 2 sigma (validation/campaigns/convergence.py says why).", "",
+             "| case | knob | value (reference) | I | mu | d mu | phi | d phi | core-h | converged |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['knob']} | {r['value']} ({r['reference']}) | {r['I']:.3g} | "
+                     f"{r['mu']:.4f} ± {r['mu_err']:.4f} | {r['d_mu']:+.4f} ± {r['d_mu_err']:.4f} | "
+                     f"{r['phi']:.4f} ± {r['phi_err']:.4f} | {r['d_phi']:+.4f} ± {r['d_phi_err']:.4f} | "
+                     f"{r['core_h']:.2f} | {'yes' if r['converged'] else '**no**'} |")
+    lines += ["", "Knobs of the chute and plate decks not varied by a run:", ""]
+    lines += [f"- {knob}: {why}." for knob, why in convergence.UNVARIED.items()]
+    return lines + [""]
+
+
+def _gap_lines(heading, rows, label):
+    """Report lines: `heading`, then per row of calibration.against_homogeneous its
+    label(row) and its mu and phi gaps; none without rows."""
+    return ["", heading, ""] + [f"  - {label(r)}: {_gaps(r)}" for r in rows] if rows else []
+
+
+def _gaps(r):
+    """'mu a +- b vs c (+d, +s sigma); phi ...' of a row of calibration.against_homogeneous."""
+    def gap(key, digits):
+        value, err, hom, hom_err = r[key], r[f"{key}_err"], r[f"{key}_hom"], r[f"{key}_hom_err"]
+        return (f"{key} {value:.{digits}f} +- {err:.{digits}f} vs {hom:.{digits}f} ({value - hom:+.{digits}f}, "
+                f"{(value - hom) / math.hypot(err, hom_err):+.1f} sigma)")
+    return f"{gap('mu', 3)}; {gap('phi', 4)}"
+
+
+def case_state_lines(cases, ondem):
+    """Report lines naming the DEM cases that are not a finished steady flow or an arrest:
+    finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's."""
+    unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")
+                and c["deck"] != "simple_shear"]
+    short = [f"{r['case']} (flowing at t = {r['t_end']:.0f}, the benchmark runs to {r['t_benchmark']:.0f})"
+             for r in ondem if r["outcome"] == "flowing, cut short"]
+    lines = []
+    if unsteady:
+        lines += [f"Unsteady at their end ({len(unsteady)}; scored only as flowing sides of hstop brackets): "
+                  + ", ".join(unsteady) + ".", ""]
+    if short:
+        lines += [f"Cut short: {', '.join(short)}.", ""]
+    return lines
+
+
+def write_report(out, metrics, summary, data, figures):
+    lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
+    scored = [m for m in metrics if not m["held_out"]]
+    lines += verdict.verdict_lines(metrics) + [""]
+    lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
+              "**misses** below 1/3; the metrics within tolerance over those scored, and the model/DEM "
+              "ratio of the test's main quantity (median, range over the DEM cases).", ""]
+    lines += case_state_lines([c for c in data["cases"] if c["name"] in data["scored"]], data.get("ondem", []))
+    lines += [f"In all, {sum(m['passed'] for m in scored)} of {len(scored)} scored metrics are within "
+              f"tolerance ({len(metrics) - len(scored)} held out: they fitted a parameter), on "
+              f"{len(data['cases'])} DEM cases.", ""]
+    for note in data["notes"]:
+        lines += [f"> {note}", ""]
+    lines += ["## Leaderboard", "", "Per law and test: metrics passed / scored, and chi2/dof against "
+              "the DEM error bars (trend metrics count in passed/scored only).", ""]
+    lines += verdict.leaderboard_lines(summary) + ["", "![leaderboard](leaderboard.png)", ""]
+    calibration = data["calibration"]
+    if calibration:
+        lines += ["## Calibration on the DEM material", "",
+                  "| law | status | fitted parameters (± 1σ) | paper parameters | μs | χ² / dof | held out | fit quality |",
+                  "|---|---|---|---|---|---|---|---|"]
+        paper = verdict.paper_rheologies()
+        for law, fit in calibration["laws"].items():
+            errors = fit["errors"] or {}
+            text = ", ".join(f"{k} = {v:.4g}" + (f" ± {errors[k]:.2g}" if k in errors else "")
+                             for k, v in fit["parameters"].items())
+            ref = ", ".join(f"{k} = {getattr(paper[law], k):.4g}" for k in fit["parameters"])
+            status = "used, calibrated" if fit["used"] else f"not used (paper parameters scored): {fit.get('why', '')}"
+            lines.append(f"| {law} | {status} | {text} | {ref} | {fit['mu_s']:.3f} | "
+                         f"{fit['chi2']:.2f} / {fit['dof']} | {', '.join(fit['held_out']) or '-'} | "
+                         f"{fit.get('fit_quality') or f'fits the DEM points (chi2/dof <= {verdict.POOR_FIT:g})'} |")
+        lines.append("")
+        lines += _calibration_notes(calibration, data)
+        for flag in calibration.get("flags", []):
+            lines += [f"> {flag}", ""]
+    lines += convergence_lines(data.get("convergence", []))
+    if data.get("ondem"):
+        lines += ["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
+                  "statement and an UNVERIFIED recollection of Weinhart et al. 2012's stopping height "
+                  "(validation/scoring/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
+        lines += outcome_lines([OndemOutcome(**r) for r in data["ondem"]]) + [""]
+    lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
+    for title, path in figures.items():
+        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
+    lines += ["## Metrics", "", format_metrics(metrics, markdown=True), "", "Tolerances:", ""]
+    for reason in sorted({m["reason"] for m in metrics}):
+        names = sorted({m["name"].split("/")[0] + "/…/" + m["name"].split("/")[-1]
+                        for m in metrics if m["reason"] == reason})
+        lines.append(f"- {', '.join(names)}: {reason}")
+    lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
+    (Path(out) / "report.md").write_text("\n".join(lines))
