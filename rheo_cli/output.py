@@ -76,11 +76,14 @@ def describe_range(low, high, low_closed=False, high_closed=False, unit="", inte
 
 
 def check_folder(flag, path):
-    """`path` is, or can be made, a writable folder: NotADirectoryError naming `flag` if it
-    is a file or a file stands where one of its parent folders should be, PermissionError
-    if it (or its nearest existing parent) is not writable."""
+    """`path` is, or can be made, a writable folder: BadInput naming `flag` if it is empty
+    (or only blanks: Path("") would silently be the current folder), NotADirectoryError if
+    it is a file or a file stands where one of its parent folders should be,
+    PermissionError if it (or its nearest existing parent) is not writable."""
     import os
 
+    if not str(os.fspath(path)).strip():
+        raise BadInput(f"{flag} is empty: give a folder name ('{flag} .' for the current folder)")
     path = Path(path)
     for folder in (path, *path.absolute().parents):
         if not folder.exists():

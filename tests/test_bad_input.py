@@ -191,6 +191,11 @@ OTHER = [
     (["validate", "--runs", "FILE", "--no-model-figures"], "--runs FILE: not a folder"),
     (["validate", "--runs", "nosuch", "--no-model-figures"], "--runs nosuch: no such file or folder"),
     (["calibrate", "nosuch"], "nosuch: no provenance.json"),
+    # an empty folder name is Path("") == the current folder: refused, not taken as "."
+    (["validate", "--out", "", "--no-model-figures"], "--out is empty: give a folder name"),
+    (["figures", "--out", ""], "--out is empty: give a folder name"),
+    (["dem", "run", "chute", "--out", " "], "--out is empty: give a folder name"),
+    (["dem", "campaign", "--runs", ""], "--runs is empty: give a folder name"),
 ]
 
 
