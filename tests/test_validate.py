@@ -1,9 +1,11 @@
 """`rheo validate` end to end on model-made runs: the report, results.json and figures."""
 import json
 
+import pytest
+
 from rheo_cli.main import main
 from rheo_model import SelfActivated
-from support.synthetic import write_model_made_runs
+from support.synthetic import model_provenance, write_model_case, write_model_made_runs
 
 
 def test_validate_writes_report_results_and_figures(tmp_path, capsys):
@@ -58,3 +60,32 @@ def test_validate_on_a_folder_with_nothing_usable_says_so(tmp_path, capfd):
     assert len(err) == 1 and "no usable run in it" in err[0]
     assert not (out / "report.md").exists()
 
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("{not json", "not a JSON provenance file"),
+    ("[1, 2, 3]", "a provenance file holds a JSON object, this one a list"),
+    ('"finished"', "a provenance file holds a JSON object, this one a str"),
+    ('{"deck": "chute"}', "'status' should be a string, got None"),
+    ('{"deck": "chute", "status": "finished", "steady": null}', "whether it reached steady state"),
+])
+def test_validate_names_a_corrupt_provenance(tmp_path, capfd, text, fragment):
+    # One usable run beside one whose provenance.json is damaged: the damaged file is bad
+    # input (one line naming it, exit 2), found before any scoring starts, not a traceback
+    # or an "internal error" (a KeyError or JSONDecodeError from deep inside).
+    runs = tmp_path / "runs"
+    steps = list(range(0, 1000, 100))
+    write_model_case(runs, "chute_t24_h3", model_provenance("chute", "arrested", {"theta": 24.0, "h": 3.0}),
+                     None, {"step": steps, "ke": [0.0] * len(steps)})
+    write_model_case(runs, "chute_t24_h9", model_provenance("chute", "finished", {"theta": 24.0, "h": 9.0}),
+                     None, {"step": steps, "ke": [1.0] * len(steps)})
+    (runs / "chute_t24_h9" / "provenance.json").write_text(text)
+    out = tmp_path / "out"
+    code = main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures"])
+    captured = capfd.readouterr()
+    err = captured.err.strip().splitlines()
+    assert code == 2, captured.err
+    assert len(err) == 1 and "Traceback" not in captured.err, err
+    assert err[0].startswith("rheo: error: ") and f"{runs / 'chute_t24_h9' / 'provenance.json'}: " in err[0]
+    assert fragment in err[0], err[0]
+    assert not (out / "report.md").exists()

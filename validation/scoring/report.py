@@ -43,9 +43,18 @@ def load_cases(runs=None):
             thermo[name] = rows
         return cases, thermo.__getitem__
     from dem_inputs.engine.rundir import read_thermo
+    from validation.post.dumps import read_provenance
 
     for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
-        provenance = json.loads((run_dir / "provenance.json").read_text())
+        path = run_dir / "provenance.json"
+        provenance = read_provenance(path)  # ValueError naming the file: not JSON, not an object
+        for key in ("status", "deck"):
+            if not isinstance(provenance.get(key), str):
+                raise ValueError(f"{path}: '{key}' should be a string, got "
+                                 f"{provenance.get(key)!r:.60}: not a DEM run's provenance")
+        if provenance["status"] == "finished" and "reached" not in (provenance.get("steady") or {}):
+            raise ValueError(f"{path}: a finished run's provenance records whether it reached "
+                             "steady state ('steady': {\"reached\": ...}), this one does not")
         if provenance["status"] not in ("finished", "arrested") or not (run_dir / "thermo.csv").exists():
             continue  # still running, failed, or never reached its production stage
         profile = None
