@@ -117,3 +117,34 @@ def test_an_undecided_chute_leaves_no_data(tmp_path):
     (stale / "provenance.json").write_text("{}")
     record = jobs.process_case({"name": "undecided", "steady_window": 5.0}, run_dir, tmp_path / "data")
     assert not record["steady"]["reached"] and not stale.exists()
+
+
+def test_an_undefined_drift_is_a_word_in_the_index(tmp_path):
+    """A finished chute that kept flowing (KE rising 5 % a row, never steady) whose steady window,
+    0.05 sqrt(d/g), holds only 6 thermo rows, fewer than monitor.STEADY_BLOCKS: the drift
+    over its last window has empty blocks, so processing records NaN (json.dumps writes
+    NaN), and the index must say so in words, not print "+nan ± nan"."""
+    import warnings
+
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "provenance.json").write_text(json.dumps(
+        {"deck": "chute", "status": "finished", "parameters": {}, "steady": {}, "dt": 1e-4}))
+    (run_dir / "log.lammps").write_text("Loop time of 1.5 on 1 procs for 100 steps with 10 atoms\n")
+    rows = "\n".join(f"{100 * k},{100 * k * 1e-4},{0.5 * np.exp(0.05 * k)},0,0,-1" for k in range(200))
+    (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz\n" + rows + "\n")
+    case = {"name": "short_window", "purpose": "test", "overrides": {}, "steady_window": 0.05}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # monitor.drift's "Mean of empty slice"
+        record = jobs.process_case(case, run_dir, tmp_path / "data")
+    assert not record["steady"]["reached"] and np.isnan(record["steady"]["ke_drift"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the index itself computes nothing: no numpy warning
+        dataset.write_index(tmp_path / "data", [case])
+    (line,) = [l for l in (tmp_path / "data" / "README.md").read_text().splitlines()
+               if l.startswith("| short_window |")]
+    assert "nan" not in line.lower() and line.count(dataset.UNDEFINED_DRIFT) == 2, line  # drift, KE drift
+    # ...and a drift that is a number, or relative to a zero mean, is printed as such
+    assert dataset.drift_text(0.0123, 0.0041) == "+0.012 ± 0.004"
+    assert dataset.drift_text(float("inf"), float("inf")) == dataset.ZERO_MEAN_DRIFT
+    assert dataset.drift_text(None, 0.01) == dataset.UNDEFINED_DRIFT

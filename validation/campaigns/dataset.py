@@ -11,10 +11,11 @@ Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ =
 """
 import csv
 import json
+import math
 from pathlib import Path
 
 from dem_inputs.engine import provenance, rundir
-from dem_inputs.engine.monitor import STEADY_TOL, STEADY_WINDOW
+from dem_inputs.engine.monitor import STEADY_BLOCKS, STEADY_TOL, STEADY_WINDOW
 from rheo_model.units import PHI_UNITS
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dem"
@@ -72,6 +73,25 @@ def _bulk_table(data_dir, names):
             "| case | I | mu | phi | sigma_yy | kn/(P d) | strain | window |", "|---|---|---|---|---|---|---|---|"] + rows
 
 
+UNDEFINED_DRIFT = "n/a (undefined)"
+"""Index cell of a drift that monitor.drift could not compute (NaN in the provenance, or
+null): the window held fewer than STEADY_BLOCKS thermo rows, so some block is empty (numpy's
+"Mean of empty slice"), or the series held a non-finite value."""
+ZERO_MEAN_DRIFT = "n/a (mean 0)"
+"""Index cell of a drift relative to a series whose mean is 0 (monitor.drift: inf)."""
+
+
+def drift_text(change, error):
+    """One drift of a provenance's steady record as the index prints it: "+0.012 ± 0.004",
+    or a word when it is not a number (never "+nan ± nan")."""
+    values = (change, error)
+    if any(not isinstance(v, (int, float)) or math.isnan(v) for v in values):
+        return UNDEFINED_DRIFT
+    if any(math.isinf(v) for v in values):
+        return ZERO_MEAN_DRIFT
+    return f"{change:+.3f} ± {error:.3f}"
+
+
 def write_index(data_dir=DATA_DIR, cases=None):
     """Write ``data_dir/README.md``: every processed case with its status, steady window,
     error-bar size and CPU time (regenerated after each case, so it cannot go stale), and
@@ -93,10 +113,13 @@ def write_index(data_dir=DATA_DIR, cases=None):
              "Steady state (dem_inputs/engine/monitor.py): over the steady window (at least `window`",
              f"sqrt(d/g) long: {STEADY_WINDOW:g} for chutes, a plate displacement of 6 d and at least 30 for plane",
              "shear) the watched series (chute: KE; plane shear: the plate's shear force) changes",
-             f"by at most {STEADY_TOL:g} of its mean along a line through 8 block means, known to within",
+             f"by at most {STEADY_TOL:g} of its mean along a line through {STEADY_BLOCKS} block means, known to within",
              f"{STEADY_TOL / 2:g} (1 sigma). `drift` is that change ± its error over the steady",
              "window, or over the last window of a run that did not reach steady state; `KE drift`",
-             "the same for the KE (plane shear: recorded, not judged).", "",
+             "the same for the KE (plane shear: recorded, not judged).",
+             f"`{UNDEFINED_DRIFT}`: no drift could be fitted (the window held fewer than "
+             f"{STEADY_BLOCKS} thermo rows, one per block, or a value that is not finite);",
+             f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.", "",
              "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
              "max u_err / u_max | CPU s |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -116,8 +139,8 @@ def write_index(data_dir=DATA_DIR, cases=None):
         window = drift = ke_drift = "—"
         if "drift" in steady:
             window = f"{steady['window']:g}"
-            drift = ", ".join(f"{d:+.3f} ± {e:.3f}" for d, e in zip(steady["drift"], steady["drift_err"]))
-            ke_drift = f"{steady['ke_drift']:+.3f} ± {steady['ke_drift_err']:.3f}"
+            drift = ", ".join(drift_text(d, e) for d, e in zip(steady["drift"], steady["drift_err"]))
+            ke_drift = drift_text(steady["ke_drift"], steady["ke_drift_err"])
         lines.append(f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
                      f"{t0} | {window} | {drift} | {ke_drift} | {frames} | {err} | "
                      f"{'—' if cpu is None else f'{cpu:.0f}'} |")
