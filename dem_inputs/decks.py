@@ -4,13 +4,11 @@ import re
 import shutil
 from pathlib import Path
 
+from dem_inputs.geometries import geometry_of
+
 DECK_DIR = Path(__file__).resolve().parent
-DECKS = {"chute": "in.chute", "shear_gravity": "in.shear_gravity",
-         "simple_shear": "in.simple_shear"}
 INCLUDES = ("in.build", "in.base_sparse", "in.base_standard", "in.read_initial", "in.settings", "in.contact", "in.output",
             "in.plate", "in.simple_shear_build")
-WITH_BASE = ("chute", "shear_gravity")
-"""Decks with a frozen rough base (type 2) and a box split in x and y only."""
 # Variables the runner sets itself (file names, restart bookkeeping), not physics.
 RUNNER_VARIABLES = ("inc", "restart_from", "append", "thermo_file", "px", "py")
 
@@ -31,10 +29,9 @@ _VARIABLE = re.compile(r"^variable\s+(\w+)\s+index\s+(\S+)", re.MULTILINE)
 
 
 def deck_path(deck):
-    """Path of the deck file for `deck` (a key of DECKS)."""
-    if deck not in DECKS:
-        raise ValueError(f"deck must be one of {sorted(DECKS)}, got {deck!r}")
-    return DECK_DIR / DECKS[deck]
+    """Path of the deck file of `deck` (a geometry's deck name: dem_inputs.geometries): its
+    deck_file in this folder, or where an absolute deck_file says."""
+    return DECK_DIR / geometry_of(deck).deck_file
 
 
 def defaults(deck):
@@ -64,14 +61,15 @@ def snapshot(deck, folder):
     simple-shear run failed at its end on a shifted `run ${steps} upto`)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    for name in (DECKS[deck],) + INCLUDES:
+    shutil.copyfile(deck_path(deck), folder / deck_path(deck).name)
+    for name in INCLUDES:
         shutil.copyfile(DECK_DIR / name, folder / name)
-    return folder / DECKS[deck]
+    return folder / deck_path(deck).name
 
 
 def sha256(deck):
     """SHA-256 of the deck and every shared include, in a fixed order."""
     digest = hashlib.sha256()
-    for name in (DECKS[deck],) + INCLUDES:
-        digest.update((DECK_DIR / name).read_bytes())
+    for path in [deck_path(deck)] + [DECK_DIR / name for name in INCLUDES]:
+        digest.update(path.read_bytes())
     return digest.hexdigest()

@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 from dem_inputs.engine.errors import BadInput
+from dem_inputs.geometries import GEOMETRIES
 
 MEMORY = re.compile(r"[1-9][0-9]*[KMGT]?")
 """sbatch's --mem: a whole number of megabytes, or with a unit K, M, G or T ("64G")."""
@@ -30,7 +31,8 @@ def register(dem_commands):
                     "finished ones) and processes it on this machine when its job ends.")
     p.add_argument("--cases", metavar="FILE",
                    help="a case file (TOML, schema in validation/campaigns/cases.toml; default that file)")
-    p.add_argument("--queue", choices=["chute", "shear", "simple", "all"], default="all")
+    p.add_argument("--queue", choices=[*(g.queue for g in GEOMETRIES.values()), "all"], default="all",
+                   help="the cases of one geometry (dem_inputs.geometries), or all")
     p.add_argument("--case", action="append", help="only this case (repeatable)")
     p.add_argument("--runs", default="runs", help="folder for the raw run directories")
     p.add_argument("--data", help="folder for processed data (default: validation/data/dem "
@@ -107,7 +109,7 @@ def check_options(args):
                          "than its partition's MaxTime stays pending for ever")
     if not args.list:
         check_folder("--runs", args.runs)
-        if args.data:
+        if args.data is not None:
             check_folder("--data", args.data)
 
 
@@ -116,7 +118,7 @@ def data_folder(args, table_file):
     from validation.campaigns.cases import PROJECT_CASES
     from validation.campaigns.dataset import DATA_DIR
 
-    if args.data:
+    if args.data is not None:
         return Path(args.data)
     if table_file == PROJECT_CASES:
         return DATA_DIR

@@ -14,13 +14,14 @@ from pathlib import Path
 
 from dem_inputs import decks
 from dem_inputs.engine import monitor
+from dem_inputs.geometries import by_cli_name, geometry_of
+from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_TRANSIENT
 from rheo_cli.output import Unavailable, check_folder, check_number, emit
 from rheo_model.units import PHI_UNITS, from_lammps_stress, shear_rate
 
 PROFILE_BLOCKS = 5
 """Frames the default `rheo dem profile` needs in the window (its --blocks)."""
 
-DECK_NAMES = {"chute": "chute", "shear-gravity": "shear_gravity", "simple-shear": "simple_shear"}
 
 
 def register(commands):
@@ -32,7 +33,7 @@ def register(commands):
         description="Run the chute, plane-shear-under-gravity or homogeneous simple-shear "
                     "deck. Lengths in d, velocities in sqrt(g d), stresses in rho g d "
                     f"(rho = {PHI_UNITS:g} rho_p).")
-    run.add_argument("deck", choices=sorted(DECK_NAMES))
+    run.add_argument("deck", choices=sorted(by_cli_name()))
     run.add_argument("--theta", type=float, help="chute tilt, degrees (0 < theta < 90)")
     run.add_argument("--h", type=float, help="layer thickness / bed depth, d")
     run.add_argument("--p0", type=float,
@@ -79,6 +80,11 @@ def register(commands):
     return subcommands
 
 
+def _those(fact):
+    """The command-line names of the geometries with `fact` (a Geometry attribute)."""
+    return " and ".join(name for name, g in by_cli_name().items() if getattr(g, fact))
+
+
 def _overrides(args):
     values = {"theta": args.theta, "h": args.h, "p0": args.p0, "us": args.us,
               "mu0": args.mu0, "inertial_number": args.inertial_number, "seed": args.seed,
@@ -106,8 +112,8 @@ def initial_overrides(deck, args):
     refused beside it."""
     from dem_inputs.engine.initial import chute_overrides
 
-    if deck != "chute":
-        raise ValueError("--initial applies to the chute only")
+    if not geometry_of(deck).reads_initial:
+        raise ValueError(f"--initial applies to {_those('reads_initial')} only")
     if args.h is not None or args.box is not None:
         raise ValueError("--initial sets the box and h from the file: drop --h and --box")
     if args.resume:
@@ -121,8 +127,8 @@ def initial_overrides(deck, args):
 def steps_for_strain(deck, values, strain):
     """Steps of the sheared stage that shear a simple-shear box by `strain`: gammadot =
     I sqrt(phi p0) in sqrt(g/d) (I from p0 in rho g d, rho = phi rho_p)."""
-    if deck != "simple_shear":
-        raise ValueError("--strain applies to simple-shear only; use --steps")
+    if not geometry_of(deck).homogeneous:
+        raise ValueError(f"--strain applies to {_those('homogeneous')} only; use --steps")
     if not (math.isfinite(strain) and strain > 0):
         raise ValueError(f"--strain = {strain} is outside the allowed range: a finite strain > 0")
     p = {**decks.defaults(deck), **{k: v for k, v in values.items() if v is not None}}
@@ -155,7 +161,7 @@ def run_command(args):
     from dem_inputs.engine import runner
     from dem_inputs.engine.checks import check
 
-    deck = DECK_NAMES[args.deck]
+    deck = by_cli_name()[args.deck].deck
     overrides = _overrides(args)
     if args.strain is not None:
         overrides["steps"] = steps_for_strain(deck, overrides, args.strain)
@@ -180,7 +186,7 @@ def run_command(args):
         print(f"rheo: warning: {line}", file=sys.stderr)
     if record["status"] not in ("finished", "arrested"):
         return 3
-    return write_bulk(record, args.steady_tol) if deck == "simple_shear" else 0
+    return write_bulk(record, args.steady_tol) if geometry_of(deck).profile is None else 0
 
 
 def write_bulk(record, tol):
@@ -196,7 +202,7 @@ def write_bulk(record, tol):
     verdict, result = steady_bulk(run_dir, record, rows, tol)
     if result is None:
         why = ("the run ends inside the start-up transient (strain "
-               f"{monitor.SIMPLE_SHEAR_TRANSIENT:g})" if verdict == "transient"
+               f"{SIMPLE_SHEAR_TRANSIENT:g})" if verdict == "transient"
                else "mu or sigma_yy still drift after the start-up transient")
         print(f"rheo: warning: {why}: no bulk.json (sigma_yy = {from_lammps_stress(rows['pyy'][-1], record['parameters']['phi']):.3g} rho g d "
               f"at the end, p0 = {record['parameters']['p0']:g}); run longer (--steps, --strain or "
@@ -221,7 +227,7 @@ def run_warnings(record):
     stage, and fewer dump frames in the window than the profile's blocks."""
     from dem_inputs.engine import rundir
 
-    if record.get("deck") not in ("chute", "shear_gravity") or record.get("status") != "finished":
+    if record.get("status") != "finished" or geometry_of(record.get("deck")).profile is None:
         return []
     run_dir = Path(record["run_dir"])
     warnings = []

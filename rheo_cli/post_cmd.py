@@ -4,7 +4,13 @@ simple shear's numerical-convergence table (validation.campaigns.convergence).""
 from rheo_cli.output import check_number, emit
 from rheo_model.units import PHI_UNITS
 
-GEOMETRY_NAMES = {"chute": "chute", "shear-gravity": "shear_gravity"}  # as `rheo dem run`
+
+
+def profiled_geometries():
+    """{command-line name (as `rheo dem run`): geometry} of the geometries with depth profiles."""
+    from dem_inputs.geometries import by_cli_name
+
+    return {name: g for name, g in by_cli_name().items() if g.profile is not None}
 
 
 def register_dem(dem_commands):
@@ -41,7 +47,7 @@ def register_dem(dem_commands):
                    "covers the window; default); the result's stress_method says which")
     foreign = p.add_argument_group(
         "a dump without provenance (not written by `rheo dem run`)")
-    foreign.add_argument("--geometry", choices=sorted(GEOMETRY_NAMES),
+    foreign.add_argument("--geometry", choices=sorted(profiled_geometries()),
                          help="read the dump alone: chute (z above the base's top layer) or "
                               "shear-gravity (z below the plate's bottom row); the window is "
                               "not checked for steadiness (flagged)")
@@ -94,8 +100,9 @@ def check_options(args):
     check_number("--base-type", args.base_type, 1, low_closed=True, integer=True)
     check_number("--plate-type", args.plate_type, 1, low_closed=True, integer=True)
     check_number("--theta", args.theta, 0.0, 90.0, unit="degrees")
-    if args.theta is not None and args.geometry != "chute":
-        raise ValueError("--theta applies to --geometry chute only")
+    if args.theta is not None and not profiled_geometries()[args.geometry].angle:
+        tilted = " or ".join(n for n, g in profiled_geometries().items() if g.angle)
+        raise ValueError(f"--theta applies to --geometry {tilted} only")
     if args.check_insitu:
         raise ValueError("--check-insitu compares with a run's profile.chunk: it needs a run "
                          "directory, not --geometry")
@@ -119,15 +126,16 @@ def profile(args):
         result = profile_run(args.path, allow_unsteady=args.allow_unsteady, stress=args.stress,
                              **common).to_dict()
     else:
-        found, missing = profile_dump(args.path, GEOMETRY_NAMES[args.geometry], args.base_type,
+        geometry = profiled_geometries()[args.geometry]
+        found, missing = profile_dump(args.path, geometry.deck, args.base_type,
                                       args.plate_type,
                                       stress_columns=stress_columns_for(args.stress_columns),
                                       **{**common, "phi_units": args.phi or PHI_UNITS})
         result = found.to_dict()
-        result["geometry"] = {"geometry": GEOMETRY_NAMES[args.geometry], "theta": args.theta,
+        result["geometry"] = {"geometry": geometry.deck, "theta": args.theta,
                               "base_type": args.base_type, "plate_type": args.plate_type,
-                              "z_ref_from": "base's top layer, first frame" if args.geometry
-                              == "chute" else "plate's bottom row, window mean"}
+                              "z_ref_from": "base's top layer, first frame" if geometry.profile[1] > 0
+                              else "plate's bottom row, window mean"}
         if args.theta is not None:
             import math
 

@@ -219,9 +219,9 @@ def test_slurm_submission_through_a_stub_scheduler(tmp_path, monkeypatch):
     assert sbatch["--time"] == "30" and sbatch["--partition"] == "debug"
     assert sbatch["--account"] == "granular"
     assert sbatch["--array"] == "0-1%1"  # one task per case, at most max_parallel at once
-    jobs = runs.resolve() / jobs.JOBS
-    assert sbatch["--output"] == f"{jobs}/%A_%a/%A_%a_0_log.out"
-    assert sbatch["--error"] == f"{jobs}/%A_%a/%A_%a_0_log.err"
+    job_dir = runs.resolve() / jobs.JOBS
+    assert sbatch["--output"] == f"{job_dir}/%A_%a/%A_%a_0_log.out"
+    assert sbatch["--error"] == f"{job_dir}/%A_%a/%A_%a_0_log.err"
     command = [l for l in script if "submitit.core._submit" in l]
     assert len(command) == 1 and not command[0].startswith("srun")  # one Python per job
     # inside the job the runner started LAMMPS through srun on the job's 2 tasks

@@ -168,8 +168,8 @@ def test_slurm_options_reach_the_batch_script(tmp_path, monkeypatch):
                          sbatch_args=(("mail-type", "END"), ("requeue", None)))
     (tmp_path / "c.toml").write_text(CASE)
     table = cases.load(tmp_path / "c.toml")
-    jobs = jobs.submit(engine, {}, list(table), tmp_path / "runs")
-    assert [job.job_id for _, job in jobs] == ["7"]
+    submitted = jobs.submit(engine, {}, list(table), tmp_path / "runs")
+    assert [job.job_id for _, job in submitted] == ["7"]
     script = (tmp_path / "job.sh").read_text()
     for line in ("#SBATCH --mem=64G", "#SBATCH --qos=long", "#SBATCH --constraint=skylake",
                  "#SBATCH --exclusive", "#SBATCH --mail-type=END", "#SBATCH --requeue",

@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 
 from rheo_cli.main import main
-from rheo_model import SelfActivated
 from rheo_model.law import LAWS
 from validation.scoring.calibration import fit_law
-from support.synthetic import MODEL_SIMPLE_SHEAR_I, write_model_made_runs
+from support.synthetic import MODEL_SIMPLE_SHEAR_I
 
 TOY = '''
 """A toy local law, mu = mu_s + k I, in a module of its own."""
@@ -106,8 +105,7 @@ def test_defining_the_class_registers_it_and_calibration_reads_its_facts(toy_law
     assert fit.dof == len(I) - 2 and fit.constrained
 
 
-def _validate_scores_linear(tmp_path, capsys, extra=()):
-    runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
+def _validate_scores_linear(runs, tmp_path, capsys, extra=()):
     out = tmp_path / "out"
     assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures", "--json", *extra]) == 0
     capsys.readouterr()
@@ -119,22 +117,22 @@ def _validate_scores_linear(tmp_path, capsys, extra=()):
     assert "| linear, calibrated |" in (out / "report.md").read_text()
 
 
-def test_a_toy_law_is_calibrated_and_scored_by_rheo_validate(toy_law, tmp_path, capsys):
-    _validate_scores_linear(tmp_path, capsys)
+def test_a_toy_law_is_calibrated_and_scored_by_rheo_validate(toy_law, tmp_path, capsys, model_made_runs):
+    _validate_scores_linear(model_made_runs, tmp_path, capsys)
 
 
-def test_a_law_from_an_installed_package_is_scored_through_its_entry_point(installed, tmp_path, capsys):
+def test_a_law_from_an_installed_package_is_scored_through_its_entry_point(installed, tmp_path, capsys,
+                                                                         model_made_runs):
     installed()
     assert "linear" not in LAWS           # nothing imports toylaws: only the entry point does
-    _validate_scores_linear(tmp_path, capsys)
+    _validate_scores_linear(model_made_runs, tmp_path, capsys)
     assert LAWS["linear"].__module__ == "toylaws"
 
 
-def test_a_law_named_on_the_command_line_is_calibrated(tmp_path, capsys):
+def test_a_law_named_on_the_command_line_is_calibrated(tmp_path, capsys, model_made_runs):
     path = tmp_path / "my_law.py"
     path.write_text(textwrap.dedent(TOY))
-    runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
-    bulks = sorted(str(p) for p in runs.iterdir() if p.name.startswith("simple"))
+    bulks = sorted(str(p) for p in model_made_runs.iterdir() if p.name.startswith("simple"))
     try:
         assert main(["calibrate", "--law", f"{path}:Linear", *bulks]) == 0
     finally:

@@ -11,11 +11,9 @@ directory the notebooks folder) from a temporary copy, on three datasets:
   notebook — calibration, metrics, DEM curves — run even while the committed dataset is
   still being produced.
 """
-import json
 import shutil
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 nbformat = pytest.importorskip("nbformat")
@@ -95,15 +93,7 @@ def test_notebook_runs_without_any_data(tmp_path, name):
     assert figures_in(nb) >= 1  # the model-only part still draws
 
 
-# ----------------------------------------------------------------- model-made run folder
-
-@pytest.fixture(scope="module")
-def model_made_runs(tmp_path_factory):
-    from rheo_model import SelfActivated
-    from support.synthetic import write_model_made_runs
-
-    return write_model_made_runs(tmp_path_factory.mktemp("model_made_runs"), SelfActivated())
-
+# ----------------------------------------------------------------- model-made run folder (conftest.py)
 
 @pytest.mark.parametrize("name", NAMES)
 def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):

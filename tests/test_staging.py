@@ -3,9 +3,7 @@
 import pytest
 
 from rheo_cli.main import main
-from rheo_model import SelfActivated
 from validation.campaigns.staging import MANIFEST, StagedFolder
-from support.synthetic import write_model_made_runs
 
 
 def report(folder, text, figures):
@@ -49,8 +47,8 @@ def test_a_manifest_cannot_point_outside_the_folder(tmp_path):
     assert (tmp_path / "precious.txt").read_text() == "keep"
 
 
-def test_rheo_validate_keeps_a_user_file_and_survives_ctrl_c(tmp_path, monkeypatch):
-    runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
+def test_rheo_validate_keeps_a_user_file_and_survives_ctrl_c(tmp_path, monkeypatch, model_made_runs):
+    runs = model_made_runs
     out = tmp_path / "out"
     (out / "figures").mkdir(parents=True)
     (out / "figures" / "my_plot.png").write_bytes(b"user")

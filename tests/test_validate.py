@@ -4,12 +4,11 @@ import json
 import pytest
 
 from rheo_cli.main import main
-from rheo_model import SelfActivated
-from support.synthetic import model_provenance, write_model_case, write_model_made_runs
+from support.synthetic import model_provenance, write_model_case
 
 
-def test_validate_writes_report_results_and_figures(tmp_path, capsys):
-    runs = write_model_made_runs(tmp_path / "runs", SelfActivated())
+def test_validate_writes_report_results_and_figures(tmp_path, capsys, model_made_runs):
+    runs = model_made_runs
     out = tmp_path / "out"
     assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures", "--json"]) == 0
     captured = capsys.readouterr()

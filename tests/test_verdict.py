@@ -114,8 +114,10 @@ def test_a_chute_bulk_is_read_against_the_homogeneous_flow_at_its_own_I():
 def test_a_held_out_metric_is_not_counted():
     metric = {"law": "ngf", "dem": 5.0, "dem_err": 0.5, "tolerance": 1.0, "reason": "",
               "parameters": "calibrated"}
-    metrics = [{**metric, "name": "hstop/theta21", "model": 5.0, "passed": True, "held_out": True},
-               {**metric, "name": "hstop/theta22", "model": 9.0, "passed": False, "held_out": False}]
+    metrics = [{**metric, "name": "hstop/theta21", "family": "hstop", "subject": "theta21", "quantity": None,
+                "model": 5.0, "passed": True, "held_out": True},
+               {**metric, "name": "hstop/theta22", "family": "hstop", "subject": "theta22", "quantity": None,
+                "model": 9.0, "passed": False, "held_out": False}]
     cell = verdict.summarize(metrics)["calibrated"]["ngf"]["hstop"]
     assert (cell["passed"], cell["scored"]) == (0, 1)
     assert cell["chi2_dof"] == pytest.approx(((9.0 - 5.0) / 0.5) ** 2)
@@ -142,7 +144,8 @@ def test_ondem_outcomes_set_each_case_against_both_expectations():
 
 def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers():
     def metric(name, law, dem, model, passed, held_out=False):
-        return {"name": name, "law": law, "dem": dem, "dem_err": 0.1, "model": model, "tolerance": 0.2,
+        family, subject, *quantity = name.split("/")
+        return {"name": name, "family": family, "subject": subject, "quantity": (quantity or [None])[0], "law": law, "dem": dem, "dem_err": 0.1, "model": model, "tolerance": 0.2,
                 "passed": passed, "parameters": "calibrated", "held_out": held_out}
     metrics = ([metric(f"flow/c{k}/u_surface", "nonlocal", 5.0, 10.0, False) for k in range(3)]
                + [metric(f"concave/c{k}/shape_ratio", "nonlocal", 0.5, 0.5, True) for k in range(2)]

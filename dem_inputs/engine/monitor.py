@@ -5,6 +5,8 @@ flowing grain in m g d, plate_vx in sqrt(g d)) and return plain values.
 """
 import numpy as np
 
+from dem_inputs.geometries import geometry_of
+
 ARREST_KE = 1e-5       # m g d per grain: below this after ARREST_AFTER the flow has stopped
 ARREST_RATIO = 1e-5    # E_kin / E_elastic below this after ARREST_AFTER: stopped (MercuryDPM)
 ARREST_AFTER = 10.0    # sqrt(d/g) of the tilted/sheared stage (MercuryDPM's hstop criterion)
@@ -22,13 +24,6 @@ STEADY_TOL = 0.05
 """Default largest relative change of a watched series over the steady window (drift):
 5 % of KE per 60 sqrt(d/g) is a mean acceleration of ~0.1 % of g sin(theta), a bias of
 ~0.001 in a chute's mu = tau/P, below its error bar."""
-
-
-SIMPLE_SHEAR_TRANSIENT = 2.0
-"""Strain of a simple-shear run's start-up transient, left out of every steady window: the
-isotropically compacted box first shows a friction peak (dense-packing overshoot) that
-softens over ~1 strain unit (a window from strain 0.38 gave mu = 0.326 at I = 0.014, above
-mu(I = 0.08))."""
 
 
 def failure(rows, kn):
@@ -75,34 +70,10 @@ def arrest_text(rows, criterion="ke"):
 
 
 def watched_series(deck, params, rows):
-    """The series whose steadiness defines steady state: the chute's KE per grain; under a
-    plate driven at a set speed, the shear force the bed exerts on it, -plate_fx (under the
-    set normal load its relative drift is the plate friction's, and unlike the ratio
-    -plate_fx/plate_fz it is defined when the plate loses contact for an instant, fz = 0,
-    seen at P0 = 5, u = 3); under a set stress, the plate speed and the KE.
-
-    In homogeneous simple shear, the friction coefficient mu = tau_xy / sigma_yy and
-    sigma_yy itself: the box's pressure control needs ~20 of its response times 1/gain to
-    reach p0 from the compacted state (seen: mu steady over strains 1.8-4.8 at I = 0.5
-    while sigma_yy was still 4 times p0).
-
-    The KE of plate-driven shear is not watched: at u_plate <= 0.1 it is a train of
-    rearrangement bursts (1e-5 to 7e-4 m g d per grain at u = 0.01), whose drift over a
-    60-150 sqrt(d/g) window has a 1-sigma error of 60-100 % of its mean, so no window the
-    runs can afford bounds it; its drift is recorded (campaign) but does not decide."""
-    if deck == "chute":
-        return [rows["ke"]]
-    if deck == "simple_shear":  # the friction and sigma_yy, which the box holds at p0
-        return [friction_series(rows), rows["pyy"]]
-    if params.get("drive") == "stress":
-        return [rows["plate_vx"], rows["ke"]]
-    return [-rows["plate_fx"]]
-
-
-def friction_series(rows):
-    """mu = tau_xy / sigma_yy of a simple-shear thermo series. LAMMPS's pressure tensor is
-    positive in compression and pxy < 0 when vx grows with y, so tau_xy = -pxy."""
-    return -rows["pxy"] / rows["pyy"]
+    """The series whose steadiness defines steady state: the geometry's own
+    (dem_inputs.geometries: the chute's KE per grain, the plate's shear force or speed,
+    the simple-shear box's friction and sigma_yy)."""
+    return geometry_of(deck).watched(rows, params)
 
 
 def criterion_text(window, tol):
@@ -177,14 +148,9 @@ def steady_state(step, time, series, window, tol, checks=200):
 
 
 def judged_rows(deck, rows):
-    """The thermo rows a steady window may hold: all of them, or for simple shear those
-    after SIMPLE_SHEAR_TRANSIENT of strain (the trapezoid integral of the thermo's
-    shear_rate over time)."""
-    if deck != "simple_shear":
-        return rows
-    rate, time = rows["shear_rate"], rows["time"]
-    strain = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(time))])
-    return {k: v[strain >= SIMPLE_SHEAR_TRANSIENT] for k, v in rows.items()}
+    """The thermo rows a steady window may hold: the geometry's choice (all of them, or for
+    simple shear those after its start-up transient of strain)."""
+    return geometry_of(deck).judged_rows(rows)
 
 
 def steady_record(deck, params, rows, window, tol):

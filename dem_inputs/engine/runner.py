@@ -27,9 +27,10 @@ import numpy as np
 
 from dem_inputs import decks
 from dem_inputs.engine import launch, monitor, provenance, rundir
+from dem_inputs.engine.checks import check, processor_grid
 from dem_inputs.engine.errors import BadInput, RunFailed
 from dem_inputs.engine.initial import place_initial
-from dem_inputs.engine.checks import check, processor_grid
+from dem_inputs.geometries import geometry_of
 
 DONE = ("finished", "arrested")
 TIME_LIMIT = "time limit"
@@ -116,10 +117,6 @@ class _Series:
                 new = part["step"] > rows["step"][-1] if len(rows["step"]) else slice(None)
                 rows = {k: np.concatenate([rows[k], part[k][new]]) for k in rows}
         return rows
-
-
-def _can_arrest(deck, params):
-    return deck == "chute" or (deck == "shear_gravity" and params["drive"] == "stress")
 
 
 class _Progress:
@@ -277,7 +274,7 @@ class Run:
         old = _previous_run(self.run_dir, resume, overwrite, overrides.get("steps"))
         self.params = self._parameters(old, overrides)
         grid = (processor_grid(self.params["lx"], self.params["ly"], self.cores)
-                if self.deck in decks.WITH_BASE else ("*", "*"))
+                if geometry_of(self.deck).with_base else ("*", "*"))
         self.run_dir.mkdir(parents=True, exist_ok=True)
         held.enter_context(exclusive(self.run_dir))  # before anything is written or removed
         if overwrite:  # after the lock: a live run's outputs are never deleted under it
@@ -429,11 +426,13 @@ class Run:
                                      {"reached": False, "from_step": None, "window": window,
                                       "criterion": monitor.criterion_text(window, self.settings.tol)})
         self._record_census()
-        if self.deck == "shear_gravity" and has_rows:
+        geometry = geometry_of(self.deck)
+        if geometry.origin_series and has_rows:  # a moving wall: its mean over the window
             first = (steady["from_step"] if steady["reached"]
                      else rows["step"][rows["time"] >= rows["time"][-1] - window][0])
-            record["geometry"]["z_plate"] = float(rows["plate_z"][rows["step"] >= first].mean())
-            record["geometry"]["z_plate_from_step"] = int(first)
+            key = geometry.profile[0]
+            record["geometry"][key] = float(rows[geometry.origin_series][rows["step"] >= first].mean())
+            record["geometry"][f"{key}_from_step"] = int(first)
 
     def _record_census(self):
         """Base height, base roughness and atom counts from the dump's first frame."""
@@ -451,7 +450,7 @@ def _verdict(deck, params, rows, watch):
     reason = monitor.failure(rows, params["kn"])
     if reason:
         return "failed", reason
-    if _can_arrest(deck, params) and monitor.arrested(rows, watch.arrest):
+    if geometry_of(deck).can_arrest(params) and monitor.arrested(rows, watch.arrest):
         return "arrested", monitor.arrest_text(rows, watch.arrest)
     if watch.until_steady:
         reached, _ = monitor.steady_state(rows["step"], rows["time"],

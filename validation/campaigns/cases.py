@@ -5,7 +5,7 @@ numbers a physicist chooses (tilt, depth, plate speed, inertial number, strain);
 loader derives what follows from them the same way for every case: the name, the
 settling steps, the steady window, a Bagnold start, the steps of a strain. A list
 value sweeps (the product over the listed keys, in the order written). Each case is
-expanded into one dict: ``name``, ``deck`` (a key of dem_inputs.decks.DECKS),
+expanded into one dict: ``name``, ``deck`` (a geometry's deck name, dem_inputs.geometries),
 ``purpose``, ``steady_window`` (√(d/g)), ``overrides`` (deck variables), and for ON-DEM
 cases ``initial`` (a configuration file) and ``arrest`` (the arrest criterion).
 
@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from dem_inputs import decks
+from dem_inputs.geometries import GEOMETRIES, geometry_of
 from dem_inputs.engine.errors import BadInput, deliberate
 from dem_inputs.engine.monitor import ARREST_CRITERIA, STEADY_WINDOW
 from dem_inputs.engine.checks import check
@@ -37,7 +38,6 @@ PROJECT_CASES = Path(__file__).resolve().parent / "cases.toml"
 CLUSTER_CASES = Path(__file__).resolve().parent / "cluster_cases.toml"
 """ON-DEM cases in the benchmark's full protocol, too costly for a 2-core session."""
 ONDEM_DIR = Path(__file__).resolve().parents[2] / "dem_inputs" / "ondem"
-QUEUES = {"chute": "chute", "shear": "shear_gravity", "simple": "simple_shear"}
 DT = 1e-4  # √(d/g)
 
 
@@ -121,7 +121,7 @@ SIMPLE_SHEAR_P0 = 17.45
 SIMPLE_SHEAR_STRAIN = 8.0
 """Shear strain of each simple-shear case, unless SIMPLE_SHEAR_MIN_TIME is longer; its
 steady window is at least the last SIMPLE_SHEAR_WINDOW of strain (and half the run's time),
-and starts after monitor.SIMPLE_SHEAR_TRANSIENT. Over a window of 3 strain units the drift of mu
+and starts after its start-up transient (geometries.simple_shear.SIMPLE_SHEAR_TRANSIENT). Over a window of 3 strain units the drift of mu
 in the 1238-grain box had a 1-sigma error of 2.4-4.2 %, at the 2.5 % the test requires."""
 SIMPLE_SHEAR_WINDOW = 3.0
 SIMPLE_SHEAR_MIN_TIME = 40.0
@@ -166,14 +166,31 @@ def simple_shear(inertial_number, purpose, p0=SIMPLE_SHEAR_P0, strain=SIMPLE_SHE
 
 def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
     """A case given as deck variables (``overrides``) under a name of the user's."""
-    if deck not in decks.DECKS:
-        raise ValueError(f"deck = {deck!r} is not one of {', '.join(decks.DECKS)}")
+    geometry_of(deck)   # ValueError naming the decks
     return {"name": name, "deck": deck, "purpose": purpose, "steady_window": float(steady_window),
             "overrides": dict(overrides), **({"arrest": arrest} if arrest != "ke" else {})}
 
 
 KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
          "deck": deck_case}
+"""The case kinds with derivations of their own (names, settling, output cadence)."""
+
+
+def kinds():
+    """Every case kind: KINDS, and for each geometry (dem_inputs.geometries) whose kind has
+    no constructor there, a case given as its deck variables (as `deck_case`)."""
+    return {**KINDS, **{g.kind: _deck_kind(g.deck) for g in GEOMETRIES.values() if g.kind not in KINDS}}
+
+
+def _deck_kind(deck):
+    def case(name, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
+        return deck_case(name, deck, purpose, overrides, steady_window, arrest)
+    return case
+
+
+def queues():
+    """{campaign queue: deck} of every geometry (dem_inputs.geometries)."""
+    return {g.queue: g.deck for g in GEOMETRIES.values()}
 
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
@@ -202,8 +219,10 @@ NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in 
 derived from them (a negative h would reach a square root)."""
 INTEGERS = ("steps", "n_grains", "seed", "deform_every", "H")
 """Numeric keys that count something: whole numbers."""
-CHOICES = (Parameter("arrest", "", choices=ARREST_CRITERIA), Parameter("base", "", choices=tuple(BASES)),
-           Parameter("deck", "", choices=tuple(decks.DECKS)))
+def _choices():
+    """The keys whose values are one of a list (the decks: every registered geometry's)."""
+    return (Parameter("arrest", "", choices=ARREST_CRITERIA), Parameter("base", "", choices=tuple(BASES)),
+            Parameter("deck", "", choices=tuple(GEOMETRIES)))
 TEXTS = ("name", "purpose")
 TABLES = ("overrides", "set")
 
@@ -225,7 +244,7 @@ def _check_fields(fields, where):
                 and (parameter.name not in INTEGERS or isinstance(value, int))):
             refuse(parameter.name, f"{kind} {parameter.range} {parameter.help}".rstrip(),
                    "is outside the allowed range")
-    for parameter in CHOICES:
+    for parameter in _choices():
         if parameter.name in fields and not (isinstance(fields[parameter.name], str)
                                              and parameter.contains(fields[parameter.name])):
             refuse(parameter.name, f"one of {', '.join(map(repr, parameter.choices))}")
@@ -246,11 +265,12 @@ def _build(fields, where):
     """One expanded case from a [[case]] table's fields (after sweeping)."""
     fields = dict(fields)
     kind = fields.pop("kind", None)
-    if not isinstance(kind, str) or kind not in KINDS:
-        raise BadInput(f"{where}: kind = {kind!r}: one of {', '.join(KINDS)}")
+    constructors = kinds()
+    if not isinstance(kind, str) or kind not in constructors:
+        raise BadInput(f"{where}: kind = {kind!r}: one of {', '.join(constructors)}")
     _check_fields(fields, where)
     extra = fields.pop("set", {})
-    signature = inspect.signature(KINDS[kind])
+    signature = inspect.signature(constructors[kind])
     unknown = [k for k in fields if k not in signature.parameters]
     missing = [n for n, p in signature.parameters.items() if p.default is p.empty and n not in fields]
     if unknown or missing:
@@ -267,7 +287,7 @@ def _build(fields, where):
                              f"{', '.join(k for k in fields if k != 'purpose')}, and {{{{ }}}} "
                              "writes a literal brace") from None
     try:
-        case = KINDS[kind](**fields)
+        case = constructors[kind](**fields)
     except ValueError as err:  # the kind's own refusal; anything else is a bug and propagates
         if not deliberate(err):
             raise
@@ -338,7 +358,7 @@ def rerun_command(case, runs):
 
 def select(cases, queue=None, names=None):
     """The cases of one queue (chute | shear | simple | all) and, if given, of these names."""
-    selected = [c for c in cases if queue in (None, "all") or c["deck"] == QUEUES[queue]]
+    selected = [c for c in cases if queue in (None, "all") or c["deck"] == queues()[queue]]
     if names:
         unknown = set(names) - {c["name"] for c in cases}
         if unknown:

@@ -22,6 +22,7 @@ import numpy as np
 from dem_inputs import decks
 from dem_inputs.engine import rundir
 from dem_inputs.engine.checks import check
+from dem_inputs.geometries import geometry_of
 
 MU_CONVERGED = 0.005
 """Largest |Δμ| (beyond 2σ) for a knob to count as converged: an eighth of the box-update
@@ -106,7 +107,7 @@ def convergence_rows(cases):
     """The convergence table of `cases` ((name, provenance, bulk dict or None) of processed
     simple-shear cases): one row per case that varies a knob and has a reference at its
     p0 and requested I, in the order of the cases."""
-    usable = [(n, p, b) for n, p, b in cases if p["deck"] == "simple_shear" and b is not None]
+    usable = [(n, p, b) for n, p, b in cases if geometry_of(p["deck"]).homogeneous and b is not None]
     references = {_key(p["parameters"]): (n, p, b) for n, p, b in usable if not varied_knobs(p["parameters"])}
     rows = []
     for name, provenance, bulk in usable:
@@ -129,7 +130,7 @@ def thermo_cadence_rows(cases, thermo_of, stride):
 
     rows = []
     for name, provenance, bulk in cases:
-        if provenance["deck"] != "simple_shear" or bulk is None or varied_knobs(provenance["parameters"]):
+        if not geometry_of(provenance["deck"]).homogeneous or bulk is None or varied_knobs(provenance["parameters"]):
             continue
         series = {k: np.asarray(v, float) for k, v in thermo_of(name).items()}
         if "pxy" not in series:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from dem_inputs.engine import provenance, rundir
 from dem_inputs.engine.monitor import STEADY_BLOCKS, STEADY_TOL, STEADY_WINDOW
+from dem_inputs.geometries import geometry_of
 from rheo_model.units import PHI_UNITS
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dem"
@@ -128,7 +129,7 @@ def write_index(data_dir=DATA_DIR, cases=None):
         steady = record["steady"]
         t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
         if not steady["reached"] and record["status"] == "finished":
-            t0 = "not steady" + (" (kept flowing)" if record["deck"] == "chute" else "")
+            t0 = "not steady" + (" (kept flowing)" if geometry_of(record["deck"]).can_arrest(record["parameters"]) else "")
         frames = err = "—"
         if profile:
             u = [abs(v) for v in profile["u"] if v is not None]

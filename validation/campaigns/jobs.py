@@ -34,6 +34,7 @@ from dem_inputs.engine import monitor, provenance, rundir
 from dem_inputs.engine.errors import BadInput, Unavailable, deliberate
 from dem_inputs.engine.monitor import STEADY_TOL
 from dem_inputs.engine.runner import DONE, TIME_LIMIT, RunInUse
+from dem_inputs.geometries import geometry_of
 from validation.campaigns.dataset import FLOWING_KE, LAST_ROWS, THERMO_STRIDE, write_index
 
 
@@ -470,10 +471,11 @@ def process_case(case, run_dir, data_dir):
     if record["status"] not in DONE:
         return record  # running or failed: nothing to commit
     rows = rundir.read_thermo(Path(run_dir) / rundir.THERMO)
+    geometry = geometry_of(record["deck"])
     if record["status"] == "finished":  # judged again with the current criterion
         record["steady"] = monitor.steady_record(record["deck"], record["parameters"], rows,
                                                  case["steady_window"], STEADY_TOL)
-    if (record["deck"] == "chute" and record["status"] == "finished" and not record["steady"]["reached"]
+    if (geometry.can_arrest(record["parameters"]) and record["status"] == "finished" and not record["steady"]["reached"]
             and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE):
         shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
         return record
@@ -482,10 +484,10 @@ def process_case(case, run_dir, data_dir):
                           "thermo_stride": THERMO_STRIDE,
                           "cpu_time_s": lammps_loop_time(Path(run_dir) / rundir.LOG),
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-    if record["deck"] == "chute":
+    if geometry.can_arrest(record["parameters"]):
         record["arrest_times"] = arrest_times(rows)
     files = {"thermo.csv": _thin_thermo(Path(run_dir) / rundir.THERMO)}
-    if record["deck"] == "simple_shear" and record["status"] == "finished":
+    if geometry.profile is None and record["status"] == "finished":
         bulk = _bulk(record, rows, run_dir)
         if bulk is not None:
             files["bulk.json"] = json.dumps(to_jsonable(bulk), indent=1)

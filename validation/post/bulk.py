@@ -17,6 +17,7 @@ import numpy as np
 
 from dem_inputs.engine import monitor, rundir
 from dem_inputs.engine.monitor import block_means
+from dem_inputs.geometries import geometry_of
 from rheo_model.units import RHO_P, from_lammps_stress
 from validation.post.profiles import block_error
 
@@ -128,8 +129,8 @@ def bulk_run(path, from_step=None):
     the runner's steady window; ValueError if the run did not reach steady state)."""
     path = Path(path)
     record = json.loads((path / rundir.PROVENANCE).read_text())
-    if record.get("deck") != "simple_shear":
-        raise ValueError(f"{path} holds a {record.get('deck')} run, not simple_shear")
+    if not geometry_of(record.get("deck")).homogeneous:
+        raise ValueError(f"{path} holds a {record.get('deck')} run, not a homogeneous shear (simple_shear)")
     if from_step is None:
         if not record["steady"]["reached"]:
             raise ValueError(f"{path}: the run did not reach steady state (status "

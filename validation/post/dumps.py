@@ -24,6 +24,8 @@ import warnings
 
 import numpy as np
 
+from dem_inputs.geometries import GEOMETRIES, geometry_of
+
 DUMP_NAME = "dump.lammpstrj"
 PROVENANCE_NAME = "provenance.json"
 INSITU_NAME = "profile.chunk"
@@ -34,7 +36,6 @@ POSITION_COLUMNS = (("x", "y", "z"), ("xu", "yu", "zu"))
 """Positions MDAnalysis reads as LAMMPS coordinates (it takes the first set present).
 Scaled ones (xs ys zs) are refused: MDAnalysis 2.x shifts them by the box's lower corner
 after scaling, which this module's `box_lo` correction would then count twice."""
-GEOMETRIES = ("chute", "shear_gravity")
 TOP_LAYER = 0.5
 """d: a wall's layer next to the flow, as dem_inputs.engine.provenance counts the base's top layer
 (base grains within 0.5 d of the highest base centre); for a plate, its bottom row."""
@@ -270,7 +271,8 @@ class Run:
     """A DEM run directory (or a bare dump with the geometry given by hand).
 
     dump: path of the dump; provenance: the parsed provenance.json ({} for a bare dump);
-    geometry: "chute" or "shear_gravity"; z_ref: LAMMPS z (d) of the profile's origin
+    geometry: a deck with depth profiles (dem_inputs.geometries: chute, shear_gravity); z_ref:
+    LAMMPS z (d) of the profile's origin
     (chute: `geometry.z_base`, the mean centre height of the base's top layer, the
     model's z = 0; plane shear: `geometry.z_plate`, the mean centre height of the plate's
     bottom row over the steady window, held fixed); from_step: first step of the window;
@@ -287,7 +289,7 @@ class Run:
     @property
     def direction(self):
         """+1: profile coordinate = height above z_ref; -1: depth below z_ref."""
-        return 1 if self.geometry == "chute" else -1
+        return geometry_of(self.geometry).profile[1]
 
     @property
     def insitu(self):
@@ -337,9 +339,9 @@ def open_run(path, from_step=None, allow_unsteady=False):
                                 "geometry: --geometry chute|shear-gravity)")
     prov = read_provenance(prov_path)
     geometry = prov.get("deck")
-    if geometry not in GEOMETRIES:
-        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected one of {GEOMETRIES}")
-    key = "z_base" if geometry == "chute" else "z_plate"
+    if geometry not in profiled():
+        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected one of {', '.join(profiled())}")
+    key = geometry_of(geometry).profile[0]
     z_ref = (prov.get("geometry") or {}).get(key)
     if z_ref is None:
         raise ValueError(f"{prov_path}: geometry.{key} is missing: the profile has no origin")
@@ -374,6 +376,11 @@ def wall_layer(z, side):
     return float(z[np.abs(z - edge) < TOP_LAYER].mean())
 
 
+def profiled():
+    """The decks whose runs have depth profiles (dem_inputs.geometries)."""
+    return [g.deck for g in GEOMETRIES.values() if g.profile is not None]
+
+
 def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
                  allow_truncated=False, stress_columns=STRESS_COLUMNS):
     """A dump with no provenance (written by another set-up): (Run, universe, index).
@@ -385,8 +392,8 @@ def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
     walls whose contacts enter the stress. The window runs from `from_step` (default: the
     first frame) to the end; the Run's flags say that no steady state was checked.
     """
-    if geometry not in GEOMETRIES:
-        raise ValueError(f"geometry = {geometry!r} is not one of chute, shear-gravity")
+    if geometry not in profiled():
+        raise ValueError(f"geometry = {geometry!r} is not one of {', '.join(profiled())}")
     for name, value in (("base_type", base_type), ("plate_type", plate_type)):
         if not (isinstance(value, (int, np.integer)) and value >= 1):
             raise ValueError(f"{name} = {value!r} is outside the allowed range: an atom type >= 1")
@@ -398,8 +405,8 @@ def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
                                 require_stress=False)
     types = universe.atoms.types.astype(int)
     present = ", ".join(str(t) for t in np.unique(types))
-    wall_type, side = (base_type, 1) if geometry == "chute" else (plate_type, -1)
-    label = "--base-type" if geometry == "chute" else "--plate-type"
+    side = geometry_of(geometry).profile[1]   # +1: above the base; -1: below the plate
+    wall_type, label = (base_type, "--base-type") if side > 0 else (plate_type, "--plate-type")
     wall = universe.select_atoms(f"type {wall_type}")
     flow = universe.select_atoms(f"not (type {base_type} or type {plate_type})")
     if len(wall) == 0:
@@ -411,7 +418,7 @@ def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
     start = int(np.searchsorted(index.steps, from_step or 0))
     if start >= index.n_frames:
         raise ValueError(f"{dump}: no frame from step {from_step} (last step {index.steps[-1]})")
-    if geometry == "chute":
+    if side > 0:   # the frozen base: its first frame
         universe.trajectory[0]
         z_ref = wall_layer(wall.positions[:, 2] + index.box_lo[0, 2], 1)
     else:

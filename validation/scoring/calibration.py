@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import curve_fit
+from dem_inputs.geometries import geometry_of
 
 from rheo_model.law import LAWS
 from rheo_model.units import PHI_UNITS
@@ -140,7 +141,7 @@ def load_run(source):
     provenance = read_provenance(source / "provenance.json")
     if not isinstance(provenance.get("parameters"), dict) or "deck" not in provenance:
         raise ValueError(f"{source}/provenance.json: no deck or parameters: not a DEM run's provenance")
-    if provenance.get("deck") == "simple_shear":
+    if geometry_of(provenance["deck"]).homogeneous:
         bulk = source / "bulk.json"
         return provenance, read_bulk_point(bulk) if bulk.exists() else None
     if (source / "profile.json").exists():
@@ -245,7 +246,7 @@ def _columns(points):
 
 def _point(path, provenance, data):
     """(I, I_err, μ, μ_err, φ) of a processed simple-shear case (bulk.json) or a chute's bulk."""
-    if provenance["deck"] == "simple_shear":
+    if geometry_of(provenance["deck"]).homogeneous:
         return {k: data[k] for k in ("I", "I_err", "mu", "mu_err", "phi", "phi_err", "pressure")}
     return asdict(bulk_point(data, provenance["geometry"]["theta"]))
 
@@ -262,7 +263,7 @@ def calibrate(sources):
     points = []
     for path, (provenance, data) in runs:
         usable = provenance["status"] == "finished" and (
-            provenance["steady"]["reached"] if provenance["deck"] == "chute" else data is not None)
+            provenance["steady"]["reached"] if geometry_of(provenance["deck"]).angle else data is not None)
         if not usable:
             raise ValueError(f"{path}: status {provenance['status']}, steady "
                              f"{provenance['steady']['reached']}: only steady flowing runs calibrate")
@@ -285,7 +286,7 @@ def chute_bulks_against_homogeneous(calibration, cases):
     not the chute's)."""
     rows = []
     for name, provenance, profile in cases:
-        if provenance["deck"] != "chute" or profile is None:
+        if not geometry_of(provenance["deck"]).angle or profile is None:
             continue
         try:
             point = bulk_point(profile, provenance["geometry"]["theta"])

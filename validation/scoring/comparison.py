@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from dem_inputs.engine.monitor import STEADY_TOL, STEADY_WINDOW, drift
+from dem_inputs.geometries import geometry_of
 from rheo_model import InclinedPlane, solve
 from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import stopping_height
@@ -27,14 +28,34 @@ H_UNCERTAINTY = 0.5
 the base and surface bins; model values are taken at h ± H_UNCERTAINTY to fold it in."""
 
 
+def scored_by(provenance, family):
+    """Whether the metric family is measured on the geometry of a run (its provenance)."""
+    return geometry_of(provenance["deck"]).scored_by(family)
+
+
+def metric_name(family, subject, quantity=None):
+    """'family/subject[/quantity]': how a metric is named in the report and results.json."""
+    return "/".join(part for part in (family, subject, quantity) if part)
+
+
+def hstop_metric_name(theta):
+    """The name of the stopping-height metric at ``theta`` (deg), e.g. 'hstop/theta22'."""
+    return metric_name("hstop", f"theta{theta:g}")
+
+
 @dataclass(frozen=True)
 class Metric:
-    """One comparison: ``name``, ``law`` (a key of rheo_model.rheologies.LAWS), ``dem`` ±
-    ``dem_err``, ``model``, ``tolerance`` (None for a trend), ``passed``, ``reason`` (of the
-    tolerance), ``missing``: why ``model`` is None (e.g. the speed is beyond the model's
-    largest steady speed), else None."""
+    """One comparison. ``family``: the test it belongs to (concave, flow, hstop, shear:
+    verdict.FAMILIES); ``subject``: what it is measured on (a case, an angle, a series);
+    ``quantity``: the compared quantity (None when the family has one, hstop); ``law`` (a
+    key of rheo_model.law.LAWS); ``dem`` ± ``dem_err``, ``model``, ``tolerance`` (None for a
+    trend), ``passed``, ``reason`` (of the tolerance), ``missing``: why ``model`` is None
+    (e.g. the speed is beyond the model's largest steady speed), else None. Its ``name`` is
+    metric_name(family, subject, quantity)."""
 
-    name: str
+    family: str
+    subject: str
+    quantity: str | None
     law: str
     dem: float | None
     dem_err: float | None
@@ -44,8 +65,12 @@ class Metric:
     reason: str
     missing: str | None = None
 
+    @property
+    def name(self):
+        return metric_name(self.family, self.subject, self.quantity)
+
     def to_dict(self):
-        return asdict(self)
+        return {"name": self.name, **asdict(self)}
 
 
 def format_metrics(metrics, markdown=False):
@@ -114,7 +139,7 @@ def _missing(model_y):
     return f"the model has no value at {n} of the {len(model_y)} points" if n else None
 
 
-def _trend(name, law, x, dem_y, dem_err, model_y, what):
+def _trend(family, subject, quantity, law, x, dem_y, dem_err, model_y, what):
     """Sign of the least-squares slope of y(x), DEM vs model. Passes when the DEM slope
     is resolved (beyond its error, _dem_slope), the model's slope has the same sign, and
     the model's slope is itself beyond that error: a model whose y does not depend on x
@@ -123,18 +148,18 @@ def _trend(name, law, x, dem_y, dem_err, model_y, what):
     model_slope = _model_slope(x, model_y)
     passed = (model_slope is not None and abs(dem_slope) > slope_err
               and np.sign(model_slope) == np.sign(dem_slope) and abs(model_slope) > slope_err)
-    return Metric(name, law, dem_slope, slope_err, model_slope, None, bool(passed),
+    return Metric(family, subject, quantity, law, dem_slope, slope_err, model_slope, None, bool(passed),
                   f"trend: sign of d({what}) must agree, both slopes beyond the DEM slope's 1 sigma",
                   _missing(model_y))
 
 
-def _slope(name, law, x, dem_y, dem_err, model_y, what, reading):
+def _slope(family, subject, quantity, law, x, dem_y, dem_err, model_y, what, reading):
     """The least-squares slope of y(x), DEM (_dem_slope) vs model, within 2σ of the DEM
     slope plus ``reading`` (the y reading error, e.g. half a bin, over the span of x)."""
     dem_slope, slope_err = _dem_slope(x, dem_y, dem_err)
     model_slope = _model_slope(x, model_y)
     tolerance = 2 * slope_err + reading / float(np.ptp(x))
-    return Metric(name, law, dem_slope, slope_err, model_slope, tolerance,
+    return Metric(family, subject, quantity, law, dem_slope, slope_err, model_slope, tolerance,
                   _within(dem_slope, model_slope, tolerance),
                   f"slope d({what}): 2 sigma of the DEM slope + {reading:g} d over the span of x",
                   _missing(model_y))
@@ -151,7 +176,7 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
     change for h ± H_UNCERTAINTY.
     """
     flowing = [(n, p, prof) for n, p, prof in cases
-               if p["deck"] == "chute" and _steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
+               if scored_by(p, "concave") and _steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
     flowing.sort(key=lambda c: c[1]["geometry"]["h"])
     metrics, rows = [], []
     for name, _, profile in flowing:
@@ -170,7 +195,7 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
                 spread = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
                 tolerance = 2 * getattr(dem, f"{key}_err") + spread
                 metrics.append(Metric(
-                    f"{test}/{name}/{key}", law, getattr(dem, key), getattr(dem, f"{key}_err"),
+                    test, name, key, law, getattr(dem, key), getattr(dem, f"{key}_err"),
                     values[0], tolerance, _within(getattr(dem, key), values[0], tolerance),
                     f"2 sigma of DEM block errors + model change for h +- {H_UNCERTAINTY} d",
                     None if values[0] is not None else
@@ -180,7 +205,7 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
         h = [r["dem"]["h"] for r in rows]
         for law in rheologies:
             model = [r["models"][law] and r["models"][law]["shape_ratio"] for r in rows]
-            metrics.append(_trend(f"concave/theta{theta:g}/shape_ratio_vs_h", law, h,
+            metrics.append(_trend("concave", f"theta{theta:g}", "shape_ratio_vs_h", law, h,
                                   [r["dem"]["shape_ratio"] for r in rows],
                                   [r["dem"]["shape_ratio_err"] for r in rows], model, "shape ratio)/dh"))
     return metrics, {"theta": theta, "density": density, "bagnold_shape_ratio": 1 - 0.5 ** 1.5, "cases": rows}
@@ -190,7 +215,7 @@ def steady_chute_angles(cases):
     """The inclinations (deg, ascending) that have at least one steady flowing chute case:
     each gets its own concave-profile test."""
     return sorted({p["geometry"]["theta"] for _, p, profile in cases
-                   if p["deck"] == "chute" and _steady_flow(p, profile)})
+                   if scored_by(p, "concave") and _steady_flow(p, profile)})
 
 
 def _model_shape(incline, rheology, profile):
@@ -212,7 +237,7 @@ def hstop_test(cases, rheologies, thermo_of):
     series. Tolerance: the bracket's half-width plus H_UNCERTAINTY."""
     by_angle = {}
     for name, p, profile in cases:
-        if p["deck"] != "chute" or p["status"] not in ("finished", "arrested"):
+        if not scored_by(p, "hstop") or p["status"] not in ("finished", "arrested"):
             continue
         theta = p["geometry"]["theta"]
         if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
@@ -233,7 +258,7 @@ def hstop_test(cases, rheologies, thermo_of):
             row["models"][law] = h_model
             tolerance = abs(hi - lo) / 2 + H_UNCERTAINTY
             metrics.append(Metric(
-                f"hstop/theta{theta:g}", law, (lo + hi) / 2, abs(hi - lo) / 2,
+                "hstop", f"theta{theta:g}", None, law, (lo + hi) / 2, abs(hi - lo) / 2,
                 h_model if np.isfinite(h_model) else None, tolerance,
                 _within((lo + hi) / 2, h_model if np.isfinite(h_model) else None, tolerance),
                 f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty",
@@ -260,7 +285,7 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
     ``density`` the bed's φ/φu in the model (PlaneShearGravity)."""
     metrics, rows = [], []
     for name, p, profile in cases:
-        if p["deck"] != "shear_gravity" or not _steady_flow(p, profile):
+        if not scored_by(p, "shear") or not _steady_flow(p, profile):
             continue
         p0, start = p["geometry"]["p0"], p["steady"]["from_step"] or 0
         # a stress-driven plate (geometry us None, mu0 set) is scored at its measured speed
@@ -281,12 +306,12 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
             model = row["models"][law]
             why = lambda key, text=None: None if model.get(key) is not None else model.get("error", text)
             metrics += [
-                Metric(f"shear/{name}/band_width", law, band.band_width, band.band_width_err,
+                Metric("shear", name, "band_width", law, band.band_width, band.band_width_err,
                        model.get("band_width"), 2 * band.band_width_err + 0.5,
                        _within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
                        "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
                        why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
-                Metric(f"shear/{name}/plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
+                Metric("shear", name, "plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
                        2 * band.mu0_err + 0.005,
                        _within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
                        "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
@@ -295,7 +320,7 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
             if band.tail_length is not None and band.tail_length_err is not None:
                 tolerance = 2 * band.tail_length_err
                 metrics.append(Metric(
-                    f"shear/{name}/tail_length", law, band.tail_length, band.tail_length_err,
+                    "shear", name, "tail_length", law, band.tail_length, band.tail_length_err,
                     model.get("tail_length"), tolerance,
                     _within(band.tail_length, model.get("tail_length"), tolerance),
                     "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
@@ -311,7 +336,7 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
         x = np.log10([r["dem"]["u_plate"] for r in group])
         for law in rheologies:
             model = [r["models"][law].get("band_width") for r in group]
-            metrics.append(_slope(f"shear/p0_{p0:g}/band_width_vs_log_u_plate", law, x,
+            metrics.append(_slope("shear", f"p0_{p0:g}", "band_width_vs_log_u_plate", law, x,
                                   [r["dem"]["band_width"] for r in group],
                                   [r["dem"]["band_width_err"] for r in group], model,
                                   "delta)/dlog10 u_plate", BAND_READING))

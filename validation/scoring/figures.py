@@ -9,6 +9,7 @@ import numpy as np
 
 from rheo_model.results import nan_array
 from validation.scoring import verdict
+from validation.scoring.comparison import hstop_metric_name
 
 STYLES = {"local": ":", "nonlocal": "--", "ngf": "-."}
 """One line style per law, the same in every figure (a law missing here gets '-')."""
@@ -142,7 +143,7 @@ def hstop_figure(angles, laws, parameters, held_out):
                 label="DEM bracket" if k == 0 else None)
         ax.plot(row["theta"], row["arrested_h"], "rx", label="DEM stopped" if k == 0 else None)
         ax.plot(row["theta"], row["flowing_h"], "go", mfc="none", label="DEM flowing" if k == 0 else None)
-        if f"hstop/theta{row['theta']:g}" in held_out:
+        if hstop_metric_name(row["theta"]) in held_out:
             ax.annotate("fitted (held out)", (row["theta"], row["flowing_h"]), textcoords="offset points",
                         xytext=(4, 6), fontsize=7)
     theta = [r["theta"] for r in angles]

@@ -9,8 +9,11 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
+from dem_inputs.geometries import geometry_of
 from rheo_model import SelfActivated
 from rheo_model.results import to_jsonable
 from rheo_model.units import PHI_UNITS
@@ -78,14 +81,14 @@ def calibration_sources(cases, runs=None):
     if simple:
         return [base / name for name, _ in simple]
     return [base / name for name, p, profile in cases
-            if p["deck"] == "chute" and p["status"] == "finished" and profile is not None
+            if geometry_of(p["deck"]).angle and p["status"] == "finished" and profile is not None
             and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
 
 
 def _simple_shear_bulks(cases, base):
     """(name, provenance, bulk dict) of the simple-shear cases with a bulk.json."""
     return [(name, p, json.loads((base / name / "bulk.json").read_text())) for name, p, _ in cases
-            if p["deck"] == "simple_shear" and (base / name / "bulk.json").exists()]
+            if geometry_of(p["deck"]).homogeneous and (base / name / "bulk.json").exists()]
 
 
 def convergence_table(cases, thermo_of, runs=None):
@@ -114,13 +117,35 @@ def select_rheologies(cases, runs=None, thermo_of=None):
     cases are of that material, else with the paper's parameters; the note says which.
     thermo_of(name): a case's thermo series (default: read again by load_cases)."""
     setup = verdict_setup(cases, thermo_of or load_cases(runs)[1], runs)
-    return setup["rheologies"], setup["calibration"], setup["note"]
+    return setup.rheologies, setup.calibration, setup.note
+
+
+@dataclass(frozen=True)
+class VerdictSetup:
+    """Everything the scoring needs (verdict_setup)."""
+
+    cases: list
+    """The scored cases, one series: (name, provenance, profile)."""
+    paper: dict
+    """{law: rheology} with the paper's parameters."""
+    calibrated: dict
+    """{law: rheology} calibrated on the DEM material, for the laws where it is used."""
+    rheologies: dict
+    """{law: rheology}: calibrated where used, else the paper's."""
+    records: dict
+    """{law: calibration record} for calibration.json (used, why, held_out, ...)."""
+    held_out: list
+    """Names of the metrics that fitted a parameter (not counted)."""
+    calibration: object
+    """The Calibration, or None."""
+    note: str
+    """Which parameters are used, and on what series."""
+    density: Callable
+    """density(μ) = φ/φu of the material's layers at stress ratio μ (1 off its material)."""
 
 
 def verdict_setup(cases, thermo_of, runs=None):
-    """Everything the scoring needs: the scored `cases` (one series), the `paper` and
-    `calibrated` law sets, `rheologies` (calibrated where used, else paper), the per-law
-    `records` for calibration.json, the `held_out` metric names and a `note`."""
+    """The VerdictSetup of `cases`: the calibration, the scored series, the law sets."""
     calibration, why = _calibration(cases, runs)
     scored, series_note = verdict.series(cases, calibration)
     paper = verdict.paper_rheologies()
@@ -144,9 +169,9 @@ def verdict_setup(cases, thermo_of, runs=None):
                 f"paper parameters only; scored on {series_note}")
     held_out = sorted({name for r in records.values() if r["used"] for name in r["held_out"]})
     density = calibration.density if own_material else (lambda mu=None: 1.0)
-    return {"cases": scored, "paper": paper, "calibrated": calibrated, "rheologies": rheologies,
-            "records": records, "held_out": held_out, "calibration": calibration, "note": note,
-            "density": density}
+    return VerdictSetup(cases=scored, paper=paper, calibrated=calibrated, rheologies=rheologies,
+                        records=records, held_out=held_out, calibration=calibration, note=note,
+                        density=density)
 
 
 def _score(cases, rheologies, thermo_of, density):
@@ -197,27 +222,27 @@ def _write_validation(out, runs, with_model_figures):
     cases, thermo_of = load_cases(runs)
     _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
     setup = verdict_setup(cases, thermo_of, runs)
-    metrics, data = _score(setup["cases"], setup["paper"], thermo_of, setup["density"])
-    metrics = verdict.mark(metrics, "paper", setup["held_out"])
-    if setup["calibrated"]:
-        _stage(f"scoring with the calibrated parameters of {', '.join(setup['calibrated'])}")
-        calibrated, data = _score(setup["cases"], setup["calibrated"], thermo_of, setup["density"])
-        metrics += verdict.mark(calibrated, "calibrated", setup["held_out"])
-    calibration = setup["calibration"]
-    record = {"laws": setup["records"], "note": setup["note"], "held_out": setup["held_out"],
+    metrics, data = _score(setup.cases, setup.paper, thermo_of, setup.density)
+    metrics = verdict.mark(metrics, "paper", setup.held_out)
+    if setup.calibrated:
+        _stage(f"scoring with the calibrated parameters of {', '.join(setup.calibrated)}")
+        calibrated, data = _score(setup.cases, setup.calibrated, thermo_of, setup.density)
+        metrics += verdict.mark(calibrated, "calibrated", setup.held_out)
+    calibration = setup.calibration
+    record = {"laws": setup.records, "note": setup.note, "held_out": setup.held_out,
               **({k: v for k, v in calibration.to_dict().items() if k != "laws"} if calibration else {})}
     (out / "calibration.json").write_text(json.dumps(to_jsonable(record), indent=1))
     data["calibration"] = record if calibration else None
-    data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup["cases"])
-                           if setup["calibrated"] else [])
+    data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup.cases)
+                           if setup.calibrated else [])
     data["convergence"] = convergence_table(cases, thermo_of, runs)
-    data["figure_parameters"] = "calibrated" if setup["calibrated"] else "paper"
+    data["figure_parameters"] = "calibrated" if setup.calibrated else "paper"
     data["rheologies"] = {law: r.parameters() for law, r in
-                          (setup["calibrated"] or setup["paper"]).items()}
+                          (setup.calibrated or setup.paper).items()}
     data["cases"] = [{"name": n, "deck": p["deck"], "status": p["status"], "steady": p["steady"],
                       "geometry": p["geometry"]} for n, p, _ in cases]
-    data["scored"] = [n for n, _, _ in setup["cases"]]
-    data["notes"] = [setup["note"]]
+    data["scored"] = [n for n, _, _ in setup.cases]
+    data["notes"] = [setup.note]
     data["ondem"] = [r.to_dict() for r in ondem_outcomes(cases, thermo_of)]
     summary = verdict.summarize(metrics)
     (out / "results.json").write_text(json.dumps({"metrics": metrics, "summary": summary}, indent=1))
@@ -297,7 +322,7 @@ def case_state_lines(cases, ondem):
     """Report lines naming the DEM cases that are not a finished steady flow or an arrest:
     finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's."""
     unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")
-                and c["deck"] != "simple_shear"]
+                and not geometry_of(c["deck"]).homogeneous]
     short = [f"{r['case']} (flowing at t = {r['t_end']:.0f}, the benchmark runs to {r['t_benchmark']:.0f})"
              for r in ondem if r["outcome"] == "flowing, cut short"]
     lines = []
@@ -355,7 +380,7 @@ def write_report(out, metrics, summary, data, figures):
         lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
     lines += ["## Metrics", "", format_metrics(metrics, markdown=True), "", "Tolerances:", ""]
     for reason in sorted({m["reason"] for m in metrics}):
-        names = sorted({m["name"].split("/")[0] + "/…/" + m["name"].split("/")[-1]
+        names = sorted({m["family"] + "/…/" + (m["quantity"] or m["subject"])
                         for m in metrics if m["reason"] == reason})
         lines.append(f"- {', '.join(names)}: {reason}")
     lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]

@@ -19,10 +19,12 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import brentq
+from dem_inputs.geometries import geometry_of
 
 from rheo_model.law import LAWS as RHEOLOGIES
 from rheo_model.thresholds import stopping_height
 from validation.scoring.calibration import CONTACT_KEYS
+from validation.scoring.comparison import hstop_metric_name
 
 HELD_OUT = "hstop"
 """The observable every law's free length is fitted on: the DEM stopping height at the
@@ -55,7 +57,7 @@ def series(cases, calibration):
     """(cases to score, label): the chute and plate cases of the calibration's material
     (one base) when they hold a steady flowing case (_scorable), else those of the largest
     series (material, base) with a note that the calibration does not apply."""
-    scored = [c for c in cases if c[1]["deck"] in ("chute", "shear_gravity")]
+    scored = [c for c in cases if geometry_of(c[1]["deck"]).profile is not None]
     groups = {}
     for case in scored:
         groups.setdefault((material(case[1]), base_name(case[1])), []).append(case)
@@ -135,7 +137,7 @@ def laws_used(calibration, hstop_rows):
             record["length_from_mu_I"] = not needs_length
         if held:
             record["parameters"] = {**fit.parameters, length: getattr(rheology, length)}
-            record["held_out"] = [f"hstop/theta{target[0]:g}"]
+            record["held_out"] = [hstop_metric_name(target[0])]
             record["free_length"] = {"parameter": length, "observable": record["held_out"][0],
                                      "dem_hstop": target[1]}
         if not fit.constrained:
@@ -167,9 +169,8 @@ def summarize(metrics):
     for m in metrics:
         if m["held_out"]:
             continue
-        test = m["name"].split("/")[0]
         cell = out.setdefault(m["parameters"], {}).setdefault(m["law"], {}).setdefault(
-            test, {"passed": 0, "scored": 0, "chi2": 0.0, "n_chi2": 0})
+            m["family"], {"passed": 0, "scored": 0, "chi2": 0.0, "n_chi2": 0})
         cell["scored"] += 1
         cell["passed"] += bool(m["passed"])
         if m["tolerance"] is not None and m["model"] is not None and m["dem_err"]:
@@ -207,10 +208,10 @@ def leaderboard_lines(summary):
 
 FAMILIES = {"concave": "concave profiles (fig. 7)", "flow": "surface speeds (flow rule, fig. 6)",
             "hstop": "stopping height (fig. 5)", "shear": "shear band under a plate (fig. 8)"}
-"""The tests, by the metric family (the name's first part), as the report names them."""
+"""The tests, by the metric family (Metric.family), as the report names them."""
 HEADLINE = {"concave": ("shape_ratio", "u(h/2)/u_s"), "flow": ("u_surface", "u_s"),
             "hstop": (None, "hstop"), "shear": ("band_width", "band width")}
-"""Per family, the quantity (metric name's last part; None: every non-trend metric) whose
+"""Per family, the quantity (Metric.quantity; None: every non-trend metric) whose
 model/DEM ratio the verdict quotes, and its short name."""
 PREDICTS, MISSES = 2 / 3, 1 / 3
 """A law predicts a test when at least PREDICTS of its scored metrics are within tolerance,
@@ -221,7 +222,7 @@ def _ratio_text(family, metrics):
     """'<quantity> model/DEM median (range)' of the family's headline quantity, or ''."""
     quantity, label = HEADLINE.get(family, (None, family))
     ratios = [m["model"] / m["dem"] for m in metrics if m["tolerance"] is not None and m["model"] is not None
-              and m["dem"] and (quantity is None or m["name"].endswith("/" + quantity))]
+              and m["dem"] and (quantity is None or m["quantity"] == quantity)]
     if not ratios:
         return ""
     lo, mid, hi = np.percentile(ratios, [0, 50, 100])
@@ -248,7 +249,7 @@ def verdict_lines(metrics):
                 share = cell["passed"] / cell["scored"]
                 word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
                 mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
-                        and not m["held_out"] and m["name"].split("/")[0] == family]
+                        and not m["held_out"] and m["family"] == family]
                 ratio = _ratio_text(family, mine)
                 cells.append(f"**{word}** {cell['passed']}/{cell['scored']}" + (f"; {ratio}" if ratio else ""))
             lines.append(f"| {law}, {parameters} | " + " | ".join(cells) + " |")

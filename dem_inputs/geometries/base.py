@@ -1,0 +1,134 @@
+"""The geometry descriptor and its registry, and the input checks that geometries share.
+
+Following MDAnalysis's readers, a subclass of :class:`Geometry` that defines ``deck`` is
+entered in :data:`GEOMETRIES` under it when the class is defined.
+"""
+import math
+
+GEOMETRIES = {}
+"""Every registered geometry descriptor (an instance) by its deck name, in definition order."""
+
+MIN_BOX = 4.0        # d: a periodic box narrower than a few grains is not a granular flow
+MIN_LAYER = 1.0      # d: a layer or bed thinner than one grain is no layer
+MAX_GRAINS = 10**7
+"""Most flowing grains the runner launches (in.build's nflow = phi h lx ly / grain volume):
+the project's cases hold 10^3-10^4; 10^7 is a large cluster job, and a mistyped h or box
+(h = 1e7: 10^9 grains) would only fail inside LAMMPS, after the launch."""
+
+
+class Geometry:
+    """A DEM geometry. Class attributes:
+
+    deck : str
+        its name in provenance and code, and the key of :data:`GEOMETRIES`;
+    deck_file : str
+        its LAMMPS deck in dem_inputs/ (``in.<deck>``);
+    cli_name, kind, queue : str
+        its name on the command line (``rheo dem run <cli_name>``), its case kind in a case
+        file, and its ``rheo dem campaign --queue``;
+    with_base : bool
+        a frozen rough base (atom type 2) under the flow, the box split in x and y only;
+    profile : tuple or None
+        (provenance geometry key of the profile's origin, direction): +1 a height above it,
+        -1 a depth below it; None for a bulk measurement (no depth profile);
+    origin_series : str or None
+        the thermo column whose mean over the steady window is the profile's origin (a
+        moving wall: the plate's height), or None when the run's census fixes it (the base);
+    angle : str or None
+        the deck variable that tilts it (the chute's theta), if any;
+    homogeneous : bool
+        a homogeneous shear whose length is given as a strain (``--strain``);
+    reads_initial : bool
+        it can start from a configuration file (``--initial``);
+    model : type or None
+        the rheo_model geometry that solves the same flow;
+    tests : tuple of str
+        the metric families (validation.scoring.verdict.FAMILIES) scored on it, or
+        ("calibration",) for the material's μ(I).
+    """
+
+    deck = None
+    deck_file = None
+    cli_name = None
+    kind = None
+    queue = None
+    with_base = False
+    profile = None
+    origin_series = None
+    angle = None
+    homogeneous = False
+    reads_initial = False
+    model = None
+    tests = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("deck"):
+            GEOMETRIES[cls.deck] = cls()
+
+    def check(self, p):
+        """ValueError naming the first of this geometry's deck variables `p` (typed) that is
+        out of its range."""
+
+    def watched(self, rows, params):
+        """The thermo series (arrays) whose steadiness defines the run's steady state."""
+        return [rows["ke"]]
+
+    def judged_rows(self, rows):
+        """The thermo rows a steady window may hold (all of them by default)."""
+        return rows
+
+    def can_arrest(self, params):
+        """Whether a run with deck variables `params` can come to rest (and be stopped there)."""
+        return False
+
+    def scored_by(self, family):
+        """Whether the metric family (or "calibration") is measured on this geometry."""
+        return family in self.tests
+
+    def __repr__(self):
+        return f"<geometry {self.deck}>"
+
+
+def geometry_of(deck):
+    """The descriptor of `deck` (a provenance's "deck"), ValueError naming the choices."""
+    if deck not in GEOMETRIES:
+        raise ValueError(f"deck must be one of {', '.join(GEOMETRIES)}, got {deck!r}")
+    return GEOMETRIES[deck]
+
+
+def by_cli_name():
+    """{command-line name: descriptor} of every geometry."""
+    return {g.cli_name: g for g in GEOMETRIES.values()}
+
+
+def require(ok, name, value, allowed):
+    if not ok:
+        raise ValueError(f"{name} = {value} is outside the allowed range: {allowed}")
+
+
+def flowing_grains(p):
+    """in.build's nflow: phi h lx ly over the mean volume of diameters uniform in
+    [1 - poly/2, 1 + poly/2] d."""
+    return p["phi"] * p["h"] * p["lx"] * p["ly"] / (math.pi / 6 * (1 + p["poly"] ** 2 / 4))
+
+
+def check_layer(p):
+    """The variables of a layer on a frozen base (chute, plane shear under gravity)."""
+    require(p["h"] >= MIN_LAYER, "h", p["h"], f"h >= {MIN_LAYER:g} d (at least one grain thick)")
+    for name in ("lx", "ly"):
+        require(p[name] >= MIN_BOX, name, p[name], f">= {MIN_BOX:g} d (a few grains)")
+    if "phi" in p and "poly" in p:
+        n = flowing_grains(p)
+        require(n <= MAX_GRAINS, "h", p["h"],
+                f"h x lx x ly with at most {MAX_GRAINS:.0e} grains (h = {p['h']:g} d in a "
+                f"{p['lx']:g} x {p['ly']:g} d box holds {n:.3g})")
+    require(p["settle_steps"] >= 0, "settle_steps", p["settle_steps"], ">= 0")
+    require(p["dump_every"] >= 1, "dump_every", p["dump_every"], ">= 1")
+    require(0 < p["bin"] <= p["h"], "bin", p["bin"], f"0 < bin <= h = {p['h']:g} d")
+    require(p["base_layers"] >= 3, "base_layers", p["base_layers"],
+            ">= 3 (the slice is cut from inside the packing)")
+    top = p["base_layers"] - 1 - 1.2 - 0.5      # packing from the floor at z = -1 to layers - 1
+    require(0.5 <= p["base_slice_lo"] <= top, "base_slice_lo", p["base_slice_lo"],
+            f"0.5 <= base_slice_lo <= {top:.2f} d "
+            "(a slice clear of the floor and of the packing's top)")

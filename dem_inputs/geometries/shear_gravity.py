@@ -1,0 +1,40 @@
+"""Plane shear under gravity (in.shear_gravity): a rough plate at pressure p0 on a layer over
+a frozen base, driven at a set speed us or a set stress ratio mu0; its depth profiles are
+depths below the plate's bottom row."""
+from rheo_model import PlaneShearGravity
+from dem_inputs.geometries.base import Geometry, check_layer, require
+
+
+class ShearGravity(Geometry):
+    deck, deck_file = "shear_gravity", "in.shear_gravity"
+    cli_name, kind, queue = "shear-gravity", "shear", "shear"
+    with_base = True
+    profile = ("z_plate", -1)
+    origin_series = "plate_z"
+    model = PlaneShearGravity
+    tests = ("shear",)
+
+    def check(self, p):
+        require(p["p0"] > 0, "p0", p["p0"], "p0 > 0 (rho g d)")
+        if p["drive"] == "stress":
+            require(0 <= p["mu0"] < 1, "mu0", p["mu0"], "0 <= mu0 < 1 with a stress drive")
+        else:
+            require(p["us"] >= 0, "us", p["us"], "us >= 0 (sqrt(g d))")
+        check_layer(p)
+
+    def watched(self, rows, params):
+        """At a set speed, the shear force the bed exerts on the plate, -plate_fx (under the
+        set normal load its relative drift is the plate friction's, and unlike the ratio
+        -plate_fx/plate_fz it is defined when the plate loses contact for an instant, fz = 0,
+        seen at P0 = 5, u = 3); under a set stress, the plate speed and the KE.
+
+        The KE of plate-driven shear is not watched: at u_plate <= 0.1 it is a train of
+        rearrangement bursts (1e-5 to 7e-4 m g d per grain at u = 0.01), whose drift over a
+        60-150 sqrt(d/g) window has a 1-sigma error of 60-100 % of its mean, so no window the
+        runs can afford bounds it; its drift is recorded (campaign) but does not decide."""
+        if params.get("drive") == "stress":
+            return [rows["plate_vx"], rows["ke"]]
+        return [-rows["plate_fx"]]
+
+    def can_arrest(self, params):
+        return params.get("drive") == "stress"

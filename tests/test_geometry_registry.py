@@ -1,0 +1,100 @@
+"""A DEM geometry is one descriptor (dem_inputs.geometries) plus its deck: defining the
+class registers it, and its name reaches the command line, the input checks and the case
+table with no other file changed."""
+import textwrap
+
+import pytest
+
+from dem_inputs import decks
+from dem_inputs.engine.checks import check
+from dem_inputs.geometries import GEOMETRIES, Geometry, geometry_of
+from dem_inputs.geometries.base import require
+from rheo_cli.main import main
+from validation.campaigns import cases
+
+# Every variable the shared checks (dem_inputs.engine.checks.check) read, plus the toy's own.
+TOY_DECK = """\
+variable width         index 8.0           # the toy's own variable, d
+variable phi           index 0.6
+variable poly          index 0.2
+variable contact       index hooke
+variable damping       index mass_velocity
+variable kn            index 200000.0
+variable kt_kn         index 0.285714285714
+variable gamman        index 50.0
+variable gammat_gamman index 0.5
+variable mu            index 0.5
+variable dt            index 0.0001
+variable seed          index 12345
+variable steps         index 1000
+variable thermo_every  index 100
+variable profile_every index 1000
+variable profile_sample index 100
+variable restart_every index 1000
+"""
+
+
+@pytest.fixture
+def toy(tmp_path):
+    """A toy geometry, a 'split-bottom' stand-in, with its deck in a temporary folder."""
+    deck_path = tmp_path / "in.toy_cell"
+    deck_path.write_text(TOY_DECK)
+
+    class ToyCell(Geometry):
+        deck, deck_file = "toy_cell", str(deck_path)
+        cli_name, kind, queue = "toy-cell", "toy", "toys"
+
+        def check(self, p):
+            require(p["width"] >= 4, "width", p["width"], "width >= 4 d (the toy's own check)")
+
+    yield GEOMETRIES["toy_cell"]
+    del GEOMETRIES["toy_cell"]
+
+
+def test_defining_the_class_registers_it(toy):
+    assert geometry_of("toy_cell") is toy and list(GEOMETRIES)[:3] == ["chute", "shear_gravity", "simple_shear"]
+    assert decks.deck_path("toy_cell").name == "in.toy_cell"
+    assert decks.defaults("toy_cell")["width"] == "8.0"
+
+
+def test_its_checks_run_beside_the_shared_ones(toy):
+    p = decks.defaults("toy_cell")
+    assert check("toy_cell", p)["width"] == 8.0
+    with pytest.raises(ValueError, match=r"width = 2.0 is outside the allowed range: width >= 4 d"):
+        check("toy_cell", {**p, "width": 2})
+    with pytest.raises(ValueError, match=r"dt = -1.0 is outside the allowed range"):   # a shared check
+        check("toy_cell", {**p, "dt": -1})
+
+
+def test_its_name_reaches_the_command_line(toy, tmp_path, capsys):
+    # `rheo dem run toy-cell`: its variables are known to --set, and its check refuses before
+    # LAMMPS is looked for (exit 2, one line)
+    assert main(["dem", "run", "toy-cell", "--set", "width=2", "--out", str(tmp_path / "run")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "rheo: error: width = 2.0 is outside the allowed range: width >= 4 d (the toy's own check)")
+    assert main(["dem", "run", "toy-cell", "--set", "height=2", "--out", str(tmp_path / "run")]) == 2
+    assert "toy-cell has no variable height" in capsys.readouterr().err
+
+
+def test_its_kind_and_queue_reach_the_case_table(toy, tmp_path, capsys):
+    table = tmp_path / "toys.toml"
+    table.write_text(textwrap.dedent("""\
+        [[case]]
+        kind = "toy"
+        name = "toy_w{width}"
+        purpose = "a toy case"
+        overrides = {width = 6.0}
+
+        [[case]]
+        kind = "chute"
+        theta = 22
+        h = 10
+        steps = 1000
+        purpose = "not a toy"
+        """).replace("{width}", "6"))
+    table_cases = cases.load(table)
+    assert [c["deck"] for c in table_cases] == ["toy_cell", "chute"]
+    assert [c["name"] for c in cases.select(table_cases, "toys")] == ["toy_w6"]
+    assert main(["dem", "campaign", "--cases", str(table), "--queue", "toys", "--list"]) == 0
+    listed = capsys.readouterr().out
+    assert "toy_w6" in listed and "chute" not in listed
