@@ -178,6 +178,34 @@ def spare_core():
     return max(os.sched_getaffinity(0)) if shutil.which("taskset") else None
 
 
+def settled_chute(prepared):
+    """A dense chute settled in `prepared`, its provenance set back to running so that the
+    runner continues it from restart.settled: (folder, its provenance)."""
+    print(f"settling a dense chute in {prepared} ...", file=sys.stderr)
+    runner.run("chute", prepared, {**SETUP, **OUTPUT}, progress=None)
+    record = json.loads((prepared / "provenance.json").read_text())
+    record["status"] = "running"
+    (prepared / "provenance.json").write_text(json.dumps(record))
+    for name in ("restart.a", "restart.b", "restart.last"):
+        (prepared / name).unlink(missing_ok=True)
+    return prepared, record
+
+
+def other_measurements(root, n, parallel):
+    """Steps/s of the other decks and, with `parallel`, two cases through the local executor
+    2 at a time against one after the other."""
+    results = {"other_decks": {}}
+    for label, (rate, n_atoms) in other_decks(root, 5000).items():
+        results["other_decks"][label] = {"steps_per_s": rate, "atoms": n_atoms}
+        print(f"  {label:36s} {rate:8.0f} steps/s  {n_atoms * rate / 1e6:6.2f} Matom-steps/s ({n_atoms} atoms)")
+    if parallel:
+        one_by_one, two_at_once = executor_speedup(root, 4 * n)
+        results["executor_two_at_a_time"] = two_at_once / one_by_one
+        print(f"  two cases through the local executor: 2 at a time {two_at_once:.0f} s, one after the "
+              f"other {one_by_one:.0f} s: {two_at_once / one_by_one:.2f} x (target <= 0.6 x on 2 free cores)")
+    return results
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=MIN_SECONDS, help="shortest timed run, s")
@@ -198,14 +226,7 @@ def main():
     print(f"load average before: {results['load_before'][0]:.2f} ({os.cpu_count()} cores); "
           f"runner and lmp pinned to core {core}")
     root = Path(tempfile.mkdtemp(prefix="bench_dem_"))
-    prepared = root / "prepared"
-    print(f"settling a dense chute in {prepared} ...", file=sys.stderr)
-    runner.run("chute", prepared, {**SETUP, **OUTPUT}, progress=None)
-    record = json.loads((prepared / "provenance.json").read_text())
-    record["status"] = "running"   # let the runner continue it from restart.settled
-    (prepared / "provenance.json").write_text(json.dumps(record))
-    for name in ("restart.a", "restart.b", "restart.last"):
-        (prepared / name).unlink(missing_ok=True)
+    prepared, record = settled_chute(root / "prepared")
     n = steps_lasting(prepared, root, args.seconds)
     atoms = bare_lmp(fresh_copy(prepared, root / "count"), 100, OUTPUT)[2]
     results.update(atoms=atoms, steps=n)
@@ -229,15 +250,7 @@ def main():
     print(f"  {atoms * n / bare_one / 1e6:6.2f} Matom-steps/s bare on one core; output cost (dump every "
           f"1000, profile every 1000, thermo every 100 vs none): {results['output_cost']:.3f} x")
     print(f"  2 MPI ranks vs 1 (not pinned): speed-up {results['two_ranks_speedup']:.2f} x")
-    results["other_decks"] = {}
-    for label, (rate, n_atoms) in other_decks(root, 5000).items():
-        results["other_decks"][label] = {"steps_per_s": rate, "atoms": n_atoms}
-        print(f"  {label:36s} {rate:8.0f} steps/s  {n_atoms * rate / 1e6:6.2f} Matom-steps/s ({n_atoms} atoms)")
-    if args.parallel:
-        one_by_one, two_at_once = executor_speedup(root, 4 * n)
-        results["executor_two_at_a_time"] = two_at_once / one_by_one
-        print(f"  two cases through the local executor: 2 at a time {two_at_once:.0f} s, one after the "
-              f"other {one_by_one:.0f} s: {two_at_once / one_by_one:.2f} x (target <= 0.6 x on 2 free cores)")
+    results.update(other_measurements(root, n, args.parallel))
     results["load_after"] = os.getloadavg()
     print(f"load average after: {results['load_after'][0]:.2f}; results in {RESULTS}")
     RESULTS.write_text(json.dumps(results, indent=1) + "\n")

@@ -52,6 +52,21 @@ def register(commands):
     run.add_argument("--box", type=float, nargs=2, metavar=("LX", "LY"), help="box size, d")
     run.add_argument("--seed", type=int)
     run.add_argument("--settle-steps", type=int, help="settling before tilting/shearing")
+    _add_length_options(run)
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="any other deck variable (e.g. poly=0.2, dump_every=5000)")
+    run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: a bare lmp process; more: mpiexec, or srun inside a SLURM job)")
+    run.add_argument("--out", required=True, help="run directory")
+    again = run.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    again.add_argument("--overwrite", action="store_true", help="replace a run in --out")
+    run.add_argument("--json", action="store_true", help="print the provenance as JSON")
+    run.set_defaults(func=run_command)
+    return subcommands
+
+
+def _add_length_options(run):
+    """How long the run's stage is, and the steady-state and arrest tests that may end it."""
     length = run.add_mutually_exclusive_group()
     length.add_argument("--steps", type=int, help="steps of the tilted/sheared stage")
     length.add_argument("--strain", type=float,
@@ -68,16 +83,6 @@ def register(commands):
     run.add_argument("--arrest", choices=("ke", "elastic"), default="ke",
                      help="arrest test after t = 10: ke (KE per grain < 1e-5 m g d, default) or "
                           "elastic (E_kin/E_elastic < 1e-5, MercuryDPM's; chute only)")
-    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="any other deck variable (e.g. poly=0.2, dump_every=5000)")
-    run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: a bare lmp process; more: mpiexec, or srun inside a SLURM job)")
-    run.add_argument("--out", required=True, help="run directory")
-    again = run.add_mutually_exclusive_group()
-    again.add_argument("--resume", action="store_true", help="continue an interrupted run")
-    again.add_argument("--overwrite", action="store_true", help="replace a run in --out")
-    run.add_argument("--json", action="store_true", help="print the provenance as JSON")
-    run.set_defaults(func=run_command)
-    return subcommands
 
 
 def _those(fact):

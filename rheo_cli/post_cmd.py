@@ -14,7 +14,12 @@ def profiled_geometries():
 
 
 def register_dem(dem_commands):
-    """Add `profile` to the sub-commands of `rheo dem`."""
+    """Add `profile` and `convergence` to the sub-commands of `rheo dem`."""
+    register_profile(dem_commands)
+    register_convergence(dem_commands)
+
+
+def register_profile(dem_commands):
     p = dem_commands.add_parser(
         "profile", help="steady depth profile (u, phi, P, tau, I, mu) from a run's dump",
         description="Depth profile over the steady window: z is the height above the base "
@@ -45,6 +50,12 @@ def register_dem(dem_commands):
                    "force along its branch vector, exact up to the walls), virial (per-atom "
                    "virials spread over grain volumes), auto (contacts when the pair dump "
                    "covers the window; default); the result's stress_method says which")
+    _add_foreign_dump_options(p)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=profile)
+
+
+def _add_foreign_dump_options(p):
     foreign = p.add_argument_group(
         "a dump without provenance (not written by `rheo dem run`)")
     foreign.add_argument("--geometry", choices=sorted(profiled_geometries()),
@@ -61,8 +72,9 @@ def register_dem(dem_commands):
     foreign.add_argument("--stress-columns", default="c_sa", metavar="PREFIX",
                          help="per-atom stress columns PREFIX[1..6] (compute stress/atom, "
                               "xx yy zz xy xz yz; default c_sa); without them no stress")
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.set_defaults(func=profile)
+
+
+def register_convergence(dem_commands):
     c = dem_commands.add_parser(
         "convergence", help="the simple shear's numerical-convergence table",
         description="Each simple-shear case that varies one numerical knob (box update "

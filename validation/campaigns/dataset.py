@@ -93,6 +93,57 @@ def drift_text(change, error):
     return f"{change:+.3f} ± {error:.3f}"
 
 
+def _index_header():
+    """The index's preamble (what a case folder holds, the units, the steady-state test) and
+    its table header."""
+    return ["# DEM reference dataset", "",
+            "Produced by `rheo dem campaign` from a case table with the project's decks and",
+            "runner (cores and launcher per run in its provenance); the raw dumps stay in the runs",
+            "folder. Per case: `provenance.json` (all parameters, seed, LAMMPS version, deck hash,",
+            f"wall and CPU time, steady window), `thermo.csv` (every {THERMO_STRIDE} steps), `profile.json` (flowing runs:",
+            "the depth profile over the steady window with block-average error bars; a run",
+            "that kept flowing without reaching steady state has none and only shows that",
+            "the layer did not stop).",
+            f"Units: lengths in d, velocities in sqrt(g d), stresses in rho g d (rho = {PHI_UNITS:g} rho_p).", "",
+            "Steady state (dem_inputs/engine/monitor.py): over the steady window (at least `window`",
+            f"sqrt(d/g) long: {STEADY_WINDOW:g} for chutes, a plate displacement of 6 d and at least 30 for plane",
+            "shear) the watched series (chute: KE; plane shear: the plate's shear force) changes",
+            f"by at most {STEADY_TOL:g} of its mean along a line through {STEADY_BLOCKS} block means, known to within",
+            f"{STEADY_TOL / 2:g} (1 sigma). `drift` is that change ± its error over the steady",
+            "window, or over the last window of a run that did not reach steady state; `KE drift`",
+            "the same for the KE (plane shear: recorded, not judged).",
+            f"`{UNDEFINED_DRIFT}`: no drift could be fitted (the window held fewer than "
+            f"{STEADY_BLOCKS} thermo rows, one per block, or a value that is not finite);",
+            f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.", "",
+            "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
+            "max u_err / u_max | CPU s |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+
+
+def _index_row(name, data_dir):
+    """One case's row of the index table."""
+    record, profile, _ = load_case(name, data_dir)
+    steady = record["steady"]
+    t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
+    if not steady["reached"] and record["status"] == "finished":
+        t0 = "not steady" + (" (kept flowing)" if geometry_of(record["deck"]).can_arrest(record["parameters"]) else "")
+    frames = err = "—"
+    if profile:
+        u = [abs(v) for v in profile["u"] if v is not None]
+        e = [v for v in profile["u_err"] if v is not None]
+        frames = profile["n_frames"]
+        err = f"{max(e) / max(u):.2g}" if u and e else "—"
+    cpu = record.get("campaign", {}).get("cpu_time_s")
+    window = drift = ke_drift = "—"
+    if "drift" in steady:
+        window = f"{steady['window']:g}"
+        drift = ", ".join(drift_text(d, e) for d, e in zip(steady["drift"], steady["drift_err"]))
+        ke_drift = drift_text(steady["ke_drift"], steady["ke_drift_err"])
+    return (f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
+            f"{t0} | {window} | {drift} | {ke_drift} | {frames} | {err} | "
+            f"{'—' if cpu is None else f'{cpu:.0f}'} |")
+
+
 def write_index(data_dir=DATA_DIR, cases=None):
     """Write ``data_dir/README.md``: every processed case with its status, steady window,
     error-bar size and CPU time (regenerated after each case, so it cannot go stale), and
@@ -102,49 +153,7 @@ def write_index(data_dir=DATA_DIR, cases=None):
 
     cases = project_cases() if cases is None else cases
     names = processed_cases(data_dir, cases)
-    lines = ["# DEM reference dataset", "",
-             "Produced by `rheo dem campaign` from a case table with the project's decks and",
-             "runner (cores and launcher per run in its provenance); the raw dumps stay in the runs",
-             "folder. Per case: `provenance.json` (all parameters, seed, LAMMPS version, deck hash,",
-             f"wall and CPU time, steady window), `thermo.csv` (every {THERMO_STRIDE} steps), `profile.json` (flowing runs:",
-             "the depth profile over the steady window with block-average error bars; a run",
-             "that kept flowing without reaching steady state has none and only shows that",
-             "the layer did not stop).",
-             f"Units: lengths in d, velocities in sqrt(g d), stresses in rho g d (rho = {PHI_UNITS:g} rho_p).", "",
-             "Steady state (dem_inputs/engine/monitor.py): over the steady window (at least `window`",
-             f"sqrt(d/g) long: {STEADY_WINDOW:g} for chutes, a plate displacement of 6 d and at least 30 for plane",
-             "shear) the watched series (chute: KE; plane shear: the plate's shear force) changes",
-             f"by at most {STEADY_TOL:g} of its mean along a line through {STEADY_BLOCKS} block means, known to within",
-             f"{STEADY_TOL / 2:g} (1 sigma). `drift` is that change ± its error over the steady",
-             "window, or over the last window of a run that did not reach steady state; `KE drift`",
-             "the same for the KE (plane shear: recorded, not judged).",
-             f"`{UNDEFINED_DRIFT}`: no drift could be fitted (the window held fewer than "
-             f"{STEADY_BLOCKS} thermo rows, one per block, or a value that is not finite);",
-             f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.", "",
-             "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
-             "max u_err / u_max | CPU s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for name in names:
-        record, profile, _ = load_case(name, data_dir)
-        steady = record["steady"]
-        t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
-        if not steady["reached"] and record["status"] == "finished":
-            t0 = "not steady" + (" (kept flowing)" if geometry_of(record["deck"]).can_arrest(record["parameters"]) else "")
-        frames = err = "—"
-        if profile:
-            u = [abs(v) for v in profile["u"] if v is not None]
-            e = [v for v in profile["u_err"] if v is not None]
-            frames = profile["n_frames"]
-            err = f"{max(e) / max(u):.2g}" if u and e else "—"
-        cpu = record.get("campaign", {}).get("cpu_time_s")
-        window = drift = ke_drift = "—"
-        if "drift" in steady:
-            window = f"{steady['window']:g}"
-            drift = ", ".join(drift_text(d, e) for d, e in zip(steady["drift"], steady["drift_err"]))
-            ke_drift = drift_text(steady["ke_drift"], steady["ke_drift_err"])
-        lines.append(f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
-                     f"{t0} | {window} | {drift} | {ke_drift} | {frames} | {err} | "
-                     f"{'—' if cpu is None else f'{cpu:.0f}'} |")
+    lines = _index_header() + [_index_row(name, data_dir) for name in names]
     lines += _bulk_table(data_dir, names)
     missing = [c["name"] for c in cases if c["name"] not in names]
     if missing:

@@ -37,6 +37,32 @@ class InsituProfile:
         return float(np.median(np.diff(self.z)))
 
 
+def _outputs(path, data, n_columns, coord, from_step):
+    """[(step, {bin coordinate: row})] of the outputs from `from_step` on, from the data lines
+    of a fix ave/chunk file (each output: a 'step n_chunks' line and its n_chunks rows)."""
+    outputs, i = [], 0
+    while i < len(data):
+        try:
+            step, n_chunks = (int(v) for v in data[i].split()[:2])
+        except ValueError:
+            raise ValueError(f"{path}: corrupt in-situ profile: {data[i][:60]!r} should be an "
+                             "output's 'step number-of-chunks' line") from None
+        rows = data[i + 1:i + 1 + n_chunks]
+        if len(rows) < n_chunks:
+            raise ValueError(f"{path}: the output at step {step} is truncated")
+        if step >= from_step:
+            try:
+                table = np.array([r.split() for r in rows], dtype=float)
+                if rows and (table.ndim != 2 or table.shape[1] != n_columns):
+                    raise ValueError(f"rows of {n_columns} columns expected")
+            except ValueError as err:
+                raise ValueError(f"{path}: corrupt in-situ profile: the output at step {step} "
+                                 f"cannot be read ({err})") from None
+            outputs.append((step, {round(c, 6): t for c, t in zip(table[:, coord], table)}))
+        i += 1 + n_chunks
+    return outputs
+
+
 def read_insitu(path, from_step=0, n_blocks=5):
     """Read a fix ave/chunk file (columns Chunk Coord1 Ncount vx ... density/number).
 
@@ -56,28 +82,8 @@ def read_insitu(path, from_step=0, n_blocks=5):
     if names is None or any(n not in names for n in needed):
         raise ValueError(f"{path}: expected a '# Chunk' header with columns {needed}")
     col = {n: names.index(n) for n in needed}
-    data = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
-    outputs, i = [], 0
-    while i < len(data):
-        try:
-            step, n_chunks = (int(v) for v in data[i].split()[:2])
-        except ValueError:
-            raise ValueError(f"{path}: corrupt in-situ profile: {data[i][:60]!r} should be an "
-                             "output's 'step number-of-chunks' line") from None
-        rows = data[i + 1:i + 1 + n_chunks]
-        if len(rows) < n_chunks:
-            raise ValueError(f"{path}: the output at step {step} is truncated")
-        if step >= from_step:
-            try:
-                table = np.array([r.split() for r in rows], dtype=float)
-                if rows and (table.ndim != 2 or table.shape[1] != len(names)):
-                    raise ValueError(f"rows of {len(names)} columns expected")
-            except ValueError as err:
-                raise ValueError(f"{path}: corrupt in-situ profile: the output at step {step} "
-                                 f"cannot be read ({err})") from None
-            outputs.append((step, {round(c, 6): t for c, t in zip(table[:, col["Coord1"]],
-                                                                  table)}))
-        i += 1 + n_chunks
+    outputs = _outputs(path, [ln for ln in lines if ln.strip() and not ln.startswith("#")],
+                       len(names), col["Coord1"], from_step)
     if len(outputs) < n_blocks:
         raise ValueError(f"{path}: {len(outputs)} output(s) from step {from_step}, too few "
                          f"for {n_blocks} blocks")

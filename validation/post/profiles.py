@@ -161,6 +161,23 @@ def _deposit(k, weight, q, n_bins):
 _PAIRS = ([0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2])  # xx yy zz xy xz yz
 
 
+def _check_settings(bin, width, n_blocks, phi_units, rho_p, z_max):
+    """ValueError naming the first DepthProfileAnalysis setting out of its range."""
+    if not (np.isfinite(bin) and bin >= MIN_BIN):
+        raise ValueError(f"bin width = {bin} is outside the allowed range: a finite "
+                         f"number >= {MIN_BIN:g} d")
+    if width is not None and not (np.isfinite(width) and width >= 5 * MIN_BIN):
+        raise ValueError(f"Gaussian width = {width} is outside the allowed range: a "
+                         f"finite number >= {5 * MIN_BIN:g} d (its fine bins are width/5)")
+    if n_blocks < 2:
+        raise ValueError(f"n_blocks must be >= 2 for error bars (got {n_blocks})")
+    if not (0 < phi_units <= 1) or not (0 < rho_p < np.inf):
+        raise ValueError(f"phi_units = {phi_units} must lie in (0, 1] and rho_p = {rho_p} "
+                         "be a finite number > 0")
+    if z_max is not None and not (np.isfinite(z_max) and z_max > 0):
+        raise ValueError(f"z_max = {z_max} is outside the allowed range: a finite number > 0 d")
+
+
 class DepthProfileAnalysis(AnalysisBase):
     """Stream a dump and accumulate a depth profile; ``results.profile`` is a DepthProfile.
 
@@ -191,19 +208,7 @@ class DepthProfileAnalysis(AnalysisBase):
                  rho_p=RHO_P, source="", flags=(), stress_columns=STRESS_COLUMNS, contacts=None,
                  **kwargs):
         super().__init__(universe.trajectory, **kwargs)
-        if not (np.isfinite(bin) and bin >= MIN_BIN):
-            raise ValueError(f"bin width = {bin} is outside the allowed range: a finite "
-                             f"number >= {MIN_BIN:g} d")
-        if width is not None and not (np.isfinite(width) and width >= 5 * MIN_BIN):
-            raise ValueError(f"Gaussian width = {width} is outside the allowed range: a "
-                             f"finite number >= {5 * MIN_BIN:g} d (its fine bins are width/5)")
-        if n_blocks < 2:
-            raise ValueError(f"n_blocks must be >= 2 for error bars (got {n_blocks})")
-        if not (0 < phi_units <= 1) or not (0 < rho_p < np.inf):
-            raise ValueError(f"phi_units = {phi_units} must lie in (0, 1] and rho_p = {rho_p} "
-                             "be a finite number > 0")
-        if z_max is not None and not (np.isfinite(z_max) and z_max > 0):
-            raise ValueError(f"z_max = {z_max} is outside the allowed range: a finite number > 0 d")
+        _check_settings(bin, width, n_blocks, phi_units, rho_p, z_max)
         self._stress_columns = tuple(stress_columns) if stress_columns else None
         self._atoms = universe.select_atoms(select)
         if len(self._atoms) == 0:
@@ -222,17 +227,27 @@ class DepthProfileAnalysis(AnalysisBase):
             if not z_max > 0:
                 raise ValueError(f"no selected grain lies on the flow side of the origin z_ref = "
                                  f"{z_ref:g} d: a wrong origin or geometry?")
+        self._set_bins(z_max)
+        self._n_fine = len(self._z) if width is None else self._smooth.shape[1]
+        r_max = np.max(universe.trajectory.ts.data["radius"][np.concatenate(
+            [self._atoms.ix, self._walls.ix])])
+        self._n_volume = int(np.ceil(2 * r_max / self._h)) + 1
+
+    def _set_bins(self, z_max):
+        """The profile's bins over [0, z_max] d and, with a Gaussian width, its fine
+        accumulation bins and smoothing matrix (ValueError when the extent cannot hold them)."""
+        width = self._width
         if width is not None and width > z_max:
             raise ValueError(f"Gaussian width = {width:g} d is wider than the profile's extent "
                              f"{z_max:.4g} d: it would average the profile away")
         n_bins = int(np.ceil(z_max / self._bin))
         fine = n_bins if width is None else (z_max + 2 * GAUSS_CUTOFF * width) / (width / 5)
         if n_bins < 2:
-            raise ValueError(f"bin width = {bin:g} d leaves {n_bins} bin in the profile's extent "
+            raise ValueError(f"bin width = {self._bin:g} d leaves {n_bins} bin in the profile's extent "
                              f"{z_max:.4g} d: a gradient needs 2, so bin <= {z_max / 2:.4g} d")
         # the Gaussian's smoothing matrix is n_bins x fine
         if fine > MAX_BINS or (width is not None and n_bins * fine > 100 * MAX_BINS):
-            raise ValueError(f"bin = {bin:g} d{f' with width = {width:g} d' if width else ''} over "
+            raise ValueError(f"bin = {self._bin:g} d{f' with width = {width:g} d' if width else ''} over "
                              f"{z_max:.4g} d needs {fine:.3g} accumulation bins, more than "
                              f"{MAX_BINS}: use a coarser bin or width")
         self._z = (np.arange(n_bins) + 0.5) * self._bin
@@ -244,10 +259,6 @@ class DepthProfileAnalysis(AnalysisBase):
             self._origin = -reach
             edges = np.arange(-reach, z_max + reach + self._h, self._h)
             self._smooth = gaussian_matrix(self._z, edges, width)
-        self._n_fine = len(self._z) if width is None else self._smooth.shape[1]
-        r_max = np.max(universe.trajectory.ts.data["radius"][np.concatenate(
-            [self._atoms.ix, self._walls.ix])])
-        self._n_volume = int(np.ceil(2 * r_max / self._h)) + 1
 
     def _coordinate(self, ts, atoms=None):
         atoms = self._atoms if atoms is None else atoms

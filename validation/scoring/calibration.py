@@ -176,11 +176,17 @@ def read_bulk_point(path):
     return bulk
 
 
+def _calibrates(geometry):
+    """A geometry whose runs give μ(I) points: a homogeneous shear's bulk, or the bulk of a
+    layer tilted by an angle (μ = tan θ)."""
+    return geometry.homogeneous or bool(geometry.angle)
+
+
 def check_matching(runs):
     """The shared contact parameters of `runs`; ValueError unless they are all chute runs
     or all simple-shear runs, with the same contact parameters."""
     kinds = {provenance["deck"] for _, (provenance, _) in runs}
-    if not kinds <= {"chute", "simple_shear"} or len(kinds) > 1:
+    if len(kinds) > 1 or not all(_calibrates(geometry_of(deck)) for deck in kinds):
         raise ValueError(f"calibration takes simple-shear cases or chute runs, one kind at a "
                          f"time; got {', '.join(sorted(kinds))}")
     names = [path for path, _ in runs]

@@ -281,8 +281,9 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
     """Plane shear under gravity: band width δ at the DEM plate speed, creeping-tail length,
     and the plate friction μ0 the model needs for that speed, per case and law; the slope
     dδ/dlog10 u_plate at each P0 with 3 or more speeds (a band that stays finite as
-    u_plate → 0 has a small slope; the local law's, which collapses, a large one). ``thermo_of(name)`` gives a case's thermo series;
-    ``density`` the bed's φ/φu in the model (PlaneShearGravity)."""
+    u_plate → 0 has a small slope; the local law's, which collapses, a large one).
+    ``thermo_of(name)`` gives a case's thermo series; ``density`` the bed's φ/φu in the
+    model (PlaneShearGravity)."""
     metrics, rows = [], []
     for name, p, profile in cases:
         if not scored_by(p, "shear") or not _steady_flow(p, profile):
@@ -294,41 +295,57 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
         row = {"case": name, "p0": p0, "dem": asdict(band), "z": profile["z"], "u": profile["u"],
                "u_err": profile["u_err"], "models": {}}
         for law, rheology in rheologies.items():
-            try:
-                flow = solve_plate_speed(p0, us, rheology, density=density)
-            except ValueError as err:
-                row["models"][law] = {"error": str(err)}
-                flow = None
-            if flow is not None:
-                tail = decay_length(flow.z, flow.u, band.tail_lower, band.tail_upper)
-                row["models"][law] = {"mu0": flow.parameters["mu0"], "band_width": flow.band_width,
-                                      "tail_length": tail, "z": flow.z.tolist(), "u": flow.u.tolist()}
-            model = row["models"][law]
-            why = lambda key, text=None: None if model.get(key) is not None else model.get("error", text)
-            metrics += [
-                Metric("shear", name, "band_width", law, band.band_width, band.band_width_err,
-                       model.get("band_width"), 2 * band.band_width_err + 0.5,
-                       _within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
-                       "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
-                       why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
-                Metric("shear", name, "plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
-                       2 * band.mu0_err + 0.005,
-                       _within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
-                       "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
-                       why("mu0")),
-            ]
-            if band.tail_length is not None and band.tail_length_err is not None:
-                tolerance = 2 * band.tail_length_err
-                metrics.append(Metric(
-                    "shear", name, "tail_length", law, band.tail_length, band.tail_length_err,
-                    model.get("tail_length"), tolerance,
-                    _within(band.tail_length, model.get("tail_length"), tolerance),
-                    "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
-                    "the model fitted on the same u window",
-                    why("tail_length", f"the model's u has fewer than 3 points in the DEM's fit window "
-                                       f"{band.tail_lower:.2g}-{band.tail_upper:.2g} (a local law's "
-                                       "flow stops at a finite depth: no creeping tail)")))
+            row["models"][law] = _model_band(p0, us, rheology, density, band)
+            metrics += _band_metrics(name, law, band, row["models"][law])
         rows.append(row)
+    metrics += _band_width_slopes(rows, rheologies)
+    return metrics, {"density": density, "cases": rows}
+
+
+def _model_band(p0, us, rheology, density, band):
+    """The model's plate shear at the DEM's p0 and plate speed: {mu0, band_width,
+    tail_length (on the DEM's fit window), z, u}, or {error} where it has no such flow."""
+    try:
+        flow = solve_plate_speed(p0, us, rheology, density=density)
+    except ValueError as err:
+        return {"error": str(err)}
+    tail = decay_length(flow.z, flow.u, band.tail_lower, band.tail_upper)
+    return {"mu0": flow.parameters["mu0"], "band_width": flow.band_width,
+            "tail_length": tail, "z": flow.z.tolist(), "u": flow.u.tolist()}
+
+
+def _band_metrics(name, law, band, model):
+    """Band width, plate friction and (where the DEM resolves it) tail length of one case."""
+    why = lambda key, text=None: None if model.get(key) is not None else model.get("error", text)
+    metrics = [
+        Metric("shear", name, "band_width", law, band.band_width, band.band_width_err,
+               model.get("band_width"), 2 * band.band_width_err + 0.5,
+               _within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
+               "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
+               why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
+        Metric("shear", name, "plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
+               2 * band.mu0_err + 0.005,
+               _within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
+               "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
+               why("mu0")),
+    ]
+    if band.tail_length is not None and band.tail_length_err is not None:
+        tolerance = 2 * band.tail_length_err
+        metrics.append(Metric(
+            "shear", name, "tail_length", law, band.tail_length, band.tail_length_err,
+            model.get("tail_length"), tolerance,
+            _within(band.tail_length, model.get("tail_length"), tolerance),
+            "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
+            "the model fitted on the same u window",
+            why("tail_length", f"the model's u has fewer than 3 points in the DEM's fit window "
+                               f"{band.tail_lower:.2g}-{band.tail_upper:.2g} (a local law's "
+                               "flow stops at a finite depth: no creeping tail)")))
+    return metrics
+
+
+def _band_width_slopes(rows, rheologies):
+    """dδ/dlog10 u_plate, DEM against each law, at each p0 with 3 or more plate speeds."""
+    metrics = []
     for p0 in sorted({r["p0"] for r in rows}):
         group = sorted((r for r in rows if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
         if len(group) < 3:
@@ -340,4 +357,4 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
                                   [r["dem"]["band_width"] for r in group],
                                   [r["dem"]["band_width_err"] for r in group], model,
                                   "delta)/dlog10 u_plate", BAND_READING))
-    return metrics, {"density": density, "cases": rows}
+    return metrics

@@ -335,6 +335,8 @@ def case_state_lines(cases, ondem):
 
 
 def write_report(out, metrics, summary, data, figures):
+    """report.md in `out`: the verdict and leaderboard, the calibration, the convergence study,
+    the ON-DEM outcomes, the figures and every metric with its tolerance."""
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
     lines += verdict.verdict_lines(metrics) + [""]
@@ -350,6 +352,24 @@ def write_report(out, metrics, summary, data, figures):
     lines += ["## Leaderboard", "", "Per law and test: metrics passed / scored, and chi2/dof against "
               "the DEM error bars (trend metrics count in passed/scored only).", ""]
     lines += verdict.leaderboard_lines(summary) + ["", "![leaderboard](leaderboard.png)", ""]
+    lines += calibration_section(data)
+    lines += convergence_lines(data.get("convergence", []))
+    if data.get("ondem"):
+        lines += ["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
+                  "statement and an UNVERIFIED recollection of Weinhart et al. 2012's stopping height "
+                  "(validation/scoring/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
+        lines += outcome_lines([OndemOutcome(**r) for r in data["ondem"]]) + [""]
+    lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
+    for title, path in figures.items():
+        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
+    lines += metric_section(metrics)
+    lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
+    (Path(out) / "report.md").write_text("\n".join(lines))
+
+
+def calibration_section(data):
+    """The report's calibration table, notes and flags (none without a calibration)."""
+    lines = []
     calibration = data["calibration"]
     if calibration:
         lines += ["## Calibration on the DEM material", "",
@@ -369,19 +389,15 @@ def write_report(out, metrics, summary, data, figures):
         lines += _calibration_notes(calibration, data)
         for flag in calibration.get("flags", []):
             lines += [f"> {flag}", ""]
-    lines += convergence_lines(data.get("convergence", []))
-    if data.get("ondem"):
-        lines += ["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
-                  "statement and an UNVERIFIED recollection of Weinhart et al. 2012's stopping height "
-                  "(validation/scoring/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
-        lines += outcome_lines([OndemOutcome(**r) for r in data["ondem"]]) + [""]
-    lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
-    for title, path in figures.items():
-        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
+    return lines
+
+
+def metric_section(metrics):
+    """The report's metric table and the tolerance of each metric family and quantity."""
+    lines = []
     lines += ["## Metrics", "", format_metrics(metrics, markdown=True), "", "Tolerances:", ""]
     for reason in sorted({m["reason"] for m in metrics}):
         names = sorted({m["family"] + "/…/" + (m["quantity"] or m["subject"])
                         for m in metrics if m["reason"] == reason})
         lines.append(f"- {', '.join(names)}: {reason}")
-    lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
-    (Path(out) / "report.md").write_text("\n".join(lines))
+    return lines
