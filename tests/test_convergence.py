@@ -87,6 +87,15 @@ def test_the_study_holds_every_knob_at_i_0_2():
         assert _rows(knob, value, near=0.19), (knob, value)
 
 
+def test_the_study_holds_the_cadence_dt_and_box_at_i_0_014():
+    # the issue's second point, I ~ 0.01 (the ladder's 0.014): cadence 2 and 10, half the
+    # time step, 4 times the grains. (Its constant-volume box at the pressure box's phi,
+    # 0.5943, jams and unjams: sigma_yy 1.5-40 rho g d, no steady bulk, so no row.)
+    for knob, value in (("deform_every", "2"), ("deform_every", "10"), ("dt", "5e-05"),
+                        ("box", "5200 grains, seed 7")):
+        assert _rows(knob, value, near=0.014), (knob, value)
+
+
 def test_the_ladders_settings_are_converged():
     """Every knob varied away from the ladder's settings (box updated every step, dt 1e-4,
     1300 grains, seed 12345, sigma_yy held at p0) gives the same mu within MU_CONVERGED +
