@@ -230,7 +230,7 @@ def has_flock(path):
 
 def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwrite=False,
         progress=sys.stderr, command_line=None, launcher=None):
-    """Run `deck` (a key of decks.DECKS) in `out`; return its provenance dict.
+    """Run `deck` (a geometry's deck name, dem_inputs.geometries) in `out`; return its provenance dict.
 
     overrides: deck variables to set (name -> value), see dem_inputs/README.md; with
     watch.until_steady the variable `steps` is the maximum. launcher: how LAMMPS starts

@@ -1,5 +1,5 @@
 """Model against DEM: the concave-profile test, the stopping height, and the shear-band
-test, each model (local and non-local, calibrated on the same DEM data) in turn.
+test, each registered law (rheo_model.law.LAWS, calibrated on the same DEM data) in turn.
 
 Every comparison is a :class:`Metric`: the DEM value with its error, the model's value,
 a tolerance with its reason, and whether the model is within it. Quantitative gaps are
