@@ -76,11 +76,17 @@ def test_steady_window_is_flat(case):
         assert abs(change) <= monitor.STEADY_TOL and error <= monitor.STEADY_TOL / 2
     if record["deck"] == "shear_gravity":
         return
+    # Within 2 sigma of the larger of the two stated errors: each is a block estimate from 8
+    # blocks (itself uncertain by ~1/sqrt(14) ~ 27 %), and where a series is spiky the
+    # thinned one's own error is the smaller and wrong. Seen at I = 0.75 (simple_p17.45_I1,
+    # collisional): sigma_yy's drift on all rows -0.034 +- 0.021; thinned at phases 0-900
+    # steps -0.071 to +0.004, each stated +-0.012 to 0.038.
     rows = {k: np.array(v) for k, v in thermo.items()}
-    for series, recorded in zip(monitor.watched_series(record["deck"], record["parameters"], rows),
-                                steady["drift"]):
+    for series, recorded, recorded_error in zip(
+            monitor.watched_series(record["deck"], record["parameters"], rows), steady["drift"],
+            steady["drift_err"]):
         change, error = monitor.drift(series[window])
-        assert abs(change - recorded) <= 2 * error, (change, error, recorded)
+        assert abs(change - recorded) <= 2 * max(error, recorded_error), (change, error, recorded)
 
 
 @pytest.mark.parametrize("case", ARRESTED)
