@@ -88,3 +88,26 @@ def test_validate_names_a_corrupt_provenance(tmp_path, capfd, text, fragment):
     assert err[0].startswith("rheo: error: ") and f"{runs / 'chute_t24_h9' / 'provenance.json'}: " in err[0]
     assert fragment in err[0], err[0]
     assert not (out / "report.md").exists()
+
+
+def test_validate_with_nothing_to_score_writes_a_readable_report(tmp_path, capsys, model_made_runs):
+    """Simple-shear cases only: calibrated, nothing scored. Exit 2 with the reason, and a
+    report without empty tables or links to figures that were not drawn."""
+    import re
+    import shutil
+
+    from validation.scoring.verdict import NOTHING_SCORED
+
+    runs = tmp_path / "runs"
+    for case in model_made_runs.glob("simple_*"):
+        shutil.copytree(case, runs / case.name)
+    out = tmp_path / "out"
+    assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures"]) == 2
+    assert "nothing to score" in capsys.readouterr().err
+    report = (out / "report.md").read_text()
+    assert report.count(NOTHING_SCORED) == 2                       # the verdict and the leaderboard
+    assert "|  |" not in report and "Layer weight" not in report  # no empty table, no layers weighed
+    assert (out / "leaderboard.md").read_text().splitlines()[2] == NOTHING_SCORED
+    for link in re.findall(r"!\[[^]]*\]\(([^)]+)\)", report):
+        assert (out / link).is_file(), link                       # every figure it shows was drawn
+    assert "{'" not in report                                      # no Python dict in the notes

@@ -165,7 +165,8 @@ def verdict_setup(cases, thermo_of, runs=None):
                 + "".join(f"; {law} NOT calibrated, its paper parameters are used: {text}" for law, text in loose.items())
                 + f"; scored on {series_note}; every law is also scored with its paper parameters")
     else:
-        note = (f"NOT calibrated ({why}{'; ' + str(loose) if loose else ''}): every law is scored with its "
+        reasons = "".join(f"; {law}: {text}" for law, text in loose.items())
+        note = (f"NOT calibrated ({why}{reasons}): every law is scored with its "
                 f"paper parameters only; scored on {series_note}")
     held_out = sorted({name for r in records.values() if r["used"] for name in r["held_out"]})
     density = calibration.density if own_material else (lambda mu=None: 1.0)
@@ -270,10 +271,11 @@ def _calibration_notes(calibration, data):
                          + (": mu(I) alone did not determine it" if fit.get("length_from_mu_I") is False else ""))
     lines += _gap_lines(CHUTE_BULK_HEADING, data.get("chute_bulks", []),
                         lambda r: f"{r['theta']:g} deg, h = {r['h']:.1f} d, I = {r['I']:.3f} +- {r['I_err']:.3f}")
-    densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", [])]
-    densities += [("the plate's bed", data["shear"]["density"])] if "shear" in data else []
-    lines += ["", f"- Layer weight in the model: phi/{PHI_UNITS:g} = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
-              + " (the DEM material's phi(I); 1 when the scored series is not the calibration's material).", ""]
+    densities = [(f"chutes at {c['theta']:g} deg", c["density"]) for c in data.get("concave", []) if c["cases"]]
+    densities += [("the plate's bed", data["shear"]["density"])] if data.get("shear", {}).get("cases") else []
+    if densities:
+        lines += ["", f"- Layer weight in the model: phi/{PHI_UNITS:g} = " + ", ".join(f"{v:.3f} ({k})" for k, v in densities)
+                  + " (the DEM material's phi(I); 1 when the scored series is not the calibration's material).", ""]
     return lines
 
 
@@ -351,7 +353,9 @@ def write_report(out, metrics, summary, data, figures):
         lines += [f"> {note}", ""]
     lines += ["## Leaderboard", "", "Per law and test: metrics passed / scored, and chi2/dof against "
               "the DEM error bars (trend metrics count in passed/scored only).", ""]
-    lines += verdict.leaderboard_lines(summary) + ["", "![leaderboard](leaderboard.png)", ""]
+    lines += verdict.leaderboard_lines(summary) + [""]
+    if (Path(out) / "leaderboard.png").exists():   # drawn when a test was scored
+        lines += ["![leaderboard](leaderboard.png)", ""]
     lines += calibration_section(data)
     lines += convergence_lines(data.get("convergence", []))
     if data.get("ondem"):

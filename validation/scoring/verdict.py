@@ -189,9 +189,16 @@ def mark(metrics, parameters, held_out=()):
     return [{**m, "parameters": parameters, "held_out": m["name"] in held_out} for m in metrics]
 
 
+NOTHING_SCORED = ("No test was scored: the cases hold no steady flowing chute or plate run "
+                  "and no hstop bracket.")
+
+
 def leaderboard_lines(summary):
-    """Markdown table: one row per (parameters, law), passed/scored and χ²/dof per test."""
+    """Markdown table: one row per (parameters, law), passed/scored and χ²/dof per test
+    (NOTHING_SCORED when no test was)."""
     tests = sorted({t for laws in summary.values() for tests in laws.values() for t in tests})
+    if not tests:
+        return [NOTHING_SCORED]
     lines = ["| parameters | law | " + " | ".join(f"{t}: passed/scored, chi2/dof" for t in tests) + " |",
              "|---|---|" + "---|" * len(tests)]
     for label, laws in summary.items():
@@ -236,6 +243,8 @@ def verdict_lines(metrics):
     (HEADLINE). Held-out metrics are not counted."""
     summary = summarize(metrics)
     families = [f for f in FAMILIES if any(f in tests for laws in summary.values() for tests in laws.values())]
+    if not families:
+        return [NOTHING_SCORED]
     lines = ["| law, parameters | " + " | ".join(FAMILIES[f] for f in families) + " |",
              "|---|" + "---|" * len(families)]
     for parameters, laws in summary.items():
