@@ -297,3 +297,17 @@ def test_the_run_summary_says_only_what_the_deck_has():
     assert "None" not in text and "z_base" not in text and "not steady" in text
     record.update(deck="chute", steady={"reached": True, "from_step": 4000}, geometry={"z_base": 0.5, "z_plate": None})
     assert "steady from step 4000; z_base = 0.5 d" in _summary(record) and "z_plate" not in _summary(record)
+
+
+def test_a_drift_that_cannot_be_fitted_is_nan_without_warnings():
+    # fewer rows than STEADY_BLOCKS (an empty block) or a non-finite value: no fit, and no
+    # numpy "Mean of empty slice" warning on the way (the dataset index prints n/a for it)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for values in ([1.0, 2.0, 3.0], np.r_[np.ones(20), np.nan]):
+            change, error = monitor.drift(values)
+            assert np.isnan(change) and np.isnan(error)
+            assert monitor.window_verdict([values], 0.05) == "noisy"
+    assert monitor.drift(np.ones(40)) == pytest.approx((0.0, 0.0), abs=1e-12)

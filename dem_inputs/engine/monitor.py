@@ -96,7 +96,12 @@ def drift(values):
     """(change, error): relative change of a series over its whole length, from the least-
     squares line through its STEADY_BLOCKS block means, and the 1-sigma error of that change
     from the block means' scatter about the line (blocks much longer than the series'
-    correlation time, ~2-6 sqrt(d/g) for chute KE, are independent)."""
+    correlation time, ~2-6 sqrt(d/g) for chute KE, are independent). (nan, nan) when it
+    cannot be fitted: fewer values than blocks, or a value that is not finite (the window
+    verdict is then 'noisy', never 'steady')."""
+    values = np.asarray(values, dtype=float)
+    if len(values) < STEADY_BLOCKS or not np.all(np.isfinite(values)):
+        return np.nan, np.nan
     means = block_means(values)
     scale = abs(means.mean())
     if scale == 0:
