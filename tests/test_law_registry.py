@@ -24,13 +24,14 @@ import numpy as np
 from rheo_model.law import Law
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RestState, SteadyShearRate
+from rheo_model.units import PHI_UNITS, shear_rate
 
 
 @dataclass(frozen=True)
 class Linear(Law):
     mu_s: float = 0.3
     k: float = 0.5
-    phi: float = 0.6
+    phi: float = PHI_UNITS
 
     name = "linear"
     PARAMETERS = (Parameter("mu_s", "static friction", low=0.0, search=(0.05, 1.0)),
@@ -51,7 +52,7 @@ class Linear(Law):
         return {"rheology": self.name, **asdict(self)}
 
     def steady_shear_rate(self, domain, rtol=None):
-        rate = self.inertial_number(domain.stress_ratio) * np.sqrt(self.phi * domain.pressure)
+        rate = shear_rate(self.inertial_number(domain.stress_ratio), domain.pressure, self.phi)
         return SteadyShearRate(rate, bool(np.any(rate > 0)), 0.0, 0, rate)
 
     def rest_state(self, domain):
@@ -166,3 +167,19 @@ def test_every_registered_law_declares_what_calibration_needs():
         for parameter in cls.HOMOGENEOUS + ((cls.FREE_LENGTH,) if cls.FREE_LENGTH else ()):
             low, high = cls.search_range(parameter)
             assert cls.parameter(parameter).contains(low) and low < cls.default(parameter) < high
+
+
+def test_the_readme_example_is_the_tested_toy_law():
+    """README's "Score your own rheology in 20 lines" shows TOY: the same code, comments and
+    the module docstring aside (a drift between them would document an untested law)."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Score your own rheology in 20 lines", 1)[1].split("\n## ", 1)[0]
+    (example,) = re.findall(r"```python\n(.*?)```", section, re.S)
+
+    def code(text):
+        lines = [re.sub(r"\s+#.*$", "", line).rstrip() for line in text.splitlines()]
+        return [line for line in lines if line and not line.startswith('"""')]
+    assert code(example) == code(TOY)
