@@ -92,7 +92,14 @@ def _import_module(name, spec):
     except ModuleNotFoundError as err:
         if err.name and name.startswith(err.name):
             raise ValueError(f"--law {spec}: no module named {err.name}") from None
-        raise
+        raise   # a package the law's module needs: the CLI says which is not installed
+    except Exception as err:
+        raise _failed(spec, name, err) from None
+
+
+def _failed(spec, where, err):
+    """The one-line refusal of a law module that raised while it was imported."""
+    return ValueError(f"--law {spec}: importing {where} failed: {type(err).__name__}: {err}")
 
 
 def _import_file(path, spec):
@@ -105,7 +112,14 @@ def _import_file(path, spec):
     loader = importlib.util.spec_from_file_location(module_name, path)
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module
-    loader.loader.exec_module(module)
+    try:
+        loader.loader.exec_module(module)
+    except ImportError:
+        del sys.modules[module_name]
+        raise   # a package the law's module needs: the CLI says which is not installed
+    except Exception as err:
+        del sys.modules[module_name]
+        raise _failed(spec, path, err) from None
     return module
 
 

@@ -183,3 +183,20 @@ def test_the_readme_example_is_the_tested_toy_law():
         lines = [re.sub(r"\s+#.*$", "", line).rstrip() for line in text.splitlines()]
         return [line for line in lines if line and not line.startswith('"""')]
     assert code(example) == code(TOY)
+
+
+@pytest.mark.parametrize("body, status, message", [
+    ("x = (\n", 2, "importing {path} failed: SyntaxError"),
+    ("raise RuntimeError('boom')\n", 2, "importing {path} failed: RuntimeError: boom"),
+    ("import no_such_package_here\n", 4, "a required package is not installed: no_such_package_here"),
+])
+def test_a_law_file_that_fails_to_import_is_one_line(tmp_path, capsys, body, status, message):
+    # the user's module is bad input (2), or needs a package that is not there (4): never
+    # an internal error; a failed import leaves nothing registered or cached
+    path = tmp_path / "broken_law.py"
+    path.write_text(body)
+    assert main(["calibrate", "--law", f"{path}:Linear", "x"]) == status
+    err = capsys.readouterr().err
+    assert err.startswith("rheo: error: ") and err.count("\n") == 1
+    assert message.format(path=path) in err
+    assert "rheo_law_broken_law" not in sys.modules
