@@ -8,9 +8,9 @@ from rheo_model.units import PHI_UNITS
 
 def profiled_geometries():
     """{command-line name (as `rheo dem run`): geometry} of the geometries with depth profiles."""
-    from dem_inputs.geometries import by_cli_name
+    from dem_inputs.geometries import with_profiles
 
-    return {name: g for name, g in by_cli_name().items() if g.profile is not None}
+    return {g.cli_name: g for g in with_profiles()}
 
 
 def register_dem(dem_commands):

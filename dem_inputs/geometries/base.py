@@ -97,6 +97,11 @@ def geometry_of(deck):
     return GEOMETRIES[deck]
 
 
+def with_profiles():
+    """The geometries whose runs have depth profiles (a `profile` origin and direction)."""
+    return [g for g in GEOMETRIES.values() if g.profile is not None]
+
+
 def by_cli_name():
     """{command-line name: descriptor} of every geometry."""
     return {g.cli_name: g for g in GEOMETRIES.values()}

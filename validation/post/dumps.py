@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from dem_inputs.geometries import GEOMETRIES, geometry_of
+from dem_inputs.geometries import geometry_of, with_profiles
 
 DUMP_NAME = "dump.lammpstrj"
 PROVENANCE_NAME = "provenance.json"
@@ -339,8 +339,9 @@ def open_run(path, from_step=None, allow_unsteady=False):
                                 "geometry: --geometry chute|shear-gravity)")
     prov = read_provenance(prov_path)
     geometry = prov.get("deck")
-    if geometry not in profiled():
-        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected one of {', '.join(profiled())}")
+    profiled = [g.deck for g in with_profiles()]
+    if geometry not in profiled:
+        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected one of {', '.join(profiled)}")
     key = geometry_of(geometry).profile[0]
     z_ref = (prov.get("geometry") or {}).get(key)
     if z_ref is None:
@@ -376,11 +377,6 @@ def wall_layer(z, side):
     return float(z[np.abs(z - edge) < TOP_LAYER].mean())
 
 
-def profiled():
-    """The decks whose runs have depth profiles (dem_inputs.geometries)."""
-    return [g.deck for g in GEOMETRIES.values() if g.profile is not None]
-
-
 def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
                  allow_truncated=False, stress_columns=STRESS_COLUMNS):
     """A dump with no provenance (written by another set-up): (Run, universe, index).
@@ -392,8 +388,9 @@ def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
     walls whose contacts enter the stress. The window runs from `from_step` (default: the
     first frame) to the end; the Run's flags say that no steady state was checked.
     """
-    if geometry not in profiled():
-        raise ValueError(f"geometry = {geometry!r} is not one of {', '.join(profiled())}")
+    profiled = [g.deck for g in with_profiles()]
+    if geometry not in profiled:
+        raise ValueError(f"geometry = {geometry!r} is not one of {', '.join(profiled)}")
     for name, value in (("base_type", base_type), ("plate_type", plate_type)):
         if not (isinstance(value, (int, np.integer)) and value >= 1):
             raise ValueError(f"{name} = {value!r} is outside the allowed range: an atom type >= 1")
