@@ -33,7 +33,7 @@ def register(dem_commands):
                    help="a case file (TOML, schema in validation/campaigns/cases.toml; default that file)")
     p.add_argument("--queue", choices=[*(g.queue for g in GEOMETRIES.values()), "all"], default="all",
                    help="the cases of one geometry (dem_inputs.geometries), or all")
-    p.add_argument("--case", action="append", help="only this case (repeatable)")
+    p.add_argument("--case", action="append", help="only this case, or the cases a shell pattern matches ('hstop_*'; repeatable)")
     p.add_argument("--runs", default="runs", help="folder for the raw run directories")
     p.add_argument("--data", help="folder for processed data (default: validation/data/dem "
                                   "for the project's table, RUNS_data beside --runs for --cases)")
@@ -146,12 +146,18 @@ def campaign(args):
     import sys
 
     from validation.campaigns import jobs
+    from validation.campaigns.bisection import outcome_in
     from validation.campaigns.cases import PROJECT_CASES, load, select
 
     check_options(args)
-    table = load(args.cases or PROJECT_CASES)  # named as given in its errors
     table_file = Path(args.cases).resolve() if args.cases else PROJECT_CASES
-    selected = select(table, args.queue, args.case)
+    data = data_folder(args, table_file)
+    outcome_of = outcome_in(data)
+
+    def table():  # a workflow's cases (an hstop bisection) follow from the data so far
+        return load(args.cases or PROJECT_CASES, outcome_of)  # named as given in its errors
+
+    selected = select(table(), args.queue, args.case)
     if args.list:
         for case in selected:
             print(f"{case['name']:22s} {case['purpose']}  {case['overrides']}")
@@ -160,10 +166,10 @@ def campaign(args):
         jobs.check_cores(selected, args.cores)
         if args.executor == "slurm":
             jobs.check_slurm()
-    data = data_folder(args, table_file)
     say = functools.partial(print, file=sys.stderr, flush=True)
     if args.process_only:
-        outcomes = {c["name"]: jobs.process(c, args.runs, data, table) if jobs.previous_run(c, args.runs)
+        whole = table()
+        outcomes = {c["name"]: jobs.process(c, args.runs, data, whole) if jobs.previous_run(c, args.runs)
                     else "not run yet" for c in selected}
     else:
         engine = jobs.Engine(executor=args.executor, max_parallel=args.max_parallel,
@@ -172,10 +178,19 @@ def campaign(args):
                              constraint=args.constraint, mem=args.mem, exclusive=args.exclusive,
                              setup=tuple(args.setup), sbatch_args=sbatch_args(args.sbatch_arg),
                              poll_s=30.0 if args.executor == "slurm" else 2.0)
-        outcomes = _stopping_on_sigterm(jobs.run_campaign, selected, args.runs, data, engine,
-                                        table, say)
+        outcomes = {}
+        while selected:  # rounds: each workflow's next cases once the last round's are processed
+            outcomes.update(_stopping_on_sigterm(jobs.run_campaign, selected, args.runs, data,
+                                                 engine, table(), say))
+            if any(_unfinished(o) for o in outcomes.values()):
+                break
+            selected = [c for c in select(table(), args.queue, args.case) if c["name"] not in outcomes]
     for name, outcome in outcomes.items():
         say(f"== {name}: {outcome}")
-    unfinished = [o for o in outcomes.values()
-                  if o.startswith(("failed", "interrupted", "processing failed", "changed since"))]
-    return 3 if unfinished else 0  # a case run elsewhere (skipped) or not run yet is not a failure
+    return 3 if any(_unfinished(o) for o in outcomes.values()) else 0
+
+
+def _unfinished(outcome):
+    """Whether a case's outcome leaves the campaign unfinished (exit 3). A case run elsewhere
+    (skipped) or not run yet is not a failure."""
+    return outcome.startswith(("failed", "interrupted", "processing failed", "changed since"))

@@ -12,6 +12,8 @@ cases ``initial`` (a configuration file) and ``arrest`` (the arrest criterion).
 Units as everywhere (rheo_model.units): lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp),
 times in √(d/g); dt = 1e-4 √(d/g) (the decks' default).
 """
+from dataclasses import asdict
+import fnmatch
 import inspect
 import itertools
 import math
@@ -26,6 +28,7 @@ from dem_inputs.engine.errors import BadInput, deliberate
 from dem_inputs.engine.monitor import ARREST_CRITERIA, STEADY_WINDOW
 from dem_inputs.engine.checks import check
 from rheo_model.parameters import Parameter
+from validation.campaigns.bisection import RESOLUTION, T_MAX, HstopBisection
 from rheo_model.units import PHI_UNITS, shear_rate
 
 try:
@@ -164,6 +167,22 @@ def simple_shear(inertial_number, purpose, p0=SIMPLE_SHEAR_P0, strain=SIMPLE_SHE
                           "profile_sample": every, "restart_every": 100 * every, **knobs}}
 
 
+def hstop(theta, low, high, purpose, resolution=RESOLUTION, t_max=T_MAX, box=10.0, outcome_of=None):
+    """hstop(θ) by bisection (validation.campaigns.bisection) from the bracket [low, high]
+    (d) to ``resolution`` (d): the chute trials decided so far (``outcome_of(name)``, None:
+    none) and the one to run next. Each starts flowing (HstopBisection.start_speed), has a
+    ``box`` × ``box`` d base, runs to ``t_max`` (√(d/g)) and is judged by MercuryDPM's
+    elastic arrest test."""
+    bisection = HstopBisection(theta, low, high, resolution, t_max, box)
+    box_size = {} if box == 10.0 else {"lx": box, "ly": box}
+    return [{"name": bisection.name(h), "deck": "chute", "purpose": purpose, "arrest": "elastic",
+             "steady_window": STEADY_WINDOW, "bisection": asdict(bisection),
+             "overrides": {"theta": theta, "h": h, "settle_steps": settle_steps(h),
+                           "steps": int(round(t_max / DT)), **BASES["standard"],
+                           "u_init": bisection.start_speed(h), **box_size}}
+            for h in bisection.trial_heights(outcome_of or (lambda name: None))]
+
+
 def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
     """A case given as deck variables (``overrides``) under a name of the user's."""
     geometry_of(deck)   # ValueError naming the decks
@@ -172,8 +191,10 @@ def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arres
 
 
 KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
-         "deck": deck_case}
-"""The case kinds with derivations of their own (names, settling, output cadence)."""
+         "hstop": hstop, "deck": deck_case}
+"""The case kinds with derivations of their own (names, settling, output cadence). A kind
+whose constructor takes ``outcome_of`` is a workflow: it returns a list of cases that
+depends on the outcomes of those already run (``outcome_of(name)``)."""
 
 
 def kinds():
@@ -214,7 +235,8 @@ NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in 
     ("p0", math.inf, "rho g d"), ("us", math.inf, "sqrt(g d)"), ("inertial_number", math.inf, ""),
     ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
     ("seed", math.inf, ""), ("H", math.inf, "d"), ("deform_every", math.inf, "steps"),
-    ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, ""), ("steady_window", math.inf, "sqrt(d/g)")))
+    ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, ""), ("steady_window", math.inf, "sqrt(d/g)"),
+    ("low", math.inf, "d"), ("high", math.inf, "d"), ("resolution", math.inf, "d"), ("box", math.inf, "d")))
 """The kinds' numeric keys and their open ranges (help = unit): checked before anything is
 derived from them (a negative h would reach a square root)."""
 INTEGERS = ("steps", "n_grains", "seed", "deform_every", "H")
@@ -261,8 +283,13 @@ def _check_fields(fields, where):
         refuse("u_init", "a finite speed >= 0 sqrt(g d), or \"bagnold\"", "is outside the allowed range")
 
 
-def _build(fields, where):
-    """One expanded case from a [[case]] table's fields (after sweeping)."""
+WORKFLOW_ARGUMENT = "outcome_of"
+"""The constructor argument that makes a kind a workflow (KINDS); not a key of its tables."""
+
+
+def _build(fields, where, outcome_of=None):
+    """The cases of a [[case]] table's fields (after sweeping): one, or a workflow's list
+    (given ``outcome_of``)."""
     fields = dict(fields)
     kind = fields.pop("kind", None)
     constructors = kinds()
@@ -270,14 +297,15 @@ def _build(fields, where):
         raise BadInput(f"{where}: kind = {kind!r}: one of {', '.join(constructors)}")
     _check_fields(fields, where)
     extra = fields.pop("set", {})
-    signature = inspect.signature(constructors[kind])
-    unknown = [k for k in fields if k not in signature.parameters]
-    missing = [n for n, p in signature.parameters.items() if p.default is p.empty and n not in fields]
+    keys = dict(inspect.signature(constructors[kind]).parameters)
+    workflow = keys.pop(WORKFLOW_ARGUMENT, None) is not None
+    unknown = [k for k in fields if k not in keys]
+    missing = [n for n, p in keys.items() if p.default is p.empty and n not in fields]
     if unknown or missing:
         raise BadInput(f"{where} (kind {kind}): " + "; ".join(
             ([f"unknown key {', '.join(map(repr, unknown))}"] if unknown else [])
             + ([f"missing key {', '.join(map(repr, missing))}"] if missing else []))
-            + f" (keys of {kind}: {', '.join(signature.parameters)}, set)")
+            + f" (keys of {kind}: {', '.join(keys)}, set)")
     if "purpose" in fields:
         try:
             fields["purpose"] = str(fields["purpose"]).format(**fields)
@@ -287,14 +315,15 @@ def _build(fields, where):
                              f"{', '.join(k for k in fields if k != 'purpose')}, and {{{{ }}}} "
                              "writes a literal brace") from None
     try:
-        case = constructors[kind](**fields)
+        built = constructors[kind](**fields, **({WORKFLOW_ARGUMENT: outcome_of} if workflow else {}))
     except ValueError as err:  # the kind's own refusal; anything else is a bug and propagates
         if not deliberate(err):
             raise
         raise BadInput(f"{where} (kind {kind}): {err}") from None
-    case["overrides"].update(extra)
-    _check_case(case, where)
-    return case
+    for case in built if workflow else [built]:
+        case["overrides"].update(extra)
+        _check_case(case, where)
+        yield case
 
 
 def _check_case(case, where):
@@ -319,9 +348,11 @@ def _check_case(case, where):
         raise BadInput(f"{where} (case {name}): {err}") from None
 
 
-def load(path):
+def load(path, outcome_of=None):
     """The cases of a case file (list of dicts, in file order); BadInput naming the
-    file, the case and the key for anything the schema does not allow."""
+    file, the case and the key for anything the schema does not allow. A workflow kind's
+    cases follow from ``outcome_of(name)`` (e.g. bisection.outcome_in(data folder); None:
+    no case run yet)."""
     path = Path(path)
     try:
         table = tomllib.loads(path.read_bytes().decode("utf-8"))
@@ -339,7 +370,7 @@ def load(path):
         if not isinstance(entry, dict):
             raise BadInput(f"{where}: not a [[case]] table")
         for fields in _expand(entry, where):
-            cases.append(dict(_build(fields, where), cases_file=str(path.resolve())))
+            cases += [dict(case, cases_file=str(path.resolve())) for case in _build(fields, where, outcome_of)]
     seen = set()
     for case in cases:
         if case["name"] in seen:
@@ -357,13 +388,14 @@ def rerun_command(case, runs):
 
 
 def select(cases, queue=None, names=None):
-    """The cases of one queue (chute | shear | simple | all) and, if given, of these names."""
+    """The cases of one queue (chute | shear | simple | all) and, if given, of these names
+    or shell patterns (fnmatch: "hstop_t22_*" also takes a bisection's later trials)."""
     selected = [c for c in cases if queue in (None, "all") or c["deck"] == queues()[queue]]
     if names:
-        unknown = set(names) - {c["name"] for c in cases}
+        unknown = [n for n in names if not any(fnmatch.fnmatchcase(c["name"], n) for c in cases)]
         if unknown:
             raise ValueError(f"unknown case(s) {sorted(unknown)}; see `rheo dem campaign --list`")
-        selected = [c for c in selected if c["name"] in names]
+        selected = [c for c in selected if any(fnmatch.fnmatchcase(c["name"], n) for n in names)]
     return selected
 
 

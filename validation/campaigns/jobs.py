@@ -476,14 +476,15 @@ def process_case(case, run_dir, data_dir):
         record["steady"] = monitor.steady_record(record["deck"], record["parameters"], rows,
                                                  case["steady_window"], STEADY_TOL)
     if (geometry.can_arrest(record["parameters"]) and record["status"] == "finished" and not record["steady"]["reached"]
-            and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE):
+            and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE and "bisection" not in case):
         shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
-        return record
+        return record  # (a bisection trial is decided by its protocol: moving at t_max, flowing)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
                           "steady_window": case["steady_window"], "steady_tol": STEADY_TOL,
                           "thermo_stride": THERMO_STRIDE,
                           "cpu_time_s": lammps_loop_time(Path(run_dir) / rundir.LOG),
-                          "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+                          "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                          **({"bisection": case["bisection"]} if "bisection" in case else {})}
     if geometry.can_arrest(record["parameters"]):
         record["arrest_times"] = arrest_times(rows)
     files = {"thermo.csv": _thin_thermo(Path(run_dir) / rundir.THERMO)}

@@ -1,0 +1,138 @@
+"""hstop(θ) by bisection (validation/campaigns/bisection.py, kind "hstop" of a case file): the
+workflow finds a known stopping height to its resolution from a bracket on either side of
+it, its trials follow MercuryDPM's protocol, its state is read off the data, and
+`rheo dem campaign` runs it in rounds until it is resolved."""
+import json
+import math
+
+import pytest
+
+from validation.campaigns import bisection, cases
+from validation.campaigns.bisection import ARRESTED, FLOWING, HstopBisection
+
+TABLE = '''[[case]]
+kind = "hstop"
+theta = 22
+low = 3
+high = 4
+purpose = "hstop at {theta} deg"
+'''
+
+
+def write(tmp_path, text=TABLE):
+    path = tmp_path / "cases.toml"
+    path.write_text(text)
+    return path
+
+
+def resolve(path, hstop, rounds=20):
+    """Run the workflow against a layer that stops below ``hstop`` (d) and flows above it:
+    load the table, decide every new trial, until no new trial appears. (outcomes, rounds)."""
+    outcomes = {}
+    for round_ in range(rounds):
+        new = [c for c in cases.load(path, outcomes.get) if c["name"] not in outcomes]
+        if not new:
+            return outcomes, round_
+        for case in new:
+            outcomes[case["name"]] = ARRESTED if case["overrides"]["h"] < hstop else FLOWING
+    raise AssertionError(f"not resolved in {rounds} rounds")
+
+
+@pytest.mark.parametrize("hstop, trials", [
+    (3.3, 4),    # inside the bracket: both ends, then 3.5 and 3.25 (1 d -> 0.25 d in 2 halvings)
+    (3.9, 4),
+    (1.2, 6),    # below it: 3 and 4 flow, 2 and 1 are tried downwards, then 1.5 and 1.25
+    (5.6, 6),    # above it: 3 and 4 stop, 5 and 6 upwards, then 5.5 and 5.75
+])
+def test_the_bisection_brackets_a_known_hstop_to_its_resolution(tmp_path, hstop, trials):
+    outcomes, _ = resolve(write(tmp_path), hstop)
+    final = HstopBisection(22, 3, 4).bracket(outcomes.get)
+    assert final.state == "resolved"
+    assert final.arrested < hstop < final.flowing
+    assert final.width <= bisection.RESOLUTION + 1e-12  # the stopping rule, exactly
+    assert len(outcomes) == trials                      # no trial more than bisection needs
+
+
+def test_both_ends_run_side_by_side_then_one_midpoint_a_round(tmp_path):
+    path = write(tmp_path)
+    assert [c["name"] for c in cases.load(path)] == ["hstop_t22_h3", "hstop_t22_h4"]
+    _, rounds = resolve(path, 3.3)
+    assert rounds == 3  # ends, 3.5, 3.25
+
+
+def test_a_trial_follows_mercurydpms_protocol_from_a_flowing_start(tmp_path):
+    text = TABLE.replace("low = 3", "low = 3\nbox = 20\nt_max = 300")
+    first = cases.load(write(tmp_path, text))[0]
+    assert first["name"] == "hstop_t22_h3_L20" and first["arrest"] == "elastic"
+    o = first["overrides"]
+    assert o["steps"] == 3_000_000 and o["lx"] == o["ly"] == 20 and o["base"] == "standard"
+    # eq. 2.3 at I = 0.3: u_s = (2/3) 0.3 sqrt(0.6 cos 22) 3^1.5, to the 3 decimals written
+    assert o["u_init"] == pytest.approx(2 / 3 * 0.3 * math.sqrt(0.6 * math.cos(math.radians(22))) * 3 ** 1.5,
+                                        abs=5e-4)
+    assert first["bisection"] == {"theta": 22, "low": 3, "high": 4, "resolution": 0.25,
+                                  "t_max": 300, "box": 20}
+
+
+def test_a_failed_or_contradictory_trial_stops_the_bisection_and_says_why():
+    b = HstopBisection(22, 3, 4)
+    failed = {"hstop_t22_h3": ARRESTED, "hstop_t22_h4": FLOWING, "hstop_t22_h3.5": "failed"}
+    assert b.bracket(failed.get).state == "trial h = 3.5 failed"
+    upside_down = {"hstop_t22_h3": FLOWING, "hstop_t22_h4": ARRESTED}
+    assert b.bracket(upside_down.get).state == "not monotonic: h = 4 arrested above h = 3 flowing"
+    everything_flows = {f"hstop_t22_h{h:g}": FLOWING for h in (1, 2, 3, 4)}
+    assert b.bracket(everything_flows.get).state == "every layer down to h = 1 flows"
+
+
+@pytest.mark.parametrize("keys, message", [
+    ("low = 4\nhigh = 3", "need 0 < low < high"),
+    ("low = -1\nhigh = 3", "low = -1 is outside the allowed range"),
+    ("low = 3\nhigh = 4\nresolution = 0", "resolution = 0 is outside the allowed range"),
+    ("low = 3", "missing key 'high'"),
+    ("low = 3\nhigh = 4\noutcome_of = 1", "unknown key 'outcome_of'"),
+])
+def test_a_bad_bisection_table_is_one_line_naming_the_key(tmp_path, keys, message):
+    path = write(tmp_path, TABLE.replace("low = 3\nhigh = 4", keys))
+    with pytest.raises(ValueError) as err:
+        cases.load(path)
+    assert message in str(err.value) and "case 1" in str(err.value)
+
+
+def test_the_outcomes_are_read_off_the_processed_runs(tmp_path):
+    for name, status in (("a", "arrested"), ("f", "finished"), ("x", "failed"), ("r", "running")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "provenance.json").write_text(json.dumps({"status": status}))
+    outcome_of = bisection.outcome_in(tmp_path)
+    assert [outcome_of(n) for n in "afxrz"] == [ARRESTED, FLOWING, "failed", None, None]
+
+
+def test_a_pattern_selects_a_bisections_later_trials(tmp_path):
+    path = write(tmp_path)
+    later = {"hstop_t22_h3": ARRESTED, "hstop_t22_h4": FLOWING}
+    table = cases.load(path, later.get)
+    assert [c["name"] for c in cases.select(table, names=["hstop_t22_*"])][-1] == "hstop_t22_h3.5"
+    with pytest.raises(ValueError, match="unknown case"):
+        cases.select(table, names=["hstop_t99_*"])
+
+
+def test_the_campaign_runs_the_bisection_in_rounds_until_resolved(tmp_path, monkeypatch):
+    """`rheo dem campaign` with a stand-in for the job engine that "runs" each case by
+    writing its processed provenance (arrested below h = 3.3): the command goes round
+    after round and stops with the bracket resolved, exit 0."""
+    from rheo_cli.main import main
+    from validation.campaigns import jobs
+
+    data, rounds = tmp_path / "data", []
+
+    def run_campaign(selected, runs, data_dir, engine, table, say):
+        rounds.append([c["name"] for c in selected])
+        for case in selected:
+            (data_dir / case["name"]).mkdir(parents=True, exist_ok=True)
+            status = "arrested" if case["overrides"]["h"] < 3.3 else "finished"
+            (data_dir / case["name"] / "provenance.json").write_text(json.dumps({"status": status}))
+        return {c["name"]: "processed" for c in selected}
+
+    monkeypatch.setattr(jobs, "run_campaign", run_campaign)
+    code = main(["dem", "campaign", "--cases", str(write(tmp_path)), "--runs", str(tmp_path / "runs"),
+                 "--data", str(data)])
+    assert code == 0
+    assert rounds == [["hstop_t22_h3", "hstop_t22_h4"], ["hstop_t22_h3.5"], ["hstop_t22_h3.25"]]

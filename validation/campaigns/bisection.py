@@ -1,0 +1,140 @@
+"""hstop(θ) by bisection: the thickest layer that stops on a chute at θ, to a stated resolution.
+
+The protocol is MercuryDPM's FlowRulePaper's (issue #23):
+- each trial starts *flowing*: a Bagnold profile of surface speed
+  u_s = (2/3) I_start √(φ cosθ) h^{3/2} (eq. 2.3 at I = START_INERTIAL_NUMBER),
+  so that an arrest measures hstop (a flow stopping), not hstart;
+- it has *arrested* when E_kin/E_elastic < 1e-5 after t = 10 √(d/g) (arrest = "elastic",
+  dem_inputs.engine.monitor);
+- a layer still moving at t_max has *flowed*.
+
+The bracket [arrested h, flowing h] starts from the table's `low` and `high`, both run as
+trials; an end on the wrong side moves the bracket outwards by its width. Each next trial is
+the midpoint, until the width is at most `resolution`. The workflow's state is the data: a
+trial's outcome is read off its processed run (validation/data/dem/<name>/provenance.json),
+so a campaign run again goes on where the last one stopped.
+
+Units: h in d (the nominal thickness, grain volume / (φu × base area)), θ in degrees, times
+in √(d/g).
+"""
+from dataclasses import dataclass
+import json
+from math import cos, radians
+from pathlib import Path
+
+from rheo_model.units import PHI_UNITS
+
+START_INERTIAL_NUMBER = 0.3
+"""I of the Bagnold profile each trial starts from: session 4's DEM-scaled start, below the
+thick-layer I of 21-24 deg (0.25-0.5), so the start neither stops a layer that would flow
+nor carries far past its steady speed."""
+T_MAX = 500.0
+"""√(d/g) after the tilt: MercuryDPM's hstop horizon (ON-DEM's protocol runs to 2500)."""
+RESOLUTION = 0.25
+"""d: the bracket width at which the bisection stops."""
+MIN_H = 0.5
+"""d: no trial thinner than half a grain (the bracket's lower end moved down past it means
+every layer flows: hstop < MIN_H)."""
+
+ARRESTED, FLOWING, FAILED = "arrested", "flowing", "failed"
+
+
+def outcome_in(data_dir):
+    """outcome_of(name) for trials processed into ``data_dir``: ARRESTED or FLOWING from a
+    run's status (arrested, or finished at t_max), FAILED, or None (not run, or running)."""
+    def outcome_of(name):
+        path = Path(data_dir) / name / "provenance.json"
+        if not path.is_file():
+            return None
+        status = json.loads(path.read_text())["status"]
+        return {"arrested": ARRESTED, "finished": FLOWING, "failed": FAILED}.get(status)
+    return outcome_of
+
+
+@dataclass(frozen=True)
+class Bracket:
+    """The bisection's state: ``arrested`` and ``flowing`` (d; None while unknown), the
+    trials run so far as (h, outcome) in order, ``state`` (why it stopped, or what it waits
+    for) and ``waiting`` (the h of the trials it waits for, d)."""
+    theta: float
+    arrested: float | None
+    flowing: float | None
+    trials: tuple
+    state: str
+    waiting: tuple = ()
+
+    @property
+    def width(self):
+        """d, or None while one side is unknown."""
+        return None if None in (self.arrested, self.flowing) else self.flowing - self.arrested
+
+
+@dataclass(frozen=True)
+class HstopBisection:
+    """The bisection at θ (deg) from the bracket [low, high] (d) to ``resolution`` (d), each
+    trial a chute (dem_inputs.geometries.chute) of ``box`` × ``box`` d run to ``t_max``."""
+    theta: float
+    low: float
+    high: float
+    resolution: float = RESOLUTION
+    t_max: float = T_MAX
+    box: float = 10.0
+
+    def __post_init__(self):
+        if not 0 < self.low < self.high:
+            raise ValueError(f"low = {self.low:g}, high = {self.high:g}: need 0 < low < high (d)")
+
+    def name(self, h):
+        """A trial's case name: hstop_t{θ}_h{h}, tagged _L{box} off the 10 d box."""
+        return f"hstop_t{self.theta:g}_h{h:g}" + (f"_L{self.box:g}" if self.box != 10 else "")
+
+    def start_speed(self, h):
+        """√(gd): the surface speed of the Bagnold start at START_INERTIAL_NUMBER (eq. 2.3)."""
+        return round(2 / 3 * START_INERTIAL_NUMBER * (PHI_UNITS * cos(radians(self.theta))) ** 0.5
+                     * h ** 1.5, 3)
+
+    def bracket(self, outcome_of):
+        """The Bracket after the trials whose outcomes ``outcome_of(name)`` knows: both ends
+        first (run side by side), then one midpoint at a time."""
+        trials, waiting = [], []
+        for h in (self.low, self.high):
+            outcome = outcome_of(self.name(h))
+            (waiting.append(h) if outcome is None else trials.append((h, outcome)))
+        while not waiting:
+            following = self._next(trials)
+            if isinstance(following, str):
+                return Bracket(self.theta, *_sides(trials), tuple(trials), following)
+            outcome = outcome_of(self.name(following))
+            (waiting.append(following) if outcome is None else trials.append((following, outcome)))
+        return Bracket(self.theta, *_sides(trials), tuple(trials),
+                       "waiting for h = " + ", ".join(f"{h:g}" for h in waiting), tuple(waiting))
+
+    def _next(self, trials):
+        """The next trial's h (d), or why there is none."""
+        failed = [h for h, outcome in trials if outcome == FAILED]
+        if failed:
+            return f"trial h = {failed[0]:g} failed"
+        arrested, flowing = _sides(trials)
+        width = self.high - self.low
+        if flowing is None:    # the thick end stopped: move up
+            return arrested + width
+        if arrested is None:   # the thin end flowed: move down
+            below = flowing - width
+            return below if below >= MIN_H else f"every layer down to h = {flowing:g} flows"
+        if arrested > flowing:
+            return f"not monotonic: h = {arrested:g} arrested above h = {flowing:g} flowing"
+        if flowing - arrested <= self.resolution + 1e-9:
+            return "resolved"
+        return round((arrested + flowing) / 2, 4)
+
+    def trial_heights(self, outcome_of):
+        """Every h (d) to have a case for: the trials decided, and the one waited for."""
+        bracket = self.bracket(outcome_of)
+        return [h for h, _ in bracket.trials] + list(bracket.waiting)
+
+
+def _sides(trials):
+    """(thickest arrested h, thinnest flowing h) of (h, outcome) trials, None where none."""
+    arrested = [h for h, outcome in trials if outcome == ARRESTED]
+    flowing = [h for h, outcome in trials if outcome == FLOWING]
+    return (max(arrested) if arrested else None), (min(flowing) if flowing else None)
