@@ -76,16 +76,19 @@ def _series_name(kind, base, rest):
     return f"{kind}_{'std_' if base == 'standard' else ''}{rest}"
 
 
-def chute(theta, h, steps, purpose, u_init=0.0, base="standard"):
-    """A chute at θ (deg) with a layer h (d). ``u_init`` > 0 (surface speed, √(gd)), or
-    "bagnold" (the local law's steady profile), starts the layer flowing, so that an arrest
-    measures hstop (a flow stopping) rather than hstart and the transient is shorter."""
+def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0):
+    """A chute at θ (deg) with a layer h (d) on a ``box`` × ``box`` d base (name tagged
+    _L{box} off 10). ``u_init`` > 0 (surface speed, √(gd)), or "bagnold" (the local law's
+    steady profile), starts the layer flowing, so that an arrest measures hstop (a flow
+    stopping) rather than hstart and the transient is shorter."""
     if u_init == "bagnold":
         u_init = bagnold_surface_speed(theta, h)
-    name = _series_name("chute", base, f"t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else ""))
+    name = _series_name("chute", base, f"t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else "")
+                        + (f"_L{box:g}" if box != 10 else ""))
     return {"name": name, "deck": "chute", "purpose": purpose, "steady_window": STEADY_WINDOW,
             "overrides": {"theta": theta, "h": h, "settle_steps": settle_steps(h), "steps": steps,
-                          **BASES[base], **({"u_init": u_init} if u_init else {})}}
+                          **BASES[base], **({"u_init": u_init} if u_init else {}),
+                          **({"lx": box, "ly": box} if box != 10 else {})}}
 
 
 def shear(p0, us, h, steps, purpose, base="standard"):
