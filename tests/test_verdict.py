@@ -153,7 +153,7 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
                   metric("hstop/theta21", "nonlocal", 5.5, 5.5, True, held_out=True),
                   metric("hstop/theta22", "nonlocal", 3.5, 3.0, True)])
     header, rule, row = verdict.verdict_lines(metrics)
-    assert header == ("| law, parameters | concave profiles (fig. 7) | surface speeds (flow rule, fig. 6) | "
+    assert header == ("| law, parameters | concave profiles (fig. 7) | surface speeds | "
                       "stopping height (fig. 5) |")
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[0] == "nonlocal, calibrated"

@@ -12,7 +12,7 @@ class Chute(Geometry):
     angle = "theta"
     reads_initial = True
     model = InclinedPlane
-    tests = ("concave", "flow", "hstop")
+    tests = ("concave", "flow", "flowrule", "hstop")
 
     def check(self, p):
         require(0 < p["theta"] < 90, "theta", p["theta"], "0 < theta < 90 degrees")

@@ -76,6 +76,21 @@ def shape_numbers(z, u, h, u_err=None, u_surface=None):
     return ChuteShape(h, u_s, ratio, float(ratio_err), float(shear_ratio), float(shear_err), s_err)
 
 
+def depth_mean_speed(z, u, h, u_err=None, samples=200):
+    """(ū, ū_err): the depth-averaged speed (1/h)∫₀ʰ u dz (√(gd)) of a profile u(z) on bin
+    centres z (d above the base), u interpolated between the centres and held at the end
+    values beyond them; its error the depth average of u_err (the bins' block errors taken
+    as fully correlated: a flowing layer speeds up and slows down as a whole)."""
+    z, u = np.asarray(z, float), np.asarray(u, float)
+    valid = np.isfinite(u)
+    grid = (np.arange(samples) + 0.5) / samples * h
+    mean = float(np.interp(grid, z[valid], u[valid]).mean())
+    if u_err is None:
+        return mean, 0.0
+    err = np.nan_to_num(np.asarray(u_err, float))[valid]
+    return mean, float(np.interp(grid, z[valid], err).mean())
+
+
 def bin_average(z, u, u_surface, h, centres, width, samples=20):
     """A model profile u(z) (cell centres z, surface speed u_surface at z = h, grains above
     h moving at u_surface) averaged over bins of ``width`` at ``centres``, as a DEM profile

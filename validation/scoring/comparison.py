@@ -15,6 +15,7 @@ from dem_inputs.engine.monitor import STEADY_TOL, STEADY_WINDOW, drift
 from dem_inputs.geometries import geometry_of
 from rheo_model import InclinedPlane, solve
 from rheo_model.steady_flow import solve_plate_speed
+from rheo_model.errors import ModelValidityError
 from rheo_model.thresholds import stopping_height
 from rheo_model.geometries import decay_length
 from validation.post.chute_data import bin_average, dem_shape, shape_numbers
@@ -109,12 +110,12 @@ def _why_dash(m):
     return "; ".join(notes)
 
 
-def _steady_flow(provenance, profile):
+def steady_flow(provenance, profile):
     """Only finished runs that reached steady state, with a profile, enter a comparison."""
     return provenance["status"] == "finished" and provenance["steady"]["reached"] and profile is not None
 
 
-def _within(dem, model, tolerance):
+def within(dem, model, tolerance):
     return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
 
 
@@ -160,7 +161,7 @@ def _slope(family, subject, quantity, law, x, dem_y, dem_err, model_y, what, rea
     model_slope = _model_slope(x, model_y)
     tolerance = 2 * slope_err + reading / float(np.ptp(x))
     return Metric(family, subject, quantity, law, dem_slope, slope_err, model_slope, tolerance,
-                  _within(dem_slope, model_slope, tolerance),
+                  within(dem_slope, model_slope, tolerance),
                   f"slope d({what}): 2 sigma of the DEM slope + {reading:g} d over the span of x",
                   _missing(model_y))
 
@@ -176,7 +177,7 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
     change for h ± H_UNCERTAINTY.
     """
     flowing = [(n, p, prof) for n, p, prof in cases
-               if scored_by(p, "concave") and _steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
+               if scored_by(p, "concave") and steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
     flowing.sort(key=lambda c: c[1]["geometry"]["h"])
     metrics, rows = [], []
     for name, _, profile in flowing:
@@ -196,7 +197,7 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
                 tolerance = 2 * getattr(dem, f"{key}_err") + spread
                 metrics.append(Metric(
                     test, name, key, law, getattr(dem, key), getattr(dem, f"{key}_err"),
-                    values[0], tolerance, _within(getattr(dem, key), values[0], tolerance),
+                    values[0], tolerance, within(getattr(dem, key), values[0], tolerance),
                     f"2 sigma of DEM block errors + model change for h +- {H_UNCERTAINTY} d",
                     None if values[0] is not None else
                     f"the model's layer of h = {dem.h:.3g} +- {H_UNCERTAINTY} d does not flow at {theta:g} deg"))
@@ -215,7 +216,7 @@ def steady_chute_angles(cases):
     """The inclinations (deg, ascending) that have at least one steady flowing chute case:
     each gets its own concave-profile test."""
     return sorted({p["geometry"]["theta"] for _, p, profile in cases
-                   if scored_by(p, "concave") and _steady_flow(p, profile)})
+                   if scored_by(p, "concave") and steady_flow(p, profile)})
 
 
 def _model_shape(incline, rheology, profile):
@@ -229,43 +230,78 @@ def _model_shape(incline, rheology, profile):
     return shape_numbers(centres, binned, incline.h), flow
 
 
-def hstop_test(cases, rheologies, thermo_of):
-    """DEM arrest bracket per angle (thickest run started flowing that arrested, thinnest
-    run that kept flowing to its end: steady, or not slowing down; nominal
-    thickness h = grain volume/(φu × base area) for both, since an arrested run has no
-    flowing profile) against the model's hstop. ``thermo_of(name)`` gives a case's thermo
-    series. Tolerance: the bracket's half-width plus H_UNCERTAINTY."""
-    by_angle = {}
-    for name, p, profile in cases:
-        if not scored_by(p, "hstop") or p["status"] not in ("finished", "arrested"):
-            continue
-        theta = p["geometry"]["theta"]
-        if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
-            continue  # a layer at rest that did not start bounds hstart, not hstop
-        if p["status"] == "arrested":
-            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["arrested"].append(p["geometry"]["h"])
-        elif p["steady"]["reached"] or _not_slowing_down(thermo_of(name)):
-            by_angle.setdefault(theta, {"flowing": [], "arrested": []})["flowing"].append(p["geometry"]["h"])
+def hstop_test(cases, rheologies, thermo_of, curve_angles=None):
+    """DEM arrest bracket per angle (arrest_brackets) against each law's hstop. Tolerance:
+    the bracket's half-width plus H_UNCERTAINTY. The rows also hold each law's hstop(θ) on
+    ``curve_angles`` (deg; default 19-27 in steps of 0.25) for the figure."""
     metrics, rows = [], []
-    for theta in sorted(by_angle):
-        runs = by_angle[theta]
+    for theta, runs in sorted(arrest_brackets(cases, thermo_of).items()):
         if not runs["flowing"] or not runs["arrested"]:
             continue
         lo, hi = max(runs["arrested"]), min(runs["flowing"])
-        row = {"theta": theta, "arrested_h": lo, "flowing_h": hi, "models": {}}
+        row = {"theta": theta, "arrested_h": lo, "flowing_h": hi, "protocol": runs["protocol"],
+               "trials": runs["trials"], "models": {}}
         for law, rheology in rheologies.items():
-            h_model = float(stopping_height(theta, rheology).hstop[0])
+            h_model, why = law_hstop(theta, rheology)
             row["models"][law] = h_model
             tolerance = abs(hi - lo) / 2 + H_UNCERTAINTY
             metrics.append(Metric(
                 "hstop", f"theta{theta:g}", None, law, (lo + hi) / 2, abs(hi - lo) / 2,
                 h_model if np.isfinite(h_model) else None, tolerance,
-                _within((lo + hi) / 2, h_model if np.isfinite(h_model) else None, tolerance),
-                f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty",
-                None if np.isfinite(h_model) else f"no layer flows at {theta:g} deg in the model "
-                                                  f"(tan theta <= mu_s = {rheology.mu_s:.3g}, or hstop > 200 d)"))
+                within((lo + hi) / 2, h_model if np.isfinite(h_model) else None, tolerance),
+                f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty", why))
         rows.append(row)
-    return metrics, {"angles": rows}
+    grid = np.arange(19.0, 27.01, 0.25) if curve_angles is None else np.asarray(curve_angles, float)
+    curves = {law: {"theta": grid.tolist(), "hstop": [law_hstop(t, rheology)[0] for t in grid]}
+              for law, rheology in rheologies.items()} if rows else {}
+    return metrics, {"angles": rows, "curves": curves}
+
+
+def law_hstop(theta, rheology):
+    """(hstop (d), why it is not finite or None) of a law at θ (deg): inf where no layer
+    flows (tanθ ≤ μs, or hstop beyond 200 d), nan where the law has no steady state at all
+    (tanθ at or beyond its μ2: ModelValidityError)."""
+    try:
+        h = float(stopping_height(theta, rheology).hstop[0])
+    except ModelValidityError as err:
+        return float("nan"), f"the law has no steady state at {theta:g} deg ({err})"
+    if np.isfinite(h):
+        return h, None
+    return h, (f"no layer flows at {theta:g} deg in the model (tan theta <= mu_s = "
+               f"{rheology.mu_s:.3g}, or hstop > 200 d)")
+
+
+def arrest_brackets(cases, thermo_of):
+    """{θ: {"arrested": [h], "flowing": [h], "protocol", "trials": [[name, h, outcome]]}} of
+    the chute runs that flowed, or arrested after a flowing start (a layer at rest that does
+    not start bounds hstart, not hstop), h the nominal thickness (grain volume/(φu × base area); an arrested run has no
+    flowing profile). Where an angle has hstop-bisection trials in the reference 10 d box
+    (validation.campaigns.bisection) on both sides, its bracket is theirs alone, "bisection": one protocol,
+    MercuryDPM's (elastic arrest; still moving at t_max: flowing). Elsewhere, "ladder": the
+    thickest run that arrested and the thinnest that kept flowing to its end (steady, or not
+    slowing down). ``thermo_of(name)`` gives a case's thermo series."""
+    ladder, bisection = {}, {}
+    for name, p, _ in cases:
+        if not scored_by(p, "hstop") or p["status"] not in ("finished", "arrested"):
+            continue
+        if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
+            continue  # a layer at rest that did not start bounds hstart, not hstop
+        trial = (p.get("campaign") or {}).get("bisection")
+        if trial is not None and trial["box"] != 10:
+            continue  # a box-size check, not the bracket
+        if p["status"] == "arrested":
+            outcome = "arrested"
+        elif trial is not None or p["steady"]["reached"] or _not_slowing_down(thermo_of(name)):
+            outcome = "flowing"
+        else:
+            continue
+        angle = (bisection if trial is not None else ladder).setdefault(
+            p["geometry"]["theta"], {"arrested": [], "flowing": [], "trials": [],
+                                     "protocol": "bisection" if trial is not None else "ladder"})
+        angle[outcome].append(p["geometry"]["h"])
+        angle["trials"].append([name, p["geometry"]["h"], outcome])
+    complete = {theta: runs for theta, runs in bisection.items() if runs["arrested"] and runs["flowing"]}
+    return {**ladder, **complete}  # a bisection under way leaves its angle to the ladder
 
 
 def _not_slowing_down(thermo):
@@ -286,7 +322,7 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
     model (PlaneShearGravity)."""
     metrics, rows = [], []
     for name, p, profile in cases:
-        if not scored_by(p, "shear") or not _steady_flow(p, profile):
+        if not scored_by(p, "shear") or not steady_flow(p, profile):
             continue
         p0, start = p["geometry"]["p0"], p["steady"]["from_step"] or 0
         # a stress-driven plate (geometry us None, mu0 set) is scored at its measured speed
@@ -320,12 +356,12 @@ def _band_metrics(name, law, band, model):
     metrics = [
         Metric("shear", name, "band_width", law, band.band_width, band.band_width_err,
                model.get("band_width"), 2 * band.band_width_err + 0.5,
-               _within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
+               within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
                "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
                why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
         Metric("shear", name, "plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
                2 * band.mu0_err + 0.005,
-               _within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
+               within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
                "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
                why("mu0")),
     ]
@@ -334,7 +370,7 @@ def _band_metrics(name, law, band, model):
         metrics.append(Metric(
             "shear", name, "tail_length", law, band.tail_length, band.tail_length_err,
             model.get("tail_length"), tolerance,
-            _within(band.tail_length, model.get("tail_length"), tolerance),
+            within(band.tail_length, model.get("tail_length"), tolerance),
             "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
             "the model fitted on the same u window",
             why("tail_length", f"the model's u has fewer than 3 points in the DEM's fit window "

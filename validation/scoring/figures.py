@@ -26,9 +26,11 @@ def _pyplot():
 
 
 def _law_handles(laws, marker=None):
-    """Legend proxies: one black line per law in its style (and `marker`, if given)."""
+    """Legend proxies: one black line per law in its style (and `marker`, if given; "own":
+    the law's own hollow marker, MARKERS)."""
     from matplotlib.lines import Line2D
-    return [Line2D([], [], color="k", ls=STYLES.get(law, "-"), marker=marker, label=law) for law in laws]
+    return [Line2D([], [], color="k", ls=STYLES.get(law, "-"), mfc="w", label=law,
+                   marker=MARKERS.get(law, "o") if marker == "own" else marker) for law in laws]
 
 
 def _legend(ax, **kwargs):
@@ -83,8 +85,11 @@ def draw_figures(data, folder):
             made[f"Concave-profile test, {test['theta']:g} deg"] = folder / name
     held_out = (data.get("calibration") or {}).get("held_out", [])
     if data["hstop"]["angles"]:
-        _save(hstop_figure(data["hstop"]["angles"], laws, parameters, held_out), folder / "hstop.png")
+        _save(hstop_figure(data["hstop"], laws, parameters, held_out), folder / "hstop.png")
         made["Stopping height"] = folder / "hstop.png"
+    if data.get("flowrule", {}).get("points"):
+        _save(flow_rule_figure(data["flowrule"], laws, parameters), folder / "flow_rule.png")
+        made["Flow rule"] = folder / "flow_rule.png"
     if data["shear"]["cases"]:
         _save(shear_figure(data["shear"]["cases"], laws, parameters), folder / "shear_band.png")
         made["Shear-band test"] = folder / "shear_band.png"
@@ -132,11 +137,12 @@ def concave_figure(test, laws, parameters):
     return fig
 
 
-def hstop_figure(angles, laws, parameters, held_out):
-    """DEM arrest brackets (stopped and flowing thicknesses) and each law's hstop per angle;
-    the angle whose bracket fitted a free length is marked. The local law has no finite
-    stopping height (hstop = 0 above μs): said in the legend, not drawn."""
+def hstop_figure(hstop, laws, parameters, held_out):
+    """Fig. 5b: the DEM arrest brackets (stopped and flowing thicknesses; bisection or
+    ladder) and each law's hstop(θ) curve; the angle whose bracket fitted a free length is
+    marked. A law with hstop = 0 wherever it flows (the local law) is said in the legend."""
     plt = _pyplot()
+    angles, curves = hstop["angles"], hstop.get("curves", {})
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for k, row in enumerate(angles):
         ax.plot([row["theta"]] * 2, [row["arrested_h"], row["flowing_h"]], "-", color="0.5", lw=4,
@@ -147,16 +153,48 @@ def hstop_figure(angles, laws, parameters, held_out):
             ax.annotate("fitted (held out)", (row["theta"], row["flowing_h"]), textcoords="offset points",
                         xytext=(4, 6), fontsize=7)
     theta = [r["theta"] for r in angles]
+    top = 1.8 * max(r["flowing_h"] for r in angles)
     for law in laws:
-        values = np.array([r["models"][law] for r in angles], float)
-        if np.all(values == 0):
+        curve = curves.get(law) or {"theta": theta, "hstop": [r["models"][law] for r in angles]}
+        values = np.array(curve["hstop"], float)
+        if np.all((values == 0) | ~np.isfinite(values)):
             ax.plot([], [], STYLES.get(law, "-"), color="k", label=f"{law}: hstop = 0 (no finite-size arrest)")
             continue
-        ax.plot(theta, values, STYLES.get(law, "-"), marker=MARKERS.get(law, "o"), color="k", mfc="w",
+        ax.plot(curve["theta"], np.where(values <= top, values, np.nan), STYLES.get(law, "-"), color="k",
                 label=f"{law} ({parameters})")
-    ax.set(xlabel="theta (deg)", ylabel="h / d", title=f"stopping height, {parameters} parameters",
+        ax.plot(theta, [r["models"][law] for r in angles], MARKERS.get(law, "o"), color="k", mfc="w", ms=4)
+    protocols = sorted({r.get("protocol", "ladder") for r in angles})
+    ax.set(xlabel="theta (deg)", ylabel="h / d", ylim=(0, top),
+           title=f"stopping height, {parameters} parameters (DEM: {', '.join(protocols)})",
            xlim=(min(theta) - 1, max(theta) + 1))
     ax.legend(fontsize=7, handlelength=3)
+    return fig
+
+
+def flow_rule_figure(flowrule, laws, parameters):
+    """Fig. 6: Fr = ū/√(gh cosθ) against h/hstop(θ), the DEM's (error bars: 2σ of Fr, the
+    bracket's spread in x) and each law's (its own hstop), with each one's line."""
+    plt = _pyplot()
+    points, lines = flowrule["points"], flowrule["lines"]
+    angles = sorted({pt["theta"] for pt in points})
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    for pt in points:
+        colour = f"C{angles.index(pt['theta'])}"
+        ax.errorbar(pt["x"], pt["froude"], xerr=pt["x_err"], yerr=2 * pt["froude_err"], fmt="o", color=colour,
+                    label=f"DEM {pt['theta']:g} deg" if pt is next(q for q in points if q["theta"] == pt["theta"]) else None)
+        for law in laws:
+            model = pt["models"][law]
+            if model["x"] is not None and model["froude"] is not None:
+                ax.plot(model["x"], model["froude"], MARKERS.get(law, "o"), color=colour, mfc="w", ms=5)
+    span = np.linspace(0, 1.1 * max(max(pt["x"] for pt in points),
+                                     *[pt["models"][law]["x"] or 0 for pt in points for law in laws]), 20)
+    for name, line in lines.items():
+        style = "-" if name == "dem" else STYLES.get(name, "-")
+        ax.plot(span, line["beta"] * span + line["offset"], style, color="k" if name != "dem" else "0.4",
+                label=f"{'DEM' if name == 'dem' else name}: beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %")
+    _legend(ax, handles=ax.get_legend_handles_labels()[0] + _law_handles(laws, marker="own"))
+    ax.set(xlabel="h / hstop(theta)", ylabel="Fr = u_mean / sqrt(g h cos theta)", xlim=(0, None), ylim=(0, None),
+           title=f"flow rule, {parameters} parameters (laws: their own hstop)")
     return fig
 
 

@@ -23,6 +23,7 @@ from validation.scoring.figures import draw_figures, draw_leaderboard
 from validation.scoring.calibration import calibrate, chute_bulks_against_homogeneous, load_run
 from validation.scoring.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
                                    steady_chute_angles)
+from validation.scoring.flow_rule import flow_rule_test
 from validation.scoring.ondem import OndemOutcome, ondem_outcomes, outcome_lines
 from validation.campaigns.staging import StagedFolder
 
@@ -190,6 +191,8 @@ def _score(cases, rheologies, thermo_of, density):
             "shear": shear_band_test(cases, rheologies, thermo_of, density=density())}.items():
         metrics += [m.to_dict() for m in found]
         data[key] = figure_data
+    found, data["flowrule"] = flow_rule_test(cases, rheologies, data["hstop"]["angles"], density)
+    metrics += [m.to_dict() for m in found]
     return metrics, data
 
 

@@ -213,10 +213,11 @@ def leaderboard_lines(summary):
     return lines
 
 
-FAMILIES = {"concave": "concave profiles (fig. 7)", "flow": "surface speeds (flow rule, fig. 6)",
+FAMILIES = {"concave": "concave profiles (fig. 7)", "flow": "surface speeds",
+            "flowrule": "flow rule Fr vs h/hstop (fig. 6)",
             "hstop": "stopping height (fig. 5)", "shear": "shear band under a plate (fig. 8)"}
 """The tests, by the metric family (Metric.family), as the report names them."""
-HEADLINE = {"concave": ("shape_ratio", "u(h/2)/u_s"), "flow": ("u_surface", "u_s"),
+HEADLINE = {"concave": ("shape_ratio", "u(h/2)/u_s"), "flow": ("u_surface", "u_s"), "flowrule": ("froude", "Fr"),
             "hstop": (None, "hstop"), "shear": ("band_width", "band width")}
 """Per family, the quantity (Metric.quantity; None: every non-trend metric) whose
 model/DEM ratio the verdict quotes, and its short name."""
