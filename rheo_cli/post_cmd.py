@@ -17,6 +17,7 @@ def register_dem(dem_commands):
     """Add `profile` and `convergence` to the sub-commands of `rheo dem`."""
     register_profile(dem_commands)
     register_convergence(dem_commands)
+    register_hstop(dem_commands)
 
 
 def register_profile(dem_commands):
@@ -87,6 +88,21 @@ def register_convergence(dem_commands):
                    "convergence.csv (the committed one, or DIR/convergence.csv)")
     c.add_argument("--json", action="store_true", help="one JSON object on stdout")
     c.set_defaults(func=convergence_table)
+
+
+def register_hstop(dem_commands):
+    c = dem_commands.add_parser(
+        "hstop", help="the hstop(theta) bisections' brackets and trials",
+        description="Per hstop table of the case file (kind hstop): its bracket, its state "
+        "(resolved, or the trial it waits for) and its trials with their outcomes, arrest "
+        "times and core-hours, read off the processed data (validation/campaigns/bisection.py).")
+    c.add_argument("--cases", metavar="FILE", help="a case file (default the project's, "
+                   "validation/campaigns/cases.toml)")
+    c.add_argument("--data", metavar="DIR", help="processed cases (default: the committed "
+                   "dataset, validation/data/dem)")
+    c.add_argument("--write", action="store_true", help=f"write the table to DIR/hstop_bisection.json")
+    c.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    c.set_defaults(func=hstop_table)
 
 
 def check_options(args):
@@ -208,4 +224,21 @@ def convergence_table(args):
         target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
         target.write_text(convergence.to_csv(rows))
     emit({"rows": rows}, args.json, summary=lambda r: convergence.to_csv(r["rows"]).rstrip())
+    return 0
+
+
+def hstop_table(args):
+    import json
+    from pathlib import Path
+
+    from validation.campaigns import bisection, cases, dataset
+
+    data = Path(args.data) if args.data else dataset.DATA_DIR
+    if not data.is_dir():
+        raise ValueError(f"--data {data}: no such folder" if not data.exists() else f"--data {data}: not a folder")
+    table = bisection.bisection_table(
+        bisection.bisections(cases.load(args.cases or cases.PROJECT_CASES, bisection.outcome_in(data))), data)
+    if args.write:
+        (data / bisection.FILE).write_text(json.dumps(table, indent=1) + "\n")
+    emit(table, args.json, summary=lambda t: "\n".join(bisection.table_lines(t)) or "no hstop table")
     return 0

@@ -136,3 +136,26 @@ def test_the_campaign_runs_the_bisection_in_rounds_until_resolved(tmp_path, monk
                  "--data", str(data)])
     assert code == 0
     assert rounds == [["hstop_t22_h3", "hstop_t22_h4"], ["hstop_t22_h3.5"], ["hstop_t22_h3.25"]]
+
+
+def test_rheo_dem_hstop_tables_each_bisection_with_its_trials(tmp_path, capsys):
+    """`rheo dem hstop --json --write`: the bracket, state and trials (outcome, arrest time,
+    end time, core-hours) read off processed runs, and the same table written as data."""
+    from rheo_cli.main import main
+
+    data = tmp_path / "data"
+    runs = {"hstop_t22_h3": ("arrested", 906600, {"elastic": 90.52, "ke": 87.85}),
+            "hstop_t22_h4": ("finished", 5000000, {"elastic": None, "ke": None})}
+    for name, (status, last, times) in runs.items():
+        (data / name).mkdir(parents=True)
+        (data / name / "provenance.json").write_text(json.dumps(
+            {"status": status, "last_step": last, "dt": 1e-4, "cores": 1, "arrest_times": times,
+             "campaign": {"cpu_time_s": 360.0}}))
+    assert main(["dem", "hstop", "--cases", str(write(tmp_path)), "--data", str(data), "--json", "--write"]) == 0
+    table = json.loads(capsys.readouterr().out)
+    (angle,) = table["angles"]
+    assert (angle["arrested"], angle["flowing"], angle["state"]) == (3, 4, "waiting for h = 3.5")
+    assert [(t["h"], t["outcome"], t["arrest_time"]) for t in angle["trials"]] == [(3, ARRESTED, 90.52),
+                                                                                 (4, FLOWING, None)]
+    assert angle["trials"][1]["end_time"] == pytest.approx(500.0) and angle["trials"][0]["core_hours"] == 0.1
+    assert json.loads((data / bisection.FILE).read_text()) == table

@@ -138,3 +138,54 @@ def _sides(trials):
     arrested = [h for h, outcome in trials if outcome == ARRESTED]
     flowing = [h for h, outcome in trials if outcome == FLOWING]
     return (max(arrested) if arrested else None), (min(flowing) if flowing else None)
+
+
+FILE = "hstop_bisection.json"
+"""The bisections' table in the dataset (validation/data/dem): `rheo dem hstop --write`."""
+
+
+def bisections(cases):
+    """The HstopBisection of each hstop table among loaded cases (in file order, once)."""
+    found = []
+    for case in cases:
+        if "bisection" in case and HstopBisection(**case["bisection"]) not in found:
+            found.append(HstopBisection(**case["bisection"]))
+    return found
+
+
+def bisection_table(found, data_dir):
+    """The protocol, and per bisection its bracket (d), state and trials: h (d), outcome,
+    the times (√(d/g) after the tilt) at which the elastic and the KE arrest tests first held
+    (None: never), the run's end time and its core-hours."""
+    from validation.campaigns.dataset import core_hours
+
+    outcome_of = outcome_in(data_dir)
+    angles = []
+    for bisection in found:
+        bracket = bisection.bracket(outcome_of)
+        trials = []
+        for h, outcome in bracket.trials:
+            record = json.loads((Path(data_dir) / bisection.name(h) / "provenance.json").read_text())
+            times = record.get("arrest_times") or {}
+            trials.append({"h": h, "name": bisection.name(h), "outcome": outcome,
+                           "arrest_time": times.get("elastic"), "arrest_time_ke": times.get("ke"),
+                           "end_time": (record.get("last_step") or 0) * record["dt"],
+                           "core_hours": round(core_hours(record), 4)})
+        angles.append({"theta": bisection.theta, "box": bisection.box, "arrested": bracket.arrested,
+                       "flowing": bracket.flowing, "width": bracket.width, "state": bracket.state,
+                       "resolution": bisection.resolution, "t_max": bisection.t_max, "trials": trials})
+    return {"protocol": {"start_inertial_number": START_INERTIAL_NUMBER, "arrest": "E_kin/E_elastic < 1e-5 "
+                         "after t = 10 sqrt(d/g)", "flowing": "still moving at t_max"},
+            "angles": angles}
+
+
+def table_lines(table):
+    """The table as text: one line per bisection, its trials in order."""
+    lines = []
+    for a in table["angles"]:
+        side = lambda h: "?" if h is None else f"{h:g}"
+        trials = ", ".join(f"{t['h']:g} {t['outcome'][0].upper()}" for t in a["trials"])
+        hours = sum(t["core_hours"] for t in a["trials"])
+        lines.append(f"{a['theta']:4g} deg (box {a['box']:g} d): hstop in [{side(a['arrested'])}, "
+                     f"{side(a['flowing'])}] d, {a['state']}; trials {trials or '-'}; {hours:.2f} core-h")
+    return lines

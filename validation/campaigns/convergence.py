@@ -23,6 +23,7 @@ from dem_inputs import decks
 from dem_inputs.engine import rundir
 from dem_inputs.engine.checks import check
 from dem_inputs.geometries import geometry_of
+from validation.campaigns.dataset import core_hours
 
 MU_CONVERGED = 0.005
 """Largest |Δμ| (beyond 2σ) for a knob to count as converged: an eighth of the box-update
@@ -81,11 +82,6 @@ def _reference_label(knob):
             "seed": f"{d['seed']}"}.get(knob, f"{d.get(knob, '')}")
 
 
-def _core_hours(provenance):
-    seconds = (provenance.get("campaign") or {}).get("cpu_time_s") or provenance.get("wall_time_s") or 0.0
-    return seconds * provenance.get("cores", 1) / 3600.0
-
-
 def _key(parameters):
     return round(float(parameters["p0"]), 6), round(float(parameters["inertial_number"]), 9)
 
@@ -116,7 +112,7 @@ def convergence_rows(cases):
         if not varied or reference is None:
             continue
         knob, value = _label(varied)
-        rows.append(_row(name, knob, value, _reference_label(knob), bulk, reference[2], _core_hours(provenance)))
+        rows.append(_row(name, knob, value, _reference_label(knob), bulk, reference[2], core_hours(provenance)))
     return rows
 
 

@@ -30,6 +30,12 @@ LAST_ROWS = 200
 default thermo_every = 100 steps)."""
 
 
+def core_hours(provenance):
+    """Core-hours of a processed run: LAMMPS's loop CPU time (or the wall time) × ranks."""
+    seconds = (provenance.get("campaign") or {}).get("cpu_time_s") or provenance.get("wall_time_s") or 0.0
+    return seconds * provenance.get("cores", 1) / 3600.0
+
+
 def load_case(name, data_dir=DATA_DIR):
     """(provenance, profile or None, thermo rows as dict of lists) of a processed case."""
     folder = Path(data_dir) / name
