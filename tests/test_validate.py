@@ -111,3 +111,4 @@ def test_validate_with_nothing_to_score_writes_a_readable_report(tmp_path, capsy
     for link in re.findall(r"!\[[^]]*\]\(([^)]+)\)", report):
         assert (out / link).is_file(), link                       # every figure it shows was drawn
     assert "{'" not in report                                      # no Python dict in the notes
+    assert "Per test:" not in report                               # no key to a table not there

@@ -345,9 +345,10 @@ def write_report(out, metrics, summary, data, figures):
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
     lines += verdict.verdict_lines(metrics) + [""]
-    lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
-              "**misses** below 1/3; the metrics within tolerance over those scored, and the model/DEM "
-              "ratio of the test's main quantity (median, range over the DEM cases).", ""]
+    if scored:
+        lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
+                  "**misses** below 1/3; the metrics within tolerance over those scored, and the model/DEM "
+                  "ratio of the test's main quantity (median, range over the DEM cases).", ""]
     lines += case_state_lines([c for c in data["cases"] if c["name"] in data["scored"]], data.get("ondem", []))
     lines += [f"In all, {sum(m['passed'] for m in scored)} of {len(scored)} scored metrics are within "
               f"tolerance ({len(metrics) - len(scored)} held out: they fitted a parameter), on "
