@@ -177,7 +177,8 @@ def campaign(args):
                              partition=args.partition, account=args.account, qos=args.qos,
                              constraint=args.constraint, mem=args.mem, exclusive=args.exclusive,
                              setup=tuple(args.setup), sbatch_args=sbatch_args(args.sbatch_arg),
-                             poll_s=30.0 if args.executor == "slurm" else 2.0)
+                             poll_s=30.0 if args.executor == "slurm" else 2.0,
+                             progress_s=300.0 if args.executor == "slurm" else 60.0)
         outcomes = {}
         while selected:  # rounds: each workflow's next cases once the last round's are processed
             outcomes.update(_stopping_on_sigterm(jobs.run_campaign, selected, args.runs, data,

@@ -148,3 +148,19 @@ def test_an_undefined_drift_is_a_word_in_the_index(tmp_path):
     assert dataset.drift_text(0.0123, 0.0041) == "+0.012 ± 0.004"
     assert dataset.drift_text(float("inf"), float("inf")) == dataset.ZERO_MEAN_DRIFT
     assert dataset.drift_text(None, 0.01) == dataset.UNDEFINED_DRIFT
+
+
+def test_a_running_cases_progress_is_shown_when_new_and_at_most_once_an_interval(tmp_path):
+    """The campaign's live state: each running case's last progress.log line, prefixed by
+    its name, once per interval and only when it changed."""
+    (tmp_path / "a").mkdir()
+    progress = tmp_path / "a" / "progress.log"
+    progress.write_text("launched chute\nbuilding and settling: Step 60100, Atoms 487\n")
+    said, shown = [], {}
+    jobs.show_progress({"a": None, "b": None}, tmp_path, 0.0, shown, said.append)  # b: no folder yet
+    jobs.show_progress({"a": None}, tmp_path, 0.0, shown, said.append)             # unchanged
+    progress.write_text(progress.read_text() + "step 100/5000  t = 0.01 sqrt(d/g)\n")
+    jobs.show_progress({"a": None}, tmp_path, 3600.0, shown, said.append)          # too soon
+    jobs.show_progress({"a": None}, tmp_path, 0.0, shown, said.append)
+    assert said == ["== a: building and settling: Step 60100, Atoms 487",
+                    "== a: step 100/5000  t = 0.01 sqrt(d/g)"]

@@ -124,7 +124,7 @@ class _Progress:
 
     def __init__(self, stream, log_path, total, every):
         self.stream, self.log_path, self.total, self.every = stream, log_path, total, every
-        self.last = None
+        self.last = self.shown_at = None
 
     def report(self, rows, force=False):
         if rows is None or not len(rows["step"]):
@@ -144,11 +144,49 @@ class _Progress:
                     f"KE = {rows['ke'][-1]:.4g} m g d/grain  {rate:.0f} steps/s  "
                     f"left ~ {left:.0f} s")
 
+    def settling(self, lammps_log):
+        """While no thermo row exists (building and settling): every `every` s, LAMMPS's
+        last thermo line in its log, labelled by its header (e.g. Step 60400, Atoms 487,
+        v_ke 0.000818)."""
+        now = time.monotonic()
+        if self.last is not None or (self.shown_at is not None and now - self.shown_at < self.every):
+            return
+        line = last_thermo_line(lammps_log)
+        if line is not None:
+            self.shown_at = now
+            self.write("building and settling: " + ", ".join(f"{k} {v}" for k, v in line))
+
     def write(self, line):
         with open(self.log_path, "a") as f:
             f.write(line + "\n")
         if self.stream is not None:
             print(line, file=self.stream, flush=True)
+
+
+def last_thermo_line(lammps_log):
+    """[(column, value)] of the last thermo line in a LAMMPS log, named by the header above
+    it; None if there is none yet. (Read whole: called only before the production stage,
+    while the log is short.)"""
+    try:
+        lines = Path(lammps_log).read_bytes().decode("utf-8", "replace").splitlines()
+    except FileNotFoundError:
+        return None
+    values = None
+    for line in reversed(lines):
+        fields = line.split()
+        if values is None and fields and all(_is_number(x) for x in fields):
+            values = fields
+        elif values is not None and fields and fields[0] == "Step" and len(fields) == len(values):
+            return list(zip(fields, values))
+    return None
+
+
+def _is_number(text):
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _interrupt(signum, frame):
@@ -336,8 +374,8 @@ class Run:
         self.shown = _Progress(self.progress, self.run_dir / rundir.PROGRESS, self.params["steps"],
                                self.settings.progress_every)
         if not self.resumed:
-            self.shown.write(f"launched {self.deck} (pid {job.pid}): building and settling write no "
-                             "thermo rows; progress follows from the production stage")
+            self.shown.write(f"launched {self.deck} (pid {job.pid}): building and settling (LAMMPS's "
+                             "own thermo lines until the production stage)")
         return job
 
     def watch(self, job, held):
@@ -354,7 +392,10 @@ class Run:
             series = _Series(self.run_dir, self.resumed)
             while (error := job.wait(self.settings.poll)) is None:
                 rows = series.read()
-                if rows is None or not len(rows["step"]) or verdict:
+                if rows is None or not len(rows["step"]):
+                    self.shown.settling(self.run_dir / self.log)
+                    continue
+                if verdict:
                     continue
                 self.shown.report(rows)
                 verdict = _verdict(self.deck, self.params, rows, self.settings)

@@ -19,6 +19,7 @@ Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ =
 import csv
 import io
 import json
+import math
 import os
 import re
 import shlex
@@ -48,6 +49,7 @@ class Engine:
     or "slurm" (one array task per case, each on one node); max_parallel: jobs at once (a
     local cap; on SLURM the array's %N); cores: MPI ranks per case; time_min: wall-time
     limit per job, minutes; poll_s: s between looks at the jobs (SLURM: a sacct call);
+    progress_s: s between the lines that show each running case's last progress line;
     signal_s: s before the time limit at which SLURM warns the job (SIGUSR2 to the batch
     shell, `--signal=B:USR2@signal_s`), for its runner to stop LAMMPS at a restart.
     SLURM's own: partition, account, qos, constraint, mem (sbatch's --mem, e.g. "64G"),
@@ -68,6 +70,7 @@ class Engine:
     sbatch_args: tuple = ()
     signal_s: int = 120
     poll_s: float = 2.0
+    progress_s: float = 60.0
 
 
 def previous_run(case, runs):
@@ -312,6 +315,7 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
     table = cases if table is None else table
     todo, outcomes, done = plan(cases, runs)
     jobs_of, stalled = {}, {}  # stalled: jobs in a row that ended at their limit, not advanced
+    shown = {}
     try:
         _start(engine, jobs_of, todo, runs, say)
         for case in done:
@@ -319,6 +323,7 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
                                       if stale(case, runs, data_dir) else "up to date")
         while todo or jobs_of:
             time.sleep(engine.poll_s)
+            show_progress(jobs_of, runs, engine.progress_s, shown, say)
             for name, (case, job, before) in list(jobs_of.items()):
                 if job.done():  # submitit's cached state: one sacct per poll on SLURM
                     del jobs_of[name]
@@ -339,6 +344,29 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
                 say(f"== {name}: {collect(case, job, runs, data_dir, table)}")
         raise
     return outcomes
+
+
+def show_progress(jobs_of, runs, every, shown, say):
+    """Each running case's last progress line (RUNS/<name>/progress.log: the step, time,
+    KE, rate and time left, or the settling stage's LAMMPS line), once it is new and at most
+    every `every` s per case; `shown`: {name: (time shown, line)}, kept between calls."""
+    now = time.monotonic()
+    for name in jobs_of:
+        last_time, last_line = shown.get(name, (-math.inf, None))
+        if now - last_time < every:
+            continue
+        line = _last_line(Path(runs) / name / rundir.PROGRESS)
+        if line and line != last_line:
+            shown[name] = (now, line)
+            say(f"== {name}: {line}")
+
+
+def _last_line(path):
+    try:
+        lines = path.read_text().splitlines()
+    except FileNotFoundError:
+        return None
+    return lines[-1] if lines else None
 
 
 def _start(engine, jobs_of, todo, runs, say):
