@@ -133,3 +133,29 @@ def test_the_committed_convergence_table_is_the_one_the_data_give():
     rows = convergence_table(cases, thermo_of)
     committed = (dataset.DATA_DIR / convergence.FILE).read_text()
     assert committed == convergence.to_csv(rows), "regenerate: rheo dem convergence --write"
+
+
+def test_a_chute_at_another_dt_is_a_row_against_its_twin_and_judged_on_I_and_phi():
+    """Two steady chutes, the same layer (22 deg, h = 9) at dt = 1e-4 and 5e-5 with the
+    timing variables scaled: one row, judged on the bulk I (mu = tan theta in both), and a
+    chute of another layer is no one's reference."""
+    from rheo_model import SelfActivated
+    from support.synthetic import model_chute_profile, model_provenance
+
+    def chute(name, dt, h=9.0, scale=1.0):
+        p = model_provenance("chute", "finished", {"theta": 22.0, "h": h})
+        p["parameters"].update(theta=22.0, h=h, dt=dt, steps=int(8e6 / scale), settle_steps=int(150000 / scale),
+                               u_init=6.19)
+        p["dt"] = dt
+        return name, p, model_chute_profile(22.0, h, SelfActivated())
+
+    cases = [chute("ref", 1e-4), chute("half", 5e-5, scale=0.5), chute("other", 5e-5, h=12.0, scale=0.5)]
+    (row,) = convergence.chute_dt_rows(cases)
+    assert (row["name"], row["knob"], row["value"], row["reference"]) == ("half", "chute dt", "5e-05", "0.0001")
+    assert row["d_mu"] == pytest.approx(0.0) and row["converged"]  # the same profile
+    # the bulk I here is 0.087 +- 0.010 (its spread over the bulk bins): 10 % faster is within
+    # CHUTE_I_CONVERGED + 2 sigma = 0.02 + 0.029, twice as fast (0.087 > 0.02 + 0.047) is not
+    for factor, converged in ((1.1, True), (2.0, False)):
+        shifted = dict(cases[1][2], gamma_dot=[factor * g for g in cases[1][2]["gamma_dot"]])
+        (row,) = convergence.chute_dt_rows([cases[0], (cases[1][0], cases[1][1], shifted)])
+        assert row["converged"] is converged

@@ -13,6 +13,7 @@ Units: μ and φ dimensionless, I = γ̇ d/√(σyy/ρp), cost in core-hours.
 """
 import csv
 import functools
+from dataclasses import asdict
 import io
 import json
 from pathlib import Path
@@ -113,6 +114,43 @@ def convergence_rows(cases):
             continue
         knob, value = _label(varied)
         rows.append(_row(name, knob, value, _reference_label(knob), bulk, reference[2], core_hours(provenance)))
+    return rows
+
+
+CHUTE_I_CONVERGED = 0.02
+"""Largest |ΔI| (beyond 2σ) of a chute's bulk for its dt to count as converged: in a steady
+chute μ = tanθ by force balance, so a numerical knob shows in the bulk I (and φ) instead;
+MU_CONVERGED / (dμ/dI ≈ 0.25 at the chutes' I) = 0.02."""
+TIMING_KEYS = ("dt", "steps", "settle_steps", "base_settle_steps", "thermo_every", "dump_every",
+               "profile_every", "profile_sample", "restart_every")
+"""Deck variables that a chute's dt row changes with dt (the same times in steps of dt)."""
+
+
+def chute_dt_rows(cases, chute_dt=1e-4):
+    """One row per steady chute case run at a dt other than ``chute_dt`` (√(d/g)) whose
+    every other deck variable (TIMING_KEYS aside) matches a steady chute at ``chute_dt``:
+    the bulk (validation.post.chute_data.bulk_point) μ, φ and I of both; converged when
+    |ΔI| ≤ CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: (name,
+    provenance, profile) of processed runs."""
+    from validation.post.chute_data import bulk_point
+
+    steady = [(n, p, prof) for n, p, prof in cases
+              if p["deck"] == "chute" and prof is not None and p["steady"]["reached"]]
+    physics = lambda p: sorted((k, str(v)) for k, v in p["parameters"].items() if k not in TIMING_KEYS)
+    references = {repr(physics(p)): (n, p, prof) for n, p, prof in steady if abs(p["dt"] - chute_dt) < 1e-12}
+    rows = []
+    for name, provenance, profile in steady:
+        reference = references.get(repr(physics(provenance)))
+        if abs(provenance["dt"] - chute_dt) < 1e-12 or reference is None:
+            continue
+        theta = provenance["geometry"]["theta"]
+        bulk, ref = (asdict(bulk_point(prof, theta)) for prof in (profile, reference[2]))
+        row = _row(name, "chute dt", f"{provenance['dt']:g}", f"{chute_dt:g}",
+                   dict(bulk, pressure=None), ref, core_hours(provenance))
+        d_i, d_i_err = bulk["I"] - ref["I"], float(np.hypot(bulk["I_err"], ref["I_err"]))
+        row["converged"] = bool(abs(d_i) <= CHUTE_I_CONVERGED + 2 * d_i_err
+                                and abs(row["d_phi"]) <= PHI_CONVERGED + 2 * row["d_phi_err"])
+        rows.append(row)
     return rows
 
 

@@ -93,11 +93,12 @@ def _simple_shear_bulks(cases, base):
 
 
 def convergence_table(cases, thermo_of, runs=None):
-    """The simple shear's convergence rows (validation.campaigns.convergence): the knobs varied by
-    the cases, then the thermo cadence of the committed series."""
+    """The convergence rows (validation.campaigns.convergence): the simple shear's knobs varied
+    by the cases, the thermo cadence of its committed series, then the chutes' dt."""
     bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
     return (convergence.convergence_rows(bulks)
-            + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE))
+            + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE)
+            + convergence.chute_dt_rows(cases))
 
 
 def _calibration(cases, runs):
