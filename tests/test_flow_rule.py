@@ -121,3 +121,17 @@ def test_a_law_beyond_its_validity_is_a_missing_value_not_an_error():
     at_26 = [m for m in metrics if m.subject == "theta26"][0]
     assert at_26.model is None and "no steady state at 26 deg" in at_26.missing
     assert np.isnan(data["curves"]["nonlocal"]["hstop"][1])
+
+
+def test_the_report_captions_the_brackets_and_the_lines_with_the_numbers():
+    from validation.scoring.report import figure_captions
+
+    cases = synthetic_series()
+    _, hstop = hstop_test(cases, {"nonlocal": NONLOCAL}, NO_THERMO, curve_angles=[22.0])
+    _, rule = flow_rule.flow_rule_test(cases, {"nonlocal": NONLOCAL}, hstop["angles"], lambda mu: 1.0)
+    captions = figure_captions({"hstop": hstop, "flowrule": rule})
+    low = hstop["angles"][0]
+    assert f"- 23 deg: [{low['arrested_h']:g}, {low['flowing_h']:g}] (bisection, 2 runs)" in captions["Stopping height"]
+    assert f"DEM beta = {rule['lines']['dem']['beta']:.3g}" in captions["Flow rule"][0]
+    assert "nonlocal beta" in captions["Flow rule"][0]
+    assert figure_captions({"hstop": {"angles": []}}) == {}

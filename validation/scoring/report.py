@@ -369,11 +369,34 @@ def write_report(out, metrics, summary, data, figures):
                   "(validation/scoring/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
         lines += outcome_lines([OndemOutcome(**r) for r in data["ondem"]]) + [""]
     lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
+    captions = figure_captions(data)
     for title, path in figures.items():
-        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
+        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""] + captions.get(title, [])
     lines += metric_section(metrics)
     lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
     (Path(out) / "report.md").write_text("\n".join(lines))
+
+
+def figure_captions(data):
+    """{figure title: Markdown lines under it}: the DEM numbers the stopping-height and
+    flow-rule figures show (brackets and their protocol; the flow-rule lines)."""
+    captions = {}
+    angles = data["hstop"]["angles"]
+    if angles:
+        captions["Stopping height"] = ["DEM hstop brackets (d; bisection: MercuryDPM's protocol, "
+                                       "validation/campaigns/bisection.py; ladder: the coarse runs):", ""] + [
+            f"- {r['theta']:g} deg: [{r['arrested_h']:g}, {r['flowing_h']:g}] ({r.get('protocol', 'ladder')}, "
+            f"{len(r.get('trials', []))} runs)" for r in angles] + [""]
+    lines = data.get("flowrule", {}).get("lines", {})
+    if lines:
+        dem = lines["dem"]
+        captions["Flow rule"] = [
+            f"Lines Fr = beta h/hstop + c through each set of points ({len(data['flowrule']['points'])} steady "
+            f"layers): DEM beta = {dem['beta']:.3g} ± {dem['beta_err']:.2g}, scatter "
+            f"{100 * dem['scatter']:.1f} ± {100 * dem['scatter_err']:.1f} % of the mean Fr; "
+            + "; ".join(f"{law} beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %"
+                        for law, line in lines.items() if law != "dem") + ".", ""]
+    return captions
 
 
 def calibration_section(data):
