@@ -159,3 +159,11 @@ def test_rheo_dem_hstop_tables_each_bisection_with_its_trials(tmp_path, capsys):
                                                                                  (4, FLOWING, None)]
     assert angle["trials"][1]["end_time"] == pytest.approx(500.0) and angle["trials"][0]["core_hours"] == 0.1
     assert json.loads((data / bisection.FILE).read_text()) == table
+
+
+def test_the_readme_bisection_example_is_a_valid_case_file(tmp_path):
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "dem_inputs" / "README.md").read_text()
+    (example,) = [block for block in readme.split("```")[1::2] if 'kind = "hstop"' in block]
+    assert [c["name"] for c in cases.load(write(tmp_path, example))] == ["hstop_t22_h3", "hstop_t22_h4"]
