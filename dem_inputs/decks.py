@@ -18,7 +18,7 @@ CONTACT_SETS = {
     "ondem": {"gammat_gamman": 1.0},
 }
 """Named contact sets: the deck variables each sets over the shared Hookean law (kn = 2e5
-m g/d, kt = 2/7 kn, gamman = 50 sqrt(g/d) per reduced mass, mu = 0.5, dt = 1e-4).
+m g/d, kt = 2/7 kn, gamman = 50 sqrt(g/d) per reduced mass, mu = 0.5, dt = 1e-4 sqrt(d/g)).
 They differ in the tangential damping gammat/gamman: `project` 0.5 (this project's runs
 before the contact sets were named), `silbert` 0 (`gran/hooke/history 200000.0 NULL 50.0
 NULL 0.5 0`, LAMMPS bench/in.chute, Silbert et al. 2001: the final 0 switches tangential
@@ -29,25 +29,87 @@ _VARIABLE = re.compile(r"^variable\s+(\w+)\s+index\s+(\S+)", re.MULTILINE)
 
 
 def deck_path(deck):
-    """Path of the deck file of `deck` (a geometry's deck name: dem_inputs.geometries): its
-    deck_file in this folder, or where an absolute deck_file says."""
+    """Path of the deck file of `deck`: its deck_file in this folder, or where an absolute
+    deck_file says.
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name (dem_inputs.geometries), e.g. "chute".
+
+    Returns
+    -------
+    pathlib.Path
+        The deck file.
+
+    Raises
+    ------
+    ValueError
+        `deck` is no registered geometry (the message names the choices).
+    """
     return DECK_DIR / geometry_of(deck).deck_file
 
 
 def defaults(deck):
-    """The deck's `index` variables and their default values, as strings, in deck order."""
+    """The deck's `index` variables and their default values, as strings, in deck order.
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+
+    Returns
+    -------
+    dict of str to str
+        {variable: default value as written in the deck}, in the deck's order; the units
+        are the deck's (its comments: d, sqrt(d/g), steps, degrees, ...).
+
+    Raises
+    ------
+    ValueError
+        `deck` is no registered geometry.
+    """
     return dict(_VARIABLE.findall(deck_path(deck).read_text()))
 
 
 def contact_set(name):
-    """The deck variables of a named contact set (ValueError naming the choices)."""
+    """The deck variables of a named contact set.
+
+    Parameters
+    ----------
+    name : str
+        A key of CONTACT_SETS ("project", "silbert", "ondem").
+
+    Returns
+    -------
+    dict of str to float
+        A copy of the set's deck variables, e.g. {"gammat_gamman": 0.5}.
+
+    Raises
+    ------
+    ValueError
+        `name` is not a contact set (the message names the choices).
+    """
     if name not in CONTACT_SETS:
         raise ValueError(f"contact = {name!r} is not a contact set: one of {', '.join(CONTACT_SETS)}")
     return dict(CONTACT_SETS[name])
 
 
 def contact_set_of(params):
-    """The name of the contact set that `params` (typed deck variables) match, or 'custom'."""
+    """The name of the contact set that `params` match, or 'custom'.
+
+    Parameters
+    ----------
+    params : dict
+        Deck variables (typed, or strings that float() reads); a variable of the set that
+        is missing matches nothing.
+
+    Returns
+    -------
+    str
+        The first set in CONTACT_SETS whose every variable equals its value in `params`,
+        else "custom".
+    """
     for name, values in CONTACT_SETS.items():
         if all(float(params.get(k, "nan")) == v for k, v in values.items()):
             return name
@@ -58,7 +120,25 @@ def snapshot(deck, folder):
     """Copy the deck and its includes into `folder` and return the copied deck's path. A
     run reads its own copy: LAMMPS reads an input file as it goes, so editing the
     project's deck under a live run changed the lines it had not reached yet (seen: a
-    simple-shear run failed at its end on a shifted `run ${steps} upto`)."""
+    simple-shear run failed at its end on a shifted `run ${steps} upto`).
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+    folder : str or pathlib.Path
+        Where the copies go (created if missing); files of the same names are replaced.
+
+    Returns
+    -------
+    pathlib.Path
+        The copied deck (its includes beside it: pass the folder as ``-var inc``).
+
+    Raises
+    ------
+    ValueError
+        `deck` is no registered geometry.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(deck_path(deck), folder / deck_path(deck).name)
@@ -68,7 +148,23 @@ def snapshot(deck, folder):
 
 
 def sha256(deck):
-    """SHA-256 of the deck and every shared include, in a fixed order."""
+    """SHA-256 of the deck and every shared include, in a fixed order.
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+
+    Returns
+    -------
+    str
+        The hex digest over the deck's bytes, then those of each of INCLUDES in order.
+
+    Raises
+    ------
+    ValueError
+        `deck` is no registered geometry.
+    """
     digest = hashlib.sha256()
     for path in [deck_path(deck)] + [DECK_DIR / name for name in INCLUDES]:
         digest.update(path.read_bytes())

@@ -55,7 +55,20 @@ def deliberate(err):
     """Whether `err` was raised on purpose: a project type, or a builtin ValueError or
     RuntimeError raised by a `raise` statement in the project's own modules. A ValueError
     from int("x"), numpy or json, or a RuntimeError from a library, is not: it is a bug
-    (or an unchecked input, which is a bug too)."""
+    (or an unchecked input, which is a bug too).
+
+    Parameters
+    ----------
+    err : BaseException
+        A caught exception, with its traceback.
+
+    Returns
+    -------
+    bool
+        True for BadInput, RunFailed and Unavailable, and for a ValueError or RuntimeError
+        whose innermost traceback frame is a line starting with ``raise`` in a file of
+        PACKAGES under PROJECT_ROOT (not in .venv); False otherwise.
+    """
     if isinstance(err, (BadInput, RunFailed, Unavailable)):
         return True
     if not isinstance(err, (ValueError, RuntimeError)):

@@ -10,7 +10,8 @@ header's zmax), so z is sized from the particles. A LAMMPS data file (atom_style
 gives the base by atom type.
 
 Atom types written: 1 flowing, 2 base (as in in.build); 3 types are declared for the plate.
-Units as the decks (rheo_model.units): d = 1, rho_p = RHO_P.
+Units as the decks (rheo_model.units): d = 1, rho_p = RHO_P; lengths in d, velocities in
+sqrt(g d).
 """
 import hashlib
 from dataclasses import dataclass
@@ -21,9 +22,9 @@ import numpy as np
 from dem_inputs.engine.errors import BadInput
 from rheo_model.units import PHI_UNITS, RHO_P
 
-ONDEM_BASE = 289
-MERCURY_COLUMNS = 14
-INITIAL_DATA = "initial.data"
+ONDEM_BASE = 289             # particles of the frozen base at the head of an ON-DEM .data file
+MERCURY_COLUMNS = 14         # columns MercuryDPM writes per particle (7 are read)
+INITIAL_DATA = "initial.data"  # the run's own copy of its configuration, in its run directory
 HEADROOM = 6.0
 """d of empty box above the highest grain (the box's top is a wall-less fixed boundary)."""
 
@@ -31,7 +32,23 @@ HEADROOM = 6.0
 @dataclass(frozen=True)
 class Initial:
     """Particles of an initial configuration: positions (N, 3), velocities (N, 3), radii
-    (N,) in d and sqrt(g d); `is_base` marks the frozen grains; box [xlo, xhi, ylo, yhi]."""
+    (N,) in d and sqrt(g d); `is_base` marks the frozen grains; box [xlo, xhi, ylo, yhi].
+
+    Attributes
+    ----------
+    positions : numpy.ndarray
+        Centres, shape (N, 3), d.
+    velocities : numpy.ndarray
+        Shape (N, 3), sqrt(g d).
+    radii : numpy.ndarray
+        Shape (N,), d.
+    is_base : numpy.ndarray
+        Shape (N,), bool: the frozen base's grains.
+    box : tuple of float
+        (xlo, xhi, ylo, yhi), d: the periodic box in x and y.
+    source : str
+        The file it was read from.
+    """
     positions: np.ndarray
     velocities: np.ndarray
     radii: np.ndarray
@@ -41,15 +58,34 @@ class Initial:
 
     @property
     def n_flow(self):
+        """Number of flowing (not base) grains."""
         return int((~self.is_base).sum())
 
     def thickness(self, phi):
-        """Layer thickness h = V_grains / (phi lx ly) of the flowing grains, d."""
+        """Layer thickness h = V_grains / (phi lx ly) of the flowing grains, d.
+
+        Parameters
+        ----------
+        phi : float
+            The volume fraction the layer is taken to have.
+
+        Returns
+        -------
+        float
+            h, d.
+        """
         volume = (4 / 3 * np.pi * self.radii[~self.is_base] ** 3).sum()
         return float(volume / (phi * (self.box[1] - self.box[0]) * (self.box[3] - self.box[2])))
 
     def z_range(self):
-        """(zlo, zhi) of the box: below the lowest grain and HEADROOM above the highest."""
+        """(zlo, zhi) of the box: 0.5 d below the lowest grain's bottom and HEADROOM above
+        the highest grain's top.
+
+        Returns
+        -------
+        tuple of float
+            (zlo, zhi), d.
+        """
         z, r = self.positions[:, 2], self.radii
         return float((z - r).min() - 0.5), float((z + r).max() + HEADROOM)
 
@@ -75,7 +111,28 @@ def _numbers(words, path):
 
 
 def read_mercury(path, base_count=ONDEM_BASE):
-    """Initial from a MercuryDPM .data file whose first `base_count` particles are the base."""
+    """Initial from a MercuryDPM .data file whose first `base_count` particles are the base.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The .data file (header ``N t xmin ymin zmin xmax ymax zmax``, then one line per
+        particle, ``x y z vx vy vz radius ...``).
+    base_count : int, optional
+        Particles at the head of the file that form the frozen base.
+
+    Returns
+    -------
+    Initial
+        Its box from the header's x and y bounds.
+
+    Raises
+    ------
+    BadInput
+        Not UTF-8 text, a header without 8 fields, a particle count that disagrees with
+        the header, a line with fewer than 7 columns or a value that is not a number, a
+        non-finite value or a radius <= 0, or no particle after the base.
+    """
     lines = _text(path).split("\n")
     head = lines[0].split()
     if len(head) != 8:
@@ -102,7 +159,27 @@ def read_mercury(path, base_count=ONDEM_BASE):
 
 def read_lammps(path, base_type=2):
     """Initial from a LAMMPS data file (atom_style sphere: id type diameter density x y z),
-    the base being the atoms of type `base_type`; velocities from its Velocities section."""
+    the base being the atoms of type `base_type`; velocities from its Velocities section.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The data file.
+    base_type : int, optional
+        The atom type of the frozen base.
+
+    Returns
+    -------
+    Initial
+        Radii half the diameters; a velocity of 0 for an atom the Velocities section lacks.
+
+    Raises
+    ------
+    BadInput
+        Not UTF-8 text, an Atoms line with fewer than 7 columns or a value that is not a
+        number, no Atoms section or no xlo/ylo bounds, or no atom (or only atoms) of the
+        base type.
+    """
     text = _text(path).splitlines()
     box, atoms, velocities, section = {}, [], {}, None
     for line in text:
@@ -132,8 +209,24 @@ def read_lammps(path, base_type=2):
 
 
 def read_initial(path):
-    """Initial from a MercuryDPM .data (name containing '.data' and a MercuryDPM header) or
-    a LAMMPS data file; BadInput with the reason otherwise."""
+    """Initial from a MercuryDPM .data file or a LAMMPS data file; BadInput with the reason
+    otherwise. A file whose first line is 8 numbers (a MercuryDPM header) is read as
+    MercuryDPM (with ONDEM_BASE base particles), whatever its name; any other as LAMMPS.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The configuration file.
+
+    Returns
+    -------
+    Initial
+
+    Raises
+    ------
+    BadInput
+        No such file, or the reader's reason (read_mercury, read_lammps).
+    """
     path = Path(path)
     if not path.is_file():
         _fail(path, "no such file")
@@ -152,7 +245,19 @@ def _is_number(word):
 
 
 def write_lammps(initial, path):
-    """Write `initial` as a LAMMPS data file (atom_style sphere, 3 atom types)."""
+    """Write `initial` as a LAMMPS data file (atom_style sphere, 3 atom types).
+
+    Its first line names the source file and the source's SHA-256 (provenance reads it
+    back); types 1 flowing, 2 base; density RHO_P; z bounds from Initial.z_range;
+    velocities with zero angular velocity.
+
+    Parameters
+    ----------
+    initial : Initial
+        The configuration; its `source` must still exist (it is hashed).
+    path : str or pathlib.Path
+        The data file to write.
+    """
     zlo, zhi = initial.z_range()
     kinds = np.where(initial.is_base, 2, 1)
     digest = hashlib.sha256(Path(initial.source).read_bytes()).hexdigest()
@@ -173,7 +278,28 @@ def chute_overrides(path, run_dir=None, phi=PHI_UNITS):
     `initial` is the file itself (absolute): the runner places its copy in the run
     directory (place_initial) once the input is checked and the directory is locked.
     With `run_dir` the copy is placed there now and `initial` names it (the callers that
-    placed it themselves, e.g. campaigns started before the runner did)."""
+    placed it themselves, e.g. campaigns started before the runner did).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A configuration file (read_initial).
+    run_dir : str or pathlib.Path, optional
+        Where to place its copy now (place_initial); None leaves that to the runner.
+    phi : float, optional
+        The volume fraction that turns the flowing grains' volume into h.
+
+    Returns
+    -------
+    dict
+        ``initial`` (str, absolute path), ``lx`` and ``ly`` (the box's lengths, d), ``h``
+        (d, rounded to 6 decimals).
+
+    Raises
+    ------
+    BadInput
+        The file cannot be read as a configuration.
+    """
     initial = read_initial(path)
     source = str(Path(path).resolve()) if run_dir is None else place_initial(path, run_dir)
     return {"initial": source, "lx": initial.box[1] - initial.box[0],
@@ -182,7 +308,26 @@ def chute_overrides(path, run_dir=None, phi=PHI_UNITS):
 
 def place_initial(path, run_dir):
     """Write the configuration in `path` as `initial.data` (LAMMPS data) in `run_dir`;
-    returns its absolute path (a file already there is the run's own and kept)."""
+    returns its absolute path. When `path` is that file itself (the run's own copy) it is
+    kept as it is; any other file already there is written over.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A configuration file (read_initial).
+    run_dir : str or pathlib.Path
+        The run directory (created if missing).
+
+    Returns
+    -------
+    str
+        The absolute path of ``run_dir/initial.data``.
+
+    Raises
+    ------
+    BadInput
+        The file cannot be read as a configuration.
+    """
     target = (Path(run_dir) / INITIAL_DATA).resolve()
     if Path(path).resolve() != target:
         target.parent.mkdir(parents=True, exist_ok=True)

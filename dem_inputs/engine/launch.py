@@ -25,7 +25,18 @@ VENV_LIB = Path(sys.prefix) / "lib"
 
 
 def lammps_module():
-    """The `lammps` Python module, with libmpi preloaded so that it imports."""
+    """The `lammps` Python module, with libmpi preloaded so that it imports.
+
+    Returns
+    -------
+    module
+        ``lammps``; libmpi.so.12 from VENV_LIB is loaded first (RTLD_GLOBAL) if it is there.
+
+    Raises
+    ------
+    ImportError
+        The lammps package is not installed.
+    """
     libmpi = VENV_LIB / "libmpi.so.12"
     if libmpi.exists():
         ctypes.CDLL(str(libmpi), mode=ctypes.RTLD_GLOBAL)
@@ -34,7 +45,18 @@ def lammps_module():
 
 
 def lmp_binary():
-    """The lmp executable shipped inside the lammps wheel."""
+    """The lmp executable shipped inside the lammps wheel.
+
+    Returns
+    -------
+    pathlib.Path
+        ``lmp`` in the lammps package's folder (not checked to exist).
+
+    Raises
+    ------
+    Unavailable
+        The lammps package is not installed.
+    """
     spec = importlib.util.find_spec("lammps")
     if spec is None:
         raise Unavailable("the lammps package is not installed: pip install -e '.[dem]'")
@@ -42,6 +64,18 @@ def lmp_binary():
 
 
 def lammps_version():
+    """The version of the installed LAMMPS library, as ``lammps.lammps().version()`` gives it.
+
+    Returns
+    -------
+    int
+        The version date as YYYYMMDD (e.g. 20250722).
+
+    Raises
+    ------
+    ImportError
+        The lammps package is not installed.
+    """
     lmp = lammps_module().lammps(cmdargs=["-screen", "none", "-log", "none", "-nocite"])
     try:
         return lmp.version()
@@ -61,7 +95,23 @@ the file (a broken module, a bug) and is not taken for an unreadable restart."""
 
 def restart_step(path):
     """Time step stored in a LAMMPS restart file (UnreadableRestart with LAMMPS's reason
-    if LAMMPS cannot read it)."""
+    if LAMMPS cannot read it).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The restart file.
+
+    Returns
+    -------
+    int
+        Its step (``ntimestep``), LAMMPS timesteps.
+
+    Raises
+    ------
+    UnreadableRestart
+        LAMMPS raised one of LAMMPS_ERRORS reading it; any other exception propagates.
+    """
     lmp = lammps_module().lammps(cmdargs=["-screen", "none", "-log", "none", "-nocite"])
     try:
         lmp.command(f"read_restart {path}")
@@ -99,22 +149,82 @@ def _end_with_parent():
 class Launcher:
     """How lmp is started: ``prefix`` + lmp and its arguments. () runs a bare `lmp` (one
     core), ("mpiexec", "-n", "4") the venv's MPICH, ("srun", "-n", "4") the ranks of a
-    SLURM job's allocation (launcher_for picks one)."""
+    SLURM job's allocation (launcher_for picks one).
+
+    Attributes
+    ----------
+    prefix : tuple of str
+        The words before the lmp executable.
+    """
     prefix: tuple = ()
 
     def command(self, deck, variables, log):
-        """The command line (list of str) that runs `deck` with these deck variables."""
+        """The command line (list of str) that runs `deck` with these deck variables.
+
+        Parameters
+        ----------
+        deck : str or pathlib.Path
+            The deck file.
+        variables : dict
+            Deck variables, each passed as ``-var name value``.
+        log : str or pathlib.Path
+            LAMMPS's log file (``-log``); the screen output goes nowhere.
+
+        Returns
+        -------
+        list of str
+        """
         return [*self.prefix, str(lmp_binary()), "-in", str(deck), "-screen", "none",
                 "-log", str(log), "-nocite", *_var_args(variables)]
 
     def start(self, deck, variables, run_dir, log):
+        """Start lmp on `deck` in `run_dir`.
+
+        Parameters
+        ----------
+        deck : str or pathlib.Path
+            The deck file.
+        variables : dict
+            Deck variables.
+        run_dir : str or pathlib.Path
+            The run directory: lmp's working directory.
+        log : str
+            LAMMPS's log file, relative to `run_dir`.
+
+        Returns
+        -------
+        Process
+            The running job.
+
+        Raises
+        ------
+        Unavailable
+            The lammps package is not installed.
+        """
         return Process(self.command(deck, variables, log), run_dir, log)
 
 
 def launcher_for(cores, environ=None):
     """The launcher of a run on `cores` MPI ranks: `srun -n cores` inside a SLURM job
     (SLURM_JOB_ID set), else the venv's `mpiexec -n cores` for cores > 1, else bare lmp.
-    Unavailable (exit status 4) when its program is not there, before anything is written."""
+    Unavailable (exit status 4) when its program is not there, before anything is written.
+
+    Parameters
+    ----------
+    cores : int
+        MPI ranks.
+    environ : mapping, optional
+        The environment to read (SLURM_JOB_ID, PATH); os.environ by default.
+
+    Returns
+    -------
+    Launcher
+
+    Raises
+    ------
+    Unavailable
+        srun is not on PATH inside a SLURM job, or the venv has no mpiexec for cores > 1.
+    """
     environ = os.environ if environ is None else environ
     if "SLURM_JOB_ID" in environ:
         if shutil.which("srun", path=environ.get("PATH", os.defpath)) is None:
@@ -139,7 +249,18 @@ the run stopped, it did not fail. SIGSEGV, SIGABRT, SIGFPE, SIGBUS are LAMMPS fa
 def outside_signal(code):
     """The signal from outside (OUTSIDE_SIGNALS) that an exit status says ended lmp: a
     negative status (the child itself killed), or 128 + n (reported by srun or mpiexec
-    for a rank killed by signal n); else None."""
+    for a rank killed by signal n); else None.
+
+    Parameters
+    ----------
+    code : int
+        lmp's (or srun's, mpiexec's) exit status, as subprocess reports it.
+
+    Returns
+    -------
+    str or None
+        The signal's name, e.g. "SIGTERM".
+    """
     number = -code if code < 0 else code - 128 if code > 128 else None
     return signal.Signals(number).name if number in OUTSIDE_SIGNALS else None
 
@@ -152,7 +273,30 @@ class Process:
     One core used to run through the `lammps` module in a worker thread of this process.
     There a second thread of the process burned as much CPU as the LAMMPS thread (seen:
     198 % CPU use for one serial run; two such runs on 2 cores went at 1/4 of the speed
-    of a bare `lmp`), which a LAMMPS run in the main thread or in its own process does not."""
+    of a bare `lmp`), which a LAMMPS run in the main thread or in its own process does not.
+
+    The child runs in a new session (a Ctrl-C reaches the runner only), with
+    LD_LIBRARY_PATH led by VENV_LIB and OMP_NUM_THREADS=1, its stdout discarded and its
+    stderr appended to ``mpiexec.err`` in the run directory; it gets SIGTERM if the
+    runner's thread that started it ends.
+
+    Parameters
+    ----------
+    command : list of str
+        The command line (Launcher.command).
+    run_dir : str or pathlib.Path
+        The run directory: the child's working directory.
+    log : str
+        LAMMPS's log file, relative to `run_dir` (poll reads its last ERROR line).
+
+    Attributes
+    ----------
+    pid : int
+        The child's process id.
+    killed_by : str or None
+        Once it has ended: the name of the signal from outside that ended it
+        (outside_signal), else None.
+    """
 
     def __init__(self, command, run_dir, log):
         env = dict(os.environ, LD_LIBRARY_PATH=f"{VENV_LIB}:{os.environ.get('LD_LIBRARY_PATH', '')}",
@@ -167,6 +311,15 @@ class Process:
         self.killed_by = None
 
     def poll(self):
+        """Whether lmp has ended, and how.
+
+        Returns
+        -------
+        str or None
+            None while it runs; "" when it ended with status 0 or from a signal from
+            outside (then `killed_by` names it); else the last line of the log holding
+            "ERROR", or "lmp exited with status N".
+        """
         code = self._proc.poll()
         if code is None:
             return None
@@ -180,6 +333,18 @@ class Process:
         return errors[-1] if errors else f"lmp exited with status {code}"
 
     def wait(self, timeout=None):
+        """Wait up to `timeout` s for lmp to end (for ever when None), then poll.
+
+        Parameters
+        ----------
+        timeout : float or None, optional
+            Seconds.
+
+        Returns
+        -------
+        str or None
+            As poll.
+        """
         try:
             self._proc.wait(timeout)
         except subprocess.TimeoutExpired:

@@ -1,7 +1,10 @@
 """Judging a run from its thermo series: failed, arrested, steady.
 
-All functions take numpy arrays of the thermo.csv columns (time in sqrt(d/g), ke per
-flowing grain in m g d, plate_vx in sqrt(g d)) and return plain values.
+The functions take the thermo.csv columns as numpy arrays, `rows` a dict of them by
+column name (step in LAMMPS timesteps, time in sqrt(d/g), ke per flowing grain in m g d,
+plate_vx in sqrt(g d)), and return plain values, or the series and rows they select.
+Windows and times are in sqrt(d/g); drifts and tolerances are relative (fractions of a
+series' mean).
 """
 import numpy as np
 
@@ -31,6 +34,18 @@ def failure(rows, kn):
 
     Broken: a non-finite value in any column, or KE per grain above 0.005 kn m g d,
     i.e. grains faster than 0.1 d sqrt(kn/m), which overlap by more than 0.1 d on impact.
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns by name, with ``step`` and ``ke`` (m g d per flowing grain).
+    kn : float
+        The normal stiffness, m g/d.
+
+    Returns
+    -------
+    str or None
+        The reason, naming the first step where it shows, or None.
     """
     for name, values in rows.items():
         if not np.all(np.isfinite(values)):
@@ -45,7 +60,28 @@ def failure(rows, kn):
 
 
 def arrest_measure(rows, criterion="ke"):
-    """(series, threshold) of an arrest criterion (ARREST_CRITERIA) on thermo rows."""
+    """(series, threshold) of an arrest criterion (ARREST_CRITERIA) on thermo rows.
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns by name: ``ke`` (m g d per flowing grain), and ``elastic`` (m g d per
+        flowing grain) for the elastic criterion.
+    criterion : {"ke", "elastic"}, optional
+        The criterion.
+
+    Returns
+    -------
+    series : numpy.ndarray
+        The KE per grain (m g d), or the ratio KE / elastic energy (dimensionless).
+    threshold : float
+        ARREST_KE (m g d) or ARREST_RATIO.
+
+    Raises
+    ------
+    ValueError
+        An unknown criterion, or ``elastic`` without the thermo column ``elastic``.
+    """
     if criterion == "ke":
         return rows["ke"], ARREST_KE
     if criterion == "elastic":
@@ -56,13 +92,50 @@ def arrest_measure(rows, criterion="ke"):
 
 
 def arrested(rows, criterion="ke"):
-    """True when the criterion's series fell below its threshold at a time >= ARREST_AFTER."""
+    """True when the criterion's series is below its threshold at the last row, and that row
+    is at a time >= ARREST_AFTER (sqrt(d/g)).
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns by name, with ``time`` (sqrt(d/g)).
+    criterion : {"ke", "elastic"}, optional
+        The criterion (arrest_measure).
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ValueError
+        As arrest_measure.
+    """
     series, threshold = arrest_measure(rows, criterion)
     late = rows["time"] >= ARREST_AFTER
     return bool(np.any(late) and series[late][-1] < threshold)
 
 
 def arrest_text(rows, criterion="ke"):
+    """The arrest as provenance's message says it: the criterion's last value, its
+    threshold and the last row's time (sqrt(d/g)).
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns by name.
+    criterion : {"ke", "elastic"}, optional
+        The criterion (arrest_measure).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        As arrest_measure.
+    """
     series, threshold = arrest_measure(rows, criterion)
     name = "KE per grain" if criterion == "ke" else "E_kin / E_elastic"
     return (f"{name} {series[-1]:.3g} < {threshold:g} at t = {rows['time'][-1]:.1f} >= "
@@ -72,11 +145,39 @@ def arrest_text(rows, criterion="ke"):
 def watched_series(deck, params, rows):
     """The series whose steadiness defines steady state: the geometry's own
     (dem_inputs.geometries: the chute's KE per grain, the plate's shear force or speed,
-    the simple-shear box's friction and sigma_yy)."""
+    the simple-shear box's friction and sigma_yy).
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+    params : dict
+        The run's typed deck variables.
+    rows : dict of str to numpy.ndarray
+        Thermo columns by name.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Geometry.watched.
+    """
     return geometry_of(deck).watched(rows, params)
 
 
 def criterion_text(window, tol):
+    """The steady-state criterion in words, as provenance records it.
+
+    Parameters
+    ----------
+    window : float
+        The shortest steady window, sqrt(d/g).
+    tol : float
+        The largest relative drift over a window.
+
+    Returns
+    -------
+    str
+    """
     return (f"over the window from from_step to the end (at least {window:g} sqrt(d/g)), each "
             f"watched series (chute: ke; plate at set speed: its shear force -plate_fx; plate "
             f"at set stress: plate_vx and ke; simple shear: mu = -pxy/pyy and pyy) changes by at most "
@@ -88,7 +189,20 @@ def criterion_text(window, tol):
 
 
 def block_means(values, n_blocks=STEADY_BLOCKS):
-    """Means of `values` over `n_blocks` consecutive blocks of (nearly) equal length."""
+    """Means of `values` over `n_blocks` consecutive blocks of (nearly) equal length.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        A series.
+    n_blocks : int, optional
+        Blocks (numpy.array_split).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n_blocks,).
+    """
     return np.array([b.mean() for b in np.array_split(values, n_blocks)])
 
 
@@ -98,7 +212,21 @@ def drift(values):
     from the block means' scatter about the line (blocks much longer than the series'
     correlation time, ~2-6 sqrt(d/g) for chute KE, are independent). (nan, nan) when it
     cannot be fitted: fewer values than blocks, or a value that is not finite (the window
-    verdict is then 'noisy', never 'steady')."""
+    verdict is then 'noisy', never 'steady').
+
+    Parameters
+    ----------
+    values : array_like
+        A series (one thermo column over the window).
+
+    Returns
+    -------
+    change : float
+        The fitted line's rise from the window's start to its end over the mean of the
+        block means (relative); inf when that mean is 0.
+    error : float
+        Its 1-sigma error (relative); inf when the mean is 0.
+    """
     values = np.asarray(values, dtype=float)
     if len(values) < STEADY_BLOCKS or not np.all(np.isfinite(values)):
         return np.nan, np.nan
@@ -119,7 +247,19 @@ def window_verdict(series, tol):
     A drift test, not block means within a band: block means within ±5 % let a steady
     acceleration through (seen: chute KE +13 % per 60 sqrt(d/g) passed four 7.5-unit blocks
     within 5 %), and the precision condition keeps a window too noisy to bound its drift
-    (thin layers: KE wandering by 10-17 %) from counting as steady by chance."""
+    (thin layers: KE wandering by 10-17 %) from counting as steady by chance.
+
+    Parameters
+    ----------
+    series : list of numpy.ndarray
+        The watched series over the window.
+    tol : float
+        The largest relative drift.
+
+    Returns
+    -------
+    {"steady", "drifting", "noisy"}
+    """
     verdict = "steady"
     for values in series:
         change, error = drift(values)
@@ -137,7 +277,31 @@ def steady_state(step, time, series, window, tol, checks=200):
     row (up to `checks` of them) are judged by window_verdict, shortest first. Shorter
     ones may be too noisy to tell; none before the first steady one may be drifting. The
     steady window then grows back while it stays steady: from_step is its start, and the
-    longer window also bounds the drift of a noisy series better."""
+    longer window also bounds the drift of a noisy series better.
+
+    Parameters
+    ----------
+    step : numpy.ndarray
+        The rows' steps, LAMMPS timesteps.
+    time : numpy.ndarray
+        The rows' times, sqrt(d/g).
+    series : list of numpy.ndarray
+        The watched series, one value per row.
+    window : float
+        The shortest window, sqrt(d/g).
+    tol : float
+        The largest relative drift (window_verdict).
+    checks : int, optional
+        Most window starts judged (spread evenly from the shortest window to the first row).
+
+    Returns
+    -------
+    reached : bool
+        Whether a steady window ends at the last row; False when the rows are fewer than
+        2 STEADY_BLOCKS or span less than `window`.
+    from_step : int or None
+        The step of the steady window's first row, or None.
+    """
     if len(time) < 2 * STEADY_BLOCKS or time[-1] - time[0] < window:
         return False, None
     last_start = int(np.searchsorted(time, time[-1] - window, side="right")) - 1
@@ -154,7 +318,20 @@ def steady_state(step, time, series, window, tol, checks=200):
 
 def judged_rows(deck, rows):
     """The thermo rows a steady window may hold: the geometry's choice (all of them, or for
-    simple shear those after its start-up transient of strain)."""
+    simple shear those after its start-up transient of strain).
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+    rows : dict of str to numpy.ndarray
+        Thermo columns by name.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Geometry.judged_rows.
+    """
     return geometry_of(deck).judged_rows(rows)
 
 
@@ -162,7 +339,29 @@ def steady_record(deck, params, rows, window, tol):
     """The steady-state verdict of a run's thermo series, as its provenance records it:
     reached, from_step (steady_state over judged_rows), window, criterion, and the drift
     (relative change and its 1 sigma error, `drift`) of each watched series and of the KE
-    over the steady window, or over the last window when there is none."""
+    over the steady window, or over the last window when there is none.
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+    params : dict
+        The run's typed deck variables.
+    rows : dict of str to numpy.ndarray
+        The run's thermo columns by name.
+    window : float
+        The shortest steady window, sqrt(d/g).
+    tol : float
+        The largest relative drift.
+
+    Returns
+    -------
+    dict
+        ``reached`` (bool), ``from_step`` (int or None, LAMMPS timesteps), ``window``
+        (sqrt(d/g)), ``criterion`` (criterion_text); and, unless the judged rows are fewer
+        than STEADY_BLOCKS, ``drift`` and ``drift_err`` (lists, one per watched series,
+        relative) and ``ke_drift``, ``ke_drift_err`` (relative).
+    """
     rows = judged_rows(deck, rows)
     record = {"reached": False, "from_step": None, "window": window,
               "criterion": criterion_text(window, tol)}

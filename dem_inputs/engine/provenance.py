@@ -1,5 +1,6 @@
 """What a run records about itself next to its outputs (provenance.json), and reading it
-back."""
+back. Lengths in d, times in sqrt(d/g), steps in LAMMPS timesteps, wall times in s; the
+deck variables as the decks take them (stresses in rho g d, angles in degrees)."""
 import json
 import platform
 import subprocess
@@ -15,7 +16,7 @@ from dem_inputs.engine.roughness import roughness
 from rheo_model.units import LAMMPS_UNITS, PHI_UNITS
 
 TOP_LAYER = 0.5   # d: depth below the highest base centre that counts as the base's top layer
-PACKAGES = ("lammps", "mpich", "numpy", "MDAnalysis", "rheo-harness")
+PACKAGES = ("lammps", "mpich", "numpy", "MDAnalysis", "rheo-harness")  # versions recorded
 
 
 HARNESS = Path(__file__).resolve().parents[2]
@@ -24,7 +25,22 @@ HARNESS = Path(__file__).resolve().parents[2]
 
 def read(path):
     """The provenance dict in `path`, or None if there is no such file; BadInput naming
-    the file when it is not UTF-8 JSON holding an object."""
+    the file when it is not UTF-8 JSON holding an object.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A provenance.json.
+
+    Returns
+    -------
+    dict or None
+
+    Raises
+    ------
+    BadInput
+        Not UTF-8 JSON, or not an object with a string ``status``.
+    """
     path = Path(path)
     try:
         data = json.loads(path.read_bytes().decode("utf-8"))
@@ -40,7 +56,13 @@ def read(path):
 
 def harness_revision():
     """{"revision": the harness's git commit, "dirty": whether tracked files differ from
-    it}, both None where the harness is not a git checkout (or git is missing)."""
+    it}, both None where the harness is not a git checkout (or git is missing).
+
+    Returns
+    -------
+    dict
+        ``revision`` (str or None) and ``dirty`` (bool or None) of HARNESS.
+    """
     def git(*args):
         return subprocess.run(["git", "-C", str(HARNESS), *args], capture_output=True, text=True,
                               timeout=30, check=True).stdout.strip()
@@ -52,6 +74,13 @@ def harness_revision():
 
 
 def package_versions():
+    """The versions of Python and of PACKAGES.
+
+    Returns
+    -------
+    dict of str to str or None
+        ``python`` and each of PACKAGES, None for a package that is not installed.
+    """
     versions = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -69,6 +98,19 @@ def dump_census(path):
     within TOP_LAYER of the highest base centre: the model's z = 0. On the project's sparse
     base these are its random monolayer (centres in [0.8, 1.2] d; the flat layer sits at
     z = 0); on a slice of a packing (the standard and ON-DEM bases), its top half-diameter.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A LAMMPS text dump (dump.lammpstrj) whose atom columns include type, x, y, z and
+        radius among its first six.
+
+    Returns
+    -------
+    dict or None
+        ``n_flow``, ``n_base``, ``n_plate`` (atoms of types 1, 2, 3), ``z_base`` (d) and
+        ``base_roughness`` (roughness.roughness of the base grains in the frame's x and y
+        bounds); None when the dump holds no frame.
     """
     with open(path) as f:
         for line in f:
@@ -101,7 +143,26 @@ def _initial_source(path):
 
 
 def record(deck, params, cores, lammps_version, deck_sha256, command_line):
-    """The provenance of a new run, before it starts (status 'running')."""
+    """The provenance of a new run, before it starts (status 'running').
+
+    Parameters
+    ----------
+    deck : str
+    params : dict
+        Its typed deck variables (with ``seed`` and ``dt``).
+    cores : int
+        MPI ranks.
+    lammps_version : int
+    deck_sha256 : str
+    command_line : str or None
+        Recorded as given; None records this process's sys.argv.
+
+    Returns
+    -------
+    dict
+        With ``geometry``: lx, ly, h, z_base, z_plate (d), theta (degrees), p0 (rho g d),
+        us (sqrt(g d)), mu0; ``dt`` (sqrt(d/g)); ``wall_time_s`` (s).
+    """
     return {
         "deck": deck,
         "parameters": params,

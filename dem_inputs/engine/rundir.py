@@ -1,5 +1,7 @@
 """The files of a run directory: atomic writes, reading thermo.csv, cutting outputs back
-to a restart step, and merging a resumed segment's files into the run's."""
+to a restart step, and merging a resumed segment's files into the run's. Steps are LAMMPS
+timesteps (the first column of thermo.csv, a dump's ITEM: TIMESTEP, a profile block's
+first field)."""
 import json
 import os
 import shutil
@@ -27,7 +29,12 @@ OUTPUTS = (THERMO, THERMO_RESUMED, LOG, LOG_RESUMED, DUMP, PAIRS, FORCES, PROFIL
 
 
 def fsync_folder(folder):
-    """Flush a folder's entries (a rename into it, a new file) to the disk."""
+    """Flush a folder's entries (a rename into it, a new file) to the disk.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+    """
     fd = os.open(folder, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -37,7 +44,14 @@ def fsync_folder(folder):
 
 def write_atomic(path, text):
     """Write `text` to `path` through a temporary file, flushed to the disk, and a rename:
-    a reader, or a crash, sees the old file or the new one, never a part."""
+    a reader, or a crash, sees the old file or the new one, never a part.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file; the temporary one is ``<name>.tmp`` beside it.
+    text : str
+    """
     path = Path(path)
     tmp = path.with_name(f"{path.name}.tmp")
     with open(tmp, "w") as f:
@@ -49,7 +63,16 @@ def write_atomic(path, text):
 
 
 def read_bytes(path):
-    """The content of `path`, or None if there is no such file."""
+    """The content of `path`, or None if there is no such file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    bytes or None
+    """
     try:
         return Path(path).read_bytes()
     except FileNotFoundError:
@@ -57,7 +80,14 @@ def read_bytes(path):
 
 
 def restore(path, content):
-    """Put `path` back as it was: `content` (bytes, from read_bytes), or no file (None)."""
+    """Put `path` back as it was: `content` (bytes, from read_bytes), or no file (None).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    content : bytes or None
+        Written atomically (decoded as UTF-8); None removes the file.
+    """
     if content is None:
         Path(path).unlink(missing_ok=True)
     else:
@@ -65,13 +95,36 @@ def restore(path, content):
 
 
 def write_json(path, data):
+    """Write `data` as indented JSON, atomically (write_atomic).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    data : dict
+    """
     write_atomic(path, json.dumps(data, indent=2) + "\n")
 
 
 def read_thermo(path):
     """thermo.csv as a dict of float arrays by column name (empty arrays if no rows), or
     None while LAMMPS has not yet written its header line (the runner polls the file).
-    FileNotFoundError if there is no such file."""
+    FileNotFoundError if there is no such file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A thermo.csv (fix print: a comma-separated header, then one row per line).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray or None
+        The complete rows whose first character is a digit and that have every column.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    """
     if not Path(path).exists():
         raise FileNotFoundError(f"no thermo file at {path}")
     return ThermoFollower(path).read()
@@ -80,12 +133,25 @@ def read_thermo(path):
 class ThermoFollower:
     """Reads a thermo.csv that LAMMPS is still writing, parsing only the complete lines
     added since the last call (re-parsing the whole file every poll cost the runner
-    ~16-34 % of a core on long runs). `read()` returns the same dict as read_thermo."""
+    ~16-34 % of a core on long runs). `read()` returns the same dict as read_thermo.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The thermo.csv to follow (it need not exist yet).
+    """
 
     def __init__(self, path):
         self.path, self._offset, self._header, self._blocks = Path(path), 0, None, []
 
     def read(self):
+        """Every row so far, after parsing the complete lines added since the last call.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray or None
+            As read_thermo; None while the file or its header line is missing.
+        """
         if not self.path.exists():
             return None
         with open(self.path, "rb") as f:
@@ -116,13 +182,27 @@ def _cut_lines(path, keep):
 
 
 def cut_thermo(path, step):
-    """Drop the rows after `step` (the header stays)."""
+    """Drop the rows after `step` (the header stays), atomically; no file, nothing done.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A thermo.csv.
+    step : int
+        The last step kept, LAMMPS timesteps.
+    """
     if Path(path).exists():
         _cut_lines(path, lambda line: not line[0].isdigit() or int(line.split(",")[0]) <= step)
 
 
 def merge_thermo(run_dir):
-    """Append a resumed segment's rows (after the run's last step) to thermo.csv."""
+    """Append a resumed segment's rows (after the run's last step) to thermo.csv, then
+    remove the segment's file (thermo.resume.csv); nothing done without one.
+
+    Parameters
+    ----------
+    run_dir : str or pathlib.Path
+    """
     run_dir = Path(run_dir)
     part, main = run_dir / THERMO_RESUMED, run_dir / THERMO
     if not part.exists():
@@ -136,6 +216,13 @@ def merge_thermo(run_dir):
 
 
 def merge_log(run_dir):
+    """Append a resumed segment's LAMMPS log (log.resume.lammps) to log.lammps and remove it;
+    nothing done without one.
+
+    Parameters
+    ----------
+    run_dir : str or pathlib.Path
+    """
     run_dir = Path(run_dir)
     part = run_dir / LOG_RESUMED
     if part.exists():
@@ -146,7 +233,15 @@ def merge_log(run_dir):
 
 def cut_dump(path, step):
     """Drop the frames after `step` from a LAMMPS text dump, atom or local (in place,
-    atomically)."""
+    atomically); no file, nothing done.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The dump.
+    step : int
+        The last frame's step kept, LAMMPS timesteps.
+    """
     if not Path(path).exists():
         return
     tmp = Path(f"{path}.tmp")
@@ -166,7 +261,16 @@ def cut_dump(path, step):
 
 
 def cut_profile(path, step):
-    """Drop the blocks after `step` from a fix ave/chunk file, and repeated headers."""
+    """Drop the blocks after `step` from a fix ave/chunk file, and repeated headers (those
+    after its first data line), atomically; no file, nothing done.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A profile.chunk.
+    step : int
+        The last block's step kept, LAMMPS timesteps.
+    """
     if not Path(path).exists():
         return
     out, header_done, keep = [], False, True
@@ -185,7 +289,14 @@ def cut_profile(path, step):
 
 
 def cut_outputs(run_dir, step):
-    """Cut thermo, dumps and profile back to `step` (the restart the run resumes from)."""
+    """Cut thermo, dumps and profile back to `step` (the restart the run resumes from).
+
+    Parameters
+    ----------
+    run_dir : str or pathlib.Path
+    step : int
+        The restart's step, LAMMPS timesteps.
+    """
     run_dir = Path(run_dir)
     cut_thermo(run_dir / THERMO, step)
     cut_dump(run_dir / DUMP, step)
@@ -195,6 +306,12 @@ def cut_outputs(run_dir, step):
 
 
 def remove_outputs(run_dir):
+    """Remove every DEM output of a run directory (OUTPUTS, and its DECKS copy).
+
+    Parameters
+    ----------
+    run_dir : str or pathlib.Path
+    """
     for name in OUTPUTS:
         (Path(run_dir) / name).unlink(missing_ok=True)
     shutil.rmtree(Path(run_dir) / DECKS, ignore_errors=True)

@@ -11,6 +11,9 @@ Signals to the runner (main thread only): SIGINT and SIGTERM stop the run cleanl
 next thermo row (it stays "running": `--resume` continues it); so does SIGUSR2, the
 warning a SLURM job gets before its time limit (`--signal=B:USR2@120`), and the segment
 then records that the time limit stopped it (a campaign requeues such a case).
+
+Steps are LAMMPS timesteps, simulated times and steady windows in sqrt(d/g), wall times
+and polling intervals in s, the KE in m g d per flowing grain.
 """
 import contextlib
 import errno
@@ -32,11 +35,11 @@ from dem_inputs.engine.errors import BadInput, RunFailed
 from dem_inputs.engine.initial import place_initial
 from dem_inputs.geometries import geometry_of
 
-DONE = ("finished", "arrested")
+DONE = ("finished", "arrested")  # ended runs: not resumed, bar extending a finished one
 TIME_LIMIT = "time limit"
 """A segment's `stopped_by` when the job's time-limit warning (SIGUSR2) stopped it."""
-LOCK = "run.lock"
-SOFT_LOCK = "run.softlock"
+LOCK = "run.lock"            # the flock lock file (exclusive)
+SOFT_LOCK = "run.softlock"   # the soft lock's file, where the filesystem has no flock
 
 
 def _previous_run(run_dir, resume, overwrite, steps=None):
@@ -166,7 +169,19 @@ class _Progress:
 def last_thermo_line(lammps_log):
     """[(column, value)] of the last thermo line in a LAMMPS log, named by the header above
     it; None if there is none yet. (Read whole: called only before the production stage,
-    while the log is short.)"""
+    while the log is short.)
+
+    Parameters
+    ----------
+    lammps_log : str or pathlib.Path
+        A LAMMPS log (it need not exist yet).
+
+    Returns
+    -------
+    list of (str, str) or None
+        The last all-numeric line's values, as written, each named by the field of the
+        nearest ``Step ...`` header above it with as many fields.
+    """
     try:
         lines = Path(lammps_log).read_bytes().decode("utf-8", "replace").splitlines()
     except FileNotFoundError:
@@ -211,7 +226,24 @@ def _ignore_stopping_signals(main):
 class Watch:
     """What the watcher stops a run on, and how often it looks. until_steady: stop once the
     last `window` (sqrt(d/g)) is steady (relative drift tolerance `tol`, dem_inputs.engine.monitor);
-    `arrest`: the arrest criterion (monitor.ARREST_CRITERIA)."""
+    `arrest`: the arrest criterion (monitor.ARREST_CRITERIA).
+
+    Attributes
+    ----------
+    until_steady : bool
+        Stop the run once its thermo series end in a steady window (monitor.steady_state).
+    window : float
+        The shortest steady window, sqrt(d/g).
+    tol : float
+        The largest relative drift of a watched series over the window.
+    arrest : str
+        The arrest criterion, "ke" or "elastic" (monitor.ARREST_CRITERIA); a run of a
+        geometry that can arrest stops on it.
+    poll : float
+        Seconds between looks at the thermo file.
+    progress_every : float
+        Seconds between progress lines.
+    """
     until_steady: bool = False
     window: float = monitor.STEADY_WINDOW
     tol: float = monitor.STEADY_TOL
@@ -227,13 +259,25 @@ class RunInUse(BadInput):
 
 @contextlib.contextmanager
 def exclusive(run_dir):
-    """Hold the run directory's lock: two runners (processes or threads) never write one
-    run. filelock.FileLock takes flock on run.lock, the lock earlier runners took (a run
-    they hold stays excluded) and one NFS clients share through the kernel's lock manager.
+    """Hold the run directory's lock (a context manager): two runners (processes or
+    threads) never write one run. filelock.FileLock takes flock on run.lock, the lock
+    earlier runners took (a run they hold stays excluded) and one NFS clients share through
+    the kernel's lock manager.
     Where the filesystem has no flock (Lustre mounted without -o flock) it is filelock's
-    SoftFileLock on run.softlock: the file's existence is the lock. (filelock 4.5, installed
-    here, would otherwise fall back to a soft lock on run.lock itself, which any run.lock left
-    by an earlier runner then holds for ever.)"""
+    SoftFileLock on run.softlock: the file's existence is the lock. (filelock 4.5 and later,
+    4.6.1 installed here, would otherwise fall back to a soft lock on run.lock itself, which
+    any run.lock left by an earlier runner then holds for ever.)
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        The run directory (it must exist).
+
+    Raises
+    ------
+    RunInUse
+        Another runner holds the lock (not waited for).
+    """
     if has_flock(run_dir / LOCK):
         lock, hint = filelock.FileLock(run_dir / LOCK), ""
     else:
@@ -250,7 +294,24 @@ def exclusive(run_dir):
 
 
 def has_flock(path):
-    """Whether the filesystem of `path` (a lock file, created if missing) supports flock."""
+    """Whether the filesystem of `path` (a lock file, created if missing) supports flock.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The lock file.
+
+    Returns
+    -------
+    bool
+        False when flock fails with ENOSYS, EOPNOTSUPP or ENOLCK; True when it works, or
+        the file is held by another runner.
+
+    Raises
+    ------
+    OSError
+        Any other failure of flock or of opening the file.
+    """
     import fcntl
 
     with open(path, "a") as f:
@@ -270,9 +331,45 @@ def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwri
         progress=sys.stderr, command_line=None, launcher=None):
     """Run `deck` (a geometry's deck name, dem_inputs.geometries) in `out`; return its provenance dict.
 
-    overrides: deck variables to set (name -> value), see dem_inputs/README.md; with
-    watch.until_steady the variable `steps` is the maximum. launcher: how LAMMPS starts
-    (dem_inputs.engine.launch.Launcher; default launch.launcher_for(cores)).
+    Parameters
+    ----------
+    deck : str
+    out : str or pathlib.Path
+        The run directory (created if missing).
+    overrides : dict, optional
+        Deck variables to set (name -> value, in the deck's units; None values are left
+        out), see dem_inputs/README.md; with watch.until_steady the variable `steps` is the
+        maximum. A resume may change `steps` only.
+    cores : int, optional
+        MPI ranks.
+    watch : Watch, optional
+        What the run stops on, and how often it is looked at.
+    resume, overwrite : bool, optional
+        Continue the unfinished run in `out` (or extend a finished one to more `steps`);
+        remove its outputs and start again.
+    progress : file or None, optional
+        Where progress lines go besides progress.log.
+    command_line : str, optional
+        Recorded in provenance.json (default: this process's sys.argv).
+    launcher : launch.Launcher, optional
+        How LAMMPS starts (default launch.launcher_for(cores)).
+
+    Returns
+    -------
+    dict
+        The provenance record: status "finished", "arrested", or "running" if interrupted.
+
+    Raises
+    ------
+    BadInput
+        An unknown arrest criterion, or a provenance.json that cannot be read.
+    ValueError
+        A deck variable out of its range, or a resume that changes more than `steps`.
+    FileExistsError, FileNotFoundError
+        Outputs in the way of a fresh start, or nothing to resume.
+    RunInUse, RunFailed, Unavailable
+        The directory is in use; the run failed or cannot be resumed; srun, mpiexec or
+        lammps is missing.
     """
     if watch.arrest not in monitor.ARREST_CRITERIA:
         raise BadInput(f"arrest = {watch.arrest!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
@@ -285,7 +382,23 @@ class Run:
     (a Watch): prepare (check the input, lock the folder, set up a fresh start or the
     resume point), launch (the launcher starts LAMMPS), watch (new thermo rows, progress,
     a stop on failure, arrest or steady state), finish (merge the outputs, judge the
-    series, write provenance.json)."""
+    series, write provenance.json).
+
+    Parameters
+    ----------
+    deck : str
+        A geometry's deck name.
+    run_dir : str or pathlib.Path
+        The run directory (resolved).
+    cores : int, optional
+        MPI ranks.
+    watch : Watch, optional
+        Kept as `settings`.
+    launcher : launch.Launcher, optional
+        Default launch.launcher_for(cores) (Unavailable when its program is missing).
+    progress : file or None, optional
+        Where progress lines go besides progress.log.
+    """
 
     def __init__(self, deck, run_dir, cores=1, watch=Watch(), launcher=None, progress=sys.stderr):
         self.deck, self.run_dir, self.cores, self.settings = deck, Path(run_dir).resolve(), cores, watch
@@ -293,7 +406,24 @@ class Run:
         self.progress = progress
 
     def execute(self, overrides=None, resume=False, overwrite=False, command_line=None):
-        """prepare, launch, watch, finish; returns the provenance dict."""
+        """prepare, launch, watch, finish; returns the provenance dict.
+
+        Parameters
+        ----------
+        overrides, resume, overwrite, command_line
+            As for `run`.
+
+        Returns
+        -------
+        dict
+            The provenance record.
+
+        Raises
+        ------
+        BadInput, ValueError, FileExistsError, FileNotFoundError, RunInUse, RunFailed
+            As for `run`; when the launch itself fails (e.g. Unavailable), provenance.json
+            is put back as it was.
+        """
         with contextlib.ExitStack() as held:
             variables = self.prepare(overrides, resume, overwrite, command_line, held)
             started = time.monotonic()
@@ -307,7 +437,21 @@ class Run:
 
     def prepare(self, overrides, resume, overwrite, command_line, held):
         """Check the input, lock the run directory (held until `held` closes), set up the
-        outputs and provenance; returns the deck variables of the launch."""
+        outputs and provenance; returns the deck variables of the launch.
+
+        Parameters
+        ----------
+        overrides, resume, overwrite, command_line
+            As for `run`.
+        held : contextlib.ExitStack
+            Holds the run directory's lock.
+
+        Returns
+        -------
+        dict
+            The checked deck variables with the runner's own: ``inc`` (the decks' copy),
+            ``px``, ``py``, ``restart_from``, ``append``, ``thermo_file``.
+        """
         overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
         old = _previous_run(self.run_dir, resume, overwrite, overrides.get("steps"))
         self.params = self._parameters(old, overrides)
@@ -368,7 +512,18 @@ class Run:
         (run_dir / rundir.STOP).unlink(missing_ok=True)
 
     def launch(self, variables):
-        """Start LAMMPS through the launcher; returns the job (poll, wait, pid)."""
+        """Start LAMMPS through the launcher; returns the job (poll, wait, pid).
+
+        Parameters
+        ----------
+        variables : dict
+            The deck variables (prepare).
+
+        Returns
+        -------
+        launch.Process
+            Or what the launcher's start returns.
+        """
         self.started = datetime.now(timezone.utc).isoformat(timespec="milliseconds")
         job = self.launcher.start(self.deck_file, variables, self.run_dir, self.log)
         self.shown = _Progress(self.progress, self.run_dir / rundir.PROGRESS, self.params["steps"],
@@ -379,9 +534,19 @@ class Run:
         return job
 
     def watch(self, job, held):
-        """Follow the job's new thermo rows until it ends, touching STOP once the series
-        calls for a stop; returns (LAMMPS error or "", the verdict or None, interrupted).
-        A STOP made from outside (a campaign stopping its jobs) is an interruption too."""
+        """Follow the job's new thermo rows until it ends, touching STOP once the series calls
+        for a stop. A STOP made from outside (a campaign stopping its jobs) is an interruption too.
+
+        Parameters
+        ----------
+        job : launch.Process
+        held : contextlib.ExitStack
+            Puts the caller's signal handlers back when it closes.
+
+        Returns
+        -------
+        tuple
+            (LAMMPS error or "", the verdict or None, interrupted: bool)."""
         main = threading.current_thread() is threading.main_thread()
         if main:  # the caller's handlers come back when the run ends
             held.callback(signal.signal, signal.SIGINT, signal.getsignal(signal.SIGINT))
@@ -421,7 +586,29 @@ class Run:
 
     def finish(self, error, verdict, interrupted, wall):
         """Merge the segment's outputs, judge the whole series, write provenance.json;
-        RuntimeError for a failed run. Returns the provenance dict."""
+        RunFailed (a RuntimeError) for a failed run. Returns the provenance dict.
+
+        Parameters
+        ----------
+        error : str
+            LAMMPS's error, or "" (watch).
+        verdict : tuple or None
+            The watcher's ('failed'|'arrested'|'steady', text), or None.
+        interrupted : bool
+            The run was stopped before its end.
+        wall : float
+            The segment's wall time, s.
+
+        Returns
+        -------
+        dict
+            The provenance record.
+
+        Raises
+        ------
+        RunFailed
+            The run failed (after provenance.json records it).
+        """
         run_dir = self.run_dir
         rundir.merge_thermo(run_dir)
         rundir.merge_log(run_dir)

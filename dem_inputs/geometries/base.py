@@ -17,33 +17,38 @@ the project's cases hold 10^3-10^4; 10^7 is a large cluster job, and a mistyped 
 
 
 class Geometry:
-    """A DEM geometry. Class attributes:
+    """A DEM geometry: its facts as class attributes, its checks and steady-state series as
+    methods. A subclass that defines ``deck`` is registered (one instance) in
+    :data:`GEOMETRIES` when it is defined.
 
+    Attributes
+    ----------
     deck : str
-        its name in provenance and code, and the key of :data:`GEOMETRIES`;
+        Its name in provenance and code, and the key of :data:`GEOMETRIES`.
     deck_file : str
-        its LAMMPS deck in dem_inputs/ (``in.<deck>``);
+        Its LAMMPS deck in dem_inputs/ (``in.<deck>``), or an absolute path.
     cli_name, kind, queue : str
-        its name on the command line (``rheo dem run <cli_name>``), its case kind in a case
-        file, and its ``rheo dem campaign --queue``;
+        Its name on the command line (``rheo dem run <cli_name>``), its case kind in a case
+        file, and its ``rheo dem campaign --queue``.
     with_base : bool
-        a frozen rough base (atom type 2) under the flow, the box split in x and y only;
+        A frozen rough base (atom type 2) under the flow, the box split in x and y only.
     profile : tuple or None
         (provenance geometry key of the profile's origin, direction): +1 a height above it,
-        -1 a depth below it; None for a bulk measurement (no depth profile);
+        -1 a depth below it, in d; None for a bulk measurement (no depth profile).
     origin_series : str or None
-        the thermo column whose mean over the steady window is the profile's origin (a
-        moving wall: the plate's height), or None when the run's census fixes it (the base);
+        The thermo column whose mean over the steady window is the profile's origin (a
+        moving wall: the plate's height, d), or None when the run's census fixes it (the
+        base).
     angle : str or None
-        the deck variable that tilts it (the chute's theta), if any;
+        The deck variable that tilts it (the chute's theta, degrees), if any.
     homogeneous : bool
-        a homogeneous shear whose length is given as a strain (``--strain``);
+        A homogeneous shear whose length is given as a strain (``--strain``).
     reads_initial : bool
-        it can start from a configuration file (``--initial``);
+        It can start from a configuration file (``--initial``).
     model : type or None
-        the rheo_model geometry that solves the same flow;
+        The rheo_model geometry that solves the same flow.
     tests : tuple of str
-        the metric families (validation.scoring.verdict.FAMILIES) scored on it, or
+        The metric families (validation.scoring.verdict.FAMILIES) scored on it, or
         ("calibration",) for the material's μ(I).
     """
 
@@ -68,22 +73,79 @@ class Geometry:
 
     def check(self, p):
         """ValueError naming the first of this geometry's deck variables `p` (typed) that is
-        out of its range."""
+        out of its range; the base class checks nothing.
+
+        Parameters
+        ----------
+        p : dict
+            Typed deck variables (engine.checks.check), in the decks' units.
+
+        Raises
+        ------
+        ValueError
+            A variable is out of its range (the message names it and the range).
+        """
 
     def watched(self, rows, params):
-        """The thermo series (arrays) whose steadiness defines the run's steady state."""
+        """The thermo series (arrays) whose steadiness defines the run's steady state.
+
+        Parameters
+        ----------
+        rows : dict of str to numpy.ndarray
+            Thermo columns by name (thermo.csv).
+        params : dict
+            The run's typed deck variables.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            By default the KE per flowing grain, ``rows["ke"]`` (m g d).
+        """
         return [rows["ke"]]
 
     def judged_rows(self, rows):
-        """The thermo rows a steady window may hold (all of them by default)."""
+        """The thermo rows a steady window may hold (all of them by default).
+
+        Parameters
+        ----------
+        rows : dict of str to numpy.ndarray
+            Thermo columns by name.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            The same columns, cut to the rows that may be judged (here `rows` itself).
+        """
         return rows
 
     def can_arrest(self, params):
-        """Whether a run with deck variables `params` can come to rest (and be stopped there)."""
+        """Whether a run with deck variables `params` can come to rest (and be stopped there).
+
+        Parameters
+        ----------
+        params : dict
+            The run's typed deck variables.
+
+        Returns
+        -------
+        bool
+            False by default.
+        """
         return False
 
     def scored_by(self, family):
-        """Whether the metric family (or "calibration") is measured on this geometry."""
+        """Whether the metric family (or "calibration") is measured on this geometry.
+
+        Parameters
+        ----------
+        family : str
+            A metric family (validation.scoring.verdict.FAMILIES) or "calibration".
+
+        Returns
+        -------
+        bool
+            `family` is in :attr:`tests`.
+        """
         return family in self.tests
 
     def __repr__(self):
@@ -91,35 +153,106 @@ class Geometry:
 
 
 def geometry_of(deck):
-    """The descriptor of `deck` (a provenance's "deck"), ValueError naming the choices."""
+    """The descriptor of `deck` (a provenance's "deck").
+
+    Parameters
+    ----------
+    deck : str
+        A deck name, a key of :data:`GEOMETRIES`.
+
+    Returns
+    -------
+    Geometry
+        The registered descriptor.
+
+    Raises
+    ------
+    ValueError
+        `deck` is not registered (the message names the choices).
+    """
     if deck not in GEOMETRIES:
         raise ValueError(f"deck must be one of {', '.join(GEOMETRIES)}, got {deck!r}")
     return GEOMETRIES[deck]
 
 
 def with_profiles():
-    """The geometries whose runs have depth profiles (a `profile` origin and direction)."""
+    """The geometries whose runs have depth profiles (a `profile` origin and direction).
+
+    Returns
+    -------
+    list of Geometry
+        In definition order.
+    """
     return [g for g in GEOMETRIES.values() if g.profile is not None]
 
 
 def by_cli_name():
-    """{command-line name: descriptor} of every geometry."""
+    """{command-line name: descriptor} of every geometry.
+
+    Returns
+    -------
+    dict of str to Geometry
+        Keyed by ``cli_name``, in definition order.
+    """
     return {g.cli_name: g for g in GEOMETRIES.values()}
 
 
 def require(ok, name, value, allowed):
+    """Refuse a deck variable that is out of its range.
+
+    Parameters
+    ----------
+    ok : bool
+        Whether the value is allowed.
+    name : str
+        The variable's name, for the message.
+    value
+        Its value, for the message.
+    allowed : str
+        The allowed range, in words (with its unit).
+
+    Raises
+    ------
+    ValueError
+        ``not ok``: "{name} = {value} is outside the allowed range: {allowed}".
+    """
     if not ok:
         raise ValueError(f"{name} = {value} is outside the allowed range: {allowed}")
 
 
 def flowing_grains(p):
     """in.build's nflow: phi h lx ly over the mean volume of diameters uniform in
-    [1 - poly/2, 1 + poly/2] d."""
+    [1 - poly/2, 1 + poly/2] d.
+
+    Parameters
+    ----------
+    p : dict
+        Typed deck variables with ``phi``, ``h``, ``lx``, ``ly`` (d) and ``poly``.
+
+    Returns
+    -------
+    float
+        The number of flowing grains (in.build rounds it; this does not).
+    """
     return p["phi"] * p["h"] * p["lx"] * p["ly"] / (math.pi / 6 * (1 + p["poly"] ** 2 / 4))
 
 
 def check_layer(p):
-    """The variables of a layer on a frozen base (chute, plane shear under gravity)."""
+    """The variables of a layer on a frozen base (chute, plane shear under gravity).
+
+    Parameters
+    ----------
+    p : dict
+        Typed deck variables: ``h``, ``lx``, ``ly``, ``bin``, ``base_layers`` (the
+        standard base's poured depth), ``base_slice_lo`` (d), ``settle_steps``,
+        ``dump_every`` (steps) and, when both are given, ``phi`` and ``poly`` (then at
+        most MAX_GRAINS flowing grains).
+
+    Raises
+    ------
+    ValueError
+        The first variable out of its range (the message names it and the range).
+    """
     require(p["h"] >= MIN_LAYER, "h", p["h"], f"h >= {MIN_LAYER:g} d (at least one grain thick)")
     for name in ("lx", "ly"):
         require(p[name] >= MIN_BOX, name, p[name], f">= {MIN_BOX:g} d (a few grains)")

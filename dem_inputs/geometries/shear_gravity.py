@@ -1,11 +1,15 @@
-"""Plane shear under gravity (in.shear_gravity): a rough plate at pressure p0 on a layer over
-a frozen base, driven at a set speed us or a set stress ratio mu0; its depth profiles are
-depths below the plate's bottom row."""
+"""Plane shear under gravity (in.shear_gravity): a rough plate at pressure p0 (rho g d) on a
+layer of thickness h (d) over a frozen base, driven at a set speed us (sqrt(g d)) or a set
+stress ratio mu0 = tau0/p0; its depth profiles are depths (d) below the plate's bottom row."""
 from rheo_model import PlaneShearGravity
 from dem_inputs.geometries.base import Geometry, check_layer, require
 
 
 class ShearGravity(Geometry):
+    """Plane shear under gravity: deck ``in.shear_gravity``, a frozen base, profiles as
+    depths below ``z_plate`` (d, the mean of the thermo's ``plate_z`` over the steady window,
+    or the last window); it can arrest under a stress drive. See :class:`Geometry` for the
+    attributes."""
     deck, deck_file = "shear_gravity", "in.shear_gravity"
     cli_name, kind, queue = "shear-gravity", "shear", "shear"
     with_base = True
@@ -15,6 +19,19 @@ class ShearGravity(Geometry):
     tests = ("shear",)
 
     def check(self, p):
+        """p0 > 0 (rho g d); under ``drive = stress`` 0 <= mu0 < 1, else us >= 0 (sqrt(g
+        d)); and the layer's variables (check_layer).
+
+        Parameters
+        ----------
+        p : dict
+            Typed deck variables of in.shear_gravity.
+
+        Raises
+        ------
+        ValueError
+            The first variable out of its range.
+        """
         require(p["p0"] > 0, "p0", p["p0"], "p0 > 0 (rho g d)")
         if p["drive"] == "stress":
             require(0 <= p["mu0"] < 1, "mu0", p["mu0"], "0 <= mu0 < 1 with a stress drive")
@@ -31,10 +48,37 @@ class ShearGravity(Geometry):
         The KE of plate-driven shear is not watched: at u_plate <= 0.1 it is a train of
         rearrangement bursts (1e-5 to 7e-4 m g d per grain at u = 0.01), whose drift over a
         60-150 sqrt(d/g) window has a 1-sigma error of 60-100 % of its mean, so no window the
-        runs can afford bounds it; its drift is recorded (campaign) but does not decide."""
+        runs can afford bounds it; its drift is recorded (campaign) but does not decide.
+
+        Parameters
+        ----------
+        rows : dict of str to numpy.ndarray
+            Thermo columns by name: ``plate_fx`` (m g: the x component of the bed's total
+            contact force on the plate, fix aveforce; negative against the drive),
+            ``plate_vx`` (sqrt(g d)), ``ke`` (m g d per flowing grain).
+        params : dict
+            The run's typed deck variables; ``drive`` selects the series.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            [``plate_vx``, ``ke``] under ``drive = stress``, else [``-plate_fx``].
+        """
         if params.get("drive") == "stress":
             return [rows["plate_vx"], rows["ke"]]
         return [-rows["plate_fx"]]
 
     def can_arrest(self, params):
+        """Only a stress-driven plate run can arrest (and be stopped there).
+
+        Parameters
+        ----------
+        params : dict
+            The run's typed deck variables.
+
+        Returns
+        -------
+        bool
+            ``params["drive"] == "stress"``.
+        """
         return params.get("drive") == "stress"

@@ -1,6 +1,8 @@
 """Homogeneous simple shear (in.simple_shear): a periodic Lees-Edwards box sheared at the
-rate of a requested inertial number, σyy held at p0 (or its volume held); it measures the
-material's bulk μ(I) and φ(I) (validation.post.bulk), not a depth profile."""
+rate of a requested inertial number (γ̇ = I sqrt(φu p0) in sqrt(g/d), φu = 0.6 the stress
+unit's volume fraction: rheo_model.units.shear_rate), σyy held at p0 (rho g d; or its
+volume held); it measures the material's bulk μ(I) and φ(I) (validation.post.bulk), not a
+depth profile."""
 import numpy as np
 
 from rheo_model import PlaneShear
@@ -20,11 +22,26 @@ mu(I = 0.08))."""
 
 def friction_series(rows):
     """mu = tau_xy / sigma_yy of a simple-shear thermo series. LAMMPS's pressure tensor is
-    positive in compression and pxy < 0 when vx grows with y, so tau_xy = -pxy."""
+    positive in compression and pxy < 0 when vx grows with y, so tau_xy = -pxy.
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns with ``pxy`` and ``pyy`` (LAMMPS stresses, m g/d^2: their ratio
+        needs no conversion).
+
+    Returns
+    -------
+    numpy.ndarray
+        -pxy / pyy, row by row (dimensionless).
+    """
     return -rows["pxy"] / rows["pyy"]
 
 
 class SimpleShear(Geometry):
+    """Homogeneous simple shear: deck ``in.simple_shear``, no base, no depth profile (a bulk
+    measurement), its length given as a strain; it calibrates the material. See
+    :class:`Geometry` for the attributes."""
     deck, deck_file = "simple_shear", "in.simple_shear"
     cli_name, kind, queue = "simple-shear", "simple_shear", "simple"
     homogeneous = True
@@ -32,6 +49,21 @@ class SimpleShear(Geometry):
     tests = ("calibration",)
 
     def check(self, p):
+        """p0 > 0 (rho g d), 0 < inertial_number <= MAX_INERTIAL_NUMBER, n_grains >=
+        MIN_GRAINS, gain > 0 (sqrt(g/d)), compact_steps and deform_every >= 1 (steps),
+        thermo_every a multiple of deform_every, and under ``control = volume`` 0.3 <
+        phi_target < 0.74.
+
+        Parameters
+        ----------
+        p : dict
+            Typed deck variables of in.simple_shear.
+
+        Raises
+        ------
+        ValueError
+            The first variable out of its range.
+        """
         require(p["p0"] > 0, "p0", p["p0"], "p0 > 0 (rho g d)")
         require(0 < p["inertial_number"] <= MAX_INERTIAL_NUMBER, "inertial_number",
                 p["inertial_number"], f"0 < I <= {MAX_INERTIAL_NUMBER:g}")
@@ -49,12 +81,37 @@ class SimpleShear(Geometry):
         """The friction coefficient mu = tau_xy / sigma_yy and sigma_yy itself: the box's
         pressure control needs ~20 of its response times 1/gain to reach p0 from the
         compacted state (seen: mu steady over strains 1.8-4.8 at I = 0.5 while sigma_yy was
-        still 4 times p0)."""
+        still 4 times p0).
+
+        Parameters
+        ----------
+        rows : dict of str to numpy.ndarray
+            Thermo columns by name (``pxy``, ``pyy``: LAMMPS stresses, m g/d^2).
+        params : dict
+            The run's typed deck variables (not used).
+
+        Returns
+        -------
+        list of numpy.ndarray
+            [mu (friction_series), sigma_yy = ``rows["pyy"]`` (m g/d^2)].
+        """
         return [friction_series(rows), rows["pyy"]]
 
     def judged_rows(self, rows):
         """The rows after SIMPLE_SHEAR_TRANSIENT of strain (the trapezoid integral of the
-        thermo's shear_rate over time)."""
+        thermo's shear_rate over time).
+
+        Parameters
+        ----------
+        rows : dict of str to numpy.ndarray
+            Thermo columns by name, with ``shear_rate`` (sqrt(g/d)) and ``time`` (sqrt(d/g)).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Every column, cut to the rows whose strain from the first row is at least
+            SIMPLE_SHEAR_TRANSIENT.
+        """
         rate, time = rows["shear_rate"], rows["time"]
         strain = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(time))])
         return {k: v[strain >= SIMPLE_SHEAR_TRANSIENT] for k, v in rows.items()}
