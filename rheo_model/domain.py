@@ -49,7 +49,28 @@ class Domain:
 
 def discretise(geometry, rheology, resolution):
     """The :class:`Domain` of a finite geometry, after checking that max |τ|/P is within
-    the rheology's range (ModelValidityError otherwise)."""
+    the rheology's range (ModelValidityError otherwise).
+
+    Parameters
+    ----------
+    geometry : InclinedPlane or PlaneShearGravity
+        A finite geometry (``length`` in d, not None).
+    rheology : Law
+        The law whose ``stress_ratio_limit`` the geometry must respect.
+    resolution : float
+        Grid points per d.
+
+    Returns
+    -------
+    Domain
+
+    Raises
+    ------
+    ModelValidityError
+        If the geometry's max |τ|/P reaches the law's ``stress_ratio_limit``.
+    ValueError
+        If ``resolution`` is below ``grid.MIN_RESOLUTION``.
+    """
     check_stress_ratio(rheology, geometry.max_stress_ratio)
     grid = Grid.with_resolution(geometry.length, resolution)
     pressure, shear_stress = geometry.stresses(grid.z)
@@ -61,7 +82,29 @@ def discretise(geometry, rheology, resolution):
 def on_deep_enough_bed(geometry, mu_s, evaluate):
     """``evaluate(geometry)`` → (result, mode) on a finite geometry; for a semi-infinite
     one (length None) the bed is deepened until the mode has decayed at its bottom
-    (DEPTH_TOLERANCE). Returns the result."""
+    (DEPTH_TOLERANCE). Returns the result.
+
+    Parameters
+    ----------
+    geometry : InclinedPlane or PlaneShearGravity
+        The geometry; ``length`` None for a semi-infinite bed.
+    mu_s : float
+        The law's static friction (dimensionless), for the bed's first depth.
+    evaluate : callable
+        ``evaluate(finite_geometry)`` → (result, mode), ``mode`` a non-negative array at
+        the cell centres whose last entry is at the bed's bottom.
+
+    Returns
+    -------
+    object
+        The result of ``evaluate`` on the geometry, or on the first deep-enough bed (the
+        depth grows by a factor 1.5 from ``geometry.initial_depth(mu_s)``).
+
+    Raises
+    ------
+    RuntimeError
+        If no bed up to ``MAX_DEPTH`` (d) is deep enough.
+    """
     if geometry.length is not None:
         return evaluate(geometry)[0]
     depth = geometry.initial_depth(mu_s)

@@ -14,7 +14,20 @@ class ModelValidityError(ValueError):
 
 
 class ConvergenceError(RuntimeError):
-    """An iterative solve stopped before its residual met the tolerance."""
+    """An iterative solve stopped before its residual met the tolerance.
+
+    Parameters
+    ----------
+    message : str
+        What failed; the residual is appended to it.
+    residual : float
+        The solve's relative residual (dimensionless) when it stopped.
+
+    Attributes
+    ----------
+    residual : float
+        As given.
+    """
 
     def __init__(self, message, residual):
         super().__init__(f"{message} (residual {residual:.3e})")

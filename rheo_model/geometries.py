@@ -27,7 +27,13 @@ def _require(condition, message):
 @dataclass(frozen=True)
 class PlaneShear:
     """Homogeneous plane shear without gravity: pressure ``pressure`` (ρgd) and stress
-    ratio ``mu`` = τ/P uniform (section 3b of the paper)."""
+    ratio ``mu`` = τ/P uniform (section 3b of the paper).
+
+    Raises
+    ------
+    ValueError
+        If ``pressure`` ≤ 0 or ``mu`` < 0.
+    """
 
     pressure: float
     mu: float
@@ -37,6 +43,12 @@ class PlaneShear:
         _require(self.mu >= 0, f"mu must be >= 0, got {self.mu}")
 
     def parameters(self):
+        """The dict recorded with every result: ``geometry`` and the fields.
+
+        Returns
+        -------
+        dict
+        """
         return {"geometry": "plane_shear", "pressure": self.pressure, "mu": self.mu}
 
 
@@ -49,6 +61,11 @@ class InclinedPlane:
     φ̂ = φ/φu is the layer's volume fraction over the stress unit's φu (units.PHI_UNITS; 1: the
     paper's convention; a DEM material's φ(I) otherwise). The integral of eq. 3.8 runs
     over the layer 0 ≤ z' ≤ h and u(0) = 0.
+
+    Raises
+    ------
+    ValueError
+        If ``theta`` is outside (0, 90) degrees, ``h`` ≤ 0 or ``density`` ≤ 0.
     """
 
     theta: float
@@ -66,6 +83,7 @@ class InclinedPlane:
 
     @property
     def length(self):
+        """The domain's length: h, in d."""
         return self.h
 
     @property
@@ -74,16 +92,57 @@ class InclinedPlane:
         return float(np.tan(np.radians(self.theta)))
 
     def stresses(self, z):
-        """(P, τ) at heights z (ρgd), eq. 2.2."""
+        """(P, τ) at heights z (ρgd), eq. 2.2.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            Heights above the base, in d.
+
+        Returns
+        -------
+        pressure, shear_stress : numpy.ndarray
+            P and τ, in ρgd.
+        """
         theta = np.radians(self.theta)
         pressure = self.density * np.cos(theta) * (self.h - z)
         return pressure, np.tan(theta) * pressure
 
     def velocity(self, grid, gamma_dot):
-        """u(z) = ∫₀ᶻ γ̇ dz' (no slip on the base)."""
+        """u(z) = ∫₀ᶻ γ̇ dz' (no slip on the base).
+
+        Parameters
+        ----------
+        grid : Grid
+            The cell-centred grid, lengths in d.
+        gamma_dot : numpy.ndarray
+            γ̇ at the cell centres, in √(g/d).
+
+        Returns
+        -------
+        numpy.ndarray
+            u at the cell centres, in √(gd).
+        """
         return grid.integral_from_zero(gamma_dot)
 
     def derived(self, grid, u, gamma_dot):
+        """The numbers :class:`~rheo_model.results.InclineProfile` adds to the profile.
+
+        Parameters
+        ----------
+        grid : Grid
+            The cell-centred grid, lengths in d.
+        u : numpy.ndarray
+            u at the cell centres, in √(gd).
+        gamma_dot : numpy.ndarray
+            γ̇ at the cell centres, in √(g/d).
+
+        Returns
+        -------
+        dict
+            ``u_surface`` and ``u_mean`` (√(gd)), ``froude`` and ``shape_ratio``
+            (dimensionless), as defined there.
+        """
         u_surface = float(grid.dz * gamma_dot.sum())
         u_mean = float(grid.dz * u.sum() / self.h)
         shape = float(np.interp(self.h / 2, grid.z, u) / u_surface) if u_surface > 0 else 0.0
@@ -92,12 +151,33 @@ class InclinedPlane:
                 "shape_ratio": shape}
 
     def parameters(self):
+        """The dict recorded with every result: ``geometry`` and the fields.
+
+        Returns
+        -------
+        dict
+        """
         return {"geometry": "incline", "theta": self.theta, "h": self.h, "density": self.density}
 
 
 def decay_length(z, u, lower, upper):
     """ℓ (d) of a least-squares fit ln u = a − z/ℓ over the points with lower ≤ u ≤ upper,
-    or None with fewer than 3 such points."""
+    or None with fewer than 3 such points.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        Positions, in d.
+    u : numpy.ndarray
+        Positive values at ``z`` (any unit: velocities, or u/u_plate).
+    lower, upper : float
+        The fitting window, in u's unit.
+
+    Returns
+    -------
+    float or None
+        ℓ, in d.
+    """
     window = (u >= lower) & (u <= upper)
     if window.sum() < 3:
         return None
@@ -115,6 +195,11 @@ class PlaneShearGravity:
     plate, P = p0 + φ̂ z, τ = τ0. ``depth`` (d) is the bed's depth; None lets the solver
     deepen the bed until the answer no longer depends on it. u = 0 at the bottom.
     ``density`` φ̂ = φ/φu: the bed's volume fraction over the stress unit's φu (units.PHI_UNITS).
+
+    Raises
+    ------
+    ValueError
+        If ``p0`` ≤ 0, ``mu0`` < 0, ``depth`` ≤ 0 or ``density`` ≤ 0.
     """
 
     p0: float
@@ -134,6 +219,7 @@ class PlaneShearGravity:
 
     @property
     def length(self):
+        """The domain's length: ``depth``, in d, or None for a semi-infinite bed."""
         return self.depth
 
     @property
@@ -142,22 +228,85 @@ class PlaneShearGravity:
         return self.mu0
 
     def initial_depth(self, mu_s):
-        """A first bed depth (d): twice the depth where τ0/P has fallen to μs, at least 10 d."""
+        """A first bed depth (d): twice the depth where τ0/P has fallen to μs, at least 10 d.
+
+        Parameters
+        ----------
+        mu_s : float
+            The law's static friction, dimensionless.
+
+        Returns
+        -------
+        float
+            The depth, in d.
+        """
         return max(10.0, 2.0 * (self.mu0 * self.p0 / mu_s - self.p0) / self.density)
 
     def with_depth(self, depth):
+        """The same geometry over a bed of ``depth`` (d).
+
+        Parameters
+        ----------
+        depth : float
+            The bed's depth, in d.
+
+        Returns
+        -------
+        PlaneShearGravity
+        """
         return replace(self, depth=depth)
 
     def stresses(self, z):
-        """(P, τ) at depths z (ρgd), eq. 2.6 with z downward from the plate."""
+        """(P, τ) at depths z (ρgd), eq. 2.6 with z downward from the plate.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            Depths below the plate, in d.
+
+        Returns
+        -------
+        pressure, shear_stress : numpy.ndarray
+            P and τ, in ρgd.
+        """
         pressure = self.p0 + self.density * z
         return pressure, np.full_like(pressure, self.mu0 * self.p0)
 
     def velocity(self, grid, gamma_dot):
-        """u(z) = ∫_z^depth γ̇ dz' (the bottom of the bed at rest)."""
+        """u(z) = ∫_z^depth γ̇ dz' (the bottom of the bed at rest).
+
+        Parameters
+        ----------
+        grid : Grid
+            The cell-centred grid, lengths in d.
+        gamma_dot : numpy.ndarray
+            γ̇ at the cell centres, in √(g/d).
+
+        Returns
+        -------
+        numpy.ndarray
+            u at the cell centres, in √(gd).
+        """
         return grid.integral_to_end(gamma_dot)
 
     def derived(self, grid, u, gamma_dot):
+        """The numbers :class:`~rheo_model.results.ShearGravityProfile` adds to the profile.
+
+        Parameters
+        ----------
+        grid : Grid
+            The cell-centred grid, lengths in d.
+        u : numpy.ndarray
+            u at the cell centres, in √(gd).
+        gamma_dot : numpy.ndarray
+            γ̇ at the cell centres, in √(g/d).
+
+        Returns
+        -------
+        dict
+            ``u_plate`` (√(gd)), ``band_width`` and ``tail_length`` (d, or None), as
+            defined there, and ``depth``, the grid's length (d).
+        """
         u_plate = float(grid.dz * gamma_dot.sum())
         band_width = tail_length = None
         if u_plate > 0:
@@ -170,5 +319,11 @@ class PlaneShearGravity:
                 "depth": grid.length}
 
     def parameters(self):
+        """The dict recorded with every result: ``geometry`` and the fields.
+
+        Returns
+        -------
+        dict
+        """
         return {"geometry": "shear_gravity", "p0": self.p0, "mu0": self.mu0, "depth": self.depth,
                 "density": self.density}

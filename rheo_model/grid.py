@@ -24,7 +24,25 @@ class Grid:
 
     @classmethod
     def with_resolution(cls, length, resolution):
-        """At least ``resolution`` cells per d (the cell width is length/ceil(length·resolution))."""
+        """At least ``resolution`` cells per d: n = ceil(length·resolution) cells, and never
+        fewer than 2, so the cell width is length/n.
+
+        Parameters
+        ----------
+        length : float
+            The domain's length L, in d.
+        resolution : float
+            Grid points per d, at least ``MIN_RESOLUTION``.
+
+        Returns
+        -------
+        Grid
+
+        Raises
+        ------
+        ValueError
+            If ``resolution`` is below ``MIN_RESOLUTION``.
+        """
         if resolution < MIN_RESOLUTION:
             raise ValueError(
                 f"resolution = {resolution} points per d is too coarse: it must be >= {MIN_RESOLUTION} "
@@ -33,16 +51,40 @@ class Grid:
 
     @property
     def dz(self):
+        """The cell width length/n, in d."""
         return self.length / self.n
 
     @property
     def z(self):
+        """The n cell centres (k + 1/2) dz, in d."""
         return (np.arange(self.n) + 0.5) * self.dz
 
     def integral_from_zero(self, f):
-        """∫_0^{z_k} f dz at each cell centre z_k (midpoint rule, f given at centres)."""
+        """∫_0^{z_k} f dz at each cell centre z_k (midpoint rule, f given at centres).
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            The integrand at the n cell centres.
+
+        Returns
+        -------
+        numpy.ndarray
+            The n integrals, in f's unit times d.
+        """
         return self.dz * (np.cumsum(f) - 0.5 * f)
 
     def integral_to_end(self, f):
-        """∫_{z_k}^{L} f dz at each cell centre z_k."""
+        """∫_{z_k}^{L} f dz at each cell centre z_k.
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            The integrand at the n cell centres.
+
+        Returns
+        -------
+        numpy.ndarray
+            The n integrals, in f's unit times d.
+        """
         return self.dz * (np.cumsum(f[::-1])[::-1] - 0.5 * f)

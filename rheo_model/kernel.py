@@ -24,6 +24,20 @@ def self_activated_kernel(rheology, grid, pressure, shear_stress):
     ``pressure`` and ``shear_stress`` (ρgd) are given at the cell centres; K_ij ≥ 0 when
     0 ≤ τ < μ2 P. Written as e^{−b⁻a/P'}(1 − e^{−2τa/P'}) so that small τ keeps its
     precision.
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The law, through μ2 and α (dimensionless).
+    grid : Grid
+        The cell-centred grid, lengths in d.
+    pressure, shear_stress : numpy.ndarray
+        P and τ at the n cell centres, in ρgd.
+
+    Returns
+    -------
+    numpy.ndarray
+        The n × n matrix K_ij, dimensionless (K(z, z') in 1/d times dz in d).
     """
     z = grid.z
     a_over_p = (z[:, None] - z[None, :]) ** 2
@@ -38,7 +52,20 @@ def self_activated_kernel(rheology, grid, pressure, shear_stress):
 
 
 def rest_scale(rheology, pressure):
-    """c(z) = I0 √(φP) in √(g/d): the shear rate at which the rest probability is 1/2."""
+    """c(z) = I0 √(φP) in √(g/d): the shear rate at which the rest probability is 1/2.
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The law, through I0 and φ (dimensionless).
+    pressure : float or numpy.ndarray
+        P, in ρgd.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        c, in √(g/d).
+    """
     return shear_rate(rheology.i0, pressure, rheology.phi)
 
 
@@ -50,6 +77,30 @@ def steady_shear_rate(rheology, grid, pressure, shear_stress, rtol=RTOL):
     homogeneous guess of eq. 3.9 (the paper's local guess) plus the unstable mode at
     scale c, which keeps it positive everywhere; should that fail, Newton from a
     supersolution, whence it decreases monotonically onto γ̇.
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The law.
+    grid : Grid
+        The cell-centred grid, lengths in d.
+    pressure, shear_stress : numpy.ndarray
+        P and τ at the n cell centres, in ρgd.
+    rtol : float, optional
+        Relative tolerance of the solve (:data:`~rheo_model.solvers.RTOL`).
+
+    Returns
+    -------
+    SteadyShearRate
+        γ̇ in √(g/d) at the cell centres; its ``mode`` is γ̇ when flowing, else the
+        Perron vector of K.
+
+    Raises
+    ------
+    ConvergenceError
+        If Newton from the supersolution does not reach ``rtol`` either.
+    ModelValidityError
+        If the layer flows and τ/P ≥ μ2 at a cell centre (the homogeneous guess).
     """
     K = self_activated_kernel(rheology, grid, pressure, shear_stress)
     c = rest_scale(rheology, pressure)

@@ -30,7 +30,25 @@ LAWS = {}
 
 
 class Law:
-    """Base of the rheologies: registers each subclass that defines ``name``."""
+    """Base of the rheologies: registers each subclass that defines ``name``.
+
+    Attributes
+    ----------
+    name : str or None
+        The law's key in :data:`LAWS`; None on a class that does not register.
+    PARAMETERS : tuple of Parameter
+        The declared parameters, in the order of the dataclass fields.
+    HOMOGENEOUS : tuple of str
+        The parameters that calibration fits on the homogeneous μ(I).
+    FREE_LENGTH : str or None
+        The parameter fitted on the held-out observable instead, or None.
+
+    Raises
+    ------
+    ValueError
+        When a subclass is defined with a ``name`` that a class of another module or
+        qualified name already holds.
+    """
 
     name = None
     PARAMETERS = ()
@@ -47,7 +65,22 @@ class Law:
 
     @classmethod
     def parameter(cls, name):
-        """The declared Parameter called ``name`` (KeyError naming the law otherwise)."""
+        """The declared Parameter called ``name`` (KeyError naming the law otherwise).
+
+        Parameters
+        ----------
+        name : str
+            The parameter's name, as in ``PARAMETERS``.
+
+        Returns
+        -------
+        Parameter
+
+        Raises
+        ------
+        KeyError
+            If the law declares no parameter of that name.
+        """
         for parameter in cls.PARAMETERS:
             if parameter.name == name:
                 return parameter
@@ -55,7 +88,25 @@ class Law:
 
     @classmethod
     def search_range(cls, name):
-        """(low, high) that calibration searches for parameter ``name``."""
+        """(low, high) that calibration searches for parameter ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The parameter's name.
+
+        Returns
+        -------
+        tuple of float
+            ``Parameter.search``, in the parameter's own unit.
+
+        Raises
+        ------
+        KeyError
+            If the law declares no parameter of that name.
+        ValueError
+            If the parameter has no search range.
+        """
         search = cls.parameter(name).search
         if search is None:
             raise ValueError(f"{cls.name}: parameter {name} has no search range (Parameter.search)")
@@ -63,7 +114,23 @@ class Law:
 
     @classmethod
     def default(cls, name):
-        """The dataclass default of parameter ``name``: calibration's starting value."""
+        """The dataclass default of parameter ``name``: calibration's starting value.
+
+        Parameters
+        ----------
+        name : str
+            A dataclass field of the law.
+
+        Returns
+        -------
+        object
+            The field's default, in the parameter's own unit.
+
+        Raises
+        ------
+        KeyError
+            If the law has no dataclass field of that name.
+        """
         return cls.__dataclass_fields__[name].default
 
 
@@ -74,7 +141,26 @@ def _origin(cls):
 def load_law(spec):
     """Import the law named by ``spec`` (which registers it) and return its class: spec is
     ``package.module:Class`` or ``path/to/file.py:Class``. ValueError naming the spec for
-    anything else."""
+    anything else.
+
+    Parameters
+    ----------
+    spec : str
+        ``package.module:Class`` or ``path/to/file.py:Class``.
+
+    Returns
+    -------
+    type
+        The :class:`Law` subclass, registered in :data:`LAWS`.
+
+    Raises
+    ------
+    ValueError
+        If the spec is malformed, names no module or file, its import raises, or the
+        name is not a :class:`Law` with a ``name`` of its own.
+    ImportError
+        Left to the caller when the law's module imports a package that is not installed.
+    """
     where, sep, name = spec.rpartition(":")
     if not sep or not where or not name.isidentifier():
         raise ValueError(f"--law {spec}: expected package.module:Class or path/to/file.py:Class")
@@ -126,7 +212,13 @@ def _import_file(path, spec):
 def load_installed_laws(warn=None):
     """Register the laws that installed packages declare in the entry-point group
     ``rheo.laws``. A plugin that fails to load is reported through ``warn(line)`` (the
-    CLI's stderr) and skipped, so that one broken package does not stop every command."""
+    CLI's stderr) and skipped, so that one broken package does not stop every command.
+
+    Parameters
+    ----------
+    warn : callable or None, optional
+        Called with one line per plugin that failed; None skips failures silently.
+    """
     for entry in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
         try:
             loaded = entry.load()

@@ -81,6 +81,11 @@ class NGF(Law):
     is A d/√|μ − μs|), ``phi`` the volume fraction converting stresses in ρgd to
     √(P/ρp) = √(φP), ``bc`` the boundary conditions (DIRICHLET_BASE or ZERO_FLUX).
     Defaults: the glass-bead calibration μs = 0.3819, b = 0.9377, A = 0.48.
+
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its declared range or ``bc`` is not one of its choices.
     """
 
     mu_s: float = 0.3819
@@ -109,27 +114,91 @@ class NGF(Law):
         check_parameters(self)
 
     def friction(self, inertial_number):
-        """μ(I) = μs + bI for I ≥ 0 (array or scalar)."""
+        """μ(I) = μs + bI for I ≥ 0 (array or scalar).
+
+        Parameters
+        ----------
+        inertial_number : float or array_like
+            I ≥ 0, dimensionless.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            μ = τ/P, dimensionless.
+
+        Raises
+        ------
+        ValueError
+            If any I < 0.
+        """
         I = np.asarray(inertial_number, dtype=float)
         if not np.all(I >= 0):
             raise ValueError("inertial number must be >= 0")
         return self.mu_s + self.b * I
 
     def inertial_number(self, mu):
-        """Inverse law I = (|μ| − μs)/b, 0 for |μ| ≤ μs."""
+        """Inverse law I = (|μ| − μs)/b, 0 for |μ| ≤ μs.
+
+        Parameters
+        ----------
+        mu : float or array_like
+            Stress ratio τ/P, dimensionless.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            I, dimensionless.
+        """
         return np.clip(np.abs(np.asarray(mu, dtype=float)) - self.mu_s, 0.0, None) / self.b
 
     def parameters(self):
+        """The dict recorded with every result: ``rheology`` (the law's name) and each field.
+
+        Returns
+        -------
+        dict
+        """
         return {"rheology": self.name, **asdict(self)}
 
     def rest_state(self, domain):
-        """Largest eigenvalue of L = A²D + diag(μ − μs) (threshold 0) and its eigenvector."""
+        """Largest eigenvalue of L = A²D + diag(μ − μs) (threshold 0) and its eigenvector.
+
+        Parameters
+        ----------
+        domain : Domain
+            The discretised geometry.
+
+        Returns
+        -------
+        RestState
+            ``value`` λ (dimensionless, lengths in d), ``threshold`` 0, ``mode`` the
+            eigenvector (≥ 0, max 1).
+        """
         value, mode = largest_rest_mode(self, domain)
         return RestState(value, 0.0, mode)
 
     def steady_shear_rate(self, domain, rtol=RTOL):
         """γ̇ = μg from the steady fluidity equation; no flow (γ̇ = 0) when the rest state is
-        stable, else Newton onto the flowing solution (:func:`steady_fluidity`)."""
+        stable, else Newton onto the flowing solution (:func:`steady_fluidity`).
+
+        Parameters
+        ----------
+        domain : Domain
+            The discretised geometry.
+        rtol : float, optional
+            Relative tolerance of the Newton solve.
+
+        Returns
+        -------
+        SteadyShearRate
+            γ̇ in √(g/d) at the cell centres; its ``mode`` is γ̇ when flowing, else the
+            rest mode.
+
+        Raises
+        ------
+        ConvergenceError
+            If Newton does not reach ``rtol``.
+        """
         rest = self.rest_state(domain)
         if rest.margin <= 0:
             return SteadyShearRate(np.zeros(domain.grid.n), False, 0.0, 0, rest.mode)
@@ -140,14 +209,41 @@ class NGF(Law):
 
 def zero_fluidity_ends(bc, boundaries):
     """(lower, upper): True at each end where g = 0 is imposed (a rough base under
-    DIRICHLET_BASE), False where g' = 0."""
+    DIRICHLET_BASE), False where g' = 0.
+
+    Parameters
+    ----------
+    bc : str
+        DIRICHLET_BASE or ZERO_FLUX.
+    boundaries : tuple of str
+        The kinds of the ends z = 0 and z = L (:mod:`rheo_model.geometries`).
+
+    Returns
+    -------
+    tuple of bool
+    """
     return tuple(bc == DIRICHLET_BASE and kind == ROUGH_BASE for kind in boundaries)
 
 
 def scaled_laplacian(rheology, domain):
     """A² times the three-point d²/dz² on the cell centres, as (diagonal, off-diagonal) of
     a symmetric tridiagonal matrix (in d⁻²): ghost value −g at an end with g = 0, +g at
-    an end with g' = 0."""
+    an end with g' = 0.
+
+    Parameters
+    ----------
+    rheology : NGF
+        The law.
+    domain : Domain
+        The discretised geometry.
+
+    Returns
+    -------
+    diagonal : numpy.ndarray
+        The n diagonal entries, in d⁻².
+    off_diagonal : numpy.ndarray
+        The n − 1 off-diagonal entries A²/dz², in d⁻².
+    """
     grid = domain.grid
     scale = rheology.a ** 2 / grid.dz ** 2
     diagonal = np.full(grid.n, -2.0 * scale)
@@ -158,7 +254,22 @@ def scaled_laplacian(rheology, domain):
 
 def largest_rest_mode(rheology, domain):
     """Largest eigenvalue λ of L = A²D + diag(μ − μs) and its eigenvector (≥ 0, max 1):
-    t0 ∂g/∂t = Lg about the rest state, unstable for λ > 0."""
+    t0 ∂g/∂t = Lg about the rest state, unstable for λ > 0.
+
+    Parameters
+    ----------
+    rheology : NGF
+        The law.
+    domain : Domain
+        The discretised geometry.
+
+    Returns
+    -------
+    value : float
+        λ, dimensionless (lengths in d).
+    mode : numpy.ndarray
+        The eigenvector at the n cell centres, ≥ 0 with max 1.
+    """
     diagonal, off = scaled_laplacian(rheology, domain)
     n = domain.grid.n
     values, vectors = eigh_tridiagonal(diagonal + domain.stress_ratio - rheology.mu_s, off,
@@ -170,14 +281,42 @@ def largest_rest_mode(rheology, domain):
 def dissipation_coefficient(rheology, domain):
     """c = bμ⟨P^{-1/2}⟩/√φ per cell, in √(d/g) (c g² is in √(g/d), as (μ − μs) g is), with
     ⟨P^{-1/2}⟩ = 2/(√P₋ + √P₊) the cell average of 1/√P for P linear between the face
-    values P₋, P₊ (P = 0 on a free surface is allowed)."""
+    values P₋, P₊ (P = 0 on a free surface is allowed).
+
+    Parameters
+    ----------
+    rheology : NGF
+        The law.
+    domain : Domain
+        The discretised geometry.
+
+    Returns
+    -------
+    numpy.ndarray
+        c at the n cell centres, in √(d/g).
+    """
     root = np.sqrt(np.clip(domain.face_pressure, 0.0, None))
     mean_inverse_root = 2.0 / (root[:-1] + root[1:])
     return rheology.b * domain.stress_ratio * mean_inverse_root / np.sqrt(rheology.phi)
 
 
 def local_fluidity(rheology, mu, pressure):
-    """g_loc = √(φP)(μ − μs)/(bμ) in √(g/d) where μ > μs, else 0: the homogeneous solution."""
+    """g_loc = √(φP)(μ − μs)/(bμ) in √(g/d) where μ > μs, else 0: the homogeneous solution.
+
+    Parameters
+    ----------
+    rheology : NGF
+        The law.
+    mu : numpy.ndarray
+        Stress ratio |τ|/P, dimensionless.
+    pressure : numpy.ndarray
+        P, in ρgd.
+
+    Returns
+    -------
+    numpy.ndarray
+        g_loc, in √(g/d).
+    """
     excess = np.clip(mu - rheology.mu_s, 0.0, None)
     return np.sqrt(rheology.phi * pressure) * excess / (rheology.b * np.maximum(mu, rheology.mu_s))
 
@@ -188,6 +327,27 @@ def steady_fluidity(rheology, domain, rtol=RTOL, max_iter=100):
 
     Stops when max|F| ≤ rtol · max(|A²Dg| + |μ − μs| g + cg²), each term's size; raises
     ConvergenceError after ``max_iter`` steps. Needs an unstable rest state (else g → 0).
+
+    Parameters
+    ----------
+    rheology : NGF
+        The law.
+    domain : Domain
+        The discretised geometry.
+    rtol : float, optional
+        Relative tolerance of the stopping rule above.
+    max_iter : int, optional
+        Most Newton steps.
+
+    Returns
+    -------
+    FixedPoint
+        ``x`` the fluidity g at the n cell centres, in √(g/d).
+
+    Raises
+    ------
+    ConvergenceError
+        If ``max_iter`` steps do not reach ``rtol``.
     """
     diagonal, off = scaled_laplacian(rheology, domain)
     mu = domain.stress_ratio

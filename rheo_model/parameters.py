@@ -28,6 +28,7 @@ class Parameter:
 
     @property
     def flag(self):
+        """The CLI option: ``--`` and the name with ``_`` as ``-``."""
         return "--" + self.name.replace("_", "-")
 
     @property
@@ -46,6 +47,17 @@ class Parameter:
         return ("be " if self.high == math.inf else "lie ") + self.range
 
     def contains(self, value):
+        """Whether ``value`` is allowed: one of ``choices``, or within the numeric range.
+
+        Parameters
+        ----------
+        value : float or str
+            A candidate value, in the parameter's own unit.
+
+        Returns
+        -------
+        bool
+        """
         if self.choices:
             return value in self.choices
         above = value >= self.low if self.low_closed else value > self.low
@@ -53,13 +65,35 @@ class Parameter:
         return bool(above and below)
 
     def check(self, value):
-        """Raise ValueError naming the parameter and its range unless ``value`` is allowed."""
+        """Raise ValueError naming the parameter and its range unless ``value`` is allowed.
+
+        Parameters
+        ----------
+        value : float or str
+            A candidate value, in the parameter's own unit.
+
+        Raises
+        ------
+        ValueError
+            If :meth:`contains` refuses ``value``.
+        """
         if not self.contains(value):
             raise ValueError(f"{self.name} must {self.allowed}, got {value!r}")
 
 
 def check_parameters(rheology):
-    """Check every declared parameter of ``rheology`` (ValueError on the first bad one)."""
+    """Check every declared parameter of ``rheology`` (ValueError on the first bad one).
+
+    Parameters
+    ----------
+    rheology : Law
+        An instance whose class declares ``PARAMETERS``.
+
+    Raises
+    ------
+    ValueError
+        From :meth:`Parameter.check`, for the first parameter out of its range.
+    """
     for parameter in type(rheology).PARAMETERS:
         parameter.check(getattr(rheology, parameter.name))
 

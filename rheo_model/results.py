@@ -13,7 +13,20 @@ import numpy as np
 def to_jsonable(obj, infinity_as_text=False):
     """Plain-Python copy of ``obj`` for JSON: numpy arrays and scalars converted, and NaN
     or ±inf (which JSON lacks) written as None, or with ``infinity_as_text`` ±inf as the
-    strings "inf" / "-inf" (never) and only NaN as None (undefined)."""
+    strings "inf" / "-inf" (never) and only NaN as None (undefined).
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, tuples, numpy arrays and scalars.
+    infinity_as_text : bool, optional
+        Write ±inf as "inf" / "-inf" rather than None.
+
+    Returns
+    -------
+    object
+        The copy: dicts with str keys, lists for tuples and arrays, Python scalars.
+    """
     convert = lambda v: to_jsonable(v, infinity_as_text)
     if isinstance(obj, dict):
         return {str(k): convert(v) for k, v in obj.items()}
@@ -29,7 +42,17 @@ def to_jsonable(obj, infinity_as_text=False):
 
 
 def nan_array(values):
-    """The inverse for a list read back from JSON: a float array with None as NaN."""
+    """The inverse for a list read back from JSON: a float array with None as NaN.
+
+    Parameters
+    ----------
+    values : list
+        Numbers and None.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
     return np.array([np.nan if v is None else v for v in values], dtype=float)
 
 
@@ -61,7 +84,13 @@ class FlowProfile:
     parameters: dict
 
     def to_dict(self):
-        """Plain-Python dict (arrays as lists) for JSON output."""
+        """Plain-Python dict (arrays as lists) for JSON output.
+
+        Returns
+        -------
+        dict
+            Every field by name, in the units above.
+        """
         out = {}
         for f in fields(self):
             value = getattr(self, f.name)
@@ -87,7 +116,7 @@ class InclineProfile(FlowProfile):
 
 @dataclass(frozen=True)
 class ShearGravityProfile(FlowProfile):
-    """Plane shear under gravity: plate at depth z = 0, bed down to z = ``depth``.
+    """Plane shear under gravity: plate at depth z = 0, bed down to z = ``depth`` (d).
 
     ``u_plate`` = u(0) in √(gd); ``band_width`` δ (d), the depth where u = 0.1 u_plate;
     ``tail_length`` (d), the decay length ℓ of the creeping tail, from a least-squares
@@ -105,7 +134,15 @@ class ShearGravityProfile(FlowProfile):
 @dataclass(frozen=True)
 class HomogeneousShear:
     """Homogeneous plane shear at pressure ``pressure`` (ρgd) and stress ratio ``mu``:
-    inertial number ``inertial_number``, shear rate ``gamma_dot`` (√(g/d))."""
+    inertial number ``inertial_number``, shear rate ``gamma_dot`` (√(g/d)).
+
+    Attributes
+    ----------
+    flowing : bool
+        True when I > 0 (the stress ratio is above the law's μs).
+    parameters : dict
+        The rheology's and the geometry's parameters.
+    """
 
     mu: float
     pressure: float
@@ -115,15 +152,32 @@ class HomogeneousShear:
     parameters: dict
 
     def to_dict(self):
+        """Every field by name, for JSON output.
+
+        Returns
+        -------
+        dict
+        """
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass(frozen=True)
 class StoppingHeight:
     """hstop(θ) on an incline: ``theta`` (degrees), ``hstop`` the critical thickness (d)
-    where the zero-flow state of eq. 3.8 loses stability, ``hstop_minus_layer`` =
-    max(hstop − 1, 0), the paper's fig. 5b convention (the glued layer not counted).
-    ``inf`` means no flow at any thickness up to ``h_max`` (in particular tanθ ≤ μs)."""
+    where the law's state at rest (for the self-activated model the zero-flow state of
+    eq. 3.8) loses stability, ``hstop_minus_layer`` = max(hstop − 1, 0), the paper's
+    fig. 5b convention (the glued layer not counted).
+    ``inf`` means no flow at any thickness up to ``h_max`` (in particular tanθ ≤ μs).
+
+    Attributes
+    ----------
+    resolution : float
+        Grid points per d.
+    h_max : float
+        The bound of the search, in d: hstop is inf when no layer up to h_max flows.
+    parameters : dict
+        The rheology's parameters.
+    """
 
     theta: np.ndarray
     hstop: np.ndarray
@@ -133,6 +187,12 @@ class StoppingHeight:
     parameters: dict
 
     def to_dict(self):
+        """Every field by name (arrays as lists), for JSON output.
+
+        Returns
+        -------
+        dict
+        """
         return {"theta": self.theta.tolist(), "hstop": self.hstop.tolist(),
                 "hstop_minus_layer": self.hstop_minus_layer.tolist(),
                 "resolution": self.resolution, "h_max": self.h_max, "parameters": self.parameters}

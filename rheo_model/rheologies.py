@@ -54,6 +54,11 @@ class LocalMuI(Law):
     large I, ``i0`` the inertial number where μ is half-way, ``phi`` the volume fraction
     used to convert stresses in ρgd to I (I = γ̇/√(φP)). The defaults share μ2, I0 and φ
     with :class:`SelfActivated` and take the paper's μs = 0.34.
+
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its declared range, or μs ≥ μ2.
     """
 
     mu_s: float = 0.34
@@ -82,28 +87,90 @@ class LocalMuI(Law):
         return self.mu2
 
     def friction(self, inertial_number):
-        """μ(I) for I ≥ 0 (array or scalar)."""
+        """μ(I) for I ≥ 0 (array or scalar).
+
+        Parameters
+        ----------
+        inertial_number : float or array_like
+            I ≥ 0, dimensionless (not checked).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            μ = τ/P, dimensionless.
+        """
         I = np.asarray(inertial_number, dtype=float)
         return self.mu_s + (self.mu2 - self.mu_s) * I / (self.i0 + I)
 
     def inertial_number(self, mu):
-        """Inverse law I(μ): 0 for μ ≤ μs, I0(μ − μs)/(μ2 − μ) for μs < μ < μ2."""
+        """Inverse law I(|μ|): 0 for |μ| ≤ μs, I0(|μ| − μs)/(μ2 − |μ|) for μs < |μ| < μ2.
+
+        Parameters
+        ----------
+        mu : float or array_like
+            Stress ratio τ/P, dimensionless.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            I, dimensionless.
+
+        Raises
+        ------
+        ModelValidityError
+            If max |μ| ≥ μ2.
+        """
         mu = np.asarray(mu, dtype=float)
         check_stress_ratio(self, np.max(np.abs(mu), initial=0.0))
         excess = np.clip(np.abs(mu) - self.mu_s, 0.0, None)
         return self.i0 * excess / (self.mu2 - np.abs(mu))
 
     def parameters(self):
+        """The dict recorded with every result: ``rheology`` (the law's name) and each field.
+
+        Returns
+        -------
+        dict
+        """
         return {"rheology": self.name, **asdict(self)}
 
     def steady_shear_rate(self, domain, rtol=None):
-        """γ̇ = I(τ/P) √(φP) pointwise (eq. 2.1); zero where τ/P ≤ μs."""
+        """γ̇ = I(τ/P) √(φP) pointwise (eq. 2.1); zero where τ/P ≤ μs.
+
+        Parameters
+        ----------
+        domain : Domain
+            The discretised geometry.
+        rtol : float, optional
+            Unused: the solve is explicit (its residual is 0).
+
+        Returns
+        -------
+        SteadyShearRate
+            γ̇ in √(g/d) at the cell centres, which is also its ``mode``.
+
+        Raises
+        ------
+        ModelValidityError
+            If |τ|/P ≥ μ2 at a cell centre.
+        """
         gamma_dot = shear_rate(self.inertial_number(domain.stress_ratio), domain.pressure, self.phi)
         return SteadyShearRate(gamma_dot, bool(np.any(gamma_dot > 0)), 0.0, 0, gamma_dot)
 
     def rest_state(self, domain):
         """No spatial coupling: the rest state gives way wherever |τ|/P exceeds μs, so its
-        measure is the geometry's largest stress ratio against the threshold μs."""
+        measure is the geometry's largest stress ratio against the threshold μs.
+
+        Parameters
+        ----------
+        domain : Domain
+            The discretised geometry.
+
+        Returns
+        -------
+        RestState
+            ``value`` max |τ|/P, ``threshold`` μs, ``mode`` max(|τ|/P − μs, 0) per cell.
+        """
         mode = np.clip(domain.stress_ratio - self.mu_s, 0.0, None)
         return RestState(domain.max_stress_ratio, self.mu_s, mode)
 
@@ -117,6 +184,11 @@ class SelfActivated(Law):
     the spatial extent of the stress fluctuations, δσ ∝ 1/(1 + α(z − z')²/d²) (eq. 3.5),
     ``phi`` the volume fraction converting stresses in ρgd to I. Paper's best fit:
     μ2 = 0.62, I0 = 0.26, α = 3.3, giving μs ≈ 0.34.
+
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its declared range.
     """
 
     mu2: float = 0.62
@@ -150,6 +222,21 @@ class SelfActivated(Law):
         """Eq. 3.9: I/I0 = −1 + √(π/α)[e^{−(μ2−μ)}/√(μ2−μ) − e^{−(μ2+μ)}/√(μ2+μ)].
 
         Clipped at 0 below μs (no homogeneous flow there). Needs |μ| < μ2.
+
+        Parameters
+        ----------
+        mu : float or array_like
+            Stress ratio τ/P, dimensionless; its sign is ignored.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            I, dimensionless.
+
+        Raises
+        ------
+        ModelValidityError
+            If max |μ| ≥ μ2.
         """
         mu = np.abs(np.asarray(mu, dtype=float))
         check_stress_ratio(self, np.max(mu, initial=0.0))
@@ -159,7 +246,13 @@ class SelfActivated(Law):
 
     @cached_property
     def mu_s(self):
-        """Static friction: the root of eq. 3.9 at I = 0 (≈ 0.34 for the defaults)."""
+        """Static friction: the root of eq. 3.9 at I = 0 (≈ 0.34 for the defaults).
+
+        Raises
+        ------
+        ModelValidityError
+            If eq. 3.9 has no root in (0, μ2): it flows at zero stress, or not below μ2.
+        """
         def excess(mu):
             lo, hi = self.mu2 - mu, self.mu2 + mu
             return np.sqrt(np.pi / self.alpha) * (np.exp(-lo) / np.sqrt(lo) - np.exp(-hi) / np.sqrt(hi)) - 1.0
@@ -176,7 +269,25 @@ class SelfActivated(Law):
         return brentq(excess, 1e-12, top, xtol=1e-14)
 
     def friction(self, inertial_number):
-        """μ(I) from eq. 3.9, inverted numerically; μ → μs at I = 0 and → μ2 as I → ∞."""
+        """μ(I) from eq. 3.9, inverted numerically; μ → μs at I = 0 and → μ2 as I → ∞.
+
+        Parameters
+        ----------
+        inertial_number : float or array_like
+            I ≥ 0, dimensionless.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            μ = τ/P, dimensionless: a float for a scalar I, else an array.
+
+        Raises
+        ------
+        ValueError
+            If any I < 0.
+        ModelValidityError
+            If any I exceeds the largest I that eq. 3.9 reaches at μ = μ2(1 − 1e-15).
+        """
         I = np.atleast_1d(np.asarray(inertial_number, dtype=float))
         _require(np.all(I >= 0), "inertial number must be >= 0")
         top = self.mu2 * (1 - 1e-15)
@@ -192,14 +303,51 @@ class SelfActivated(Law):
         return mu if np.ndim(inertial_number) else float(mu[0])
 
     def parameters(self):
+        """The dict recorded with every result: ``rheology`` (the law's name) and each field.
+
+        Returns
+        -------
+        dict
+        """
         return {"rheology": self.name, **asdict(self)}
 
     def steady_shear_rate(self, domain, rtol=RTOL):
-        """γ̇ from the discretised integral equation 3.8 (:mod:`rheo_model.kernel`)."""
+        """γ̇ from the discretised integral equation 3.8 (:mod:`rheo_model.kernel`).
+
+        Parameters
+        ----------
+        domain : Domain
+            The discretised geometry.
+        rtol : float, optional
+            Relative tolerance of the solve (:data:`~rheo_model.solvers.RTOL`).
+
+        Returns
+        -------
+        SteadyShearRate
+            γ̇ in √(g/d) at the cell centres.
+
+        Raises
+        ------
+        ConvergenceError
+            If the solve does not reach ``rtol``.
+        ModelValidityError
+            If the layer flows and |τ|/P ≥ μ2 at a cell centre.
+        """
         return kernel.steady_shear_rate(self, domain.grid, domain.pressure, domain.shear_stress, rtol)
 
     def rest_state(self, domain):
-        """Eq. 3.8 linearised about γ̇ = 0 is γ̇ = Kγ̇: unstable when the Perron root ρ(K) > 1."""
+        """Eq. 3.8 linearised about γ̇ = 0 is γ̇ = Kγ̇: unstable when the Perron root ρ(K) > 1.
+
+        Parameters
+        ----------
+        domain : Domain
+            The discretised geometry.
+
+        Returns
+        -------
+        RestState
+            ``value`` ρ(K), ``threshold`` 1, ``mode`` the Perron vector (max 1).
+        """
         K = kernel.self_activated_kernel(self, domain.grid, domain.pressure, domain.shear_stress)
         root = perron_root(K)
         return RestState(root.value, 1.0, root.vector)
@@ -211,6 +359,18 @@ def check_stress_ratio(rheology, ratio_max):
 
     For the self-activated model the stress barrier μ2P − |τ| of eq. 3.4 vanishes; for
     the local law I(μ) diverges.
+
+    Parameters
+    ----------
+    rheology : Law
+        The law, through its ``stress_ratio_limit`` and ``name``.
+    ratio_max : float
+        The largest |τ|/P, dimensionless.
+
+    Raises
+    ------
+    ModelValidityError
+        If ``ratio_max`` ≥ ``rheology.stress_ratio_limit``.
     """
     limit = rheology.stress_ratio_limit
     if ratio_max >= limit:

@@ -31,7 +31,17 @@ class PerronRoot:
 
 def perron_root(K):
     """Perron root of K ≥ 0: dense eigensolver for small K, ARPACK (largest real part,
-    start vector of ones, so deterministic) otherwise."""
+    start vector of ones, so deterministic) otherwise.
+
+    Parameters
+    ----------
+    K : numpy.ndarray
+        A square non-negative matrix; dense eigensolver up to n = 64.
+
+    Returns
+    -------
+    PerronRoot
+    """
     n = K.shape[0]
     if n <= 64:
         values, vectors = np.linalg.eig(K)
@@ -45,13 +55,28 @@ def perron_root(K):
 
 
 def rest_limited(s, c):
-    """g(s): the shear rate x ≥ 0 with x(1 + x/c) = s."""
+    """g(s): the shear rate x ≥ 0 with x(1 + x/c) = s.
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        s = Kx ≥ 0, in √(g/d).
+    c : numpy.ndarray or float
+        The rest scale, in √(g/d).
+
+    Returns
+    -------
+    numpy.ndarray
+        x, in √(g/d).
+    """
     return 2.0 * s / (1.0 + np.sqrt(1.0 + 4.0 * s / c))
 
 
 @dataclass(frozen=True)
 class FixedPoint:
-    """Solution ``x`` of x = g(Kx) with its relative ``residual`` and ``iterations``."""
+    """Solution ``x`` of an iterative solve, with its relative ``residual`` and
+    ``iterations``: x = g(Kx) of eq. 3.8 (x = γ̇), or F(g) = 0 of NGF
+    (:func:`rheo_model.ngf.steady_fluidity`, x = the fluidity g); x in √(g/d)."""
 
     x: np.ndarray
     residual: float
@@ -61,7 +86,23 @@ class FixedPoint:
 def supersolution(K, c, direction):
     """A positive x0 with G(x0) ≤ x0: the Perron vector scaled up until it is one.
 
-    g(s) ≤ √(cs) grows like the square root of the scale, so scaling up terminates."""
+    g(s) ≤ √(cs) grows like the square root of the scale, so scaling up terminates.
+
+    Parameters
+    ----------
+    K : numpy.ndarray
+        The n × n kernel matrix of eq. 3.8, K ≥ 0, dimensionless.
+    c : numpy.ndarray
+        The rest scale c = I0 √(φP) at the n cell centres, in √(g/d).
+    direction : numpy.ndarray
+        A positive vector (the Perron vector of K), scaled to max c first, then by 4
+        until it is a supersolution.
+
+    Returns
+    -------
+    numpy.ndarray
+        x0, in √(g/d).
+    """
     x = direction * (c.max() / direction.max())
     while np.any(rest_limited(K @ x, c) > x):
         x = 4.0 * x
@@ -75,7 +116,31 @@ def _relative_residual(x, gx):
 def solve_newton(K, c, x0, rtol=RTOL, max_iter=60):
     """Newton's method on F(x) = x − g(Kx); Jacobian J = 1 − diag(g'(Kx)) K with
     g'(s) = 1/√(1 + 4s/c). A component that a step would make ≤ 0 is halved instead
-    (G maps x > 0 into x > 0, so the solution is positive)."""
+    (G maps x > 0 into x > 0, so the solution is positive).
+
+    Parameters
+    ----------
+    K : numpy.ndarray
+        The n × n kernel matrix of eq. 3.8, K ≥ 0, dimensionless.
+    c : numpy.ndarray
+        The rest scale c = I0 √(φP) at the n cell centres, in √(g/d).
+    x0 : numpy.ndarray
+        The starting shear rate, in √(g/d).
+    rtol : float, optional
+        Stop when max|x − g(Kx)| ≤ rtol · max|x|.
+    max_iter : int, optional
+        Most Newton steps.
+
+    Returns
+    -------
+    FixedPoint
+        ``x`` = g(Kx) at the last iterate, in √(g/d).
+
+    Raises
+    ------
+    ConvergenceError
+        If ``max_iter`` steps do not reach ``rtol``.
+    """
     x = x0
     diagonal = np.diag_indices(len(x))
     for it in range(max_iter + 1):
@@ -101,8 +166,31 @@ def solve_adaptive(K, c, x0, rtol=RTOL):
     A plain step costs one matrix-vector product, a Newton step one LU (~n/3 products,
     at least ~2 for small n, where Python overhead dominates). From the observed
     contraction q of the residual, plain iteration needs log(rtol/r)/log q more steps; as
-    soon as that exceeds NEWTON_STEPS Newton steps' worth (near threshold q → 1) Newton
-    takes over. Far from threshold q is small and a few dozen products suffice.
+    soon as that exceeds what is left of NEWTON_STEPS Newton steps' worth of products
+    after the plain steps taken (near threshold q → 1), or the residual stops falling
+    (q ≥ 1), Newton takes over. Far from threshold q is small and a few dozen products
+    suffice.
+
+    Parameters
+    ----------
+    K : numpy.ndarray
+        The n × n kernel matrix of eq. 3.8, K ≥ 0, dimensionless.
+    c : numpy.ndarray
+        The rest scale c = I0 √(φP) at the n cell centres, in √(g/d).
+    x0 : numpy.ndarray
+        The starting shear rate, in √(g/d).
+    rtol : float, optional
+        Stop when max|x − g(Kx)| ≤ rtol · max|x|.
+
+    Returns
+    -------
+    FixedPoint
+        ``iterations`` counts the plain and the Newton steps; ``x`` in √(g/d).
+
+    Raises
+    ------
+    ConvergenceError
+        If the Newton stage does not reach ``rtol``.
     """
     newton_cost = NEWTON_STEPS * max(2.0, K.shape[0] / 3.0)
     x, previous = x0, np.inf
@@ -122,7 +210,31 @@ def solve_adaptive(K, c, x0, rtol=RTOL):
 
 def solve_plain(K, c, x0, rtol=RTOL, max_iter=1_000_000):
     """Plain fixed-point iteration x ← g(Kx) (the paper's 'iterative method'), kept as the
-    reference that benchmarks/bench_model.py measures the accelerated solve against."""
+    reference that benchmarks/bench_model.py measures the accelerated solve against.
+
+    Parameters
+    ----------
+    K : numpy.ndarray
+        The n × n kernel matrix of eq. 3.8, K ≥ 0, dimensionless.
+    c : numpy.ndarray
+        The rest scale c = I0 √(φP) at the n cell centres, in √(g/d).
+    x0 : numpy.ndarray
+        The starting shear rate, in √(g/d).
+    rtol : float, optional
+        Stop when max|x − g(Kx)| ≤ rtol · max|x|.
+    max_iter : int, optional
+        Most steps.
+
+    Returns
+    -------
+    FixedPoint
+        ``x`` in √(g/d).
+
+    Raises
+    ------
+    ConvergenceError
+        If ``max_iter`` steps do not reach ``rtol``.
+    """
     x = x0
     for it in range(max_iter + 1):
         gx = rest_limited(K @ x, c)
@@ -137,7 +249,8 @@ def solve_plain(K, c, x0, rtol=RTOL, max_iter=1_000_000):
 class SteadyShearRate:
     """γ̇ on a grid (√(g/d)) from a rheology, with ``flowing``, the solver's relative
     ``residual`` and ``iterations``, and ``mode``: the vector whose decay decides whether a
-    semi-infinite domain is deep enough (γ̇ when flowing, else the unstable-mode shape)."""
+    semi-infinite domain is deep enough (γ̇ when flowing; else the shape of the least
+    stable rest mode, or γ̇ = 0 itself for the local law, which has no spatial coupling)."""
 
     gamma_dot: np.ndarray
     flowing: bool
@@ -164,4 +277,5 @@ class RestState:
 
     @property
     def margin(self):
+        """``value`` − ``threshold``: > 0 when the rest state is unstable."""
         return self.value - self.threshold

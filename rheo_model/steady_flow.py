@@ -21,11 +21,34 @@ __all__ = ["DEFAULT_RESOLUTION", "solve", "solve_plate_speed"]
 def solve(geometry, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
     """Steady profile of ``rheology`` (default :class:`SelfActivated`) on ``geometry``.
 
-    Returns the geometry's result type (:class:`InclineProfile`,
-    :class:`ShearGravityProfile`) or :class:`HomogeneousShear` for :class:`PlaneShear`.
-    Below the flow threshold the result has ``flowing=False`` and zero velocities.
-    Raises ModelValidityError if |τ|/P reaches the law's limit (μ2) anywhere,
-    ConvergenceError if the solve fails.
+    Parameters
+    ----------
+    geometry : InclinedPlane, PlaneShearGravity or PlaneShear
+        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed.
+    rheology : Law, optional
+        The law; default :class:`SelfActivated`.
+    resolution : float, optional
+        Grid points per d (unused for :class:`PlaneShear`).
+    rtol : float, optional
+        Relative tolerance of the law's steady solve.
+
+    Returns
+    -------
+    InclineProfile, ShearGravityProfile or HomogeneousShear
+        The geometry's result type (:class:`InclineProfile`,
+        :class:`ShearGravityProfile`) or :class:`HomogeneousShear` for :class:`PlaneShear`.
+        Below the flow threshold the result has ``flowing=False`` and zero velocities.
+
+    Raises
+    ------
+    ModelValidityError
+        If |τ|/P reaches the law's limit (μ2) anywhere.
+    ConvergenceError
+        If the solve fails.
+    ValueError
+        If ``resolution`` is below ``grid.MIN_RESOLUTION``.
+    RuntimeError
+        If a semi-infinite bed would need to be deeper than ``domain.MAX_DEPTH``.
     """
     rheology = SelfActivated() if rheology is None else rheology
     if isinstance(geometry, PlaneShear):
@@ -60,13 +83,34 @@ def _solve_on(geometry, rheology, resolution, rtol):
 
 
 def solve_plate_speed(p0, u_plate, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL, density=1.0):
-    """Plane shear under gravity driven at plate speed ``u_plate`` (√(gd)) under ``p0``
-    (ρgd), over a bed of ``density`` φ/φu (PlaneShearGravity), as a velocity-driven DEM
-    run is: the τ0/P0 that gives that speed (u_plate
-    rises monotonically with μ0, fig. 8c), found by bracketing root search on μ0 above
-    the yield threshold (up to μ2 for laws that have it). Returns the
-    ShearGravityProfile; its ``parameters['mu0']`` is the friction the plate needs.
-    Raises ValueError if u_plate is beyond the model's largest speed (μ0 → μ2).
+    """Plane shear under gravity driven at plate speed ``u_plate`` (√(gd)) under ``p0`` (ρgd),
+    over a bed of ``density`` φ/φu (PlaneShearGravity), as a velocity-driven DEM run is: the
+    τ0/P0 that gives that speed (u_plate rises monotonically with μ0, fig. 8c), found by
+    bracketing root search on μ0 above the yield threshold (up to μ2 for laws that have it).
+
+    Parameters
+    ----------
+    p0 : float
+        The plate's confining pressure P0, in ρgd.
+    u_plate : float
+        The plate speed, in √(gd).
+    rheology : Law, optional
+        The law; default :class:`SelfActivated`.
+    resolution, rtol : float, optional
+        Grid points per d, and the relative tolerance of each steady solve.
+    density : float, optional
+        φ̂ = φ/φu of the bed, dimensionless.
+
+    Returns
+    -------
+    ShearGravityProfile
+        Its ``parameters['mu0']`` is the friction the plate needs (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        If u_plate is beyond the model's largest speed (μ0 → μ2), if ``u_plate`` ≤ 0, or
+        if the plate cannot move at ``p0`` (``critical_friction`` is inf).
     """
     rheology = SelfActivated() if rheology is None else rheology
     if not u_plate > 0:

@@ -27,7 +27,28 @@ from below: deep beds are costly near μ2."""
 
 def rest_state_stability(geometry, rheology=None, resolution=DEFAULT_RESOLUTION):
     """The law's :class:`~rheo_model.solvers.RestState` on ``geometry`` (a semi-infinite
-    bed deepened until the least stable mode has decayed at its bottom)."""
+    bed deepened until the least stable mode has decayed at its bottom).
+
+    Parameters
+    ----------
+    geometry : InclinedPlane or PlaneShearGravity
+        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed.
+    rheology : Law, optional
+        The law; default :class:`~rheo_model.rheologies.SelfActivated`.
+    resolution : float, optional
+        Grid points per d.
+
+    Returns
+    -------
+    RestState
+
+    Raises
+    ------
+    ModelValidityError
+        If max |τ|/P reaches the law's ``stress_ratio_limit``.
+    RuntimeError
+        If a semi-infinite bed would need to be deeper than ``domain.MAX_DEPTH``.
+    """
     rheology = SelfActivated() if rheology is None else rheology
 
     def evaluate(fixed):
@@ -40,7 +61,30 @@ def rest_state_stability(geometry, rheology=None, resolution=DEFAULT_RESOLUTION)
 def rest_state_eigenvalue(geometry, rheology=None, resolution=DEFAULT_RESOLUTION):
     """The law's measure of rest-state stability on ``geometry``: for the self-activated
     model the Perron root ρ(K) of the zero-shear-rate linearisation of eq. 3.8 (> 1: the
-    rest state is unstable and the layer flows)."""
+    rest state is unstable and the layer flows).
+
+    Parameters
+    ----------
+    geometry : InclinedPlane or PlaneShearGravity
+        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed.
+    rheology : Law, optional
+        The law; default :class:`~rheo_model.rheologies.SelfActivated`.
+    resolution : float, optional
+        Grid points per d.
+
+    Returns
+    -------
+    float
+        ``RestState.value``: ρ(K) for the self-activated model, λ for NGF, max |τ|/P
+        for the local law (all dimensionless).
+
+    Raises
+    ------
+    ModelValidityError
+        If max |τ|/P reaches the law's ``stress_ratio_limit``.
+    RuntimeError
+        If a semi-infinite bed would need to be deeper than ``domain.MAX_DEPTH``.
+    """
     return rest_state_stability(geometry, rheology, resolution).value
 
 
@@ -49,6 +93,28 @@ def stopping_height(theta, rheology=None, resolution=DEFAULT_RESOLUTION, h_max=2
 
     The local μ(I) law has no thickness dependence: hstop = 0 for tanθ > μs, inf below;
     so does NGF with zero-flux walls. NGF with a Dirichlet base gives (π/2)A/√(tanθ − μs).
+
+    Parameters
+    ----------
+    theta : float or array_like
+        Inclinations θ, in degrees.
+    rheology : Law, optional
+        The law; default :class:`~rheo_model.rheologies.SelfActivated`.
+    resolution : float, optional
+        Grid points per d.
+    h_max : float, optional
+        The bound of the search, in d: hstop = inf when no layer up to h_max flows.
+
+    Returns
+    -------
+    StoppingHeight
+
+    Raises
+    ------
+    ValueError
+        If an angle is outside (0, 90) degrees.
+    ModelValidityError
+        If tanθ reaches the law's ``stress_ratio_limit`` (μ2).
     """
     rheology = SelfActivated() if rheology is None else rheology
     theta = np.atleast_1d(np.asarray(theta, dtype=float))
@@ -81,7 +147,22 @@ def _stopping_height(theta, rheology, resolution, h_max):
 
 def friction_steps(rheology, lo, fractions=CRITICAL_FRACTIONS):
     """Increasing trial stress ratios above ``lo``: lo + f (μ2 − lo) for each fraction f
-    when the law has a limit μ2; lo + 0.05·2^k (k = 0..9, up to lo + 25.6) when it has none."""
+    when the law has a limit μ2; lo + 0.05·2^k (k = 0..9, up to lo + 25.6) when it has none.
+
+    Parameters
+    ----------
+    rheology : Law
+        The law, through its ``stress_ratio_limit``.
+    lo : float
+        The lowest stress ratio, dimensionless.
+    fractions : sequence of float, optional
+        Fractions of the way from ``lo`` to μ2 (unused for a law without a limit).
+
+    Returns
+    -------
+    list of float
+        The stress ratios, dimensionless.
+    """
     limit = rheology.stress_ratio_limit
     if np.isfinite(limit):
         return [lo + f * (limit - lo) for f in fractions]
@@ -93,7 +174,33 @@ def critical_friction(p0, rheology=None, resolution=DEFAULT_RESOLUTION, density=
     shear under gravity (fig. 8b), over a bed of ``density`` φ/φu (rheo_model.units). The local law gives μs
     whatever p0. Returns inf when the rest state stays stable up to the model's limit
     τ0/P0 → μ2 (small p0: for the paper's parameters below p0 ≈ 2 ρgd the plate cannot
-    be moved)."""
+    be moved).
+
+    Parameters
+    ----------
+    p0 : float
+        The plate's confining pressure P0, in ρgd.
+    rheology : Law, optional
+        The law; default :class:`~rheo_model.rheologies.SelfActivated`.
+    resolution : float, optional
+        Grid points per d.
+    density : float, optional
+        φ̂ = φ/φu of the bed, dimensionless.
+
+    Returns
+    -------
+    float
+        μ0c = τ0/P0, dimensionless; inf if the rest state is stable at every trial of
+        :func:`friction_steps` (up to 1 − 1e-6 of the way from μs to μ2, or μs + 25.6
+        for a law without μ2).
+
+    Raises
+    ------
+    ValueError
+        If ``p0`` ≤ 0 or ``density`` ≤ 0.
+    RuntimeError
+        If the bed would need to be deeper than ``domain.MAX_DEPTH``.
+    """
     rheology = SelfActivated() if rheology is None else rheology
     PlaneShearGravity(p0, 0.0, density=density)  # validates p0 and the density
 

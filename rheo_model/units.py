@@ -25,20 +25,76 @@ LAMMPS_UNITS = "lj: d=1, g=1, rho_p=6/pi, m=1"
 
 
 def shear_rate(inertial_number, pressure, phi=PHI_UNITS):
-    """γ̇ = I √(φ P), in √(g/d), of inertial number I at pressure P in ρgd (ρ = φ ρp)."""
+    """γ̇ = I √(φ P), in √(g/d), of inertial number I at pressure P in ρgd (ρ = φ ρp).
+
+    Parameters
+    ----------
+    inertial_number : float or array_like
+        I, dimensionless.
+    pressure : float or array_like
+        P, in ρgd.
+    phi : float, optional
+        Volume fraction φ of the stress unit ρgd (ρ = φ ρp); default ``PHI_UNITS``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        γ̇, in √(g/d).
+    """
     return inertial_number * np.sqrt(phi * pressure)
 
 
 def inertial_number(shear_rate, pressure, phi=PHI_UNITS):
-    """I = |γ̇| / √(φ P) of a shear rate in √(g/d) at pressure P in ρgd (ρ = φ ρp)."""
+    """I = |γ̇| / √(φ P) of a shear rate in √(g/d) at pressure P in ρgd (ρ = φ ρp).
+
+    Parameters
+    ----------
+    shear_rate : float or array_like
+        γ̇, in √(g/d).
+    pressure : float or array_like
+        P, in ρgd.
+    phi : float, optional
+        Volume fraction φ of the stress unit ρgd (ρ = φ ρp); default ``PHI_UNITS``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        I, dimensionless.
+    """
     return np.abs(shear_rate) / np.sqrt(phi * pressure)
 
 
 def from_lammps_stress(stress, phi=PHI_UNITS):
-    """A LAMMPS lj stress (m g/d²) in ρgd, ρ = φ ρp."""
+    """A LAMMPS lj stress (m g/d²) in ρgd, ρ = φ ρp.
+
+    Parameters
+    ----------
+    stress : float or array_like
+        The stress in LAMMPS lj units, m g/d².
+    phi : float, optional
+        Volume fraction φ of the stress unit ρgd (ρ = φ ρp); default ``PHI_UNITS``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The stress in ρgd.
+    """
     return stress / (phi * RHO_P)
 
 
 def to_lammps_stress(stress, phi=PHI_UNITS):
-    """A stress in ρgd (ρ = φ ρp) as a LAMMPS lj stress, m g/d²."""
+    """A stress in ρgd (ρ = φ ρp) as a LAMMPS lj stress, m g/d².
+
+    Parameters
+    ----------
+    stress : float or array_like
+        The stress in ρgd.
+    phi : float, optional
+        Volume fraction φ of the stress unit ρgd (ρ = φ ρp); default ``PHI_UNITS``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The stress in LAMMPS lj units, m g/d².
+    """
     return stress * phi * RHO_P

@@ -24,13 +24,40 @@ FLOW_RULE_BETA = 0.136  # Pouliquen (1999), glass beads: Fr = β h/hstop
 
 def companions(rheology):
     """The laws drawn beside the self-activated model: 'local', the local μ(I) law sharing
-    its μs, μ2, I0 and φ, and 'ngf', the NGF with its glass-bead defaults and the same φ."""
+    its μs, μ2, I0 and φ, and 'ngf', the NGF with its glass-bead defaults and the same φ.
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The self-activated model (any law with ``mu_s``, ``mu2``, ``i0`` and ``phi``).
+
+    Returns
+    -------
+    dict
+        ``{"local": LocalMuI, "ngf": NGF}``.
+    """
     return {"local": LocalMuI(mu_s=rheology.mu_s, mu2=rheology.mu2, i0=rheology.i0, phi=rheology.phi),
             "ngf": NGF(phi=rheology.phi)}
 
 
 def figure4_data(rheology, others, resolution):
-    """μ(I) of eq. 3.9 and of the local law for I in [1e-4, 3]."""
+    """μ(I) of eq. 3.9 and of the local law for I in [1e-4, 3].
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The self-activated model.
+    others : dict
+        The companion laws by key, as :func:`companions` returns them.
+    resolution : float
+        Unused: μ(I) needs no grid.
+
+    Returns
+    -------
+    dict
+        ``I`` (60 values, log-spaced), ``mu_nonlocal``, ``mu_local``, ``mu_s``, ``mu2``,
+        all dimensionless.
+    """
     I = np.logspace(-4, np.log10(3.0), 60)
     local = others["local"]
     return {"I": I, "mu_nonlocal": rheology.friction(I), "mu_local": local.friction(I),
@@ -39,7 +66,24 @@ def figure4_data(rheology, others, resolution):
 
 def figure5_data(rheology, others, resolution):
     """hstop(θ) (d), raw and minus one layer, of the self-activated model and of NGF
-    (`hstop_ngf`, inf below its μs); the local law's single critical angle (deg)."""
+    (`hstop_ngf`, inf below its μs); the local law's single critical angle (deg).
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The self-activated model.
+    others : dict
+        The companion laws by key, as :func:`companions` returns them.
+    resolution : float
+        Grid points per d.
+
+    Returns
+    -------
+    dict
+        ``theta`` (deg: 30 angles from atan μs + 0.3° to atan μ2 − 0.3°), ``hstop``,
+        ``hstop_minus_layer``, ``hstop_ngf``, ``hstop_ngf_minus_layer`` (d),
+        ``theta_local`` (deg).
+    """
     theta = np.round(np.linspace(np.degrees(np.arctan(rheology.mu_s)) + 0.3,
                                  np.degrees(np.arctan(rheology.mu2)) - 0.3, 30), 3)
     stop = stopping_height(theta, rheology, resolution)
@@ -51,7 +95,25 @@ def figure5_data(rheology, others, resolution):
 
 def figure6_data(rheology, others, resolution):
     """Depth-averaged velocity ū (√(gd)) vs h (d) per angle, and Fr vs h/hstop: the
-    self-activated model, the local law (same h), and NGF (its own h from its hstop)."""
+    self-activated model, the local law (same h), and NGF (its own h from its hstop).
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The self-activated model.
+    others : dict
+        The companion laws by key, as :func:`companions` returns them.
+    resolution : float
+        Grid points per d.
+
+    Returns
+    -------
+    dict
+        ``curves``: per angle of FIG6_ANGLES, ``theta`` (deg), ``hstop``, ``h``,
+        ``hstop_ngf``, ``h_ngf`` (d; ``h_ngf`` empty when NGF's hstop is inf),
+        ``u_mean``, ``u_mean_local``, ``u_mean_ngf`` (√(gd)), ``froude``, ``froude_ngf``;
+        ``flow_rule_beta``, β of Fr = β h/hstop.
+    """
     curves = []
     hstop = stopping_height(FIG6_ANGLES, rheology, resolution).hstop
     hstop_ngf = stopping_height(FIG6_ANGLES, others["ngf"], resolution).hstop
@@ -70,7 +132,26 @@ def figure6_data(rheology, others, resolution):
 
 def figure7_data(rheology, others, resolution, theta=24.0):
     """Normalised profiles u/u_surface vs z/h at 24° for h from 38 d down to 4 d, of the
-    self-activated model and of NGF (`profiles_ngf`)."""
+    self-activated model and of NGF (`profiles_ngf`).
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The self-activated model.
+    others : dict
+        The companion laws by key, as :func:`companions` returns them.
+    resolution : float
+        Grid points per d.
+    theta : float, optional
+        The inclination, in degrees.
+
+    Returns
+    -------
+    dict
+        ``theta`` (deg); ``profiles`` and ``profiles_ngf``, one per flowing h of
+        FIG7_THICKNESSES: ``h`` (d), ``z_over_h``, ``u_over_surface``, ``shape_ratio``;
+        ``bagnold_z``, ``bagnold_u``: z/h and u/u_surface of the Bagnold profile.
+    """
     def profiles(law):
         found = []
         for h in FIG7_THICKNESSES:
@@ -87,7 +168,26 @@ def figure7_data(rheology, others, resolution, theta=24.0):
 def figure8_data(rheology, others, resolution, p0_profile=20.0):
     """Plane shear under gravity: profiles at P0 = 20, threshold μ0c(P0), u_plate(μ0) and
     band width δ (d) vs u_plate (√(gd)) per P0: the self-activated model, the local law
-    and NGF (`*_ngf`)."""
+    and NGF (`*_ngf`).
+
+    Parameters
+    ----------
+    rheology : SelfActivated
+        The self-activated model.
+    others : dict
+        The companion laws by key, as :func:`companions` returns them.
+    resolution : float
+        Grid points per d.
+    p0_profile : float, optional
+        The P0 of the profiles, in ρgd.
+
+    Returns
+    -------
+    dict
+        ``p0_profile`` (ρgd); ``profiles``: ``mu0``, ``z`` (d), ``u_over_plate``; ``p0``
+        (ρgd) with ``mu0_c``, ``mu0_c_ngf``; ``mu_s``; ``sweeps`` per P0 of FIG8_PRESSURES:
+        ``p0``, ``mu0_c``, ``mu0*``, ``u_plate*`` (√(gd)), ``band_width*`` (d).
+    """
     local, ngf = others["local"], others["ngf"]
     p0_grid = np.logspace(np.log10(2.5), 2, 14)
     thresholds = [critical_friction(p, rheology, resolution) for p in p0_grid]
@@ -117,6 +217,15 @@ def figure8_data(rheology, others, resolution, p0_profile=20.0):
 
 
 def plot_figure4(data, ax):
+    """Fig. 4: μ(I) of eq. 3.9 and of the local law, I on a log axis.
+
+    Parameters
+    ----------
+    data : dict
+        The figure's data, as loaded back from JSON.
+    ax : sequence of matplotlib.axes.Axes
+        The one panel.
+    """
     (ax,) = ax
     ax.semilogx(data["I"], data["mu_nonlocal"], label="non-local, eq. 3.9")
     ax.semilogx(data["I"], data["mu_local"], "--", label="local μ(I), same μs, μ2, I0")
@@ -126,6 +235,15 @@ def plot_figure4(data, ax):
 
 
 def plot_figure5(data, ax):
+    """Fig. 5b: hstop(θ) of the self-activated model and NGF, and the local law's angle.
+
+    Parameters
+    ----------
+    data : dict
+        The figure's data, as loaded back from JSON.
+    ax : sequence of matplotlib.axes.Axes
+        The one panel.
+    """
     (ax,) = ax
     ax.plot(data["theta"], data["hstop_minus_layer"], "o-", ms=3, label="non-local: hstop − 1 layer")
     ax.plot(data["theta"], data["hstop"], ":", color="C0", label="non-local: raw critical thickness")
@@ -137,6 +255,15 @@ def plot_figure5(data, ax):
 
 
 def plot_figure6(data, axes):
+    """Fig. 6: ū against h, and the flow rule Fr against h/hstop, per angle.
+
+    Parameters
+    ----------
+    data : dict
+        The figure's data, as loaded back from JSON.
+    axes : sequence of matplotlib.axes.Axes
+        The two panels: ū against h, Fr against h/hstop.
+    """
     ax_u, ax_fr = axes
     for i, curve in enumerate(data["curves"]):
         color = f"C{i}"
@@ -160,6 +287,15 @@ def plot_figure6(data, axes):
 
 
 def plot_figure7(data, ax):
+    """Fig. 7b: u/u_surface against z/h per thickness, beside NGF and Bagnold's profile.
+
+    Parameters
+    ----------
+    data : dict
+        The figure's data, as loaded back from JSON.
+    ax : sequence of matplotlib.axes.Axes
+        The one panel.
+    """
     (ax,) = ax
     for i, profile in enumerate(data["profiles"]):
         ax.plot(profile["u_over_surface"], profile["z_over_h"], color=f"C{i}", label=f"h = {profile['h']:g} d")
@@ -173,6 +309,16 @@ def plot_figure7(data, ax):
 
 
 def plot_figure8(data, axes):
+    """Fig. 8: plane shear under gravity, profiles, yield threshold, plate speed, band width.
+
+    Parameters
+    ----------
+    data : dict
+        The figure's data, as loaded back from JSON.
+    axes : sequence of matplotlib.axes.Axes
+        The five panels: u/u_plate against z, the same on a log axis, μ0c(P0),
+        u_plate(μ0), δ(u_plate).
+    """
     ax_u, ax_log, ax_c, ax_plate, ax_band = axes
     for profile in data["profiles"]:
         label = f"τ0/P0 = {profile['mu0']:.3f}"
@@ -228,7 +374,22 @@ COLUMNS = 3
 
 def draw(name, data, path):
     """Draw figure ``name`` from its data (as loaded back from JSON) into ``path`` (PNG),
-    its panels on a grid of at most COLUMNS per row (unused cells hidden)."""
+    its panels on a grid of at most COLUMNS per row (unused cells hidden).
+
+    Parameters
+    ----------
+    name : str
+        A key of FIGURES.
+    data : dict
+        The figure's data, as loaded back from JSON.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Raises
+    ------
+    KeyError
+        If ``name`` is not in FIGURES.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -248,7 +409,31 @@ def draw(name, data, path):
 def make_all(out, rheology, resolution, names=None, progress=None):
     """Compute each figure's data, write ``out/<name>.json``, draw ``out/<name>.png``
     from the JSON; returns the written paths. ``progress``: a text stream (e.g. stderr)
-    that gets one line per figure as it starts, with the time so far."""
+    that gets one line per figure as it starts, with the time so far.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The directory, created if missing.
+    rheology : SelfActivated
+        The self-activated model.
+    resolution : float
+        Grid points per d.
+    names : sequence of str, optional
+        Keys of FIGURES; None or empty for all.
+    progress : file-like, optional
+        The text stream for progress lines, or None for none.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The JSON and PNG of each figure, in turn.
+
+    Raises
+    ------
+    KeyError
+        If a name is not in FIGURES.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     others = companions(rheology)
