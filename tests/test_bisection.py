@@ -70,7 +70,7 @@ def test_a_trial_follows_mercurydpms_protocol_from_a_flowing_start(tmp_path):
     assert o["u_init"] == pytest.approx(2 / 3 * 0.3 * math.sqrt(0.6 * math.cos(math.radians(22))) * 3 ** 1.5,
                                         abs=5e-4)
     assert first["bisection"] == {"theta": 22, "low": 3, "high": 4, "resolution": 0.25,
-                                  "t_max": 300, "box": 20}
+                                  "t_max": 300, "box": 20, "start": "flowing"}
 
 
 def test_a_failed_or_contradictory_trial_stops_the_bisection_and_says_why():
@@ -167,3 +167,18 @@ def test_the_readme_bisection_example_is_a_valid_case_file(tmp_path):
     readme = (Path(__file__).resolve().parents[1] / "dem_inputs" / "README.md").read_text()
     (example,) = [block for block in readme.split("```")[1::2] if 'kind = "hstop"' in block]
     assert [c["name"] for c in cases.load(write(tmp_path, example))] == ["hstop_t22_h3", "hstop_t22_h4"]
+
+
+def test_an_hstart_bisection_tilts_layers_from_rest(tmp_path):
+    """kind "hstart": the same bisection from rest (no u_init), 0.5 d and t_max = 100 by
+    default, named hstart_…; "arrested" reads as "did not start"."""
+    text = TABLE.replace('kind = "hstop"', 'kind = "hstart"').replace("low = 3\nhigh = 4", "low = 4\nhigh = 12")
+    first, second = cases.load(write(tmp_path, text))
+    assert (first["name"], second["name"]) == ("hstart_t22_h4", "hstart_t22_h12")
+    assert "u_init" not in first["overrides"] and first["overrides"]["steps"] == 1_000_000
+    outcomes = {}
+    for _ in range(10):  # a layer starts from rest above h = 9.2
+        new = [c for c in cases.load(write(tmp_path, text), outcomes.get) if c["name"] not in outcomes]
+        outcomes.update({c["name"]: ARRESTED if c["overrides"]["h"] < 9.2 else FLOWING for c in new})
+    final = HstopBisection(22, 4, 12, resolution=0.5, t_max=100, start="rest").bracket(outcomes.get)
+    assert final.state == "resolved" and final.arrested < 9.2 < final.flowing and final.width == 0.5

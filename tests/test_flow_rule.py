@@ -135,3 +135,19 @@ def test_the_report_captions_the_brackets_and_the_lines_with_the_numbers():
     assert f"DEM beta = {rule['lines']['dem']['beta']:.3g}" in captions["Flow rule"][0]
     assert "nonlocal beta" in captions["Flow rule"][0]
     assert figure_captions({"hstop": {"angles": []}}) == {}
+
+
+def test_hstart_trials_bound_hstart_and_never_the_hstop_bracket():
+    from validation.scoring.comparison import start_brackets
+
+    def rest(h, status):
+        provenance = model_provenance("chute", status, {"theta": 22.0, "h": h})
+        provenance["campaign"] = {"bisection": {"theta": 22.0, "box": 10.0, "start": "rest"}}
+        provenance["steady"] = {"reached": False, "from_step": None}
+        return f"hstart_t22_h{h:g}", provenance, None
+
+    cases = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75), rest(8.0, "arrested"),
+             rest(9.0, "arrested"), rest(10.0, "finished")]
+    brackets = arrest_brackets(cases, NO_THERMO)
+    assert (max(brackets[22.0]["arrested"]), min(brackets[22.0]["flowing"])) == (3.5, 3.75)
+    assert start_brackets(cases) == [{"theta": 22.0, "resting_h": 9.0, "started_h": 10.0}]

@@ -37,6 +37,11 @@ MIN_H = 0.5
 every layer flows: hstop < MIN_H)."""
 
 ARRESTED, FLOWING, FAILED = "arrested", "flowing", "failed"
+STARTS = {"flowing": "hstop", "rest": "hstart"}
+"""How a bisection's trials start, and the threshold (and name prefix) that measures."""
+HSTART_T_MAX = 100.0
+"""√(d/g): a layer tilted from rest that starts accelerates within a few tens of time
+units (22 deg, h = 12 from rest: still at rest at t = 200), so hstart trials stop sooner."""
 
 
 def outcome_in(data_dir):
@@ -72,24 +77,34 @@ class Bracket:
 @dataclass(frozen=True)
 class HstopBisection:
     """The bisection at θ (deg) from the bracket [low, high] (d) to ``resolution`` (d), each
-    trial a chute (dem_inputs.geometries.chute) of ``box`` × ``box`` d run to ``t_max``."""
+    trial a chute (dem_inputs.geometries.chute) of ``box`` × ``box`` d run to ``t_max``.
+    ``start``: "flowing" (a Bagnold start: the bracket is hstop's) or "rest" (a layer
+    settled at rest and tilted: the thinnest layer that starts is hstart, the material being
+    hysteretic; "arrested" then means "did not start")."""
     theta: float
     low: float
     high: float
     resolution: float = RESOLUTION
     t_max: float = T_MAX
     box: float = 10.0
+    start: str = "flowing"
 
     def __post_init__(self):
         if not 0 < self.low < self.high:
             raise ValueError(f"low = {self.low:g}, high = {self.high:g}: need 0 < low < high (d)")
+        if self.start not in STARTS:
+            raise ValueError(f"start = {self.start!r}: one of {', '.join(STARTS)}")
 
     def name(self, h):
-        """A trial's case name: hstop_t{θ}_h{h}, tagged _L{box} off the 10 d box."""
-        return f"hstop_t{self.theta:g}_h{h:g}" + (f"_L{self.box:g}" if self.box != 10 else "")
+        """A trial's case name: hstop_t{θ}_h{h} (hstart_… from rest), tagged _L{box} off the
+        10 d box."""
+        return f"{STARTS[self.start]}_t{self.theta:g}_h{h:g}" + (f"_L{self.box:g}" if self.box != 10 else "")
 
     def start_speed(self, h):
-        """√(gd): the surface speed of the Bagnold start at START_INERTIAL_NUMBER (eq. 2.3)."""
+        """√(gd): the surface speed of the Bagnold start at START_INERTIAL_NUMBER (eq. 2.3),
+        0 from rest."""
+        if self.start == "rest":
+            return 0.0
         return round(2 / 3 * START_INERTIAL_NUMBER * (PHI_UNITS * cos(radians(self.theta))) ** 0.5
                      * h ** 1.5, 3)
 
@@ -171,7 +186,8 @@ def bisection_table(found, data_dir):
                            "arrest_time": times.get("elastic"), "arrest_time_ke": times.get("ke"),
                            "end_time": (record.get("last_step") or 0) * record["dt"],
                            "core_hours": round(core_hours(record), 4)})
-        angles.append({"theta": bisection.theta, "box": bisection.box, "arrested": bracket.arrested,
+        angles.append({"theta": bisection.theta, "box": bisection.box, "start": bisection.start,
+                       "threshold": STARTS[bisection.start], "arrested": bracket.arrested,
                        "flowing": bracket.flowing, "width": bracket.width, "state": bracket.state,
                        "resolution": bisection.resolution, "t_max": bisection.t_max, "trials": trials})
     return {"protocol": {"start_inertial_number": START_INERTIAL_NUMBER, "arrest": "E_kin/E_elastic < 1e-5 "
@@ -186,6 +202,6 @@ def table_lines(table):
         side = lambda h: "?" if h is None else f"{h:g}"
         trials = ", ".join(f"{t['h']:g} {t['outcome'][0].upper()}" for t in a["trials"])
         hours = sum(t["core_hours"] for t in a["trials"])
-        lines.append(f"{a['theta']:4g} deg (box {a['box']:g} d): hstop in [{side(a['arrested'])}, "
+        lines.append(f"{a['theta']:4g} deg (box {a['box']:g} d): {a['threshold']} in [{side(a['arrested'])}, "
                      f"{side(a['flowing'])}] d, {a['state']}; trials {trials or '-'}; {hours:.2f} core-h")
     return lines

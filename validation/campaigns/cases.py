@@ -28,7 +28,7 @@ from dem_inputs.engine.errors import BadInput, deliberate
 from dem_inputs.engine.monitor import ARREST_CRITERIA, STEADY_WINDOW
 from dem_inputs.engine.checks import check
 from rheo_model.parameters import Parameter
-from validation.campaigns.bisection import RESOLUTION, T_MAX, HstopBisection
+from validation.campaigns.bisection import HSTART_T_MAX, RESOLUTION, T_MAX, HstopBisection
 from rheo_model.units import PHI_UNITS, shear_rate
 
 try:
@@ -176,13 +176,27 @@ def hstop(theta, low, high, purpose, resolution=RESOLUTION, t_max=T_MAX, box=10.
     none) and the one to run next. Each starts flowing (HstopBisection.start_speed), has a
     ``box`` × ``box`` d base, runs to ``t_max`` (√(d/g)) and is judged by MercuryDPM's
     elastic arrest test."""
-    bisection = HstopBisection(theta, low, high, resolution, t_max, box)
+    return _bisection_cases(HstopBisection(theta, low, high, resolution, t_max, box), purpose, outcome_of)
+
+
+def hstart(theta, low, high, purpose, resolution=2 * RESOLUTION, t_max=HSTART_T_MAX, box=10.0,
+           outcome_of=None):
+    """hstart(θ), the thinnest layer tilted from rest that starts, by bisection as `hstop`
+    but from rest (0.5 d and t_max = 100 √(d/g) by default)."""
+    return _bisection_cases(HstopBisection(theta, low, high, resolution, t_max, box, start="rest"),
+                            purpose, outcome_of)
+
+
+def _bisection_cases(bisection, purpose, outcome_of):
+    """The chute cases of a bisection's trials so far (outcome_of) and the next."""
+    theta, box = bisection.theta, bisection.box
     box_size = {} if box == 10.0 else {"lx": box, "ly": box}
     return [{"name": bisection.name(h), "deck": "chute", "purpose": purpose, "arrest": "elastic",
              "steady_window": STEADY_WINDOW, "bisection": asdict(bisection),
              "overrides": {"theta": theta, "h": h, "settle_steps": settle_steps(h),
-                           "steps": int(round(t_max / DT)), **BASES["standard"],
-                           "u_init": bisection.start_speed(h), **box_size}}
+                           "steps": int(round(bisection.t_max / DT)), **BASES["standard"],
+                           **({"u_init": bisection.start_speed(h)} if bisection.start == "flowing" else {}),
+                           **box_size}}
             for h in bisection.trial_heights(outcome_of or (lambda name: None))]
 
 
@@ -194,7 +208,7 @@ def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arres
 
 
 KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
-         "hstop": hstop, "deck": deck_case}
+         "hstop": hstop, "hstart": hstart, "deck": deck_case}
 """The case kinds with derivations of their own (names, settling, output cadence). A kind
 whose constructor takes ``outcome_of`` is a workflow: it returns a list of cases that
 depends on the outcomes of those already run (``outcome_of(name)``)."""

@@ -134,8 +134,8 @@ def chute_dt_rows(cases, chute_dt=1e-4):
     provenance, profile) of processed runs."""
     from validation.post.chute_data import bulk_point
 
-    steady = [(n, p, prof) for n, p, prof in cases
-              if p["deck"] == "chute" and prof is not None and p["steady"]["reached"]]
+    steady = [(n, p, prof) for n, p, prof in cases  # layers on an incline: a bulk μ = tanθ
+              if geometry_of(p["deck"]).angle is not None and prof is not None and p["steady"]["reached"]]
     physics = lambda p: sorted((k, str(v)) for k, v in p["parameters"].items() if k not in TIMING_KEYS)
     references = {repr(physics(p)): (n, p, prof) for n, p, prof in steady if abs(p["dt"] - chute_dt) < 1e-12}
     rows = []

@@ -254,7 +254,23 @@ def hstop_test(cases, rheologies, thermo_of, curve_angles=None):
     grid = np.arange(19.0, 27.01, 0.25) if curve_angles is None else np.asarray(curve_angles, float)
     curves = {law: {"theta": grid.tolist(), "hstop": [law_hstop(t, rheology)[0] for t in grid]}
               for law, rheology in rheologies.items()} if rows else {}
-    return metrics, {"angles": rows, "curves": curves}
+    return metrics, {"angles": rows, "curves": curves, "hstart": start_brackets(cases)}
+
+
+def start_brackets(cases):
+    """[{theta, resting_h, started_h}] of the hstart bisections' trials (a layer tilted from
+    rest: the thickest that did not start and the thinnest that did, d), by angle; an angle
+    needs both."""
+    by_angle = {}
+    for _, p, _ in cases:
+        trial = (p.get("campaign") or {}).get("bisection")
+        if trial is None or trial.get("start") != "rest" or trial["box"] != 10 or \
+                p["status"] not in ("finished", "arrested"):
+            continue
+        side = "resting" if p["status"] == "arrested" else "started"
+        by_angle.setdefault(p["geometry"]["theta"], {"resting": [], "started": []})[side].append(p["geometry"]["h"])
+    return [{"theta": theta, "resting_h": max(runs["resting"]), "started_h": min(runs["started"])}
+            for theta, runs in sorted(by_angle.items()) if runs["resting"] and runs["started"]]
 
 
 def law_hstop(theta, rheology):
@@ -287,8 +303,8 @@ def arrest_brackets(cases, thermo_of):
         if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
             continue  # a layer at rest that did not start bounds hstart, not hstop
         trial = (p.get("campaign") or {}).get("bisection")
-        if trial is not None and trial["box"] != 10:
-            continue  # a box-size check, not the bracket
+        if trial is not None and (trial["box"] != 10 or trial.get("start", "flowing") != "flowing"):
+            continue  # a box-size check, or an hstart trial: not the hstop bracket
         if p["status"] == "arrested":
             outcome = "arrested"
         elif trial is not None or p["steady"]["reached"] or _not_slowing_down(thermo_of(name)):

@@ -152,8 +152,11 @@ def hstop_figure(hstop, laws, parameters, held_out):
         if hstop_metric_name(row["theta"]) in held_out:
             ax.annotate("fitted (held out)", (row["theta"], row["flowing_h"]), textcoords="offset points",
                         xytext=(4, 6), fontsize=7)
+    for k, row in enumerate(hstop.get("hstart", [])):
+        ax.plot([row["theta"]] * 2, [row["resting_h"], row["started_h"]], "-", color="tab:blue", lw=4,
+                alpha=0.5, label="DEM hstart bracket (from rest)" if k == 0 else None)
     theta = [r["theta"] for r in angles]
-    top = 1.8 * max(r["flowing_h"] for r in angles)
+    top = 1.8 * max([r["flowing_h"] for r in angles] + [r["started_h"] for r in hstop.get("hstart", [])])
     for law in laws:
         curve = curves.get(law) or {"theta": theta, "hstop": [r["models"][law] for r in angles]}
         values = np.array(curve["hstop"], float)

@@ -387,6 +387,10 @@ def figure_captions(data):
                                        "validation/campaigns/bisection.py; ladder: the coarse runs):", ""] + [
             f"- {r['theta']:g} deg: [{r['arrested_h']:g}, {r['flowing_h']:g}] ({r.get('protocol', 'ladder')}, "
             f"{len(r.get('trials', []))} runs)" for r in angles] + [""]
+        captions["Stopping height"] += [
+            f"- hstart at {r['theta']:g} deg (a layer tilted from rest that starts): [{r['resting_h']:g}, "
+            f"{r['started_h']:g}] d" for r in data["hstop"].get("hstart", [])] + (
+            [""] if data["hstop"].get("hstart") else [])
     lines = data.get("flowrule", {}).get("lines", {})
     if lines:
         dem = lines["dem"]
