@@ -137,15 +137,16 @@ def chute_dt_rows(cases, chute_dt=1e-4):
     steady = [(n, p, prof) for n, p, prof in cases  # layers on an incline: a bulk μ = tanθ
               if geometry_of(p["deck"]).angle is not None and prof is not None and p["steady"]["reached"]]
     physics = lambda p: sorted((k, str(v)) for k, v in p["parameters"].items() if k not in TIMING_KEYS)
-    references = {repr(physics(p)): (n, p, prof) for n, p, prof in steady if abs(p["dt"] - chute_dt) < 1e-12}
+    dt = lambda p: float(p.get("dt") or p["parameters"].get("dt", chute_dt))  # the run's, else the deck's
+    references = {repr(physics(p)): (n, p, prof) for n, p, prof in steady if abs(dt(p) - chute_dt) < 1e-12}
     rows = []
     for name, provenance, profile in steady:
         reference = references.get(repr(physics(provenance)))
-        if abs(provenance["dt"] - chute_dt) < 1e-12 or reference is None:
+        if abs(dt(provenance) - chute_dt) < 1e-12 or reference is None:
             continue
         theta = provenance["geometry"]["theta"]
         bulk, ref = (asdict(bulk_point(prof, theta)) for prof in (profile, reference[2]))
-        row = _row(name, "chute dt", f"{provenance['dt']:g}", f"{chute_dt:g}",
+        row = _row(name, "chute dt", f"{dt(provenance):g}", f"{chute_dt:g}",
                    dict(bulk, pressure=None), ref, core_hours(provenance))
         d_i, d_i_err = bulk["I"] - ref["I"], float(np.hypot(bulk["I_err"], ref["I_err"]))
         row["converged"] = bool(abs(d_i) <= CHUTE_I_CONVERGED + 2 * d_i_err
