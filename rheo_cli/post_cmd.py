@@ -228,17 +228,16 @@ def convergence_table(args):
 
 
 def hstop_table(args):
-    import json
     from pathlib import Path
 
-    from validation.campaigns import bisection, cases, dataset
+    from validation.campaigns import bisection, cases, dataset, jobs
 
     data = Path(args.data) if args.data else dataset.DATA_DIR
     if not data.is_dir():
         raise ValueError(f"--data {data}: no such folder" if not data.exists() else f"--data {data}: not a folder")
-    table = bisection.bisection_table(
-        bisection.bisections(cases.load(args.cases or cases.PROJECT_CASES, bisection.outcome_in(data))), data)
+    found = cases.load(args.cases or cases.PROJECT_CASES, bisection.outcome_in(data))
+    table = bisection.bisection_table(bisection.bisections(found), data)
     if args.write:
-        (data / bisection.FILE).write_text(json.dumps(table, indent=1) + "\n")
+        jobs.write_bisection_table(found, data)
     emit(table, args.json, summary=lambda t: "\n".join(bisection.table_lines(t)) or "no hstop table")
     return 0

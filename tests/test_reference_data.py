@@ -51,7 +51,12 @@ def test_provenance_is_complete(case):
 def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
     name, record, profile, thermo = case
     assert profile is None  # no profile may be derived from a run that is not steady
-    if record["deck"] == "chute":
+    if "bisection" in record["campaign"]:
+        # a bisection trial flowed by its protocol: not stopped by the elastic test at t_max
+        rows = {k: np.array(v) for k, v in thermo.items()}
+        assert not monitor.arrested(rows, "elastic")
+        assert record["last_step"] * record["dt"] == pytest.approx(record["campaign"]["bisection"]["t_max"])
+    elif record["deck"] == "chute":
         # Kept only as the flowing side of an hstop bracket: it must really still flow.
         assert min(thermo["ke"][-2:]) > dataset.FLOWING_KE
 
@@ -226,3 +231,14 @@ def test_simple_shear_phi_matches_chute_bulk(case):
     simple shear's phi is 0.04 lower than at the measured I, which this test would see."""
     row = _against_simple_shear(case)
     assert abs(row["phi"] - row["phi_hom"]) <= 2 * np.hypot(row["phi_err"], row["phi_hom_err"]) + PHI_TOLERANCE
+
+
+def test_the_committed_bisection_table_is_the_one_the_data_give():
+    """validation/data/dem/hstop_bisection.json is `rheo dem hstop --write` on the committed
+    data and the project's case file: every bracket, state and trial as the runs say."""
+    from validation.campaigns import bisection, cases
+
+    found = bisection.bisections(cases.load(cases.PROJECT_CASES, bisection.outcome_in(dataset.DATA_DIR)))
+    committed = json.loads((dataset.DATA_DIR / bisection.FILE).read_text())
+    assert committed == json.loads(json.dumps(bisection.bisection_table(found, dataset.DATA_DIR))), \
+        "regenerate: rheo dem hstop --write"

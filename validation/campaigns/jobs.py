@@ -461,6 +461,8 @@ def process(case, runs, data_dir, table):
     try:
         record = process_case(case, Path(runs) / case["name"], data_dir)
         write_index(data_dir, table)
+        if "bisection" in case:  # the bisections' table follows its trials
+            write_bisection_table(table, data_dir)
     except (ValueError, RuntimeError, OSError) as err:
         if not (isinstance(err, OSError) or deliberate(err)):
             raise
@@ -468,6 +470,16 @@ def process(case, runs, data_dir, table):
     if record["status"] == "failed":
         return failure(case, runs, record["message"])
     return "processed" if record["status"] in DONE else f"not processed: the run is {record['status']}"
+
+
+def write_bisection_table(table, data_dir):
+    """data_dir/hstop_bisection.json (validation.campaigns.bisection) of the table's
+    bisections, as the processed trials in data_dir decide them."""
+    from validation.campaigns import bisection
+
+    found = bisection.bisections(table)
+    (Path(data_dir) / bisection.FILE).write_text(
+        json.dumps(bisection.bisection_table(found, data_dir), indent=1) + "\n")
 
 
 def lammps_loop_time(log_path):
