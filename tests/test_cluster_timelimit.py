@@ -22,22 +22,47 @@ CHUTE = dict(theta=24, h=4, lx=8, ly=8, base="sparse", poly=0, settle_steps=500,
              thermo_every=100, restart_every=500, dump_every=5000, profile_every=500,
              profile_sample=100)
 """A 300-grain chute (8000-13000 steps/s of one core here, with the other core's load)."""
-SCALE, TIME_MIN, SIGNAL_S = 0.2, 1, 20
-"""The stub's jobs: --time=1 at STUB_SCALE 0.2 is 12 s, warned 20 s = 4 s before the limit,
-8 s after the start; a job's Python takes 2-4 s to start LAMMPS here (more when the machine
-is busiest), so each job runs it for 4-6 s."""
-LAMMPS_S = 24.0
-"""s of one core the case's steps take, the rate measured on a short run first: 4-6 jobs
-(3 if the machine runs 1.5 times as fast after the measurement)."""
+TIME_MIN, SIGNAL_S = 1, 20
+"""The stub's jobs ask --time=1 and are warned SIGNAL_S = 20 s before it: at STUB_SCALE s a
+job lasts 60 s and is warned 40 s after its start, both times s."""
+JOBS = 4.0
+"""Jobs the case's steps take: LAMMPS runs for 40 s − start-up in each (killed twice at
+least, with a margin for a machine that runs faster after the measurements)."""
+
+
+def start_up_s():
+    """s a job's Python takes here now to import what the runner needs before LAMMPS runs
+    (2-4 s on an idle core; 10 s and more on a machine busy with DEM)."""
+    import statistics
+    import subprocess
+    import sys
+    import time
+
+    def once():
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import numpy, submitit, lammps, dem_inputs.engine.runner"],
+                       check=True)
+        return time.perf_counter() - t
+    return statistics.median(once() for _ in range(3))
 
 
 @pytest.fixture(scope="module")
-def chute(tmp_path_factory):
-    """CHUTE with the steps that take LAMMPS_S here now (the machine's load varies)."""
+def scaled():
+    """(STUB_SCALE, s of LAMMPS per job): the stub's clock slowed where start-up is slow, so
+    that each job runs LAMMPS for at least twice its start-up (0.2 on an idle machine, as
+    before: 12 s jobs warned after 8 s)."""
+    start = start_up_s()
+    scale = min(1.0, max(0.2, 3 * start / 40))
+    return scale, 40 * scale - start
+
+
+@pytest.fixture(scope="module")
+def chute(tmp_path_factory, scaled):
+    """CHUTE with the steps that take JOBS jobs here now (the machine's load varies)."""
     probe = runner.run("chute", tmp_path_factory.mktemp("probe") / "run", dict(CHUTE, steps=16000),
                        progress=None)
     rate = (16000 + CHUTE["settle_steps"]) / probe["wall_time_s"]
-    return dict(CHUTE, steps=int(rate * LAMMPS_S / 1000) * 1000)
+    return dict(CHUTE, steps=int(rate * JOBS * scaled[1] / 1000) * 1000)
 
 
 def case_file(path, chute):
@@ -57,8 +82,8 @@ def reference(tmp_path_factory, chute):
 
 @pytest.mark.parametrize("batch_only", [True, False], ids=["B:USR2", "USR2 to the steps"])
 def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
-        tmp_path, monkeypatch, chute, reference, batch_only):
-    env = install(tmp_path / "bin", tmp_path / "slurm", SCALE)
+        tmp_path, monkeypatch, chute, reference, batch_only, scaled):
+    env = install(tmp_path / "bin", tmp_path / "slurm", scaled[0])
     for name, value in env.items():
         monkeypatch.setenv(name, value)
     monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{__import__('os').environ['PATH']}")
