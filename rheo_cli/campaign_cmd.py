@@ -22,7 +22,13 @@ SLURM_ONLY = ("--partition", "--account", "--qos", "--constraint", "--mem", "--t
 
 
 def register(dem_commands):
-    """Add `campaign` (validation.campaigns.jobs) under `rheo dem`."""
+    """Add `campaign` (validation.campaigns.jobs) under `rheo dem`.
+
+    Parameters
+    ----------
+    dem_commands : argparse._SubParsersAction
+        The sub-parsers of `rheo dem`.
+    """
     p = dem_commands.add_parser(
         "campaign", help="run and process a table of DEM cases (resumable)",
         description="Runs each case of a case file (default the project's, "
@@ -62,7 +68,22 @@ def register(dem_commands):
 
 def sbatch_args(items):
     """(name, value or None) pairs of --sbatch-arg NAME[=VALUE]; BadInput for a name that
-    is not an option's, or one the campaign sets itself."""
+    is not an option's, or one the campaign sets itself.
+
+    Parameters
+    ----------
+    items : list of str
+        The --sbatch-arg values (leading dashes dropped).
+
+    Returns
+    -------
+    tuple of (str, str or None)
+
+    Raises
+    ------
+    BadInput
+        For a malformed item, or an option in SET_BY_CAMPAIGN.
+    """
     pairs = []
     for item in items:
         name, sep, value = item.partition("=")
@@ -79,7 +100,22 @@ def sbatch_args(items):
 
 
 def check_options(args):
-    """The campaign's own options: BadInput naming the option."""
+    """The campaign's own options: BadInput naming the option.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Raises
+    ------
+    BadInput
+        For a number out of its range, a SLURM option without --executor slurm, --executor
+        slurm without --time, or a malformed --mem, --setup or --sbatch-arg.
+    FileNotFoundError, IsADirectoryError
+        If --cases is not a file.
+    NotADirectoryError, PermissionError
+        If --runs or --data cannot be a writable folder.
+    """
     from rheo_cli.output import check_folder, check_number
 
     for flag, value in (("--max-parallel", args.max_parallel), ("--cores", args.cores),
@@ -114,7 +150,20 @@ def check_options(args):
 
 
 def data_folder(args, table_file):
-    """--data, or the default: the committed dataset for the project's table only."""
+    """--data, or the default: the committed dataset for the project's table only.
+
+    For a user's --cases, the default is RUNS_data beside --runs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+    table_file : pathlib.Path
+        The case file, resolved.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     from validation.campaigns.cases import PROJECT_CASES
     from validation.campaigns.dataset import DATA_DIR
 
@@ -142,6 +191,8 @@ def _stopping_on_sigterm(function, *args):
 
 
 def campaign(args):
+    """`rheo dem campaign` (args: the parsed options): exit status 0, or 3 when a case failed
+    (its run or its processing), was interrupted or changed since its run."""
     import functools
     import sys
 

@@ -25,7 +25,18 @@ PROFILE_BLOCKS = 5
 
 
 def register(commands):
-    """Add `dem` with its `run` sub-command; return the `dem` sub-parsers for others."""
+    """Add `dem` with its `run` sub-command; return the `dem` sub-parsers for others.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        The sub-parsers of `rheo`.
+
+    Returns
+    -------
+    argparse._SubParsersAction
+        The sub-parsers of `rheo dem`.
+    """
     dem = commands.add_parser("dem", help="DEM runs with LAMMPS")
     subcommands = dem.add_subparsers(dest="dem_command", required=True, metavar="DEM_COMMAND")
     run = subcommands.add_parser(
@@ -114,7 +125,26 @@ def _overrides(args):
 def initial_overrides(deck, args):
     """The deck variables of a chute started from --initial (the runner writes its data
     file into --out once every input is checked); --h and --box are set by the file and
-    refused beside it."""
+    refused beside it.
+
+    Parameters
+    ----------
+    deck : str
+        The deck's name.
+    args : argparse.Namespace
+
+    Returns
+    -------
+    dict
+        Deck variables: ``initial`` (the file), ``lx``, ``ly`` and ``h`` (d), and
+        ``settle_steps`` = 0 unless given; {} with --resume.
+
+    Raises
+    ------
+    ValueError
+        For a deck that reads no initial configuration, or --h or --box beside --initial;
+        BadInput (a ValueError) for a file that is not a configuration.
+    """
     from dem_inputs.engine.initial import chute_overrides
 
     if not geometry_of(deck).reads_initial:
@@ -131,7 +161,28 @@ def initial_overrides(deck, args):
 
 def steps_for_strain(deck, values, strain):
     """Steps of the sheared stage that shear a simple-shear box by `strain`: gammadot =
-    I sqrt(phi p0) in sqrt(g/d) (I from p0 in rho g d, rho = phi rho_p)."""
+    I sqrt(phi p0) in sqrt(g/d) (I from p0 in rho g d, rho = phi rho_p).
+
+    Parameters
+    ----------
+    deck : str
+        The deck's name.
+    values : dict
+        The deck variables given (None: the deck's default).
+    strain : float
+        The shear strain.
+
+    Returns
+    -------
+    int
+        LAMMPS timesteps: ceil(strain / (gammadot dt)), dt in sqrt(d/g).
+
+    Raises
+    ------
+    ValueError
+        For a deck that is not a homogeneous shear, a strain that is not finite and > 0, or
+        deck variables out of range (dem_inputs.engine.checks.check).
+    """
     if not geometry_of(deck).homogeneous:
         raise ValueError(f"--strain applies to {_those('homogeneous')} only; use --steps")
     if not (math.isfinite(strain) and strain > 0):
@@ -144,7 +195,19 @@ def steps_for_strain(deck, values, strain):
 
 
 def check_options(args):
-    """The options that are not deck variables: ValueError naming the option."""
+    """The options that are not deck variables: BadInput (a ValueError) naming the option.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Raises
+    ------
+    BadInput
+        For a number out of its range.
+    NotADirectoryError, PermissionError
+        If --out cannot be a writable folder.
+    """
     check_number("--steady-window", args.steady_window, 0.0, unit="sqrt(d/g)")
     check_number("--steady-tol", args.steady_tol, 0.0, 1.0, unit="(a relative drift)")
     if args.until_steady:
@@ -155,13 +218,31 @@ def check_options(args):
 
 
 def check_lammps():
-    """The [dem] extra is installed (exit status 4 otherwise)."""
+    """The [dem] extra is installed (exit status 4 otherwise).
+
+    Raises
+    ------
+    Unavailable
+        If the lammps module cannot be found.
+    """
     if importlib.util.find_spec("lammps") is None:
         raise Unavailable("LAMMPS is not installed (the lammps wheel of the [dem] extra): "
                           "pip install -e '.[dem]'")
 
 
 def run_command(args):
+    """`rheo dem run`: check the options, run the deck, print the provenance.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+        The exit status: 3 if the run did not finish or arrest; for a simple-shear run that
+        of :func:`write_bulk`; else 0.
+    """
     check_options(args)
     from dem_inputs.engine import runner
     from dem_inputs.engine.checks import check
@@ -197,7 +278,20 @@ def run_command(args):
 def write_bulk(record, tol):
     """bulk.json (validation.post.bulk.BulkResult and its window verdict) in a finished
     simple-shear run's folder; exit status 3, with a warning, when the window drifts (no
-    bulk value) or the box did not hold its p0 (the bulk.json says pressure_reached: false)."""
+    bulk value) or the box did not hold its p0 (the bulk.json says pressure_reached: false).
+
+    Parameters
+    ----------
+    record : dict
+        The run's provenance.
+    tol : float
+        The largest relative drift (--steady-tol).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 3 (also when the run ends inside its start-up transient).
+    """
     from dem_inputs.engine import rundir
     from rheo_model.results import to_jsonable
     from validation.post.bulk import pressure_warning, steady_bulk
@@ -229,7 +323,18 @@ def run_warnings(record):
     """What makes a finished run of a layer deck (chute, shear under gravity) useless for
     a depth profile, one sentence each: grains not resting on the base at the end of the
     run (base_fz = 0: still falling, the settling too short) or at the start of the tilted
-    stage, and fewer dump frames in the window than the profile's blocks."""
+    stage, and fewer dump frames in the window than the profile's blocks.
+
+    Parameters
+    ----------
+    record : dict
+        The run's provenance.
+
+    Returns
+    -------
+    list of str
+        Empty for a run that did not finish or has no depth profile.
+    """
     from dem_inputs.engine import rundir
 
     if record.get("status") != "finished" or geometry_of(record.get("deck")).profile is None:

@@ -31,10 +31,28 @@ class Parser(argparse.ArgumentParser):
     """argparse with usage errors on one line (exit status 2, as argparse's own)."""
 
     def error(self, message):
+        """Print the usage error as one line and exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's message.
+
+        Raises
+        ------
+        SystemExit
+            With EXIT_BAD_INPUT.
+        """
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser():
+    """The `rheo` parser, with every part's sub-commands registered.
+
+    Returns
+    -------
+    Parser
+    """
     parser = Parser(
         prog="rheo",
         description="Non-local rheology of dense granular flows: model, DEM runs, validation. "
@@ -118,7 +136,23 @@ def classify(err, parser=None, args=None):
     """(exit status, one-line message) for an exception that reached the boundary: by its
     project type (dem_inputs.engine.errors, rheo_model.errors), an OSError by its errno, and a
     builtin ValueError or RuntimeError only when the project raised it on purpose
-    (errors.deliberate); anything else is a bug (status 1, with the hint to report it)."""
+    (errors.deliberate); anything else is a bug (status 1, with the hint to report it).
+
+    Parameters
+    ----------
+    err : BaseException
+        The exception, with its traceback.
+    parser : argparse.ArgumentParser, optional
+        The parser, to name the option a path came from.
+    args : argparse.Namespace, optional
+        The parsed arguments.
+
+    Returns
+    -------
+    status : int
+        One of the exit statuses of the module doc.
+    message : str
+    """
     if isinstance(err, KeyboardInterrupt):
         return EXIT_FAILED, "interrupted"
     if isinstance(err, Unavailable):
@@ -147,10 +181,34 @@ def classify(err, parser=None, args=None):
 
 
 def one_line(text):
+    """`text` with every run of whitespace (newlines included) as one space.
+
+    Parameters
+    ----------
+    text : object
+        Converted with str().
+
+    Returns
+    -------
+    str
+    """
     return " ".join(str(text).split())
 
 
 def main(argv=None):
+    """Run the `rheo` command line: parse, run the sub-command, turn any error into one line
+    on stderr and an exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; default sys.argv[1:].
+
+    Returns
+    -------
+    int
+        The exit status (module doc): the sub-command's, 0 when it returns None.
+    """
     load_installed_laws(warn=lambda line: print(f"rheo: warning: {line}", file=sys.stderr))
     parser = build_parser()
     try:

@@ -46,7 +46,13 @@ PROFILE_KEYS = {
 
 
 def registered_parameters():
-    """{name: (Parameter, {law name: its default})} over every registered law."""
+    """{name: (Parameter, {law name: its default})} over every registered law.
+
+    Returns
+    -------
+    dict
+        Parameter name -> (rheo_model.parameters.Parameter, {law name: default value}).
+    """
     table = {}
     for law in LAWS.values():
         defaults = {f.name: f.default for f in fields(law)}
@@ -57,7 +63,24 @@ def registered_parameters():
 
 def rheology_from(args):
     """The rheology the options describe; unset options keep the chosen law's defaults.
-    ValueError naming any given option that the chosen law does not have."""
+    ValueError naming any given option that the chosen law does not have.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``rheology`` and one attribute per registered parameter (None when not given).
+
+    Returns
+    -------
+    rheo_model.law.Law
+        An instance of the chosen law.
+
+    Raises
+    ------
+    ValueError
+        For another law's option, or a value out of its parameter's range (BadInput for a
+        friction coefficient above MAX_FRICTION).
+    """
     law = LAWS[args.rheology]
     own = {parameter.name: parameter for parameter in law.PARAMETERS}
     given = {name: getattr(args, name) for name in registered_parameters() if getattr(args, name) is not None}
@@ -82,7 +105,24 @@ def rheology_from(args):
 
 def check_grid(args, length, what, rule):
     """--resolution finite and >= MIN_RESOLUTION, and `length` (d) x resolution within
-    MAX_CELLS; `what` says what sets the length, `rule` what must then hold."""
+    MAX_CELLS; `what` says what sets the length, `rule` what must then hold.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``resolution`` (grid points per d).
+    length : float
+        The length to be gridded, d.
+    what, rule : str
+        For the message.
+
+    Raises
+    ------
+    BadInput
+        For a resolution below MIN_RESOLUTION or not finite.
+    ValueError
+        For more than MAX_CELLS cells.
+    """
     check_number("--resolution", args.resolution, MIN_RESOLUTION, low_closed=True,
                  unit="points per d (the kernel of eq. 3.8 needs 4)")
     cells = length * args.resolution
@@ -93,7 +133,23 @@ def check_grid(args, length, what, rule):
 
 
 def check_theta(flag, theta, rheology):
-    """Inclinations in (0, 90) degrees with tan(theta) below the law's stress-ratio limit."""
+    """Inclinations in (0, 90) degrees with tan(theta) below the law's stress-ratio limit.
+
+    Parameters
+    ----------
+    flag : str
+        The option, for the message.
+    theta : float or list of float
+        Inclinations, degrees.
+    rheology : rheo_model.law.Law
+
+    Raises
+    ------
+    BadInput
+        For an angle outside (0, 90) degrees.
+    ValueError
+        For tan(theta) at or above the law's ``stress_ratio_limit``.
+    """
     check_number(flag, theta, 0.0, 90.0, unit="degrees")
     limit = rheology.stress_ratio_limit
     for t in np.atleast_1d(theta):
@@ -105,6 +161,21 @@ def check_theta(flag, theta, rheology):
 
 
 def check_mu0(mu0, rheology):
+    """--mu0 = tau0/P0 >= 0 and below the law's stress-ratio limit.
+
+    Parameters
+    ----------
+    mu0 : float
+        The plate's stress ratio, dimensionless.
+    rheology : rheo_model.law.Law
+
+    Raises
+    ------
+    BadInput
+        For a negative or non-finite value.
+    ValueError
+        For a value at or above the law's ``stress_ratio_limit``.
+    """
     check_number("--mu0", mu0, 0.0, low_closed=True, unit="(tau0/P0)")
     limit = rheology.stress_ratio_limit
     if mu0 >= limit:
@@ -130,10 +201,32 @@ def _grid_option(parser):
 
 
 def cmd_mu_s(args):
+    """`rheo model mu-s`: the law's static friction.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     emit({"mu_s": rheology_from(args).mu_s}, args.json)
 
 
 def cmd_friction(args):
+    """`rheo model friction`: μ(I) at the given inertial numbers.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     check_number("--I", args.I, 0.0, MAX_INERTIAL_NUMBER, low_closed=True, high_closed=True,
                  unit="(inertial number)")
     rheology = rheology_from(args)
@@ -141,6 +234,17 @@ def cmd_friction(args):
 
 
 def cmd_hstop(args):
+    """`rheo model hstop`: the stopping height hstop(θ), d.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     rheology = rheology_from(args)
     check_theta("--theta", args.theta, rheology)
     check_number("--h-max", args.h_max, H_MIN, unit=f"d (the thinnest layer tried is {H_MIN:g} d)")
@@ -152,6 +256,17 @@ def cmd_hstop(args):
 
 
 def cmd_incline(args):
+    """`rheo model incline`: the steady profile of a layer down a rough incline.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     rheology = rheology_from(args)
     check_theta("--theta", args.theta, rheology)
     check_number("--h", args.h, 0.0, unit="d")
@@ -162,7 +277,26 @@ def cmd_incline(args):
 
 def check_bed(args, rheology, p0, mu0):
     """A plate at pressure p0 with tau0/P0 = mu0 over --depth, or over a semi-infinite bed
-    that must fit in the solver's MAX_DEPTH."""
+    that must fit in the solver's MAX_DEPTH.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``depth`` (d, or None) and ``resolution``.
+    rheology : rheo_model.law.Law
+    p0 : float
+        The plate's pressure, rho g d.
+    mu0 : float
+        tau0/P0, dimensionless.
+
+    Raises
+    ------
+    BadInput
+        For p0, --depth or --resolution out of range.
+    ValueError
+        For too many grid cells, or a semi-infinite bed whose sheared layer reaches below
+        MAX_DEPTH.
+    """
     check_number("--p0", p0, 0.0, unit="rho g d")
     if args.depth is not None:
         check_number("--depth", args.depth, 0.0, unit="d")
@@ -196,6 +330,17 @@ def _deep_bed(call, what):
 
 
 def cmd_shear_gravity(args):
+    """`rheo model shear-gravity`: the steady profile of plane shear under gravity.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     rheology = rheology_from(args)
     check_mu0(args.mu0, rheology)
     check_bed(args, rheology, args.p0, args.mu0)
@@ -205,6 +350,17 @@ def cmd_shear_gravity(args):
 
 
 def cmd_critical_friction(args):
+    """`rheo model critical-friction`: the threshold μ0c = tau0/P0 at each p0 (fig. 8b).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     rheology = rheology_from(args)
     check_number("--p0", args.p0, 0.0, unit="rho g d")
     check_grid(args, MAX_DEPTH, f"a bed deepened up to {MAX_DEPTH:g} d", f"{MAX_DEPTH:g} x --resolution")
@@ -219,6 +375,17 @@ def _emit_profile(flow, kind, as_json):
 
 
 def cmd_figures(args):
+    """`rheo figures`: the paper's figures 4-8 drawn from the model into --out.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     from rheo_model.figures.pouliquen_forterre_2009 import make_all  # matplotlib only when drawing
 
     check_folder("--out", args.out)
@@ -234,6 +401,9 @@ def cmd_figures(args):
 
 
 def register(commands):
+    """Add `model` (its sub-commands) and `figures` to `commands`, the sub-parsers of `rheo`
+    (argparse's add_subparsers).
+    """
     model = commands.add_parser("model", help="continuum model predictions (every registered rheology)")
     sub = model.add_subparsers(dest="model_command", required=True, metavar="QUANTITY")
 

@@ -25,12 +25,32 @@ EXIT_ENVIRONMENT = 4   # a missing dependency (LAMMPS, MDAnalysis), memory, disk
 
 def jsonable(obj):
     """Plain-Python copy of `obj` for JSON: numpy arrays and scalars converted, NaN as
-    None (undefined), +-inf as the strings "inf" / "-inf" (never)."""
+    None (undefined), +-inf as the strings "inf" / "-inf" (never).
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, tuples, numpy arrays and scalars.
+
+    Returns
+    -------
+    object
+    """
     return to_jsonable(obj, infinity_as_text=True)
 
 
 def emit(result, as_json, summary=None):
-    """Print `result` (a dict) as JSON, or `summary(result)` (default: scalar fields)."""
+    """Print `result` (a dict) as JSON, or `summary(result)` (default: one line per field,
+    an array, list or tuple of more than 6 values as its length).
+
+    Parameters
+    ----------
+    result : dict
+    as_json : bool
+        One JSON object on stdout (--json).
+    summary : callable, optional
+        result -> the text to print without --json.
+    """
     if as_json:
         print(json.dumps(jsonable(result), allow_nan=False))
         return
@@ -47,7 +67,32 @@ def emit(result, as_json, summary=None):
 def check_number(flag, value, low=-math.inf, high=math.inf, low_closed=False,
                  high_closed=False, unit="", integer=False):
     """`value` if it is a finite number in the range, else BadInput naming `flag` and
-    the range (a list or tuple of values is checked value by value). None passes."""
+    the range (a list or tuple of values is checked value by value). None passes.
+
+    Parameters
+    ----------
+    flag : str
+        The option, for the message.
+    value : float, list, tuple or None
+    low, high : float, optional
+        The range's ends.
+    low_closed, high_closed : bool, optional
+        Whether the range includes them.
+    unit : str, optional
+        The unit, for the message.
+    integer : bool, optional
+        Say "an integer" rather than "a finite number" in the message (the type is argparse's).
+
+    Returns
+    -------
+    float, list, tuple or None
+        `value`.
+
+    Raises
+    ------
+    BadInput
+        If a value is not finite or out of the range.
+    """
     if value is None:
         return value
     if isinstance(value, (list, tuple)):
@@ -63,6 +108,19 @@ def check_number(flag, value, low=-math.inf, high=math.inf, low_closed=False,
 
 
 def describe_range(low, high, low_closed=False, high_closed=False, unit="", integer=False):
+    """The range as text for a message: 'a finite number > 0 d', 'an integer >= 1', ...
+
+    Parameters
+    ----------
+    low, high : float
+    low_closed, high_closed : bool, optional
+    unit : str, optional
+    integer : bool, optional
+
+    Returns
+    -------
+    str
+    """
     kind = "an integer" if integer else "a finite number"
     unit = f" {unit}" if unit else ""
     if low == -math.inf and high == math.inf:
@@ -79,7 +137,19 @@ def check_folder(flag, path):
     """`path` is, or can be made, a writable folder: BadInput naming `flag` if it is empty
     (or only blanks: Path("") would silently be the current folder), NotADirectoryError if
     it is a file or a file stands where one of its parent folders should be,
-    PermissionError if it (or its nearest existing parent) is not writable."""
+    PermissionError if it (or its nearest existing parent) is not writable.
+
+    Parameters
+    ----------
+    flag : str
+        The option, for the message.
+    path : str or os.PathLike
+
+    Raises
+    ------
+    BadInput, NotADirectoryError, PermissionError
+        As above.
+    """
     import os
 
     if not str(os.fspath(path)).strip():

@@ -1,26 +1,46 @@
 """`rheo dem profile`: depth profiles of a DEM run from its dump (validation.post.profiles), or
 of any LAMMPS dump with its geometry given (--geometry); `rheo dem convergence`: the
-simple shear's numerical-convergence table (validation.campaigns.convergence)."""
+simple shear's numerical-convergence table (validation.campaigns.convergence); `rheo dem
+hstop`: the hstop(theta) bisections' brackets and trials (validation.campaigns.bisection).
+"""
 from rheo_cli.output import check_number, emit
 from rheo_model.units import PHI_UNITS
 
 
 
 def profiled_geometries():
-    """{command-line name (as `rheo dem run`): geometry} of the geometries with depth profiles."""
+    """{command-line name (as `rheo dem run`): geometry} of the geometries with depth profiles.
+
+    Returns
+    -------
+    dict
+        Command-line name -> dem_inputs.geometries Geometry.
+    """
     from dem_inputs.geometries import with_profiles
 
     return {g.cli_name: g for g in with_profiles()}
 
 
 def register_dem(dem_commands):
-    """Add `profile` and `convergence` to the sub-commands of `rheo dem`."""
+    """Add `profile`, `convergence` and `hstop` to the sub-commands of `rheo dem`.
+
+    Parameters
+    ----------
+    dem_commands : argparse._SubParsersAction
+        The sub-parsers of `rheo dem`.
+    """
     register_profile(dem_commands)
     register_convergence(dem_commands)
     register_hstop(dem_commands)
 
 
 def register_profile(dem_commands):
+    """Add `profile` to the sub-commands of `rheo dem`.
+
+    Parameters
+    ----------
+    dem_commands : argparse._SubParsersAction
+    """
     p = dem_commands.add_parser(
         "profile", help="steady depth profile (u, phi, P, tau, I, mu) from a run's dump",
         description="Depth profile over the steady window: z is the height above the base "
@@ -76,6 +96,12 @@ def _add_foreign_dump_options(p):
 
 
 def register_convergence(dem_commands):
+    """Add `convergence` to the sub-commands of `rheo dem`.
+
+    Parameters
+    ----------
+    dem_commands : argparse._SubParsersAction
+    """
     c = dem_commands.add_parser(
         "convergence", help="the simple shear's numerical-convergence table",
         description="Each simple-shear case that varies one numerical knob (box update "
@@ -91,6 +117,12 @@ def register_convergence(dem_commands):
 
 
 def register_hstop(dem_commands):
+    """Add `hstop` to the sub-commands of `rheo dem`.
+
+    Parameters
+    ----------
+    dem_commands : argparse._SubParsersAction
+    """
     c = dem_commands.add_parser(
         "hstop", help="the hstop(theta) bisections' brackets and trials",
         description="Per hstop table of the case file (kind hstop): its bracket, its state "
@@ -106,7 +138,22 @@ def register_hstop(dem_commands):
 
 
 def check_options(args):
-    """Every number of the command, named by its option, before any file is read."""
+    """Every number of the command, named by its option, before any file is read.
+
+    Also the options that need, or do not apply to, --geometry.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Raises
+    ------
+    BadInput
+        For a number out of its range.
+    ValueError
+        For a foreign-dump option without --geometry, or --theta, --check-insitu,
+        --allow-unsteady or --stress where --geometry excludes them.
+    """
     check_number("--bin", args.bin, 0.0, unit="d")
     check_number("--width", args.width, 0.0, unit="d")
     check_number("--z-max", args.z_max, 0.0, unit="d")
@@ -143,6 +190,17 @@ def check_options(args):
 
 
 def profile(args):
+    """`rheo dem profile`: the depth profile (and with --check-insitu its cross-check).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     check_options(args)
     from validation.post.dumps import stress_columns_for
     from validation.post.profiles import profile_dump, profile_run
@@ -209,6 +267,17 @@ def _summary(r):
 
 
 def convergence_table(args):
+    """`rheo dem convergence`: the simple shear's convergence table (and with --write its CSV).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     from pathlib import Path
 
     from validation.campaigns import convergence, dataset
@@ -228,6 +297,17 @@ def convergence_table(args):
 
 
 def hstop_table(args):
+    """`rheo dem hstop`: the hstop bisections' table (and with --write its JSON file).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     from pathlib import Path
 
     from validation.campaigns import bisection, cases, dataset, jobs

@@ -3,6 +3,18 @@ from rheo_cli.output import emit
 
 
 def cmd_validate(args):
+    """`rheo validate`: the model, the calibration and the model-vs-DEM report in --out.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0; errors raise (FileNotFoundError, NotADirectoryError, ValueError,
+        BadInput) and the CLI's boundary turns them into theirs.
+    """
     import json
     from pathlib import Path
 
@@ -35,6 +47,17 @@ def cmd_validate(args):
 
 
 def cmd_calibrate(args):
+    """`rheo calibrate`: every law's homogeneous μ(I) fitted to the DEM points of RUN_DIR.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    None
+        Exit status 0.
+    """
     from validation.scoring.calibration import calibrate
 
     load_laws(args.law)
@@ -42,7 +65,17 @@ def cmd_calibrate(args):
 
 
 def calibration_text(result):
-    """A calibration (Calibration.to_dict) as lines: one per law, then the flags."""
+    """A calibration (Calibration.to_dict) as lines: one per law, then the flags.
+
+    Parameters
+    ----------
+    result : dict
+        Calibration.to_dict(): ``points``, ``laws``, ``flags``.
+
+    Returns
+    -------
+    str
+    """
     lines = [f"calibrated on {len(result['points'])} point(s), I = "
              f"{min(p['I'] for p in result['points']):.3g}-{max(p['I'] for p in result['points']):.3g}"]
     for law, fit in result["laws"].items():
@@ -56,7 +89,12 @@ def calibration_text(result):
 
 
 def load_laws(specs):
-    """Register the laws given as --law package.module:Class (or path/to/file.py:Class)."""
+    """Register the laws given as --law package.module:Class (or path/to/file.py:Class).
+
+    Parameters
+    ----------
+    specs : list of str
+    """
     from rheo_model.law import load_law
 
     for spec in specs:
@@ -69,6 +107,13 @@ LAW_HELP = ("a law of your own, scored beside the built-in ones: package.module:
 
 
 def register(commands):
+    """Add `validate` and `calibrate` to the sub-commands of `rheo`.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        The sub-parsers of `rheo`.
+    """
     p = commands.add_parser("validate", help="the main job: model, calibration, model-vs-DEM report")
     p.add_argument("--out", default="validation_output", help="output folder")
     p.add_argument("--runs", help="folder of your own run directories (default: the committed "

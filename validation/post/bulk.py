@@ -48,7 +48,12 @@ class BulkResult:
     strain_window: [start, end], shear strain from the start of the sheared stage;
     profile_shear_rate: slope of the mean vx(y), √(g/d); profile_deviation: largest
     deviation of vx(y) from its line / (γ̇ ly); homogeneous: profile_deviation <=
-    LINEARITY_TOL; stiffness: kn/(σyy d); n_blocks; steps: (first, last)."""
+    LINEARITY_TOL; stiffness: kn/(σyy d); n_blocks; steps: (first, last).
+
+    The errors ``*_err`` are standard errors over the N_BLOCKS block means of the window.
+    ``n_blocks`` is N_BLOCKS; ``steps`` are LAMMPS timesteps: the window's first step
+    (``from_step``) and the step of the last thermo row.
+    """
     I: float
     I_err: float
     mu: float
@@ -72,23 +77,64 @@ class BulkResult:
     steps: tuple
 
     def to_dict(self):
+        """Every field by name, for bulk.json.
+
+        Returns
+        -------
+        dict
+            The fields, in the units above.
+        """
         return asdict(self)
 
 
 def unwrapped_tilt(rows):
-    """The tilt xy with the box flips (jumps of ±lx at |xy| = lx/2) undone, d."""
+    """The tilt xy with the box flips (jumps of ±lx at |xy| = lx/2) undone, d.
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns of in.simple_shear, with ``xy`` and ``lx`` (d).
+
+    Returns
+    -------
+    numpy.ndarray
+        The unwrapped tilt per thermo row, d.
+    """
     jumps = np.round(np.diff(rows["xy"]) / rows["lx"][1:])
     return rows["xy"] + np.concatenate([[0.0], -np.cumsum(jumps) * rows["lx"][1:]])
 
 
 def measured_shear_rate(rows):
-    """γ̇ per thermo row from the tilt: d(xy)/dt / ly, √(g/d)."""
+    """γ̇ per thermo row from the tilt: d(xy)/dt / ly, √(g/d).
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns with ``xy``, ``lx``, ``ly`` (d) and ``time`` (√(d/g)).
+
+    Returns
+    -------
+    numpy.ndarray
+        γ̇ per row (numpy.gradient of the unwrapped tilt over time), √(g/d).
+    """
     return np.gradient(unwrapped_tilt(rows), rows["time"]) / rows["ly"]
 
 
 def strain_series(rows):
     """Shear strain since the start of the sheared stage, per thermo row (trapezoid
-    integral of the measured shear rate over time)."""
+    integral of the measured shear rate over time).
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns with ``xy``, ``lx``, ``ly`` (d) and ``time`` (√(d/g)); the first
+        row is the start of the sheared stage (in.simple_shear resets the step to 0 there).
+
+    Returns
+    -------
+    numpy.ndarray
+        The strain per row (dimensionless), 0 at the first row.
+    """
     rate = measured_shear_rate(rows)
     return np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(rows["time"]))])
 
@@ -96,7 +142,29 @@ def strain_series(rows):
 def velocity_profile(path, from_step):
     """(y, vx): the Ncount-weighted streaming velocity over the profile blocks after
     `from_step` (validation.post.insitu.read_insitu), with y as a fraction of ly (compute
-    chunk/atom bin/1d y ... units reduced)."""
+    chunk/atom bin/1d y ... units reduced).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The run's profile.chunk.
+    from_step : int
+        LAMMPS timestep; the outputs after it are averaged.
+
+    Returns
+    -------
+    y : numpy.ndarray
+        Bin centres, fractions of ly.
+    vx : numpy.ndarray
+        Mean vx per bin, √(gd).
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no such file.
+    ValueError
+        If the file is not a fix ave/chunk file or holds no output after `from_step`.
+    """
     from validation.post.insitu import read_insitu
 
     profile = read_insitu(path, from_step + 1, n_blocks=1)
@@ -104,7 +172,31 @@ def velocity_profile(path, from_step):
 
 
 def bulk_values(rows, params, from_step):
-    """The block averages of a thermo series (dict of arrays) from `from_step` on."""
+    """The block averages of a thermo series (dict of arrays) from `from_step` on.
+
+    Parameters
+    ----------
+    rows : dict of str to numpy.ndarray
+        Thermo columns of in.simple_shear (thermo.csv): ``step``, ``time`` (√(d/g)), the
+        pressure tensor ``pxx``, ``pyy``, ``pzz``, ``pxy`` (LAMMPS stresses, m g/d²),
+        ``phi``, and ``lx``, ``ly``, ``xy`` (d).
+    params : dict
+        The run's deck variables, with ``phi`` (φu of the stress unit) and ``kn`` (m g/d).
+    from_step : int
+        First LAMMPS timestep of the window.
+
+    Returns
+    -------
+    dict
+        BulkResult's ``I``, ``I_err``, ``mu``, ``mu_err``, ``phi``, ``phi_err``,
+        ``pressure``, ``pressure_err``, ``normal_stresses`` (ρgd, ρ = φu ρp),
+        ``shear_rate`` (√(g/d)), ``strain_window`` and ``stiffness``.
+
+    Raises
+    ------
+    ValueError
+        If fewer than 2 N_BLOCKS thermo rows lie in the window.
+    """
     rate, strain = measured_shear_rate(rows), strain_series(rows)
     window = rows["step"] >= from_step
     if window.sum() < 2 * N_BLOCKS:
@@ -126,7 +218,28 @@ def bulk_values(rows, params, from_step):
 
 def bulk_run(path, from_step=None):
     """BulkResult of a simple-shear run directory, over the steps from `from_step` (default:
-    the runner's steady window; ValueError if the run did not reach steady state)."""
+    the runner's steady window; ValueError if the run did not reach steady state).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The run directory (provenance.json, thermo.csv, profile.chunk).
+    from_step : int, optional
+        First LAMMPS timestep of the window; default provenance ``steady.from_step``.
+
+    Returns
+    -------
+    BulkResult
+
+    Raises
+    ------
+    ValueError
+        If the run is not of a homogeneous-shear deck, if it did not reach steady state and
+        no `from_step` is given, if the window holds fewer than 2 N_BLOCKS thermo rows, or
+        if profile.chunk cannot be read.
+    FileNotFoundError
+        If provenance.json, thermo.csv or profile.chunk is missing.
+    """
     path = Path(path)
     record = json.loads((path / rundir.PROVENANCE).read_text())
     if not geometry_of(record.get("deck")).homogeneous:
@@ -157,7 +270,27 @@ def steady_bulk(run_dir, record, rows, tol):
     """(window_verdict, BulkResult or None) of a finished simple-shear run: over its steady
     window, or, when the drift test is only 'noisy' (consistent with `tol` but not resolved
     to half of it), over everything after the start-up transient. A drifting run, or one
-    with too few rows after the transient for the blocks ("transient"), has no bulk value."""
+    with too few rows after the transient for the blocks ("transient"), has no bulk value.
+
+    Parameters
+    ----------
+    run_dir : str or pathlib.Path
+        The run directory.
+    record : dict
+        Its provenance (``deck``, ``parameters``, ``steady``).
+    rows : dict of str to numpy.ndarray
+        Its thermo columns (thermo.csv).
+    tol : float
+        The largest relative drift of a watched series over the window.
+
+    Returns
+    -------
+    verdict : str
+        "steady" (the runner's steady window, or a tail that passes the drift test),
+        "noisy", "drifting" or "transient".
+    result : BulkResult or None
+        None for "drifting" and "transient".
+    """
     if record["steady"]["reached"]:
         verdict, start = "steady", record["steady"]["from_step"]
     else:
@@ -172,7 +305,16 @@ def steady_bulk(run_dir, record, rows, tol):
 
 
 def pressure_warning(result):
-    """One sentence when a pressure-controlled box did not hold its p0, else None."""
+    """One sentence when a pressure-controlled box did not hold its p0, else None.
+
+    Parameters
+    ----------
+    result : BulkResult
+
+    Returns
+    -------
+    str or None
+    """
     if result.pressure_reached:
         return None
     return (f"sigma_yy = {result.pressure:.4g} +- {result.pressure_err:.2g} rho g d over the "

@@ -23,9 +23,23 @@ def _array(profile, key):
 
 
 def flowing_thickness(profile):
-    """(h, φ_bulk): h (d) = ∫φ dz / φ_bulk, φ_bulk the median volume fraction of the middle
-    half of the occupied bins; h is the thickness of a layer of uniform bulk density
-    holding the same grains (the model's h)."""
+    """(h, φ_bulk): h (d) = ∫φ dz / φ_bulk, φ_bulk the median volume fraction of the
+    occupied bins (φ > 0.05) between a quarter and three quarters of the highest occupied
+    bin's height; h is the thickness of a layer of uniform bulk density holding the same
+    grains (the model's h).
+
+    Parameters
+    ----------
+    profile : dict
+        A DepthProfile dict, with ``z`` (d above the base), ``phi`` and ``bin`` (d).
+
+    Returns
+    -------
+    h : float
+        The flowing thickness, d.
+    phi_bulk : float
+        φ_bulk, dimensionless.
+    """
     z, phi = _array(profile, "z"), _array(profile, "phi")
     dz = profile["bin"]
     occupied = phi > 0.05
@@ -38,9 +52,12 @@ def flowing_thickness(profile):
 class ChuteShape:
     """Shape numbers of a steady chute profile, DEM or model alike: ``h`` (d), ``u_surface``
     (√(gd), u at z = h), ``shape_ratio`` = u(h/2)/u_surface and ``surface_shear_ratio`` =
-    mean γ̇ over [h − 2, h − 1] over mean γ̇ over [h/2 − 1/2, h/2 + 1/2] (Bagnold: ≈ 0.45
+    mean γ̇ over [h − 2, h − 1] over mean γ̇ over [h/2 − 1/2, h/2 + 1/2] (Bagnold: ≈ 0.55
     for h = 10; concave profiles exceed 1). Errors ``*_err`` from the profile's error bars
-    (0 for a model; ``u_surface_err``: the u error at z = h)."""
+    (0 for a model; ``u_surface_err``: the u error at z = h).
+
+    The ratios and their errors are dimensionless; ``u_surface_err`` is in √(gd).
+    """
 
     h: float
     u_surface: float
@@ -54,7 +71,26 @@ class ChuteShape:
 def shape_numbers(z, u, h, u_err=None, u_surface=None):
     """ChuteShape from a velocity profile u(z) (z above the base, d) of a layer of thickness
     h; u(h) is interpolated (DEM bins extend past the surface) unless ``u_surface`` is given
-    (the model's profile ends at the last cell centre below h)."""
+    (the model's profile ends at the last cell centre below h).
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        Positions above the base, d (increasing).
+    u : numpy.ndarray
+        Velocities at ``z``, √(gd); NaN entries (empty bins) are left out.
+    h : float
+        The layer's thickness, d.
+    u_err : numpy.ndarray, optional
+        Errors of ``u``, √(gd) (NaN read as 0); default none.
+    u_surface : float, optional
+        u(h), √(gd), instead of interpolating it.
+
+    Returns
+    -------
+    ChuteShape
+        Errors combined in quadrature from the u errors at the points used.
+    """
     u_err = np.zeros_like(u) if u_err is None else np.nan_to_num(u_err)
     valid = np.isfinite(u)
     z, u, u_err = z[valid], u[valid], u_err[valid]
@@ -80,7 +116,28 @@ def depth_mean_speed(z, u, h, u_err=None, samples=200):
     """(ū, ū_err): the depth-averaged speed (1/h)∫₀ʰ u dz (√(gd)) of a profile u(z) on bin
     centres z (d above the base), u interpolated between the centres and held at the end
     values beyond them; its error the depth average of u_err (the bins' block errors taken
-    as fully correlated: a flowing layer speeds up and slows down as a whole)."""
+    as fully correlated: a flowing layer speeds up and slows down as a whole).
+
+    Parameters
+    ----------
+    z : array_like
+        Bin centres, d above the base.
+    u : array_like
+        Velocities, √(gd); NaN bins are left out.
+    h : float
+        The layer's thickness, d.
+    u_err : array_like, optional
+        Errors of ``u``, √(gd) (NaN read as 0); without them the error is 0.
+    samples : int, optional
+        Points of the midpoint rule over [0, h].
+
+    Returns
+    -------
+    mean : float
+        ū, √(gd).
+    error : float
+        ū_err, √(gd).
+    """
     z, u = np.asarray(z, float), np.asarray(u, float)
     valid = np.isfinite(u)
     grid = (np.arange(samples) + 0.5) / samples * h
@@ -95,7 +152,30 @@ def bin_average(z, u, u_surface, h, centres, width, samples=20):
     """A model profile u(z) (cell centres z, surface speed u_surface at z = h, grains above
     h moving at u_surface) averaged over bins of ``width`` at ``centres``, as a DEM profile
     averages its grains: comparing like with like removes the bias of reading u(h) and
-    u(h/2) off 0.5 d bins (about 1 % in u(h/2)/u(h) at h = 10)."""
+    u(h/2) off 0.5 d bins (about 1 % in u(h/2)/u(h) at h = 10).
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        The model's cell centres, d above the base (u = 0 taken at z = 0).
+    u : numpy.ndarray
+        u at ``z``, √(gd).
+    u_surface : float
+        u(h), √(gd).
+    h : float
+        The layer's thickness, d.
+    centres : array_like
+        The bins' centres, d.
+    width : float
+        The bins' width, d.
+    samples : int, optional
+        Points per bin of the midpoint rule.
+
+    Returns
+    -------
+    numpy.ndarray
+        The bin averages of u, √(gd), one per centre.
+    """
     offsets = (np.arange(samples) + 0.5) / samples - 0.5
     points = np.asarray(centres, float)[:, None] + width * offsets[None, :]
     zz = np.concatenate([[0.0], z, [h]])
@@ -104,7 +184,17 @@ def bin_average(z, u, u_surface, h, centres, width, samples=20):
 
 
 def dem_shape(profile):
-    """ChuteShape of a DEM chute profile, h from :func:`flowing_thickness`."""
+    """ChuteShape of a DEM chute profile, h from :func:`flowing_thickness`.
+
+    Parameters
+    ----------
+    profile : dict
+        A DepthProfile dict (``z``, ``u``, ``u_err``, ``phi``, ``bin``).
+
+    Returns
+    -------
+    ChuteShape
+    """
     h, _ = flowing_thickness(profile)
     return shape_numbers(_array(profile, "z"), _array(profile, "u"), h, _array(profile, "u_err"))
 
@@ -134,7 +224,28 @@ class BulkPoint:
 
 
 def bulk_point(profile, theta, phi_units=PHI_UNITS):
-    """BulkPoint of a chute profile at inclination ``theta`` (deg)."""
+    """BulkPoint of a chute profile at inclination ``theta`` (deg).
+
+    Parameters
+    ----------
+    profile : dict
+        A DepthProfile dict, with ``shear_stress``, ``normal_stress`` (ρgd), ``gamma_dot``
+        (√(g/d)), ``phi`` and their ``*_err``.
+    theta : float
+        The chute's inclination, degrees (recorded, not used).
+    phi_units : float, optional
+        φu of the profile's stress unit ρgd (ρ = φu ρp), for I = |γ̇|/√(φu σzz).
+
+    Returns
+    -------
+    BulkPoint
+
+    Raises
+    ------
+    ValueError
+        If fewer than 3 bins lie farther than BULK_MARGIN from base and surface, or a bulk
+        bin is empty (a non-finite μ or I).
+    """
     h, _ = flowing_thickness(profile)
     z = _array(profile, "z")
     bulk = (z >= BULK_MARGIN) & (z <= h - BULK_MARGIN)

@@ -24,18 +24,16 @@ ghost images that stand for a grain across the periodic boundary, which LAMMPS d
 update after the step), while velocity Verlet computed the forces that moved the grains
 (and the per-atom virials) with the half-step ones, v - dt f / (2 m); the dumped normal
 force is therefore taken back to the half step by the deck's damping law (`DampingLaw`),
-with each grain's total force f from `dump.forces`. Checked in LAMMPS
-(two grains colliding, 22 Jul 2025 wheel): the dumped normal force at step 1 is 1019.88,
-elastic 1009.97 plus damping 9.91 at the end-of-step speed, against the 1022.43 (damping
-12.46 at the half-step speed) that moved the grains. The trace of r f only sees the
-normal force (f_t is perpendicular to r), so every frame's contacts are checked against
-the atoms' per-atom virials to VIRIAL_RTOL. The tangential force stays as dumped: its
+with each grain's total force f from `dump.forces` (a check in LAMMPS on two colliding
+grains: docs/lab_notes.md). The trace of r f only sees the normal force (f_t is
+perpendicular to r), so every frame's contacts are checked against the atoms' per-atom
+virials to VIRIAL_RTOL. The tangential force stays as dumped: its
 damping is off by gamma_t dt / 2 times the change of the sliding speed over half a step,
 which bounds it to ~0.25 % of the contact force (gamma_t = gamma_n / 2, dt = 1e-4); the
 setup frame (step 0) needs no correction.
 
 Units: lj (d = 1, g = 1, rho_p = rheo_model.units.RHO_P, a grain of radius r has mass (2r)^3); forces in
-m g, lengths in d.
+m g, lengths in d, velocities in sqrt(g d), times in sqrt(d/g), virials (f r) in m g d.
 """
 from dataclasses import dataclass
 from itertools import islice
@@ -51,7 +49,8 @@ FORCE_COLUMNS = ("id", "fx", "fy", "fz")
 """Each grain's total force (m g) at the pair dump's steps, sorted by id."""
 PAIR_COLUMNS = ("c_pp[1]", "c_pp[2]", "c_pf[1]", "c_pf[2]", "c_pf[3]", "c_pf[4]",
                 "c_pf[5]", "c_pf[6]", "c_pf[7]")
-"""id_i id_j |F_n elastic| f_t (x y z, on i) r = x_i - x_j (x y z), as in.output writes them."""
+"""id_i id_j |F_n| (elastic and damping, at the end-of-step velocities; m g) f_t (x y z, on
+i; m g) r = x_i - x_j (x y z; d), as in.output writes them."""
 VIRIAL_RTOL = 1e-5
 """Largest relative difference between a frame's contact virial trace and the atoms'
 per-atom virial trace, for a serial run. Measured: at most 1.7e-7 (median 4e-8) over 400
@@ -74,7 +73,11 @@ SETUP_STEP = 0
 class FrameIndex:
     """One pass over a local dump's (or a plain atom dump's) headers: path, columns,
     steps (n_frames,), offsets (byte offset of each frame's first line of values) and
-    counts (lines per frame)."""
+    counts (lines per frame).
+
+    ``steps`` are LAMMPS timesteps; ``columns`` the names of the frame's values, as
+    :func:`scan_frames` was asked for them.
+    """
 
     path: Path
     columns: tuple
@@ -83,19 +86,60 @@ class FrameIndex:
     counts: np.ndarray
 
     def frame_of(self, step):
-        """Index of the frame written at `step` (KeyError if there is none)."""
+        """Index of the frame written at `step` (KeyError if there is none).
+
+        Parameters
+        ----------
+        step : int
+            A LAMMPS timestep.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        KeyError
+            If the dump holds no frame at `step`.
+        """
         k = int(np.searchsorted(self.steps, step))
         if k == len(self.steps) or self.steps[k] != step:
             raise KeyError(step)
         return k
 
     def covers(self, steps):
-        """True when the dump holds a frame at every one of `steps`."""
+        """True when the dump holds a frame at every one of `steps`.
+
+        Parameters
+        ----------
+        steps : array_like of int
+            LAMMPS timesteps.
+
+        Returns
+        -------
+        bool
+        """
         return bool(np.all(np.isin(steps, self.steps)))
 
     def read(self, frame):
         """(n, len(columns)) array of frame `frame`'s values (ValueError if a line has
-        another number of values)."""
+        another number of values).
+
+        Parameters
+        ----------
+        frame : int
+            The frame's index (:meth:`frame_of`).
+
+        Returns
+        -------
+        numpy.ndarray
+            One row per line of the frame, in the dump's units (lj: forces m g, lengths d).
+
+        Raises
+        ------
+        ValueError
+            If the frame's lines do not hold len(columns) values each.
+        """
         n = int(self.counts[frame])
         if n == 0:
             return np.zeros((0, len(self.columns)))
@@ -112,7 +156,28 @@ def scan_frames(path, columns, item="ENTRIES"):
     """Index a LAMMPS dump whose frames hold `columns` under "ITEM: NUMBER OF <count>" and
     "ITEM: <item> ..." (local dump: ENTRIES; atom dump: ATOMS); ValueError naming the frame
     when a header is not where it should be or the columns differ. An incomplete last
-    frame (a run still writing, or killed) is left out of the index."""
+    frame (a run still writing, or killed) is left out of the index.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The dump.
+    columns : sequence of str
+        The column names each frame's "ITEM: <item>" line must list.
+    item : str, optional
+        "ENTRIES" for a local dump, "ATOMS" for an atom dump.
+
+    Returns
+    -------
+    FrameIndex
+
+    Raises
+    ------
+    ValueError
+        If a frame's header is corrupt or lists other columns.
+    FileNotFoundError
+        If there is no file at `path`.
+    """
     path = Path(path)
     steps, offsets, counts = [], [], []
     with open(path, "rb") as f:
@@ -139,7 +204,11 @@ def scan_frames(path, columns, item="ENTRIES"):
 @dataclass(frozen=True)
 class DampingLaw:
     """The deck's normal damping: style (one of DAMPING_STYLES) and gamman (sqrt(g/d),
-    per unit effective mass for mass_velocity)."""
+    per unit effective mass for mass_velocity).
+
+    For ``velocity`` gamman is itself the coefficient eta, a force per unit velocity
+    (m sqrt(g/d)).
+    """
 
     style: str
     gamman: float
@@ -147,7 +216,23 @@ class DampingLaw:
     @classmethod
     def from_parameters(cls, parameters):
         """The law of a run's deck variables (provenance ``parameters``); ValueError when
-        its damping style is not handled here (DAMPING_STYLES)."""
+        its damping style is not handled here (DAMPING_STYLES).
+
+        Parameters
+        ----------
+        parameters : dict
+            The run's deck variables: ``damping`` (default "mass_velocity") and ``gamman``
+            (default 50).
+
+        Returns
+        -------
+        DampingLaw
+
+        Raises
+        ------
+        ValueError
+            If the damping style is not one of DAMPING_STYLES.
+        """
         style = parameters.get("damping", "mass_velocity")
         if style not in DAMPING_STYLES:
             raise ValueError(f"damping = {style!r}: the contact-resolved stress takes the "
@@ -155,7 +240,20 @@ class DampingLaw:
         return cls(style, float(parameters.get("gamman", 50.0)))
 
     def coefficient(self, m_i, m_j, frozen_i, frozen_j):
-        """eta of each contact (force per unit normal relative velocity)."""
+        """eta of each contact (force per unit normal relative velocity).
+
+        Parameters
+        ----------
+        m_i, m_j : numpy.ndarray
+            Masses of each contact's two grains, m.
+        frozen_i, frozen_j : numpy.ndarray of bool
+            Whether each grain is frozen (its partner's mass is then m_eff).
+
+        Returns
+        -------
+        numpy.ndarray
+            eta per contact, m sqrt(g/d).
+        """
         if self.style == "velocity":
             return np.full(np.shape(m_i), self.gamman)
         m_eff = np.where(frozen_i, m_j, np.where(frozen_j, m_i, m_i * m_j / (m_i + m_j)))
@@ -165,7 +263,10 @@ class DampingLaw:
 @dataclass(frozen=True)
 class Contacts:
     """One frame's contacts: i, j (row indices into the frame's atoms), r = x_i - x_j and
-    f, the total force on i from j, both (n, 3)."""
+    f, the total force on i from j, both (n, 3).
+
+    r in d, f in m g (normal force at the half step, tangential force as dumped).
+    """
 
     i: np.ndarray
     j: np.ndarray
@@ -177,7 +278,13 @@ class Contacts:
         off-diagonal slots hold f_x r_y, f_x r_z, f_y r_z, so that xz and yz are the
         traction along x and y on a horizontal plane (what the momentum balance of a chute
         or a plate holds). LAMMPS' per-atom virial holds r_x f_y, r_x f_z, r_y f_z instead;
-        the two agree where the grains' torques balance, not at a frozen wall."""
+        the two agree where the grains' torques balance, not at a frozen wall.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (n, 6), m g d.
+        """
         a, b = (0, 1, 2, 0, 0, 1), (0, 1, 2, 1, 2, 2)
         return self.f[:, a] * self.r[:, b]
 
@@ -188,7 +295,28 @@ def contacts_of(table, i, j, v_end, v_half, m, frozen, law, ghost=None):
     the half-step velocities v_half at which the forces were computed: F_n + eta
     ((v_i - v_j).n at v_end - the same at v_half), where for a `ghost` contact (bool per
     contact) j's velocity already was the half-step one. Velocity arrays (n_atoms, 3),
-    masses m and frozen (bool) per row."""
+    masses m and frozen (bool) per row.
+
+    Parameters
+    ----------
+    table : numpy.ndarray
+        The frame's pair-dump values, (n, 9) in PAIR_COLUMNS order (forces m g, r in d).
+    i, j : numpy.ndarray of int
+        Rows of each contact's two atoms.
+    v_end, v_half : numpy.ndarray
+        Velocities per row at the end of the step and at the half step, sqrt(g d).
+    m : numpy.ndarray
+        Masses per row, m.
+    frozen : numpy.ndarray of bool
+        Frozen grains per row.
+    law : DampingLaw
+    ghost : numpy.ndarray of bool, optional
+        Contacts whose second grain is a ghost image; default none.
+
+    Returns
+    -------
+    Contacts
+    """
     r = table[:, 6:9]
     n = r / np.linalg.norm(r, axis=1)[:, None]
     late = v_end - v_half
@@ -202,7 +330,24 @@ def contacts_of(table, i, j, v_end, v_half, m, frozen, law, ghost=None):
 def branch_weights(c_i, c_j, origin, h):
     """Where each contact's stress goes along the profile coordinate: (k, w), both
     (n, span), bin indices and the fraction of the branch's extent [c_i, c_j] in each bin
-    (bins of width h from `origin`; a branch shorter than 1e-9 h goes whole to its bin)."""
+    (bins of width h from `origin`; a branch shorter than 1e-9 h goes whole to its bin).
+
+    Parameters
+    ----------
+    c_i, c_j : numpy.ndarray
+        The profile coordinate of each contact's two ends, d.
+    origin : float
+        The lower edge of bin 0, d.
+    h : float
+        The bin width, d.
+
+    Returns
+    -------
+    k : numpy.ndarray of int
+        Bin indices, (n, span) (out of range where the branch leaves the bins).
+    w : numpy.ndarray
+        Fractions of each branch in those bins, (n, span); each row sums to 1.
+    """
     lo, hi = np.minimum(c_i, c_j), np.maximum(c_i, c_j)
     length = hi - lo
     first = np.floor((lo - origin) / h).astype(int)
@@ -223,7 +368,26 @@ class ContactMismatch(ValueError):
 
 def check_virial(contacts, atom_virial, step, source, rtol=VIRIAL_RTOL):
     """ContactMismatch when the frame's contact virial trace differs from the atoms'
-    per-atom virial trace (-sum c_sa over every atom) by more than `rtol`."""
+    per-atom virial trace (-sum c_sa over every atom) by more than `rtol`.
+
+    Parameters
+    ----------
+    contacts : Contacts
+        The frame's contacts.
+    atom_virial : numpy.ndarray
+        -c_sa of every atom, (n_atoms, 6), m g d.
+    step : int
+        The frame's LAMMPS timestep (for the message).
+    source : str
+        The dump (for the message).
+    rtol : float, optional
+        The largest relative difference.
+
+    Raises
+    ------
+    ContactMismatch
+        If the traces differ by more than `rtol` (relative).
+    """
     ours = contacts.virial()[:, :3].sum()
     theirs = atom_virial[:, :3].sum()
     if abs(ours - theirs) > rtol * abs(theirs):
@@ -239,7 +403,8 @@ class ContactSource:
     damping law and time step dt (sqrt(d/g)), row_of_id (atom id -> row of the atom
     dump's atoms, -1 for none) and frozen (bool per row: grains held by fix freeze, whose
     effective mass is the other grain's), rtol (the frame check's: VIRIAL_RTOL, or
-    VIRIAL_RTOL_MPI for a run that used several ranks)."""
+    VIRIAL_RTOL_MPI for a run that used several ranks).
+    """
 
     pairs: FrameIndex
     forces: FrameIndex
@@ -255,7 +420,33 @@ class ContactSource:
         per row. The half-step velocities are v - dt f / (2 m) with f each grain's total
         force (dump.forces), except at the setup frame. A contact across the periodic
         boundary has a ghost image as its second grain, whose velocity LAMMPS last
-        updated at the half step: pair/local used that one for it (GHOST_LAG)."""
+        updated at the half step: pair/local used that one for it (a contact is taken as
+        one when its dumped r differs from x_i - x_j by more than half a period in x or y).
+
+        Parameters
+        ----------
+        step : int
+            The frame's LAMMPS timestep.
+        positions : numpy.ndarray
+            (n_atoms, 3) LAMMPS positions, d.
+        periods : sequence of float
+            (lx, ly), d.
+        velocities : numpy.ndarray
+            (n_atoms, 3) end-of-step velocities, sqrt(g d).
+        mass : numpy.ndarray
+            (n_atoms,) masses, m.
+
+        Returns
+        -------
+        Contacts
+
+        Raises
+        ------
+        KeyError
+            If the pair or force dump has no frame at `step`.
+        ValueError
+            If a dump's frame is malformed or names an atom the atom dump does not hold.
+        """
         table = self.pairs.read(self.pairs.frame_of(step))
         rows = self.forces.read(self.forces.frame_of(step))
         force = np.zeros_like(velocities)
@@ -269,7 +460,24 @@ class ContactSource:
 
     def rows_of(self, ids, source):
         """Rows of the atom dump holding the atoms `ids` (ValueError naming `source` for an
-        id the atom dump does not hold)."""
+        id the atom dump does not hold).
+
+        Parameters
+        ----------
+        ids : array_like of int
+            LAMMPS atom ids.
+        source : str or pathlib.Path
+            The dump that names them (for the message).
+
+        Returns
+        -------
+        numpy.ndarray of int
+
+        Raises
+        ------
+        ValueError
+            For an id the atom dump does not hold.
+        """
         ids = np.asarray(ids).astype(int)
         if len(ids) and (ids.min() < 1 or ids.max() >= len(self.row_of_id)
                          or np.any(self.row_of_id[ids] < 0)):
@@ -285,7 +493,28 @@ def contact_source(run_dir, universe, steps, parameters, frozen="type 2", stress
     """The ContactSource of the pair and force dumps in `run_dir` for the atom-dump frames
     at `steps`, or None for the per-atom virial: stress = "virial", or "auto" without both
     dumps holding every one of `steps` or with a damping law not handled here. With stress
-    = "contacts" those are ValueErrors."""
+    = "contacts" those are ValueErrors, as is a `stress` not in STRESS_CHOICES.
+
+    Parameters
+    ----------
+    run_dir : str or pathlib.Path
+        The run directory (dump.pairs, dump.forces).
+    universe : MDAnalysis.Universe
+        The atom dump (its atoms' ids).
+    steps : array_like of int
+        The LAMMPS timesteps of the window's frames.
+    parameters : dict
+        The run's deck variables (``damping``, ``gamman``, ``dt`` in sqrt(d/g), default 1e-4).
+    frozen : str, optional
+        MDAnalysis selection of the frozen grains.
+    stress : {"auto", "contacts", "virial"}, optional
+    cores : int, optional
+        The most MPI ranks the run used: rtol is VIRIAL_RTOL for 1, else VIRIAL_RTOL_MPI.
+
+    Returns
+    -------
+    ContactSource or None
+    """
     if stress not in STRESS_CHOICES:
         raise ValueError(f"stress = {stress!r} is not one of {', '.join(STRESS_CHOICES)}")
     if stress == "virial":

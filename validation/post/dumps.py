@@ -43,7 +43,17 @@ TOP_LAYER = 0.5
 
 def stress_columns_for(prefix):
     """The six per-atom stress columns of a compute named by `prefix` ('c_sa' -> c_sa[1]
-    ... c_sa[6], LAMMPS order xx yy zz xy xz yz)."""
+    ... c_sa[6], LAMMPS order xx yy zz xy xz yz).
+
+    Parameters
+    ----------
+    prefix : str
+        The compute's name as the dump writes it (c_ID).
+
+    Returns
+    -------
+    tuple of str
+    """
     return tuple(f"{prefix}[{k}]" for k in range(1, 7))
 
 
@@ -68,6 +78,7 @@ class DumpIndex:
 
     @property
     def n_frames(self):
+        """The number of complete frames indexed (int)."""
         return len(self.steps)
 
 
@@ -99,7 +110,17 @@ def walk_frames(f):
     """The frames of an open text dump (binary mode), in order, without parsing their
     values; the walk ends after the first frame that is not complete (a run still
     writing, or killed), which is yielded too, and after a frame whose count line is not
-    a number (its caller's header check says so)."""
+    a number (its caller's header check says so).
+
+    Parameters
+    ----------
+    f : file object
+        The dump, opened in binary mode at the start of a frame.
+
+    Yields
+    ------
+    RawFrame
+    """
     while True:
         header = list(islice(f, 9))
         if not header:
@@ -123,11 +144,11 @@ DUMP_START = b"ITEM: TIMESTEP"
 
 
 def scan_dump(path, allow_truncated=False):
-    """Check a LAMMPS text dump frame by frame and index its headers.
+    """Check a LAMMPS text dump frame by frame and index its headers: a DumpIndex.
 
-    Raises ValueError naming the frame when a header is not where it should be, the atom
-    count or the columns change, the box is triclinic, or the last frame is incomplete
-    (unless `allow_truncated`, which drops that frame and says so in the index).
+    ValueError naming the frame for a misplaced header, a change of atom count or columns, a
+    triclinic box, an incomplete last frame (unless `allow_truncated`: dropped, the index says
+    so), a file that is no text dump, no complete frame or steps not increasing; FileNotFoundError.
     """
     path = Path(path)
     if not path.is_file():
@@ -196,7 +217,14 @@ def open_dump(path, allow_truncated=False, dt=1.0, stress_columns=STRESS_COLUMNS
     c_sa[1..6]); ``ts.time`` is step * dt (dt in sqrt(d/g)). Raises ValueError when a
     needed column is missing (velocities in particular: they cannot be recovered from
     positions); the stress columns are needed only with `require_stress` (see
-    `has_stress`).
+    `has_stress`). Also ValueError for a corrupt dump (`scan_dump`, or a first frame or a
+    frame count that MDAnalysis does not read as the scan did); FileNotFoundError without
+    the file. Positions in MDAnalysis are shifted by the frame's box_lo (module doc).
+
+    Returns
+    -------
+    universe : MDAnalysis.Universe
+    index : DumpIndex
     """
     import MDAnalysis as mda
 
@@ -231,13 +259,41 @@ def open_dump(path, allow_truncated=False, dt=1.0, stress_columns=STRESS_COLUMNS
 
 
 def has_stress(index, stress_columns=STRESS_COLUMNS):
-    """True when the dump holds all six per-atom stress columns."""
+    """True when the dump holds all six per-atom stress columns.
+
+    Parameters
+    ----------
+    index : DumpIndex
+    stress_columns : sequence of str, optional
+
+    Returns
+    -------
+    bool
+    """
     return all(c in index.columns for c in stress_columns)
 
 
 def read_json_object(path, kind):
     """The JSON object in the file `path` (a `kind` file: provenance, bulk, ...): ValueError
-    naming the file when it is not UTF-8 JSON or holds another JSON value."""
+    naming the file when it is not UTF-8 JSON or holds another JSON value.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    kind : str
+        What the file is, for the message.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ValueError
+        If the file is not UTF-8 JSON, or holds a JSON value other than an object.
+    FileNotFoundError
+        If there is no such file.
+    """
     path = Path(path)
     try:
         value = json.loads(path.read_text())
@@ -249,8 +305,26 @@ def read_json_object(path, kind):
 
 
 def read_provenance(path):
-    """provenance.json as a dict, with every field that the post-processing reads checked
-    for its type: ValueError naming the file and the field otherwise."""
+    """provenance.json as a dict, with the fields whose type the post-processing relies on
+    checked: ``geometry`` and ``steady`` (objects, or absent / null) and ``dt`` (a number
+    > 0, default 1); ValueError naming the file and the field otherwise.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The provenance.json.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ValueError
+        If the file is not a JSON object or a checked field has the wrong type.
+    FileNotFoundError
+        If there is no such file.
+    """
     path = Path(path)
     prov = read_json_object(path, "provenance")
     for key in ("geometry", "steady"):
@@ -293,11 +367,28 @@ class Run:
 
     @property
     def insitu(self):
+        """The path of the run's in-situ profile, profile.chunk beside the dump."""
         return self.dump.with_name(INSITU_NAME)
 
 
 def check_from_step(from_step):
-    """None, or a step >= 0 (ValueError otherwise)."""
+    """None, or a step >= 0 (ValueError otherwise).
+
+    Parameters
+    ----------
+    from_step : int or None
+        A LAMMPS timestep (a whole number, possibly a float).
+
+    Returns
+    -------
+    int or None
+        `from_step`, unchanged.
+
+    Raises
+    ------
+    ValueError
+        If it is not None and not a whole number >= 0.
+    """
     if from_step is not None and not (_is_number(from_step) and from_step >= 0
                                       and float(from_step).is_integer()):
         raise ValueError(f"from_step = {from_step!r} is outside the allowed range: a step >= 0")
@@ -306,7 +397,22 @@ def check_from_step(from_step):
 
 def find_dump(path):
     """The dump of a run directory, or `path` itself; FileNotFoundError saying what the
-    path is instead (nothing, a processed case without a dump, a folder without one)."""
+    path is instead (nothing, a processed case without a dump, a folder without one).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A run directory, or a dump file.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no dump at `path` (or DUMP_NAME in it).
+    """
     path = Path(path)
     dump = path / DUMP_NAME if path.is_dir() else path
     if dump.is_file():
@@ -322,12 +428,14 @@ def find_dump(path):
 
 
 def open_run(path, from_step=None, allow_unsteady=False):
-    """Find the dump and provenance of a run directory (or a dump inside one).
+    """Find the dump and provenance of a run directory (or a dump inside one): a Run.
 
-    The steady window starts at `from_step`, by default provenance ``steady.from_step``.
-    A run that is not finished, or whose steady state was not reached, is refused with a
-    ValueError, unless `allow_unsteady`: then the reasons are returned in ``Run.flags``
-    and must travel with the result.
+    The steady window starts at `from_step` (a LAMMPS timestep), by default provenance
+    ``steady.from_step``. A run that is not finished, or whose steady state was not
+    reached, is refused with a ValueError, unless `allow_unsteady`: then the reasons are
+    returned in ``Run.flags`` and must travel with the result. ValueError also for a
+    provenance that is malformed, of a deck without depth profiles or without the
+    profile's origin; FileNotFoundError without the dump or its provenance.json.
     """
     path = Path(path)
     check_from_step(from_step)
@@ -372,7 +480,20 @@ def open_run(path, from_step=None, allow_unsteady=False):
 
 def wall_layer(z, side):
     """Mean of the centre heights `z` of a wall's layer next to the flow: within
-    TOP_LAYER of the highest centre (side +1, a base) or of the lowest (side -1, a plate)."""
+    TOP_LAYER of the highest centre (side +1, a base) or of the lowest (side -1, a plate).
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        The wall grains' centre heights, LAMMPS z (d).
+    side : int
+        +1 for a base, -1 for a plate.
+
+    Returns
+    -------
+    float
+        The layer's mean centre height, d.
+    """
     edge = z.max() if side > 0 else z.min()
     return float(z[np.abs(z - edge) < TOP_LAYER].mean())
 
@@ -381,12 +502,12 @@ def open_foreign(path, geometry, base_type=2, plate_type=3, from_step=None,
                  allow_truncated=False, stress_columns=STRESS_COLUMNS):
     """A dump with no provenance (written by another set-up): (Run, universe, index).
 
-    geometry: "chute" (profile origin: the mean centre height of the base's top layer in
-    the first frame, atoms of `base_type`) or "shear_gravity" (the mean centre height of
-    the plate's bottom row, atoms of `plate_type`, over the window's frames, held fixed).
-    The flowing grains are the atoms of every other type; the base and the plate are the
-    walls whose contacts enter the stress. The window runs from `from_step` (default: the
-    first frame) to the end; the Run's flags say that no steady state was checked.
+    geometry: "chute" (profile origin: the mean centre height of the base's top layer in the
+    first frame, atoms of `base_type`) or "shear_gravity" (of the plate's bottom row, atoms of
+    `plate_type`, over the window's frames, held fixed). The other types' atoms flow; base and
+    plate are walls whose contacts enter the stress. The window runs from `from_step` (a step;
+    default: the first frame) to the end; the Run's flags say no steady state was checked.
+    ValueError for a bad geometry, type, step, dump or an empty wall or flow; FileNotFoundError.
     """
     profiled = [g.deck for g in with_profiles()]
     if geometry not in profiled:

@@ -2,7 +2,9 @@
 cross-check against the profile computed from the dump of the same run.
 
 Units as in LAMMPS `units lj` with d = 1, g = 1: z in d (LAMMPS box coordinates, bin
-centres), velocities in sqrt(g d), number density in d^-3.
+centres), velocities in sqrt(g d), number density in d^-3. (in.simple_shear bins along y
+in `units reduced`: its coordinates are fractions of ly; validation.post.bulk reads only
+its velocities.)
 fix ave/chunk averages vx over the atoms of a bin (count-weighted); the dump profile is
 mass-weighted, the same thing for monodisperse grains.
 """
@@ -34,6 +36,7 @@ class InsituProfile:
 
     @property
     def bin(self):
+        """The bin width: the median spacing of the bin centres (d)."""
         return float(np.median(np.diff(self.z)))
 
 
@@ -64,10 +67,21 @@ def _outputs(path, data, n_columns, coord, from_step):
 
 
 def read_insitu(path, from_step=0, n_blocks=5):
-    """Read a fix ave/chunk file (columns Chunk Coord1 Ncount vx ... density/number).
+    """Read a fix ave/chunk file (columns Chunk Coord1 Ncount vx ... density/number)
+    into an InsituProfile.
 
     Bins are matched between outputs by their coordinate, so a varying number of chunks is
-    handled. Raises ValueError for a missing column, a truncated block or too few outputs.
+    handled. Raises ValueError for a missing column, a truncated block, too few outputs, a
+    file that is not text or an output that cannot be read; FileNotFoundError without it.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file (profile.chunk).
+    from_step : int, optional
+        LAMMPS timestep: the outputs at and after it are averaged.
+    n_blocks : int, optional
+        Consecutive blocks of outputs for the error bars.
     """
     path = Path(path)
     if not path.is_file():
@@ -126,6 +140,13 @@ class InsituCheck:
     max_density_rel_diff: float
 
     def to_dict(self):
+        """Every field by name, for JSON output.
+
+        Returns
+        -------
+        dict
+            The fields, in the units above (arrays as numpy arrays).
+        """
         return asdict(self)
 
 
@@ -133,7 +154,29 @@ def cross_check(path, from_step=None, n_blocks=5, select="type 1", allow_unstead
                 allow_truncated=False):
     """Compare the dump's velocity profile with profile.chunk of the same run, on the
     in-situ bins (box binning of grain centres, LAMMPS z), over the same steady window.
-    `select` must be the group the deck's fix ave/chunk averages over."""
+    `select` must be the group the deck's fix ave/chunk averages over. ValueError for a run
+    refused by open_run, a corrupt dump or in-situ file, or too few frames or outputs for
+    `n_blocks`; FileNotFoundError without the dump, provenance.json or profile.chunk.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A run directory (or its dump), with provenance.json and profile.chunk.
+    from_step : int, optional
+        First LAMMPS timestep of the window; default provenance ``steady.from_step``.
+    n_blocks : int, optional
+        Blocks in time for the error bars, on both sides.
+    select : str, optional
+        MDAnalysis selection of the grains the dump profile averages.
+    allow_unsteady : bool, optional
+        Compare an unfinished or unsteady run too (`validation.post.dumps.open_run`).
+    allow_truncated : bool, optional
+        Drop an incomplete last dump frame rather than refuse the dump.
+
+    Returns
+    -------
+    InsituCheck
+    """
     run = open_run(path, from_step, allow_unsteady)
     insitu = read_insitu(run.insitu, run.from_step, n_blocks)
     universe, index = open_dump(run.dump, allow_truncated)

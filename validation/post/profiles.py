@@ -35,10 +35,10 @@ stress; the contact stress takes every contact of a selected grain, walls includ
 the per-atom virial, the contact stress also takes the per-atom virial of the wall grains (default: the
 frozen base and the plate, types 2 and 3): each wall-grain contact's virial is split in
 halves between its two grains, and without the walls' halves the bin touching the base
-carried half the weight (sigma_zz = 3.1 against 5.9 on a bed at rest; 6.1 against 18 on a
-chute). A wall grain's half is spread uniformly over [z, z + r] from its centre towards
-the flow, where its contacts' branch vectors lie (spread over its whole volume, half of it
-fell below the profile's origin: 4.95 against 5.93).
+would carry only about half the weight. A wall grain's half is spread over the volume of
+its hemisphere facing the flow (between its centre z and z + r, slab by slab as phi is),
+where its contacts' branch vectors lie (spread over its whole volume, half of it would
+fall below the profile's origin). The numbers behind both choices: docs/lab_notes.md.
 Errors are standard errors over n_blocks consecutive blocks of frames in time (the blocks
 must be longer than the correlation time for them to mean anything).
 Empty bins (no grain centre in the whole window; for the Gaussian, none within 4 widths)
@@ -83,7 +83,8 @@ class DepthProfile:
     u: streaming velocity along x, sqrt(g d); phi: volume fraction;
     pressure: P = trace/3, rho g d; shear_stress: tau = -sigma_xz, rho g d;
     normal_stress: sigma_zz, rho g d; stress: (n, 6) compressive-positive tensor
-    (xx yy zz xy xz yz, LAMMPS axes), rho g d; kinetic_pressure: its kinetic part;
+    (xx yy zz xy xz yz, LAMMPS axes), rho g d; kinetic_pressure: the kinetic part of P
+    (trace/3 of sum m (v - u)(v - u) / volume), rho g d;
     gamma_dot: du/dz along LAMMPS z, sqrt(g/d); I: |gamma_dot|/sqrt(phi_units P);
     mu: tau/P; n_grains: mean number of grain centres per bin and frame;
     empty: bins with no grain centre in the window (NaN fields there).
@@ -92,6 +93,10 @@ class DepthProfile:
     steps (first, last), phi_units, rho_p, source, flags (why the result is not a clean
     steady state; empty when it is), stress_method (where the contact stress comes from:
     STRESS_METHODS).
+
+    Units of the metadata: z_ref, bin and width in d; steps are LAMMPS timesteps (the
+    window's first and last frames); rho_p the grain density in lj units (m/d^3, RHO_P);
+    source the dump's path.
     """
 
     z: np.ndarray
@@ -129,12 +134,32 @@ class DepthProfile:
     stress_method: str = ""
 
     def to_dict(self):
+        """Every field by name, for JSON output (profile.json).
+
+        Returns
+        -------
+        dict
+            The fields, in the units above (arrays as numpy arrays).
+        """
         return asdict(self)
 
 
 def sphere_volume_below(h, r):
     """Volume of a sphere of radius r on the side h' < h of a plane at height h above
-    its centre (h clipped to [-r, r])."""
+    its centre (h clipped to [-r, r]).
+
+    Parameters
+    ----------
+    h : float or numpy.ndarray
+        The plane's height above the centre, d.
+    r : float or numpy.ndarray
+        The radius, d.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The volume, d^3.
+    """
     cap = np.clip(h, -r, r) + r  # height of the part below the plane
     return np.pi * cap**2 * (3 * r - cap) / 3
 
@@ -142,7 +167,22 @@ def sphere_volume_below(h, r):
 def gaussian_matrix(z, edges, w):
     """(len(z), len(edges) - 1) weights that take a field constant on each bin
     [edges[k], edges[k+1]) to its convolution with a normal density of standard deviation
-    w at the points z (exact), cut at GAUSS_CUTOFF widths from the bin."""
+    w at the points z (exact), cut at GAUSS_CUTOFF widths from the bin.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        The output points, d.
+    edges : numpy.ndarray
+        The bins' edges, d (increasing).
+    w : float
+        The Gaussian's standard deviation, d.
+
+    Returns
+    -------
+    numpy.ndarray
+        The weights (dimensionless), shape (len(z), len(edges) - 1).
+    """
     lo = (z[:, None] - edges[None, :-1]) / w
     hi = (z[:, None] - edges[None, 1:]) / w
     weights = ndtr(lo) - ndtr(hi)
@@ -181,22 +221,59 @@ def _check_settings(bin, width, n_blocks, phi_units, rho_p, z_max):
 class DepthProfileAnalysis(AnalysisBase):
     """Stream a dump and accumulate a depth profile; ``results.profile`` is a DepthProfile.
 
-    universe, index: from `validation.post.dumps.open_dump`; z_ref: LAMMPS z (d) of the
-    profile's origin; direction: +1 height above z_ref, -1 depth below it; bin: bin
-    width or kernel spacing (d); width: Gaussian standard deviation (d), None for boxes;
-    n_blocks: blocks in time for the error bars (>= 2, at most one per frame);
-    z_max: extent of the profile (default: the top of the selected grains in the frame
-    the universe is on, plus 1 d); select: MDAnalysis selection of the grains; walls:
-    selection of the frozen grains whose contact virial also enters the stress (None: none);
-    phi_units, rho_p: stress-unit convention and grain density (see module doc);
-    contacts: a `validation.post.contacts.ContactSource` (the run's pair dump) for the
-    contact-resolved stress, None for the per-atom virial.
-
     Frames are accumulated on box bins: the output bins, or with a Gaussian, fine bins of
     width/5 reaching 4 widths beyond the profile, whose time averages are convolved
     exactly with the Gaussian at the end (the fine binning adds (width/5)^2/12 to the
     kernel's variance: an effective width 1.0017 w). Memory holds n_blocks x n_bins
     sums, never frames.
+
+    Parameters
+    ----------
+    universe, index : MDAnalysis.Universe, DumpIndex
+        From `validation.post.dumps.open_dump`.
+    z_ref : float
+        LAMMPS z (d) of the profile's origin.
+    direction : int, optional
+        +1 height above z_ref, -1 depth below it.
+    bin : float, optional
+        Bin width or kernel spacing (d), at least MIN_BIN.
+    width : float, optional
+        Gaussian standard deviation (d), at least 5 MIN_BIN; None for boxes.
+    n_blocks : int, optional
+        Blocks in time for the error bars (>= 2, at most one per frame).
+    z_max : float, optional
+        Extent of the profile, d (default: the top of the selected grains in the frame
+        the universe is on, plus 1 d).
+    select : str, optional
+        MDAnalysis selection of the grains.
+    walls : str, optional
+        Selection of the frozen grains whose per-atom virial also enters the stress when
+        there is no `contacts` (None: none). With `contacts`, every contact of a selected
+        grain enters, and every grain not selected is a wall that carries its own support.
+    phi_units, rho_p : float, optional
+        Stress-unit convention and grain density (lj units, m/d^3; see module doc).
+    source : str, optional
+        The dump's path, recorded in the profile and named in errors.
+    flags : tuple of str, optional
+        Why the result is not a clean steady state, recorded in the profile.
+    stress_columns : sequence of str, optional
+        The per-atom stress columns (compute stress/atom, xx yy zz xy xz yz); None or
+        empty: no stress (NaN stress fields, with or without `contacts`).
+    contacts : ContactSource, optional
+        `validation.post.contacts.ContactSource` (the run's pair dump) for the
+        contact-resolved stress, None for the per-atom virial.
+    **kwargs
+        Passed to MDAnalysis' AnalysisBase.
+
+    Raises
+    ------
+    ValueError
+        For a setting out of its range, a selection matching no atom, no selected grain on
+        the flow side of z_ref, or bins the extent cannot hold; at ``run``, for fewer frames
+        than `n_blocks` (and ContactMismatch for a frame whose contacts do not match its
+        per-atom virials).
+    RuntimeError
+        At ``run``, for a non-finite position, velocity or per-atom stress.
     """
 
     # accumulated densities: at grain centres m, m v (3), m v v (6), count; over grain
@@ -428,7 +505,18 @@ class DepthProfileAnalysis(AnalysisBase):
 
 def block_error(values):
     """Standard error of the mean over the blocks (axis 0) that have a finite value;
-    NaN where fewer than two have."""
+    NaN where fewer than two have.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Block means, blocks along axis 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The standard error, in the unit of `values`, shape values.shape[1:].
+    """
     finite = np.isfinite(values)
     n = finite.sum(0)
     mean = np.where(finite, values, 0).sum(0) / np.maximum(n, 1)
@@ -449,6 +537,29 @@ def profile_run(path, bin=0.5, from_step=None, width=None, n_blocks=5, phi_units
     The window runs from `from_step` (default: provenance steady.from_step) to the end.
     Unfinished or unsteady runs are refused unless `allow_unsteady` (then flagged), an
     incomplete last frame likewise with `allow_truncated`; see `validation.post.dumps`.
+    ValueError also for a corrupt dump, a setting out of range or too few frames for
+    `n_blocks`; FileNotFoundError without the dump or its provenance.json.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    bin : float, optional
+        Bin width or kernel spacing, d.
+    from_step : int, optional
+        First LAMMPS timestep of the window.
+    width : float, optional
+        Gaussian standard deviation, d; None for box bins.
+    n_blocks : int, optional
+        Blocks in time for the error bars.
+    phi_units : float, optional
+    z_max : float, optional
+        Extent of the profile, d.
+    allow_unsteady, allow_truncated : bool, optional
+    stress : {"auto", "contacts", "virial"}, optional
+
+    Returns
+    -------
+    DepthProfile
     """
     run = open_run(path, from_step, allow_unsteady)
     universe, index = open_dump(run.dump, allow_truncated, dt=run.provenance.get("dt", 1.0))
@@ -476,7 +587,38 @@ def profile_dump(path, geometry, base_type=2, plate_type=3, bin=0.5, from_step=N
     the geometry and the atom types of base and plate given). `missing` lists, one
     sentence each, what the dump's columns do not allow (the stresses without per-atom
     stress columns: their fields are then NaN); the profile's flags say that no steady
-    state was checked."""
+    state was checked. ValueError for what open_foreign refuses, a corrupt dump, a setting
+    out of range or too few frames for `n_blocks`; FileNotFoundError without the dump.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    geometry : {"chute", "shear_gravity"}
+        A deck with depth profiles.
+    base_type, plate_type : int, optional
+        LAMMPS atom types of the frozen base and of the plate; every other type flows.
+    bin : float, optional
+        Bin width or kernel spacing, d.
+    from_step : int, optional
+        First LAMMPS timestep of the window (default: the first frame).
+    width : float, optional
+        Gaussian standard deviation, d; None for box bins.
+    n_blocks : int, optional
+        Blocks in time for the error bars.
+    phi_units : float, optional
+        φu of the stress unit rho g d (rho = φu rho_p).
+    z_max : float, optional
+        Extent of the profile, d.
+    allow_truncated : bool, optional
+        Drop an incomplete last frame (flagged) rather than refuse the dump.
+    stress_columns : sequence of str, optional
+        The six per-atom stress columns (xx yy zz xy xz yz).
+
+    Returns
+    -------
+    profile : DepthProfile
+    missing : list of str
+    """
     run, universe, index = open_foreign(path, geometry, base_type, plate_type, from_step,
                                         allow_truncated, stress_columns)
     missing = []

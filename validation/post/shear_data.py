@@ -26,15 +26,21 @@ below twice the band width."""
 
 @dataclass(frozen=True)
 class ShearBand:
-    """``u_plate`` (√(gd)); ``mu0`` = τ/P on the plate (mean −plate_fx/plate_fz over the
-    steady window) with ``mu0_err`` (block error); ``band_width`` δ (d, u = 0.1 u_plate)
+    """``u_plate`` (√(gd)); ``mu0`` = τ/P on the plate (−Σplate_fx/Σplate_fz over the
+    steady window, a ratio of means: :func:`plate_friction`) with ``mu0_err`` (block error);
+    ``band_width`` δ (d, u = 0.1 u_plate)
     and ``band_width_err`` (from the u error bars at δ); ``tail_length`` (d) fitted over
     [``tail_lower``, ``tail_upper``] = [max(1e-4 u_plate, floor), 0.05 u_plate] (√(gd);
     None if fewer than 3 bins) and
     ``tail_length_err``, half the difference of the fits on the window's upper and lower
     halves (None if either has fewer than 3 bins), ``tail_decades``
     the decades of u that window spans, ``noise_floor`` (√(gd)); ``inertial_number`` at the
-    plate (γ̇ of the first 2 d over √(φ P0))."""
+    plate (γ̇ of the first 2 d over √(φ P0)).
+
+    The window's halves meet at its geometric middle √(tail_lower tail_upper); ``noise_floor``
+    is NaN when fewer than 3 bins lie deeper than 2δ. ``mu0``, ``tail_decades`` and
+    ``inertial_number`` are dimensionless; ``band_width_err`` and ``tail_length_err`` in d.
+    """
 
     u_plate: float
     mu0: float
@@ -53,14 +59,47 @@ class ShearBand:
 def plate_friction(fx, fz, n_blocks=5):
     """Plate friction τ/P = −Σfx/Σfz (ratio of means, not mean of ratios: the plate can lose
     contact for an instant, fz = 0, seen at P0 = 5, u = 3) and its standard error from the
-    ratios of ``n_blocks`` consecutive block sums."""
+    ratios of ``n_blocks`` consecutive block sums.
+
+    Parameters
+    ----------
+    fx, fz : numpy.ndarray
+        The force on the plate along x and z per thermo row (LAMMPS units, m g: only their
+        ratio is used).
+    n_blocks : int, optional
+        Blocks for the error.
+
+    Returns
+    -------
+    mu0 : float
+        τ/P, dimensionless.
+    mu0_err : float
+        Its standard error.
+    """
     ratios = np.array([-a.sum() / b.sum() for a, b in zip(np.array_split(fx, n_blocks), np.array_split(fz, n_blocks))])
     return float(-fx.sum() / fz.sum()), float(ratios.std(ddof=1) / np.sqrt(n_blocks))
 
 
 def plate_speed(thermo, from_step=0, n_blocks=5):
     """(mean, standard error from ``n_blocks`` block means) of the plate speed plate_vx
-    (√(gd)) over the steps from ``from_step``: a stress-driven plate's measured u_plate."""
+    (√(gd)) over the steps from ``from_step``: a stress-driven plate's measured u_plate.
+
+    Parameters
+    ----------
+    thermo : dict
+        Thermo columns (lists or arrays) with ``step`` and ``plate_vx`` (√(gd)).
+    from_step : int, optional
+        First LAMMPS timestep of the window.
+    n_blocks : int, optional
+        Blocks for the error.
+
+    Returns
+    -------
+    mean : float
+        √(gd).
+    error : float
+        √(gd).
+    """
     window = np.asarray(thermo["step"]) >= from_step
     vx = np.asarray(thermo["plate_vx"], float)[window]
     blocks = [b.mean() for b in np.array_split(vx, n_blocks)]
@@ -69,7 +108,22 @@ def plate_speed(thermo, from_step=0, n_blocks=5):
 
 def depth_where(z, ratio, level):
     """First depth where the decreasing ratio u/u_plate falls to ``level`` (linear
-    interpolation between bins)."""
+    interpolation between bins).
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        Depths below the plate, d.
+    ratio : numpy.ndarray
+        u/u_plate at ``z``.
+    level : float
+        The ratio sought.
+
+    Returns
+    -------
+    float
+        The depth, d; NaN when no bin is at or below ``level``, or the first one already is.
+    """
     below = np.nonzero(ratio <= level)[0]
     if not len(below) or below[0] == 0:
         return float("nan")
@@ -78,7 +132,28 @@ def depth_where(z, ratio, level):
 
 
 def shear_band(profile, thermo, u_plate, p0, phi_units=PHI_UNITS, from_step=0):
-    """ShearBand of a DEM profile dict and thermo series (dict of lists)."""
+    """ShearBand of a DEM profile dict and thermo series (dict of lists).
+
+    Parameters
+    ----------
+    profile : dict
+        A DepthProfile dict: ``z`` (d below the plate's bottom-row centres), ``u`` and
+        ``u_err`` (√(gd)); empty bins (None) and z ≤ 0 are left out.
+    thermo : dict
+        Thermo columns with ``step``, ``plate_fx`` and ``plate_fz``.
+    u_plate : float
+        The plate's speed, √(gd).
+    p0 : float
+        The plate's pressure P0, ρgd.
+    phi_units : float, optional
+        φu of the stress unit ρgd (ρ = φu ρp), for the inertial number.
+    from_step : int, optional
+        First LAMMPS timestep of the window for μ0.
+
+    Returns
+    -------
+    ShearBand
+    """
     z = np.array(profile["z"], float)
     u, u_err = nan_array(profile["u"]), nan_array(profile["u_err"])
     keep = np.isfinite(u) & (z > 0)
