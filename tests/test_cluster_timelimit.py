@@ -25,9 +25,10 @@ CHUTE = dict(theta=24, h=4, lx=8, ly=8, base="sparse", poly=0, settle_steps=500,
 TIME_MIN, SIGNAL_S = 1, 20
 """The stub's jobs ask --time=1 and are warned SIGNAL_S = 20 s before it: at STUB_SCALE s a
 job lasts 60 s and is warned 40 s after its start, both times s."""
-JOBS = 4.0
+JOBS = 5.0
 """Jobs the case's steps take: LAMMPS runs for 40 s − start-up in each (killed twice at
-least, with a margin for a machine that runs faster after the measurements)."""
+least, with a margin for a machine that runs up to 1.6 times as fast after the
+measurements, which are made just before each test: the load of a shared machine moves)."""
 
 
 def start_up_s():
@@ -46,7 +47,7 @@ def start_up_s():
     return statistics.median(once() for _ in range(3))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def scaled():
     """(STUB_SCALE, s of LAMMPS per job): the stub's clock slowed where start-up is slow, so
     that each job runs LAMMPS for at least twice its start-up (0.2 on an idle machine, as
@@ -56,7 +57,7 @@ def scaled():
     return scale, 40 * scale - start
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def chute(tmp_path_factory, scaled):
     """CHUTE with the steps that take JOBS jobs here now (the machine's load varies)."""
     probe = runner.run("chute", tmp_path_factory.mktemp("probe") / "run", dict(CHUTE, steps=16000),
@@ -72,7 +73,7 @@ def case_file(path, chute):
     return path
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def reference(tmp_path_factory, chute):
     """The thermo series of the case run uninterrupted."""
     folder = tmp_path_factory.mktemp("reference") / "run"
