@@ -140,3 +140,14 @@ def test_the_rerun_command_names_a_users_case_file_and_not_the_projects(tmp_path
     (case,) = cases.load(mine)
     assert (cases.rerun_command(case, tmp_path / "runs")
             == f"rheo dem campaign --cases {mine} --runs {tmp_path / 'runs'} --case {case['name']}")
+
+
+def test_a_deck_case_starts_from_a_file_relative_to_the_case_file(tmp_path):
+    (tmp_path / "start.data").write_text("")
+    table = write(tmp_path, '[[case]]\nkind = "deck"\nname = "x"\ndeck = "chute"\noverrides = {theta = 22}\n'
+                            'initial = "start.data"\npurpose = "p"\n')
+    (case,) = cases.load(table)
+    assert case["initial"] == str((tmp_path / "start.data").resolve())
+    (tmp_path / "start.data").unlink()
+    with pytest.raises(ValueError, match="initial = 'start.data': no such file"):
+        cases.load(table)

@@ -150,12 +150,35 @@ def test_a_chute_at_another_dt_is_a_row_against_its_twin_and_judged_on_I_and_phi
         return name, p, model_chute_profile(22.0, h, SelfActivated())
 
     cases = [chute("ref", 1e-4), chute("half", 5e-5, scale=0.5), chute("other", 5e-5, h=12.0, scale=0.5)]
-    (row,) = convergence.chute_dt_rows(cases)
-    assert (row["name"], row["knob"], row["value"], row["reference"]) == ("half", "chute dt", "5e-05", "0.0001")
+    (row,) = convergence.chute_rows(cases)
+    assert (row["name"], row["knob"], row["value"]) == ("half", "chute dt, another base", "5e-05")
     assert row["d_mu"] == pytest.approx(0.0) and row["converged"]  # the same profile
     # the bulk I here is 0.087 +- 0.010 (its spread over the bulk bins): 10 % faster is within
     # CHUTE_I_CONVERGED + 2 sigma = 0.02 + 0.029, twice as fast (0.087 > 0.02 + 0.047) is not
     for factor, converged in ((1.1, True), (2.0, False)):
         shifted = dict(cases[1][2], gamma_dot=[factor * g for g in cases[1][2]["gamma_dot"]])
-        (row,) = convergence.chute_dt_rows([cases[0], (cases[1][0], cases[1][1], shifted)])
+        (row,) = convergence.chute_rows([cases[0], (cases[1][0], cases[1][1], shifted)])
         assert row["converged"] is converged
+
+
+def test_chute_pairs_separate_the_time_step_from_the_bases_realization():
+    """A run at dt = 5e-5 on base B, its twin at 1e-4 on the same base B (started from its
+    settled state) and the original at 1e-4 on base A: the dt row on the same base, the dt
+    row across bases, and one base-realization row at 1e-4."""
+    from rheo_model import SelfActivated
+    from support.synthetic import model_chute_profile, model_provenance
+
+    def chute(name, dt, base, initial=None):
+        p = model_provenance("chute", "finished", {"theta": 22.0, "h": 9.0})
+        p["parameters"].update(theta=22.0, h=9.0 if initial is None else 8.99, dt=dt, u_init=6.19,
+                               **({"initial": initial} if initial else {}))
+        p["dt"], p["base"] = dt, {"grains_per_area": base[0], "probe_height_std": base[1]}
+        return name, p, model_chute_profile(22.0, 9.0, SelfActivated())
+
+    a, b = (1.47, 0.185), (1.41, 0.205)
+    rows = convergence.chute_rows([chute("ref", 1e-4, a), chute("half", 5e-5, b),
+                                   chute("twin", 1e-4, b, initial="settled.data")])
+    knobs = sorted((r["name"], r["knob"], r["reference"].split(" ")[0]) for r in rows)
+    assert knobs == [("half", "chute dt", "twin"), ("half", "chute dt, another base", "ref"),
+                     ("twin", "chute base", "ref")]
+    assert all(r["d_u_surface"] == 0.0 for r in rows)  # the same synthetic profile

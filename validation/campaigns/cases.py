@@ -200,11 +200,15 @@ def _bisection_cases(bisection, purpose, outcome_of):
             for h in bisection.trial_heights(outcome_of or (lambda name: None))]
 
 
-def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
-    """A case given as deck variables (``overrides``) under a name of the user's."""
+def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke", initial=None):
+    """A case given as deck variables (``overrides``) under a name of the user's; ``initial``:
+    a configuration file to start from (a LAMMPS data file of the flowing grains, type 1,
+    and the base, type 2, or a MercuryDPM .data file), relative to the case file, which
+    sets the box and h (dem_inputs.engine.initial)."""
     geometry_of(deck)   # ValueError naming the decks
     return {"name": name, "deck": deck, "purpose": purpose, "steady_window": float(steady_window),
-            "overrides": dict(overrides), **({"arrest": arrest} if arrest != "ke" else {})}
+            "overrides": dict(overrides), **({"arrest": arrest} if arrest != "ke" else {}),
+            **({"initial": initial} if initial is not None else {})}
 
 
 KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
@@ -221,8 +225,8 @@ def kinds():
 
 
 def _deck_kind(deck):
-    def case(name, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke"):
-        return deck_case(name, deck, purpose, overrides, steady_window, arrest)
+    def case(name, purpose, overrides, steady_window=STEADY_WINDOW, arrest="ke", initial=None):
+        return deck_case(name, deck, purpose, overrides, steady_window, arrest, initial)
     return case
 
 
@@ -262,7 +266,7 @@ def _choices():
     """The keys whose values are one of a list (the decks: every registered geometry's)."""
     return (Parameter("arrest", "", choices=ARREST_CRITERIA), Parameter("base", "", choices=tuple(BASES)),
             Parameter("deck", "", choices=tuple(GEOMETRIES)))
-TEXTS = ("name", "purpose")
+TEXTS = ("name", "purpose", "initial")
 TABLES = ("overrides", "set")
 
 
@@ -343,6 +347,18 @@ def _build(fields, where, outcome_of=None):
         yield case
 
 
+def _initial_from(case, path, where):
+    """The case with its `initial` file resolved against the case file's folder (an absolute
+    path stays); BadInput if there is no such file."""
+    if "initial" not in case:
+        return case
+    initial = (path.parent / case["initial"]).resolve()
+    if not initial.is_file():
+        raise BadInput(f"{where} (case {case['name']}): initial = {case['initial']!r}: no such file "
+                       f"({initial})")
+    return dict(case, initial=str(initial))
+
+
 def _check_case(case, where):
     """BadInput unless the case's name is one path component (NAME) and its deck
     variables are the deck's own and within their ranges (dem_inputs.engine.checks), so
@@ -387,7 +403,8 @@ def load(path, outcome_of=None):
         if not isinstance(entry, dict):
             raise BadInput(f"{where}: not a [[case]] table")
         for fields in _expand(entry, where):
-            cases += [dict(case, cases_file=str(path.resolve())) for case in _build(fields, where, outcome_of)]
+            cases += [_initial_from(dict(case, cases_file=str(path.resolve())), path, where)
+                      for case in _build(fields, where, outcome_of)]
     seen = set()
     for case in cases:
         if case["name"] in seen:

@@ -52,7 +52,8 @@ UNVARIED = {
 FILE = "convergence.csv"
 COLUMNS = ("name", "knob", "value", "reference", "I", "mu", "mu_err", "phi", "phi_err",
            "pressure", "pressure_err", "mu_ref", "mu_ref_err", "phi_ref", "phi_ref_err", "d_mu",
-           "d_mu_err", "d_phi", "d_phi_err", "core_h", "converged")
+           "d_mu_err", "d_phi", "d_phi_err", "I_ref", "d_I", "d_I_err", "u_surface", "d_u_surface",
+           "d_u_surface_err", "core_h", "converged")
 
 
 @functools.lru_cache(maxsize=1)
@@ -96,8 +97,10 @@ def _row(name, knob, value, reference, bulk, ref_bulk, core_h):
             "pressure": bulk["pressure"], "pressure_err": bulk.get("pressure_err"),
             "mu_ref": ref_bulk["mu"], "mu_ref_err": ref_bulk["mu_err"], "phi_ref": ref_bulk["phi"],
             "phi_ref_err": ref_bulk["phi_err"], "d_mu": float(d_mu), "d_mu_err": float(d_mu_err),
-            "d_phi": float(d_phi), "d_phi_err": float(d_phi_err), "core_h": core_h,
-            "converged": bool(converged)}
+            "d_phi": float(d_phi), "d_phi_err": float(d_phi_err), "I_ref": ref_bulk["I"],
+            "d_I": float(bulk["I"] - ref_bulk["I"]),
+            "d_I_err": float(np.hypot(bulk.get("I_err") or 0.0, ref_bulk.get("I_err") or 0.0)),
+            "core_h": core_h, "converged": bool(converged)}
 
 
 def convergence_rows(cases):
@@ -124,35 +127,66 @@ MU_CONVERGED / (dμ/dI ≈ 0.25 at the chutes' I) = 0.02."""
 TIMING_KEYS = ("dt", "steps", "settle_steps", "base_settle_steps", "thermo_every", "dump_every",
                "profile_every", "profile_sample", "restart_every")
 """Deck variables that a chute's dt row changes with dt (the same times in steps of dt)."""
+BUILD_KEYS = ("initial", "h", "seed")
+"""Deck variables of how a layer was built (a file, or a seed and h): two chutes that differ
+only in them and in TIMING_KEYS are the same physics on another (or the same) base."""
 
 
-def chute_dt_rows(cases, chute_dt=1e-4):
-    """One row per steady chute case run at a dt other than ``chute_dt`` (√(d/g)) whose
-    every other deck variable (TIMING_KEYS aside) matches a steady chute at ``chute_dt``:
-    the bulk (validation.post.chute_data.bulk_point) μ, φ and I of both; converged when
-    |ΔI| ≤ CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: (name,
-    provenance, profile) of processed runs."""
-    from validation.post.chute_data import bulk_point
-
+def chute_rows(cases, chute_dt=1e-4):
+    """Rows of pairs of steady chute cases of the same physics (every deck variable but
+    TIMING_KEYS and BUILD_KEYS equal, and the same nominal h to 0.5 d): each run at a dt other
+    than ``chute_dt`` (√(d/g)) against each at ``chute_dt`` (knob "chute dt" on the same base,
+    "chute dt, another base" otherwise), and two runs at ``chute_dt`` on different bases
+    ("chute base": the realization of the base and packing). A base is the same when its
+    grains per area and probe-height spread are (the provenance's "base"). Bulk μ, φ and I
+    (validation.post.chute_data.bulk_point) of both; converged when |ΔI| ≤
+    CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: (name, provenance,
+    profile) of processed runs."""
     steady = [(n, p, prof) for n, p, prof in cases  # layers on an incline: a bulk μ = tanθ
               if geometry_of(p["deck"]).angle is not None and prof is not None and p["steady"]["reached"]]
-    physics = lambda p: sorted((k, str(v)) for k, v in p["parameters"].items() if k not in TIMING_KEYS)
     dt = lambda p: float(p.get("dt") or p["parameters"].get("dt", chute_dt))  # the run's, else the deck's
-    references = {repr(physics(p)): (n, p, prof) for n, p, prof in steady if abs(dt(p) - chute_dt) < 1e-12}
+    physics = lambda p: (repr(sorted((k, str(v)) for k, v in p["parameters"].items()
+                                     if k not in TIMING_KEYS + BUILD_KEYS)),
+                         round(2 * float(p["geometry"]["h"])) / 2)
+    base = lambda p: tuple((p.get("base") or {}).get(k) for k in ("grains_per_area", "probe_height_std"))
+    at_dt = [c for c in steady if abs(dt(c[1]) - chute_dt) < 1e-12]
     rows = []
-    for name, provenance, profile in steady:
-        reference = references.get(repr(physics(provenance)))
-        if abs(dt(provenance) - chute_dt) < 1e-12 or reference is None:
-            continue
-        theta = provenance["geometry"]["theta"]
-        bulk, ref = (asdict(bulk_point(prof, theta)) for prof in (profile, reference[2]))
-        row = _row(name, "chute dt", f"{dt(provenance):g}", f"{chute_dt:g}",
-                   dict(bulk, pressure=None), ref, core_hours(provenance))
-        d_i, d_i_err = bulk["I"] - ref["I"], float(np.hypot(bulk["I_err"], ref["I_err"]))
-        row["converged"] = bool(abs(d_i) <= CHUTE_I_CONVERGED + 2 * d_i_err
-                                and abs(row["d_phi"]) <= PHI_CONVERGED + 2 * row["d_phi_err"])
-        rows.append(row)
+    for varied in steady:
+        for reference in at_dt:
+            if varied[0] == reference[0] or physics(varied[1]) != physics(reference[1]):
+                continue
+            same_dt = abs(dt(varied[1]) - chute_dt) < 1e-12
+            if same_dt and varied[0] < reference[0]:
+                continue  # a base pair once
+            same_base = base(varied[1]) == base(reference[1]) and None not in base(varied[1])
+            knob = ("chute base" if same_dt else "chute dt" if same_base else "chute dt, another base")
+            if same_dt and same_base:
+                continue  # a replica, not a knob
+            rows.append(_chute_row(varied, reference, knob, dt))
     return rows
+
+
+def _chute_row(varied, reference, knob, dt):
+    """A chute pair's row; also the surface speeds u_s (√(gd), ChuteShape) and their
+    difference, which the base's slip moves."""
+    from validation.post.chute_data import bulk_point, dem_shape
+
+    (name, provenance, profile), theta = varied, varied[1]["geometry"]["theta"]
+    bulk, ref = (asdict(bulk_point(prof, theta)) for prof in (profile, reference[2]))
+    value = f"{dt(provenance):g}" if knob != "chute base" else _base_label(provenance)
+    label = f"{reference[0]} ({dt(reference[1]):g}, {_base_label(reference[1])})"
+    row = _row(name, knob, value, label, dict(bulk, pressure=None), ref, core_hours(provenance))
+    surface, surface_ref = dem_shape(profile), dem_shape(reference[2])
+    row.update(u_surface=surface.u_surface, d_u_surface=surface.u_surface - surface_ref.u_surface,
+               d_u_surface_err=float(np.hypot(surface.u_surface_err, surface_ref.u_surface_err)))
+    row["converged"] = bool(abs(row["d_I"]) <= CHUTE_I_CONVERGED + 2 * row["d_I_err"]
+                            and abs(row["d_phi"]) <= PHI_CONVERGED + 2 * row["d_phi_err"])
+    return row
+
+
+def _base_label(provenance):
+    base = provenance.get("base") or {}
+    return f"base {base.get('grains_per_area')} grains/d^2, roughness {base.get('probe_height_std', 0):.3f} d"
 
 
 def thermo_cadence_rows(cases, thermo_of, stride):

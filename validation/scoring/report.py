@@ -98,7 +98,7 @@ def convergence_table(cases, thermo_of, runs=None):
     bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
     return (convergence.convergence_rows(bulks)
             + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE)
-            + convergence.chute_dt_rows(cases))
+            + convergence.chute_rows(cases))
 
 
 def _calibration(cases, runs):
