@@ -102,10 +102,6 @@ def sbatch_args(items):
 def check_options(args):
     """The campaign's own options: BadInput naming the option.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-
     Raises
     ------
     BadInput

@@ -197,10 +197,6 @@ def steps_for_strain(deck, values, strain):
 def check_options(args):
     """The options that are not deck variables: BadInput (a ValueError) naming the option.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-
     Raises
     ------
     BadInput
@@ -232,10 +228,6 @@ def check_lammps():
 
 def run_command(args):
     """`rheo dem run`: check the options, run the deck, print the provenance.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
 
     Returns
     -------

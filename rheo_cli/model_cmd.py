@@ -202,30 +202,12 @@ def _grid_option(parser):
 
 def cmd_mu_s(args):
     """`rheo model mu-s`: the law's static friction.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     emit({"mu_s": rheology_from(args).mu_s}, args.json)
 
 
 def cmd_friction(args):
     """`rheo model friction`: μ(I) at the given inertial numbers.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     check_number("--I", args.I, 0.0, MAX_INERTIAL_NUMBER, low_closed=True, high_closed=True,
                  unit="(inertial number)")
@@ -235,15 +217,6 @@ def cmd_friction(args):
 
 def cmd_hstop(args):
     """`rheo model hstop`: the stopping height hstop(θ), d.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     rheology = rheology_from(args)
     check_theta("--theta", args.theta, rheology)
@@ -257,15 +230,6 @@ def cmd_hstop(args):
 
 def cmd_incline(args):
     """`rheo model incline`: the steady profile of a layer down a rough incline.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     rheology = rheology_from(args)
     check_theta("--theta", args.theta, rheology)
@@ -331,15 +295,6 @@ def _deep_bed(call, what):
 
 def cmd_shear_gravity(args):
     """`rheo model shear-gravity`: the steady profile of plane shear under gravity.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     rheology = rheology_from(args)
     check_mu0(args.mu0, rheology)
@@ -351,15 +306,6 @@ def cmd_shear_gravity(args):
 
 def cmd_critical_friction(args):
     """`rheo model critical-friction`: the threshold μ0c = tau0/P0 at each p0 (fig. 8b).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     rheology = rheology_from(args)
     check_number("--p0", args.p0, 0.0, unit="rho g d")
@@ -376,15 +322,6 @@ def _emit_profile(flow, kind, as_json):
 
 def cmd_figures(args):
     """`rheo figures`: the paper's figures 4-8 drawn from the model into --out.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     from rheo_model.figures.pouliquen_forterre_2009 import make_all  # matplotlib only when drawing
 

@@ -36,10 +36,6 @@ def register_dem(dem_commands):
 
 def register_profile(dem_commands):
     """Add `profile` to the sub-commands of `rheo dem`.
-
-    Parameters
-    ----------
-    dem_commands : argparse._SubParsersAction
     """
     p = dem_commands.add_parser(
         "profile", help="steady depth profile (u, phi, P, tau, I, mu) from a run's dump",
@@ -97,10 +93,6 @@ def _add_foreign_dump_options(p):
 
 def register_convergence(dem_commands):
     """Add `convergence` to the sub-commands of `rheo dem`.
-
-    Parameters
-    ----------
-    dem_commands : argparse._SubParsersAction
     """
     c = dem_commands.add_parser(
         "convergence", help="the simple shear's numerical-convergence table",
@@ -118,10 +110,6 @@ def register_convergence(dem_commands):
 
 def register_hstop(dem_commands):
     """Add `hstop` to the sub-commands of `rheo dem`.
-
-    Parameters
-    ----------
-    dem_commands : argparse._SubParsersAction
     """
     c = dem_commands.add_parser(
         "hstop", help="the hstop(theta) bisections' brackets and trials",
@@ -141,10 +129,6 @@ def check_options(args):
     """Every number of the command, named by its option, before any file is read.
 
     Also the options that need, or do not apply to, --geometry.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
 
     Raises
     ------
@@ -191,15 +175,6 @@ def check_options(args):
 
 def profile(args):
     """`rheo dem profile`: the depth profile (and with --check-insitu its cross-check).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-        The exit status, 0.
     """
     check_options(args)
     from validation.post.dumps import stress_columns_for
@@ -268,15 +243,6 @@ def _summary(r):
 
 def convergence_table(args):
     """`rheo dem convergence`: the simple shear's convergence table (and with --write its CSV).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-        The exit status, 0.
     """
     from pathlib import Path
 
@@ -298,15 +264,6 @@ def convergence_table(args):
 
 def hstop_table(args):
     """`rheo dem hstop`: the hstop bisections' table (and with --write its JSON file).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-        The exit status, 0.
     """
     from pathlib import Path
 

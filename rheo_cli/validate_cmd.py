@@ -5,10 +5,6 @@ from rheo_cli.output import emit
 def cmd_validate(args):
     """`rheo validate`: the model, the calibration and the model-vs-DEM report in --out.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-
     Returns
     -------
     None
@@ -48,15 +44,6 @@ def cmd_validate(args):
 
 def cmd_calibrate(args):
     """`rheo calibrate`: every law's homogeneous μ(I) fitted to the DEM points of RUN_DIR.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    None
-        Exit status 0.
     """
     from validation.scoring.calibration import calibrate
 
