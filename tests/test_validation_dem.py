@@ -85,3 +85,35 @@ def test_contact_stress_holds_the_momentum_balance_next_to_the_base(name, proven
     tan = np.tan(np.radians(provenance["geometry"]["theta"]))
     mean, mean_err = ratio.mean(), np.sqrt(np.sum(err**2)) / len(err)
     assert abs(mean - tan) < 3 * mean_err, (mean, mean_err, tan)
+
+
+def test_dem_stopping_height_falls_with_the_angle():
+    """Fig. 5: hstop(theta) decreases. With brackets, a steeper angle's stopped layer must
+    be thinner than a gentler angle's flowing one (the brackets could not hold a rising
+    hstop)."""
+    _, data = hstop_test(CASES, {}, THERMO_OF)
+    rows = sorted(data["angles"], key=lambda r: r["theta"])
+    if len(rows) < 2:
+        pytest.skip(f"{len(rows)} angle(s) with a bracket: the trend needs 2")
+    for gentle, steep in zip(rows, rows[1:]):
+        assert steep["arrested_h"] < gentle["flowing_h"], (gentle, steep)
+
+
+def test_dem_flow_rule_rises_with_thickness_and_has_a_resolved_slope():
+    """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) grows with h beyond 2 sigma, and
+    the line through Fr against h/hstop has a slope beta resolved beyond 2 sigma of the
+    Monte Carlo over the hstop brackets."""
+    from validation.scoring.flow_rule import flow_rule_test
+
+    _, hstop = hstop_test(CASES, {}, THERMO_OF)
+    _, data = flow_rule_test(CASES, {}, hstop["angles"], lambda mu: 1.0)
+    if not data["lines"]:
+        pytest.skip(f"{len(data['points'])} flow-rule point(s): the collapse needs 2 angles, 4 points")
+    for theta in sorted({p["theta"] for p in data["points"]}):
+        at = sorted((p for p in data["points"] if p["theta"] == theta), key=lambda p: p["h"])
+        for thin, thick in zip(at, at[1:]):
+            if thick["h"] - thin["h"] < 1.0:  # a box-size twin at the same h
+                continue
+            assert thick["froude"] - thin["froude"] > 2 * np.hypot(thick["froude_err"], thin["froude_err"])
+    line = data["lines"]["dem"]
+    assert line["beta"] > 2 * line["beta_err"]
