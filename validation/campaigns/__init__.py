@@ -1,2 +1,3 @@
-"""DEM campaigns: the case table (cases.toml), the job engine that runs and processes
-cases (jobs), the committed dataset (dataset, staging) and the numerical-convergence study."""
+"""DEM campaigns: the case table (cases.toml, cases), the job engine that runs and processes
+cases (jobs), the committed dataset (dataset), hstop bisections (bisection), the
+numerical-convergence study (convergence) and the report's staged output folder (staging)."""

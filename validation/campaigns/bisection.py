@@ -3,20 +3,21 @@
 The protocol is MercuryDPM's FlowRulePaper's (issue #23):
 - each trial starts *flowing*: a Bagnold profile of surface speed
   u_s = (2/3) I_start √(φ cosθ) h^{3/2} (eq. 2.3 at I = START_INERTIAL_NUMBER),
-  so that an arrest measures hstop (a flow stopping), not hstart;
+  so that an arrest measures hstop (a flow stopping), not hstart (an hstart bisection,
+  start = "rest", runs the same protocol from a layer settled at rest);
 - it has *arrested* when E_kin/E_elastic < 1e-5 after t = 10 √(d/g) (arrest = "elastic",
   dem_inputs.engine.monitor);
 - a layer still moving at t_max has *flowed*.
 
 The bracket [arrested h, flowing h] starts from the table's `low` and `high`, both run as
-trials; an end on the wrong side moves the bracket outwards by its width. Each next trial is
-the midpoint, until the width is at most `resolution`. The workflow's state is the data: a
-trial's outcome is read off its processed run (validation/data/dem/<name>/provenance.json),
-so a campaign run again goes on where the last one stopped.
+trials; an end on the wrong side moves the bracket outwards by the table's width
+(high − low). Each next trial is the midpoint, until the width is at most `resolution`.
+The workflow's state is the data: a trial's outcome is read off its processed run
+(validation/data/dem/<name>/provenance.json), so a campaign run again goes on where the
+last one stopped.
 
 Units: h in d (the nominal thickness, grain volume / (φu × base area)), θ in degrees, times
-in √(d/g).
-"""
+in √(d/g)."""
 from dataclasses import dataclass
 import json
 from math import cos, radians
@@ -46,7 +47,20 @@ units (22 deg, h = 12 from rest: still at rest at t = 200), so hstart trials sto
 
 def outcome_in(data_dir):
     """outcome_of(name) for trials processed into ``data_dir``: ARRESTED or FLOWING from a
-    run's status (arrested, or finished at t_max), FAILED, or None (not run, or running)."""
+    run's status (arrested, or finished at t_max), FAILED, or None (not run, or running).
+
+    Parameters
+    ----------
+    data_dir : str or pathlib.Path
+        A processed dataset's folder (dataset.DATA_DIR or a case file's own), holding
+        ``<name>/provenance.json`` per case.
+
+    Returns
+    -------
+    callable
+        ``outcome_of(name) -> str or None``: ARRESTED, FLOWING, FAILED, or None for a case
+        with no provenance there or with any other status (running).
+    """
     def outcome_of(name):
         path = Path(data_dir) / name / "provenance.json"
         if not path.is_file():
@@ -60,7 +74,22 @@ def outcome_in(data_dir):
 class Bracket:
     """The bisection's state: ``arrested`` and ``flowing`` (d; None while unknown), the
     trials run so far as (h, outcome) in order, ``state`` (why it stopped, or what it waits
-    for) and ``waiting`` (the h of the trials it waits for, d)."""
+    for) and ``waiting`` (the h of the trials it waits for, d).
+
+    Attributes
+    ----------
+    theta : float
+        The chute's angle, degrees.
+    arrested, flowing : float or None
+        The thickest arrested and the thinnest flowing trial's h, d.
+    trials : tuple of (float, str)
+        (h in d, ARRESTED | FLOWING | FAILED) of each decided trial, in the order run.
+    state : str
+        "resolved", "waiting for h = ...", or why the bisection stopped short (a failed
+        trial, a non-monotonic bracket, every layer down to MIN_H flowing).
+    waiting : tuple of float
+        h (d) of the trials not decided yet.
+    """
     theta: float
     arrested: float | None
     flowing: float | None
@@ -70,7 +99,7 @@ class Bracket:
 
     @property
     def width(self):
-        """d, or None while one side is unknown."""
+        """flowing − arrested, d, or None while one side is unknown."""
         return None if None in (self.arrested, self.flowing) else self.flowing - self.arrested
 
 
@@ -80,7 +109,28 @@ class HstopBisection:
     trial a chute (dem_inputs.geometries.chute) of ``box`` × ``box`` d run to ``t_max``.
     ``start``: "flowing" (a Bagnold start: the bracket is hstop's) or "rest" (a layer
     settled at rest and tilted: the thinnest layer that starts is hstart, the material being
-    hysteretic; "arrested" then means "did not start")."""
+    hysteretic; "arrested" then means "did not start").
+
+    Attributes
+    ----------
+    theta : float
+        The chute's angle, degrees.
+    low, high : float
+        The first bracket's ends, d (0 < low < high); both are run as the first trials.
+    resolution : float
+        The bracket width at which the bisection stops, d.
+    t_max : float
+        Each trial's run time after the tilt, √(d/g).
+    box : float
+        The base's side, d.
+    start : str
+        A key of STARTS: "flowing" or "rest".
+
+    Raises
+    ------
+    ValueError
+        Unless 0 < low < high, or if ``start`` is not a key of STARTS.
+    """
     theta: float
     low: float
     high: float
@@ -97,12 +147,33 @@ class HstopBisection:
 
     def name(self, h):
         """A trial's case name: hstop_t{θ}_h{h} (hstart_… from rest), tagged _L{box} off the
-        10 d box."""
+        10 d box.
+
+        Parameters
+        ----------
+        h : float
+            The trial's nominal thickness, d.
+
+        Returns
+        -------
+        str
+        """
         return f"{STARTS[self.start]}_t{self.theta:g}_h{h:g}" + (f"_L{self.box:g}" if self.box != 10 else "")
 
     def start_speed(self, h):
         """√(gd): the surface speed of the Bagnold start at START_INERTIAL_NUMBER (eq. 2.3),
-        0 from rest."""
+        0 from rest.
+
+        Parameters
+        ----------
+        h : float
+            The trial's nominal thickness, d.
+
+        Returns
+        -------
+        float
+            u_s in √(gd), rounded to 3 decimals (it enters the case's deck variables).
+        """
         if self.start == "rest":
             return 0.0
         return round(2 / 3 * START_INERTIAL_NUMBER * (PHI_UNITS * cos(radians(self.theta))) ** 0.5
@@ -110,7 +181,19 @@ class HstopBisection:
 
     def bracket(self, outcome_of):
         """The Bracket after the trials whose outcomes ``outcome_of(name)`` knows: both ends
-        first (run side by side), then one midpoint at a time."""
+        first (run side by side), then one trial at a time (the midpoint, or an end moved
+        outwards while both trials fell on one side).
+
+        Parameters
+        ----------
+        outcome_of : callable
+            ``outcome_of(name) -> str or None`` (outcome_in): a trial's outcome, None while
+            it is not decided.
+
+        Returns
+        -------
+        Bracket
+        """
         trials, waiting = [], []
         for h in (self.low, self.high):
             outcome = outcome_of(self.name(h))
@@ -143,7 +226,18 @@ class HstopBisection:
         return round((arrested + flowing) / 2, 4)
 
     def trial_heights(self, outcome_of):
-        """Every h (d) to have a case for: the trials decided, and the one waited for."""
+        """Every h (d) to have a case for: the trials decided, and the ones waited for.
+
+        Parameters
+        ----------
+        outcome_of : callable
+            ``outcome_of(name) -> str or None``, as for `bracket`.
+
+        Returns
+        -------
+        list of float
+            h in d, the decided trials first, in the order run.
+        """
         bracket = self.bracket(outcome_of)
         return [h for h, _ in bracket.trials] + list(bracket.waiting)
 
@@ -160,7 +254,18 @@ FILE = "hstop_bisection.json"
 
 
 def bisections(cases):
-    """The HstopBisection of each hstop table among loaded cases (in file order, once)."""
+    """The HstopBisection of each hstop table among loaded cases (in file order, once).
+
+    Parameters
+    ----------
+    cases : list of dict
+        Loaded cases (validation.campaigns.cases.load); those of a bisection carry its
+        fields under ``"bisection"``.
+
+    Returns
+    -------
+    list of HstopBisection
+    """
     found = []
     for case in cases:
         if "bisection" in case and HstopBisection(**case["bisection"]) not in found:
@@ -170,8 +275,23 @@ def bisections(cases):
 
 def bisection_table(found, data_dir):
     """The protocol, and per bisection its bracket (d), state and trials: h (d), outcome,
-    the times (√(d/g) after the tilt) at which the elastic and the KE arrest tests first held
-    (None: never), the run's end time and its core-hours."""
+    the times (√(d/g)) at which the elastic and the KE arrest tests first held (None:
+    never), the run's end time (last step × dt, √(d/g)) and its core-hours.
+
+    Parameters
+    ----------
+    found : list of HstopBisection
+        The bisections (`bisections`).
+    data_dir : str or pathlib.Path
+        The processed dataset whose trials decide them.
+
+    Returns
+    -------
+    dict
+        {"protocol": {...}, "angles": [...]}, one entry of "angles" per bisection with
+        theta (deg), box (d), start, threshold, arrested, flowing, width and resolution (d),
+        state, t_max (√(d/g)) and its trials; the content of FILE.
+    """
     from validation.campaigns.dataset import core_hours
 
     outcome_of = outcome_in(data_dir)
@@ -196,7 +316,18 @@ def bisection_table(found, data_dir):
 
 
 def table_lines(table):
-    """The table as text: one line per bisection, its trials in order."""
+    """The table as text: one line per bisection, its trials in order (h in d, outcome's
+    initial), and their summed cost in core-hours.
+
+    Parameters
+    ----------
+    table : dict
+        A `bisection_table`.
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     for a in table["angles"]:
         side = lambda h: "?" if h is None else f"{h:g}"

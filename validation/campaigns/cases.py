@@ -6,12 +6,13 @@ loader derives what follows from them the same way for every case: the name, the
 settling steps, the steady window, a Bagnold start, the steps of a strain. A list
 value sweeps (the product over the listed keys, in the order written). Each case is
 expanded into one dict: ``name``, ``deck`` (a geometry's deck name, dem_inputs.geometries),
-``purpose``, ``steady_window`` (√(d/g)), ``overrides`` (deck variables), and for ON-DEM
-cases ``initial`` (a configuration file) and ``arrest`` (the arrest criterion).
+``purpose``, ``steady_window`` (√(d/g)), ``overrides`` (deck variables), ``cases_file``
+(the case file's resolved path), and where they apply ``initial`` (a configuration file:
+ON-DEM and deck cases), ``arrest`` (the arrest criterion, when not "ke": ON-DEM, hstop
+and hstart trials, deck cases) and ``bisection`` (a trial's HstopBisection fields).
 
 Units as everywhere (rheo_model.units): lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp),
-times in √(d/g); dt = 1e-4 √(d/g) (the decks' default).
-"""
+times in √(d/g); dt = 1e-4 √(d/g) (the decks' default); steps are LAMMPS timesteps."""
 from dataclasses import asdict
 import fnmatch
 import inspect
@@ -46,7 +47,18 @@ DT = 1e-4  # √(d/g)
 
 def settle_steps(h):
     """Settling steps: the top grains fall ~2h d from the pour, t ≈ 2√h + 4 √(d/g) at
-    dt = 1e-4, with a 1.5 safety factor."""
+    dt = 1e-4, with a 1.5 safety factor.
+
+    Parameters
+    ----------
+    h : float
+        The layer's nominal thickness, d.
+
+    Returns
+    -------
+    int
+        LAMMPS timesteps (of DT).
+    """
     return int(1.5 * (2 * h ** 0.5 + 4) / DT)
 
 
@@ -66,7 +78,27 @@ a case's u_init (and its name and resume) never changes."""
 
 def bagnold_surface_speed(theta, h, phi=PHI_UNITS):
     """The local law's steady surface speed (eq. 2.3, √(gd)) of a layer h (d) at θ (deg):
-    u_s = (2/3) I √(φ cosθ) h^{3/2}, I from STANDARD_I."""
+    u_s = (2/3) I √(φ cosθ) h^{3/2}, I from STANDARD_I.
+
+    Parameters
+    ----------
+    theta : float
+        Degrees, a key of STANDARD_I.
+    h : float
+        d.
+    phi : float, optional
+        The stress unit's φu (default PHI_UNITS).
+
+    Returns
+    -------
+    float
+        u_s in √(gd), rounded to 0.01.
+
+    Raises
+    ------
+    ValueError
+        θ not a key of STANDARD_I.
+    """
     if theta not in STANDARD_I:
         raise ValueError(f"u_init = \"bagnold\" needs theta in {sorted(STANDARD_I)} (STANDARD_I), got {theta}")
     return round(float(2 / 3 * STANDARD_I[theta] * (phi * np.cos(np.radians(theta))) ** 0.5 * h ** 1.5), 2)
@@ -80,7 +112,32 @@ def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0):
     """A chute at θ (deg) with a layer h (d) on a ``box`` × ``box`` d base (name tagged
     _L{box} off 10). ``u_init`` > 0 (surface speed, √(gd)), or "bagnold" (the local law's
     steady profile), starts the layer flowing, so that an arrest measures hstop (a flow
-    stopping) rather than hstart and the transient is shorter."""
+    stopping) rather than hstart and the transient is shorter.
+
+    Parameters
+    ----------
+    theta, h : float
+        Degrees; d.
+    steps : int
+        LAMMPS timesteps of the tilted stage (counted from the tilt).
+    purpose : str
+    u_init : float or "bagnold", optional
+        0: from rest.
+    base : str, optional
+        A key of BASES ("standard" or "sparse"); "standard" tags the name ``std``.
+    box : float, optional
+        The base's side, d.
+
+    Returns
+    -------
+    dict
+        The case (module docstring).
+
+    Raises
+    ------
+    ValueError
+        u_init = "bagnold" at a θ not in STANDARD_I.
+    """
     if u_init == "bagnold":
         u_init = bagnold_surface_speed(theta, h)
     name = _series_name("chute", base, f"t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else "")
@@ -95,7 +152,23 @@ def shear(p0, us, h, steps, purpose, base="standard"):
     """Plane shear under gravity at plate pressure p0 (ρgd) and plate speed ``us``
     (√(gd)) over a bed h (d). Its steady window spans a plate displacement of 6 d, at
     least 30 √(d/g): plate friction fluctuates with the rearrangements, which come per
-    distance sheared rather than per time."""
+    distance sheared rather than per time.
+
+    Parameters
+    ----------
+    p0, us, h : float
+        ρgd; √(gd); d.
+    steps : int
+        LAMMPS timesteps of the sheared stage (settling: twice settle_steps(h)).
+    purpose : str
+    base : str, optional
+        A key of BASES.
+
+    Returns
+    -------
+    dict
+        The case (deck shear_gravity, the plate driven at constant velocity).
+    """
     return {"name": _series_name("shear", base, f"p{p0:g}_u{us:g}"), "deck": "shear_gravity",
             "purpose": purpose, "steady_window": max(30.0, 6.0 / us),
             "overrides": {"p0": p0, "us": us, "h": h, "drive": "velocity",
@@ -109,7 +182,29 @@ ONDEM_T_MAX = 500.0
 def ondem(H, theta, purpose, t_max=ONDEM_T_MAX):
     """An ON-DEM benchmark case: its initial file H{H}.data.0, tilted to θ (deg) at t = 0
     (no settling), run to t_max (√(d/g)), the ondem contact set (tangential damping =
-    normal), arrest judged by MercuryDPM's test."""
+    normal), arrest judged by MercuryDPM's test.
+
+    Parameters
+    ----------
+    H : int
+        The configuration's H (grains per base area, d: ondem.THICKNESS_PER_H), a file
+        held in ONDEM_DIR.
+    theta : float
+        Degrees.
+    purpose : str
+    t_max : float, optional
+        √(d/g); steps = t_max / DT.
+
+    Returns
+    -------
+    dict
+        The case, with ``initial`` and ``arrest`` = "elastic".
+
+    Raises
+    ------
+    ValueError
+        No file H{H}.data.0 in ONDEM_DIR (the message lists those held).
+    """
     initial = ONDEM_DIR / f"H{H}.data.0"
     if not initial.is_file():
         held = sorted(int(f.name[1:].split(".")[0]) for f in ONDEM_DIR.glob("H*.data.0"))
@@ -144,7 +239,19 @@ def simple_shear(inertial_number, purpose, p0=SIMPLE_SHEAR_P0, strain=SIMPLE_SHE
     when they differ from the converged default: ``n_grains`` and ``seed`` (both: another
     box, `_nN_sS`), ``deform_every`` (box update cadence, steps: `_cN`), ``dt`` (√(d/g):
     `_dtX`), ``phi_target`` (constant volume at that grain volume fraction instead of σyy
-    held at p0: `_cvX`)."""
+    held at p0: `_cvX`).
+
+    Parameters
+    ----------
+    inertial_number, p0, strain : float
+        I (dimensionless); σyy, ρgd; the shear strain (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        n_grains without seed or seed without n_grains; a deform_every that does not
+        divide the thermo cadence (steps).
+    """
     rate = shear_rate(inertial_number, p0)
     duration = max(strain / rate, SIMPLE_SHEAR_MIN_TIME)
     # output cadence from a fixed reference (strain 5, ~2e4 thermo rows at most), so that
@@ -175,14 +282,39 @@ def hstop(theta, low, high, purpose, resolution=RESOLUTION, t_max=T_MAX, box=10.
     (d) to ``resolution`` (d): the chute trials decided so far (``outcome_of(name)``, None:
     none) and the one to run next. Each starts flowing (HstopBisection.start_speed), has a
     ``box`` × ``box`` d base, runs to ``t_max`` (√(d/g)) and is judged by MercuryDPM's
-    elastic arrest test."""
+    elastic arrest test.
+
+    Parameters
+    ----------
+    theta : float
+        Degrees.
+    purpose : str
+    outcome_of : callable, optional
+        ``outcome_of(name) -> str or None`` (bisection.outcome_in).
+
+    Returns
+    -------
+    list of dict
+        The trials' cases (with ``bisection``), decided ones first.
+
+    Raises
+    ------
+    ValueError
+        Unless 0 < low < high (HstopBisection).
+    """
     return _bisection_cases(HstopBisection(theta, low, high, resolution, t_max, box), purpose, outcome_of)
 
 
 def hstart(theta, low, high, purpose, resolution=2 * RESOLUTION, t_max=HSTART_T_MAX, box=10.0,
            outcome_of=None):
     """hstart(θ), the thinnest layer tilted from rest that starts, by bisection as `hstop`
-    but from rest (0.5 d and t_max = 100 √(d/g) by default)."""
+    but from rest (resolution 0.5 d and t_max = 100 √(d/g) by default).
+
+    Returns
+    -------
+    list of dict
+        The trials' cases, as `hstop`'s (no u_init).
+    """
     return _bisection_cases(HstopBisection(theta, low, high, resolution, t_max, box, start="rest"),
                             purpose, outcome_of)
 
@@ -204,7 +336,31 @@ def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arres
     """A case given as deck variables (``overrides``) under a name of the user's; ``initial``:
     a configuration file to start from (a LAMMPS data file of the flowing grains, type 1,
     and the base, type 2, or a MercuryDPM .data file), relative to the case file, which
-    sets the box and h (dem_inputs.engine.initial)."""
+    sets the box and h (dem_inputs.engine.initial).
+
+    Parameters
+    ----------
+    name, deck, purpose : str
+        deck: a geometry's deck name (dem_inputs.geometries).
+    overrides : dict
+        Deck variables, in the deck's units (dem_inputs/README.md).
+    steady_window : float, optional
+        √(d/g).
+    arrest : str, optional
+        An arrest criterion (monitor.ARREST_CRITERIA: "ke" or "elastic").
+    initial : str, optional
+
+    Returns
+    -------
+    dict
+        The case; ``arrest`` only when not "ke", ``initial`` only when given (resolved by
+        `load`).
+
+    Raises
+    ------
+    ValueError
+        ``deck`` is no geometry's deck.
+    """
     geometry_of(deck)   # ValueError naming the decks
     return {"name": name, "deck": deck, "purpose": purpose, "steady_window": float(steady_window),
             "overrides": dict(overrides), **({"arrest": arrest} if arrest != "ke" else {}),
@@ -220,7 +376,13 @@ depends on the outcomes of those already run (``outcome_of(name)``)."""
 
 def kinds():
     """Every case kind: KINDS, and for each geometry (dem_inputs.geometries) whose kind has
-    no constructor there, a case given as its deck variables (as `deck_case`)."""
+    no constructor there, a case given as its deck variables (as `deck_case`).
+
+    Returns
+    -------
+    dict
+        {kind: constructor}; a constructor's keyword arguments are the keys of its tables.
+    """
     return {**KINDS, **{g.kind: _deck_kind(g.deck) for g in GEOMETRIES.values() if g.kind not in KINDS}}
 
 
@@ -231,7 +393,8 @@ def _deck_kind(deck):
 
 
 def queues():
-    """{campaign queue: deck} of every geometry (dem_inputs.geometries)."""
+    """{campaign queue: deck} of every geometry (dem_inputs.geometries), e.g. "chute",
+    "shear", "simple"."""
     return {g.queue: g.deck for g in GEOMETRIES.values()}
 
 
@@ -385,7 +548,25 @@ def load(path, outcome_of=None):
     """The cases of a case file (list of dicts, in file order); BadInput naming the
     file, the case and the key for anything the schema does not allow. A workflow kind's
     cases follow from ``outcome_of(name)`` (e.g. bisection.outcome_in(data folder); None:
-    no case run yet)."""
+    no case run yet).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A TOML case file.
+    outcome_of : callable, optional
+        ``outcome_of(name) -> str or None``.
+
+    Returns
+    -------
+    list of dict
+        The cases, each with ``cases_file`` (the file's resolved path).
+
+    Raises
+    ------
+    BadInput
+        Not UTF-8 TOML, a table or key the schema refuses, or two cases of one name.
+    """
     path = Path(path)
     try:
         table = tomllib.loads(path.read_bytes().decode("utf-8"))
@@ -415,7 +596,19 @@ def load(path, outcome_of=None):
 
 def rerun_command(case, runs):
     """The command that runs (or resumes) `case` again, as its run's provenance records it
-    (--cases only for a case file other than the project's)."""
+    (--cases only for a case file other than the project's).
+
+    Parameters
+    ----------
+    case : dict
+        A loaded case.
+    runs : str or pathlib.Path
+        The runs folder (RUNS), written resolved.
+
+    Returns
+    -------
+    str
+    """
     source = Path(case.get("cases_file", PROJECT_CASES))
     file = "" if source == PROJECT_CASES else f" --cases {source}"
     return f"rheo dem campaign{file} --runs {Path(runs).resolve()} --case {case['name']}"
@@ -423,7 +616,28 @@ def rerun_command(case, runs):
 
 def select(cases, queue=None, names=None):
     """The cases of one queue (chute | shear | simple | all) and, if given, of these names
-    or shell patterns (fnmatch: "hstop_t22_*" also takes a bisection's later trials)."""
+    or shell patterns (fnmatch: "hstop_t22_*" also takes a bisection's later trials).
+
+    Parameters
+    ----------
+    cases : list of dict
+    queue : str, optional
+        A key of `queues`, "all" or None (both: every deck).
+    names : list of str, optional
+        Case names or fnmatch patterns.
+
+    Returns
+    -------
+    list of dict
+        In the order of ``cases``.
+
+    Raises
+    ------
+    ValueError
+        A name or pattern that matches no case of ``cases``.
+    KeyError
+        A queue that is not a key of `queues`.
+    """
     selected = [c for c in cases if queue in (None, "all") or c["deck"] == queues()[queue]]
     if names:
         unknown = [n for n in names if not any(fnmatch.fnmatchcase(c["name"], n) for c in cases)]
@@ -434,5 +648,6 @@ def select(cases, queue=None, names=None):
 
 
 def project_cases():
-    """The project's own table (validation/campaigns/cases.toml)."""
+    """The project's own table (validation/campaigns/cases.toml), as `load` gives it
+    (no workflow outcomes: each bisection's first trials only)."""
     return load(PROJECT_CASES)

@@ -1,6 +1,6 @@
-"""Numerical convergence of the simple shear: each numerical knob of in.simple_shear
-varied at a fixed inertial number, against the run with every knob at the deck's
-default (the ladder's settings, which calibrate every law).
+"""Numerical convergence: each numerical knob of in.simple_shear varied at a fixed
+inertial number, against the run with every knob at the deck's default (the ladder's
+settings, which calibrate every law), and the chutes' time step and base.
 
 A knob's row holds the varied run's μ and φ, the reference's, their differences with
 1σ errors (block errors added in quadrature), its cost in core-hours and whether it is
@@ -9,8 +9,11 @@ update cadence (deform_every), the time step (dt), the box (n_grains with its se
 packing (seed) and the drive (control: pressure held at p0, or constant volume at the
 pressure-controlled run's φ), plus the thermo cadence of the stress averages, checked on
 the committed series themselves (every THERMO_STRIDE steps against the full series).
-Units: μ and φ dimensionless, I = γ̇ d/√(σyy/ρp), cost in core-hours.
-"""
+Chute pairs (chute_rows) compare the bulk of steady chutes of the same physics at
+another dt or on another base; there μ = tanθ, so they are converged on
+|ΔI| ≤ CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ.
+Units: μ, φ and I dimensionless (I = γ̇ d/√(σyy/ρp)), pressure in ρgd, u_surface in
+√(gd), dt in √(d/g), deform_every and cadences in LAMMPS timesteps, cost in core-hours."""
 import csv
 import functools
 from dataclasses import asdict
@@ -48,7 +51,9 @@ UNVARIED = {
     "profile and dump sampling": "read the state without acting on it: they set the noise of a mean, "
                                  "not the mean (the thermo-cadence rows measure it for the stresses)",
 }
-"""The numerical knobs of the chute and plate decks not varied by a DEM run, and why."""
+"""The numerical knobs of the chute and plate decks not varied by a DEM run, and why, as the
+report lists them. The chute's dt is varied where the cases hold such pairs (chute_rows):
+the first entry's "not run separately" is older than those rows."""
 FILE = "convergence.csv"
 COLUMNS = ("name", "knob", "value", "reference", "I", "mu", "mu_err", "phi", "phi_err",
            "pressure", "pressure_err", "mu_ref", "mu_ref_err", "phi_ref", "phi_ref_err", "d_mu",
@@ -64,7 +69,19 @@ def _defaults():
 
 def varied_knobs(parameters):
     """{knob: value} of the KNOBS a simple-shear run's parameters set away from the deck's
-    defaults (empty: a reference run, of the ladder)."""
+    defaults (empty: a reference run, of the ladder).
+
+    Parameters
+    ----------
+    parameters : dict
+        A run's deck variables (its provenance's ``parameters``); a knob missing from them
+        is at the deck's default.
+
+    Returns
+    -------
+    dict
+        {knob: value}, dt in √(d/g), deform_every in LAMMPS timesteps.
+    """
     defaults = _defaults()
     return {k: parameters.get(k, defaults[k]) for k in KNOBS if parameters.get(k, defaults[k]) != defaults[k]}
 
@@ -106,7 +123,19 @@ def _row(name, knob, value, reference, bulk, ref_bulk, core_h):
 def convergence_rows(cases):
     """The convergence table of `cases` ((name, provenance, bulk dict or None) of processed
     simple-shear cases): one row per case that varies a knob and has a reference at its
-    p0 and requested I, in the order of the cases."""
+    p0 and requested I, in the order of the cases.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        Cases of other decks, and simple-shear cases without a bulk, are skipped.
+
+    Returns
+    -------
+    list of dict
+        One row per varied case, the keys of COLUMNS but the u_surface ones (μ, φ, I and
+        their differences dimensionless, pressure in ρgd, core_h in core-hours).
+    """
     usable = [(n, p, b) for n, p, b in cases if geometry_of(p["deck"]).homogeneous and b is not None]
     references = {_key(p["parameters"]): (n, p, b) for n, p, b in usable if not varied_knobs(p["parameters"])}
     rows = []
@@ -141,7 +170,13 @@ def chute_rows(cases, chute_dt=1e-4):
     grains per area and probe-height spread are (the provenance's "base"). Bulk μ, φ and I
     (validation.post.chute_data.bulk_point) of both; converged when |ΔI| ≤
     CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: (name, provenance,
-    profile) of processed runs."""
+    profile) of processed runs.
+
+    Returns
+    -------
+    list of dict
+        Rows of COLUMNS (pressure None; u_surface and d_u_surface in √(gd)).
+    """
     steady = [(n, p, prof) for n, p, prof in cases  # layers on an incline: a bulk μ = tanθ
               if geometry_of(p["deck"]).angle is not None and prof is not None and p["steady"]["reached"]]
     dt = lambda p: float(p.get("dt") or p["parameters"].get("dt", chute_dt))  # the run's, else the deck's
@@ -194,7 +229,23 @@ def thermo_cadence_rows(cases, thermo_of, stride):
     series (every `stride` steps) over the same steady window, against bulk.json's (every
     thermo_every steps). A series without the stress columns has no such check. Both are
     one series: their errors, added in quadrature, overstate the error of the difference,
-    which is the number to read."""
+    which is the number to read.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        (name, provenance, bulk dict) of processed simple-shear cases; only reference runs
+        (no knob varied) with a bulk are checked.
+    thermo_of : callable
+        ``thermo_of(name)``: the case's committed thermo series, {column: sequence}.
+    stride : int
+        LAMMPS timesteps between the committed rows (dataset.THERMO_STRIDE).
+
+    Returns
+    -------
+    list of dict
+        Rows of COLUMNS, knob "thermo cadence", core_h 0 (no run of its own).
+    """
     from validation.post.bulk import bulk_values
 
     rows = []
@@ -215,7 +266,17 @@ def thermo_cadence_rows(cases, thermo_of, stride):
 
 
 def to_csv(rows):
-    """The rows as CSV text (COLUMNS; floats to 6 significant digits)."""
+    """The rows as CSV text (COLUMNS; floats to 6 significant digits).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows with keys among COLUMNS (a missing key is an empty cell).
+
+    Returns
+    -------
+    str
+    """
     out = io.StringIO()
     writer = csv.DictWriter(out, COLUMNS, lineterminator="\n")
     writer.writeheader()
@@ -225,7 +286,23 @@ def to_csv(rows):
 
 
 def read_bulk(folder):
-    """(provenance, bulk dict or None) of a processed simple-shear case folder."""
+    """(provenance, bulk dict or None) of a processed simple-shear case folder.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+
+    Returns
+    -------
+    provenance : dict
+    bulk : dict or None
+        bulk.json (I, μ, φ dimensionless, pressure in ρgd), None without one.
+
+    Raises
+    ------
+    FileNotFoundError
+        No provenance.json in the folder.
+    """
     folder = Path(folder)
     provenance = json.loads((folder / rundir.PROVENANCE).read_text())
     bulk = folder / "bulk.json"

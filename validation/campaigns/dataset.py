@@ -31,13 +31,53 @@ default thermo_every = 100 steps)."""
 
 
 def core_hours(provenance):
-    """Core-hours of a processed run: LAMMPS's loop CPU time (or the wall time) × ranks."""
+    """Core-hours of a processed run: its ``campaign.cpu_time_s`` (LAMMPS's loop time,
+    jobs.lammps_loop_time), or without it the wall time, times the run's ``cores``, / 3600.
+
+    ``cpu_time_s`` is already summed over ranks (core-seconds, T × N per segment), so for a
+    run on more than one rank the ranks count twice here; the wall time is not.
+
+    Parameters
+    ----------
+    provenance : dict
+        A processed case's provenance (``cores``, ``wall_time_s`` s, ``campaign.cpu_time_s``).
+
+    Returns
+    -------
+    float
+        Core-hours (0 when neither time is recorded).
+    """
     seconds = (provenance.get("campaign") or {}).get("cpu_time_s") or provenance.get("wall_time_s") or 0.0
     return seconds * provenance.get("cores", 1) / 3600.0
 
 
 def load_case(name, data_dir=DATA_DIR):
-    """(provenance, profile or None, thermo rows as dict of lists) of a processed case."""
+    """(provenance, profile or None, thermo rows as dict of lists) of a processed case.
+
+    Parameters
+    ----------
+    name : str
+        The case's name, its folder under ``data_dir``.
+    data_dir : str or pathlib.Path, optional
+        The processed dataset (default DATA_DIR, the committed one).
+
+    Returns
+    -------
+    provenance : dict
+    profile : dict or None
+        profile.json (a DepthProfile's fields: z in d, u in √(gd), stresses in ρgd), None
+        without one (arrested, unsteady or simple-shear runs).
+    thermo : dict of list of float
+        thermo.csv by column (every THERMO_STRIDE steps and the last row; time in √(d/g),
+        KE per grain in m g d); empty for a file without rows.
+
+    Raises
+    ------
+    FileNotFoundError
+        No provenance.json in the case's folder (a missing thermo.csv raises it too).
+    BadInput
+        A provenance.json that is not a provenance (dem_inputs.engine.provenance.read).
+    """
     folder = Path(data_dir) / name
     record = provenance.read(folder / "provenance.json")
     if record is None:
@@ -52,7 +92,20 @@ def load_case(name, data_dir=DATA_DIR):
 
 def processed_cases(data_dir=DATA_DIR, cases=None):
     """Names of the cases processed into ``data_dir``: in the order of ``cases`` (a case
-    list, validation.campaigns.cases; default the project's table), then any others by name."""
+    list, validation.campaigns.cases; default the project's table), then any others by name.
+
+    Parameters
+    ----------
+    data_dir : str or pathlib.Path, optional
+        The processed dataset (default DATA_DIR); hidden folders (a swap under way) are
+        skipped.
+    cases : list of dict, optional
+        Loaded cases giving the order (default cases.project_cases()).
+
+    Returns
+    -------
+    list of str
+    """
     from validation.campaigns.cases import project_cases
 
     done = {p.parent.name for p in Path(data_dir).glob("*/provenance.json")
@@ -90,7 +143,20 @@ ZERO_MEAN_DRIFT = "n/a (mean 0)"
 
 def drift_text(change, error):
     """One drift of a provenance's steady record as the index prints it: "+0.012 ± 0.004",
-    or a word when it is not a number (never "+nan ± nan")."""
+    or a word when it is not a number (never "+nan ± nan").
+
+    Parameters
+    ----------
+    change, error : float or None
+        The relative change of the watched series over the window and its 1σ error
+        (dem_inputs.engine.monitor.drift; fractions of its mean, dimensionless).
+
+    Returns
+    -------
+    str
+        The signed pair to 3 decimals; UNDEFINED_DRIFT when either is not a number (None,
+        NaN), ZERO_MEAN_DRIFT when either is infinite.
+    """
     values = (change, error)
     if any(not isinstance(v, (int, float)) or math.isnan(v) for v in values):
         return UNDEFINED_DRIFT
@@ -152,9 +218,17 @@ def _index_row(name, data_dir):
 
 def write_index(data_dir=DATA_DIR, cases=None):
     """Write ``data_dir/README.md``: every processed case with its status, steady window,
-    error-bar size and CPU time (regenerated after each case, so it cannot go stale), and
-    the cases of ``cases`` (default the project's table) not in it yet. The folder is
-    created if missing; the file is replaced atomically."""
+    error-bar size and CPU time (regenerated after each case, so it cannot go stale), the
+    simple-shear cases' bulk values, and the cases of ``cases`` (default the project's table)
+    not in it yet. The folder is created if missing; the file is replaced atomically.
+
+    Parameters
+    ----------
+    data_dir : str or pathlib.Path, optional
+        The processed dataset (default DATA_DIR).
+    cases : list of dict, optional
+        Loaded cases, the planned table (default cases.project_cases()).
+    """
     from validation.campaigns.cases import project_cases
 
     cases = project_cases() if cases is None else cases

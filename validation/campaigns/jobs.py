@@ -74,14 +74,44 @@ class Engine:
 
 
 def previous_run(case, runs):
-    """The provenance of the case's run directory RUNS/<name>, or None."""
+    """The provenance of the case's run directory RUNS/<name>, or None.
+
+    Parameters
+    ----------
+    case : dict
+        A loaded case (validation.campaigns.cases).
+    runs : str or pathlib.Path
+        The runs folder, RUNS.
+
+    Returns
+    -------
+    dict or None
+        None when the case has no run (no provenance.json).
+
+    Raises
+    ------
+    BadInput
+        A provenance.json that is not one (dem_inputs.engine.provenance.read).
+    """
     return provenance.read(Path(runs) / case["name"] / rundir.PROVENANCE)
 
 
 def needs_run(case, record):
     """Whether a case with this provenance (None: never run) must be run: never run,
     interrupted, or finished short of the case's steps (raised after it was found not
-    steady: it is extended from its last restart). A failed run is never run again."""
+    steady: it is extended from its last restart). A failed or arrested run is never run
+    again.
+
+    Parameters
+    ----------
+    case : dict
+    record : dict or None
+        The provenance of its run (`previous_run`).
+
+    Returns
+    -------
+    bool
+    """
     if record is None:
         return True
     if record["status"] == "finished":
@@ -91,7 +121,20 @@ def needs_run(case, record):
 
 def changed_since_run(case, record):
     """The case's deck variables that differ from those its run used ("" if none, or no
-    run): only `steps` may change (to extend a run); `initial` is the run's own copy."""
+    run): only `steps` may change (to extend a run); `initial` is the run's own copy.
+    Numbers agree to a relative 1e-9; other values as text.
+
+    Parameters
+    ----------
+    case : dict
+    record : dict or None
+        The provenance of its run.
+
+    Returns
+    -------
+    str
+        "key = value, the run's value" per variable, joined by "; ".
+    """
     if record is None:
         return ""
     used = record.get("parameters") or {}
@@ -110,7 +153,25 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_li
     what a job runs: it does not process the case. command_line: what its provenance
     records as the command that reruns it (default cases.rerun_command; the campaign
     passes it, so that a job does not import the case tables' modules, scipy among them:
-    seconds of a job's start on a loaded node)."""
+    seconds of a job's start on a loaded node).
+
+    Parameters
+    ----------
+    case : dict
+        A loaded case (its ``overrides``, ``steady_window`` in √(d/g), ``arrest``).
+    runs : str or pathlib.Path
+    cores : int, optional
+        MPI ranks.
+    progress : file, optional
+        Where the runner's progress lines go besides progress.log.
+    launcher : dem_inputs.engine.launch.Launcher, optional
+        How LAMMPS starts (default: the runner's for ``cores``).
+
+    Returns
+    -------
+    dict
+        The run's provenance (the previous one, unchanged, when it needs no run).
+    """
     from dem_inputs.engine.initial import INITIAL_DATA, chute_overrides
     from dem_inputs.engine.runner import Watch, run
 
@@ -143,7 +204,13 @@ and, inside each job, srun to start LAMMPS on its tasks."""
 
 
 def check_slurm():
-    """Unavailable (exit status 4) naming the SLURM programs not on PATH."""
+    """Unavailable (exit status 4) naming the SLURM programs not on PATH.
+
+    Raises
+    ------
+    Unavailable
+        Any of SLURM_PROGRAMS missing.
+    """
     missing = [name for name in SLURM_PROGRAMS if shutil.which(name) is None]
     if missing:
         raise Unavailable(f"--executor slurm needs {', '.join(SLURM_PROGRAMS)} on PATH; not found: "
@@ -160,7 +227,17 @@ failed, its run unrecorded); SLURM's TIMEOUT then requeues the case."""
 def sbatch_options(engine):
     """The sbatch options of a case's job beyond submitit's own: `cores` tasks on one node
     (one Python, use_srun=False, which starts `srun -n cores lmp` on them), the time-limit
-    warning to the batch shell (B:), and the user's options; wckey left to the site."""
+    warning to the batch shell (B:), and the user's options; wckey left to the site.
+
+    Parameters
+    ----------
+    engine : Engine
+
+    Returns
+    -------
+    dict
+        {sbatch option: value}; a flag (value None in sbatch_args) as True.
+    """
     options = {"ntasks": engine.cores, "signal": f"B:USR2@{engine.signal_s}"}
     for name, value in engine.sbatch_args:
         options[name] = True if value is None else value
@@ -170,7 +247,19 @@ def sbatch_options(engine):
 def check_cores(cases, cores):
     """BadInput naming the case and its file for a case that `cores` MPI ranks cannot run
     (a box they cannot split into sub-domains of at least 2 d: an ON-DEM 20 x 10 d box
-    takes at most 50): refused before anything is queued, not in a job."""
+    takes at most 50): refused before anything is queued, not in a job.
+
+    Parameters
+    ----------
+    cases : list of dict
+    cores : int
+        MPI ranks per case.
+
+    Raises
+    ------
+    BadInput
+        The first case the deck's checks refuse at ``cores`` ranks.
+    """
     from dem_inputs import decks
     from dem_inputs.engine.initial import chute_overrides
     from dem_inputs.engine.checks import check
@@ -191,7 +280,17 @@ def executor(engine, runs):
 
     On SLURM the job's Python is exec'd by the batch script, so that it is the batch shell
     that `--signal=B:USR2@...` warns (a shell running it as a child would die of the
-    signal and end the job); its runner then stops LAMMPS cleanly at a restart."""
+    signal and end the job); its runner then stops LAMMPS cleanly at a restart.
+
+    Returns
+    -------
+    submitit.LocalExecutor or submitit.SlurmExecutor
+
+    Raises
+    ------
+    Unavailable
+        executor "slurm" without SLURM's programs (check_slurm).
+    """
     import submitit
 
     folder = Path(runs).resolve() / JOBS / "%j"
@@ -215,7 +314,21 @@ def executor(engine, runs):
 
 def submit(engine, jobs_of, todo, runs):
     """Submit cases from `todo` (emptied as they go): on SLURM all at once as one array
-    (the engine caps it at max_parallel); locally, as many as free slots allow."""
+    (the engine caps it at max_parallel); locally, as many as free slots allow.
+
+    Parameters
+    ----------
+    engine : Engine
+    jobs_of : dict
+        The jobs running, {name: (case, job, progress mark)}: locally they take slots.
+    todo : list of dict
+        Cases to run; the submitted ones are removed from it.
+    runs : str or pathlib.Path
+
+    Returns
+    -------
+    list of (dict, submitit.Job)
+    """
     from validation.campaigns.cases import rerun_command
 
     if not todo:
@@ -243,7 +356,13 @@ then its --time is too short to reach a restart."""
 
 
 def progress_mark(case, runs):
-    """(segments recorded, last step or -1) of a case's run: what a job advances."""
+    """(segments recorded, last step or -1) of a case's run: what a job advances.
+
+    Returns
+    -------
+    tuple of int
+        (0, -1) for a case never run; steps are LAMMPS timesteps.
+    """
     record = previous_run(case, runs)
     if record is None:
         return 0, -1
@@ -255,7 +374,13 @@ def time_limit_advance(case, job, runs, before):
     limit with the run resumable: the runner stopped on SLURM's warning (a segment of this
     job stopped by runner.TIME_LIMIT, or lmp killed by SIGUSR2 where the warning reached
     the job's steps), or SLURM ended the job (TIMEOUT); else None. `before`: the run's
-    progress_mark when the job was submitted."""
+    progress_mark when the job was submitted.
+
+    Returns
+    -------
+    int or None
+        LAMMPS timesteps.
+    """
     record = previous_run(case, runs)
     if record is not None and record["status"] != "running":
         return None
@@ -273,8 +398,18 @@ still shows RUNNING for up to its KillWait (30 s by default), marks it TIMEOUT."
 
 
 def final_state(job):
-    """The state a job ended in (SLURM: asked again until it is no longer RUNNING, up to
-    FINAL_STATE_WAIT_S; a local job's state as it is)."""
+    """The state a job ended in (SLURM: asked again until it is no longer RUNNING or
+    COMPLETING, up to FINAL_STATE_WAIT_S; a local job's state as it is).
+
+    Parameters
+    ----------
+    job : submitit.Job
+
+    Returns
+    -------
+    str
+        submitit's state, e.g. "COMPLETED", "FAILED", "TIMEOUT".
+    """
     from submitit.slurm.slurm import SlurmJob
 
     deadline = time.monotonic() + FINAL_STATE_WAIT_S
@@ -287,7 +422,21 @@ def final_state(job):
 
 def plan(cases, runs):
     """(todo, outcomes, done): the cases to run, the outcomes known without running one
-    (changed since its run, failed) and the cases whose runs are over (to be processed)."""
+    (changed since its run, failed) and the cases whose runs are over (to be processed).
+
+    Parameters
+    ----------
+    cases : list of dict
+    runs : pathlib.Path
+        The runs folder (a Path: the outcome lines join it with the case's name).
+
+    Returns
+    -------
+    todo : list of dict
+    outcomes : dict
+        {name: outcome line}.
+    done : list of dict
+    """
     todo, outcomes, done = [], {}, []
     for case in cases:
         record = previous_run(case, runs)
@@ -309,8 +458,15 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
     machine once its job ends (into `data_dir`, indexed against `table`, default `cases`);
     a failing case is reported with its log and the others go on. Cases already over are
     processed once the first jobs are out, and only when their run is newer than their
-    data (`--process-only` re-processes all). Returns {name: outcome} with outcome
-    "processed", "up to date", "interrupted" or "failed: ..." (with the log's path)."""
+    data (`--process-only` re-processes all); `say` prints each progress line.
+
+    Returns
+    -------
+    dict
+        {name: outcome}: "processed", "up to date", "interrupted ...", "skipped: ...",
+        "changed since its run ...", "processing failed: ...", "not processed: ..." or
+        "failed: ..." (with the log's path).
+    """
     runs = Path(runs).resolve()
     table = cases if table is None else table
     todo, outcomes, done = plan(cases, runs)
@@ -349,7 +505,20 @@ def run_campaign(cases, runs, data_dir, engine=Engine(), table=None, say=print):
 def show_progress(jobs_of, runs, every, shown, say):
     """Each running case's last progress line (RUNS/<name>/progress.log: the step, time,
     KE, rate and time left, or the settling stage's LAMMPS line), once it is new and at most
-    every `every` s per case; `shown`: {name: (time shown, line)}, kept between calls."""
+    every `every` s per case; `shown`: {name: (time shown, line)}, kept between calls.
+
+    Parameters
+    ----------
+    jobs_of : dict
+        {name: (case, job, progress mark)} of the jobs running.
+    runs : str or pathlib.Path
+    every : float
+        Seconds.
+    shown : dict
+        Updated in place.
+    say : callable
+        Prints one line.
+    """
     now = time.monotonic()
     for name in jobs_of:
         last_time, last_line = shown.get(name, (-math.inf, None))
@@ -377,7 +546,12 @@ def _start(engine, jobs_of, todo, runs, say):
 
 
 def stale(case, runs, data_dir):
-    """Whether a case's processed data is missing or older than its run's provenance."""
+    """Whether a case's processed data is missing or older than its run's provenance.
+
+    Returns
+    -------
+    bool
+    """
     run, data = Path(runs) / case["name"] / "provenance.json", Path(data_dir) / case["name"] / "provenance.json"
     return not data.exists() or data.stat().st_mtime < run.stat().st_mtime
 
@@ -392,7 +566,17 @@ def stop(engine, jobs_of, runs, say):
     next thermo row, the runner records the segment as interrupted and the case resumes
     next time), then, after STOP_GRACE_S, cancel what is left (submitit sends SIGINT and
     kills the job a second later: the run resumes from its last restart file, its last
-    segment unrecorded). SLURM jobs run on, and are said to."""
+    segment unrecorded). SLURM jobs run on, and are said to.
+
+    Parameters
+    ----------
+    engine : Engine
+    jobs_of : dict
+        {name: (case, job, progress mark)} of the jobs running.
+    runs : str or pathlib.Path
+    say : callable
+        Prints one line.
+    """
     if engine.executor != "local":
         for name, (_, job, _) in jobs_of.items():
             say(f"== {name}: job {job.job_id} still queued or running (scancel it to stop it)")
@@ -411,13 +595,33 @@ def stop(engine, jobs_of, runs, say):
 
 
 def failure(case, runs, message, log=None):
-    """The outcome line of a failed case, naming its logs."""
+    """The outcome line of a failed case, naming its logs.
+
+    Parameters
+    ----------
+    case : dict
+    runs : str or pathlib.Path
+    message : str
+    log : str or pathlib.Path, optional
+        The job's log, named first when it exists (then RUNS/<name>/log.lammps).
+
+    Returns
+    -------
+    str
+        "failed: <message> (see <logs>)".
+    """
     logs = [str(p) for p in (log, Path(runs) / case["name"] / "log.lammps") if p and Path(p).exists()]
     return f"failed: {message} (see {', '.join(logs) or Path(runs) / case['name']})"
 
 
 def collect(case, job, runs, data_dir, table):
-    """The outcome of a case whose job has ended: processed, interrupted or failed."""
+    """The outcome of a case whose job has ended: processed (`process`'s outcome),
+    interrupted, skipped (another runner holds the run) or failed.
+
+    Returns
+    -------
+    str
+    """
     if final_state(job) == "TIMEOUT":  # and STALLED_JOBS before it did not advance the run either
         return (f"interrupted: its jobs reached their time limit without advancing the run "
                 f"(raise --time; log {job.paths.stderr})")
@@ -439,7 +643,19 @@ def was_stopped(error, raised):
     """Whether a job's error means it was stopped (Ctrl-C, a signal, killed from outside:
     submitit's UncompletedJobError, not its FailedJobError subclass, which carries the
     job's traceback) rather than failed: a ValueError or a full disk is a failure,
-    reported with its line, even though the run stays resumable."""
+    reported with its line, even though the run stays resumable.
+
+    Parameters
+    ----------
+    error : Exception
+        The job's exception (submitit).
+    raised : str
+        Its `raised_line`.
+
+    Returns
+    -------
+    bool
+    """
     from submitit.core.utils import FailedJobError, UncompletedJobError
 
     killed = isinstance(error, UncompletedJobError) and not isinstance(error, FailedJobError)
@@ -448,16 +664,33 @@ def was_stopped(error, raised):
 
 def raised_line(error):
     """The exception's own line ("ValueError: ...") in the traceback a failed job's error
-    (submitit) carries, or its last line when there is none (a job killed from outside)."""
+    (submitit) carries, or its last line when there is none (a job killed from outside).
+
+    Parameters
+    ----------
+    error : Exception
+
+    Returns
+    -------
+    str
+    """
     lines = [l for l in str(error).splitlines() if l.strip()]
     raised = [l for l in lines if re.match(r"[\w.]+: ", l)]
     return (raised or lines or [type(error).__name__])[-1]
 
 
 def process(case, runs, data_dir, table):
-    """Process a finished or arrested case into data_dir and re-index it; the outcome. A
-    processing that fails on purpose (a corrupt or truncated output, a file error) is that
-    case's outcome and the others go on; a bug is not hidden as one: it propagates."""
+    """Process a finished or arrested case into data_dir and re-index it (and rewrite the
+    bisections' table after a bisection trial); the outcome. A processing that fails on
+    purpose (a corrupt or truncated output, a file error) is that case's outcome and the
+    others go on; a bug is not hidden as one: it propagates.
+
+    Returns
+    -------
+    str
+        "processed", "processing failed: ...", a `failure` line, or "not processed: the
+        run is <status>".
+    """
     try:
         record = process_case(case, Path(runs) / case["name"], data_dir)
         write_index(data_dir, table)
@@ -474,7 +707,14 @@ def process(case, runs, data_dir, table):
 
 def write_bisection_table(table, data_dir):
     """data_dir/hstop_bisection.json (validation.campaigns.bisection) of the table's
-    bisections, as the processed trials in data_dir decide them."""
+    bisections, as the processed trials in data_dir decide them.
+
+    Parameters
+    ----------
+    table : list of dict
+        The loaded cases (the case table).
+    data_dir : str or pathlib.Path
+    """
     from validation.campaigns import bisection
 
     found = bisection.bisections(table)
@@ -485,7 +725,18 @@ def write_bisection_table(table, data_dir):
 def lammps_loop_time(log_path):
     """Sum of LAMMPS' 'Loop time of T on N procs' over a log, in core-seconds (T × N): the
     DEM cost of settling and production over all completed segments (a segment killed
-    before its end writes no such line and is not counted)."""
+    before its end writes no such line and is not counted).
+
+    Parameters
+    ----------
+    log_path : str or pathlib.Path
+        A log.lammps.
+
+    Returns
+    -------
+    float
+        Core-seconds.
+    """
     total = 0.0
     for line in Path(log_path).read_text(errors="replace").splitlines():
         if line.startswith("Loop time of"):
@@ -497,9 +748,12 @@ def lammps_loop_time(log_path):
 def process_case(case, run_dir, data_dir):
     """Write the committed, small form of a finished or arrested run into
     ``data_dir/<name>/`` (the index, dataset.write_index, is the caller's). Only a run
-    that reached steady state gets a profile: a finished run that did not is kept as
-    evidence that the layer went on flowing (the flowing side of an hstop bracket), and
-    is extended by raising its steps."""
+    that reached steady state gets a profile (a finished simple shear: bulk.json, unless
+    its window drifts): a finished run that did not is kept as evidence that the layer
+    went on flowing (the flowing side of an hstop bracket), and is extended by raising its
+    steps; one whose KE falls to FLOWING_KE within its last LAST_ROWS rows (undecided;
+    not a bisection trial) is removed from data_dir. Returns the run's provenance (nothing is written for a
+    running or failed run); BadInput when run_dir holds no provenance."""
     from rheo_model.results import to_jsonable
     from validation.post.profiles import profile_run
 
@@ -548,7 +802,14 @@ def _sibling(folder, tag):
 def replace_folder(folder, files):
     """Make `folder` hold exactly `files` ({name: text}): written and flushed into a new
     folder beside it, which then takes its place (two renames; `recover` finishes a swap a
-    crash cut in between). Until then the old folder is whole."""
+    crash cut in between). Until then the old folder is whole.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+    files : dict of str
+        {file name: text}.
+    """
     folder = Path(folder)
     new, old = _sibling(folder, "new"), _sibling(folder, "old")
     shutil.rmtree(new, ignore_errors=True)
@@ -565,7 +826,12 @@ def replace_folder(folder, files):
 
 def recover(folder):
     """After a crash inside replace_folder: the old data back if the new never took its
-    place, and no half-written new folder left."""
+    place, and no half-written new folder left.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+    """
     folder = Path(folder)
     old = _sibling(folder, "old")
     if old.exists() and not folder.exists():
@@ -576,7 +842,19 @@ def recover(folder):
 def arrest_times(rows):
     """{criterion: first time (√(d/g)) at or after monitor.ARREST_AFTER at which the series
     meets it, or None}: the project's KE test and MercuryDPM's E_kin/E_elastic test, judged
-    on the same run (a run stops at the one it was watched by)."""
+    on the same run (a run stops at the one it was watched by).
+
+    Parameters
+    ----------
+    rows : dict of numpy.ndarray
+        The run's thermo columns (rundir.read_thermo): ``time`` in √(d/g), ``ke`` per grain
+        in m g d, ``elastic`` when recorded (None for "elastic" without it).
+
+    Returns
+    -------
+    dict
+        {criterion of monitor.ARREST_CRITERIA: float or None}.
+    """
 
     times = {}
     for criterion in monitor.ARREST_CRITERIA:

@@ -46,7 +46,21 @@ def _written(folder):
 
 class StagedFolder:
     """Context manager: a stage folder (Path) beside `target`, swapped into `target` when
-    the block ends without an exception, removed otherwise."""
+    the block ends without an exception, removed otherwise.
+
+    Parameters
+    ----------
+    target : str or pathlib.Path
+        The output folder (created with its parents if missing).
+
+    Attributes
+    ----------
+    target : pathlib.Path
+        As given.
+    stage : pathlib.Path or None
+        The stage, a hidden temporary folder ``.<target name>.staging-*`` in target's parent,
+        while the block runs (what ``with`` binds); None before.
+    """
 
     def __init__(self, target):
         self.target = Path(target)

@@ -12,9 +12,8 @@ fit, iterated twice):
     NGF (Kamrin & Koval 2012) homogeneous:  μ = μs + b I                  (μs, b)
 NGF's length A, like the self-activated α where μ(I) does not pin it, only shows in
 inhomogeneous flows. With no more points than parameters the errors are undefined.
-Every point is fitted: the converged μ(I) of the DEM material rises monotonically (an
-earlier ladder's minimum near I = 0.085 was the artefact of a box updated every 10 steps).
-"""
+Every point is fitted (no point is left out of the range of I).
+Units: I, μ and φ dimensionless; pressures in ρgd."""
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -40,7 +39,16 @@ class Fit:
     ``chi2`` of the weighted residuals, ``dof`` = points − fitted parameters, ``mu_s`` of
     the fitted law (dimensionless), ``at_bound``: parameters that ended on the edge of the
     search range (the data do not pin them), ``fixed``: parameters held, not fitted (no
-    error; e.g. a length fitted on an inhomogeneous flow)."""
+    error; e.g. a length fitted on an inhomogeneous flow).
+
+    Attributes
+    ----------
+    law : str
+        A key of rheo_model.law.LAWS.
+    parameters, errors : dict
+        {name: value} of the law's HOMOGENEOUS parameters (μs, μ2, I0, α, b: all
+        dimensionless); errors for the fitted ones only.
+    """
 
     law: str
     parameters: dict
@@ -69,14 +77,27 @@ class Fit:
         return self.dof > 0 and not self.undetermined
 
     def rheology(self, phi=PHI_UNITS):
+        """The fitted law as a rheology (rheo_model.law), its stress unit at ``phi``.
+
+        Parameters
+        ----------
+        phi : float, optional
+            The stress unit's φu (default PHI_UNITS).
+
+        Returns
+        -------
+        rheology
+            LAWS[law] with the fitted parameters (the others at their defaults).
+        """
         return LAWS[self.law](**self.parameters, phi=phi)
 
 
 @dataclass(frozen=True)
 class Calibration:
     """The fits of every registered law (``fits``: law -> Fit) on the same ``points`` (dicts
-    with I, I_err, mu, mu_err, and the case ``run``) from ``runs`` (paths); ``contact``: the
-    runs' shared contact parameters (the material); ``flags``: caveats."""
+    with I, I_err, mu, mu_err, phi, phi_err, and the case ``run``) from ``runs`` (paths);
+    ``contact``: the runs' shared contact parameters (the material, CONTACT_KEYS);
+    ``flags``: caveats (tuple of str)."""
 
     points: list
     fits: dict
@@ -86,7 +107,12 @@ class Calibration:
 
     def refit(self, law, fixed):
         """The fit of ``law`` on the same points with the parameters ``fixed`` ({name:
-        value}) held, e.g. a length fitted on an inhomogeneous flow."""
+        value}) held, e.g. a length fitted on an inhomogeneous flow.
+
+        Returns
+        -------
+        Fit
+        """
         return fit_law(law, *_columns(self.points), fixed=fixed)
 
     def density(self, mu=None):
@@ -94,7 +120,18 @@ class Calibration:
         ratio ``mu`` (φ(I) interpolated in log I at the I where the measured μ(I), made
         monotone, equals mu, clamped to the measured range), or at rest or creeping (mu None
         or below the slowest point's μ: that point's φ). The weight of a layer is φ̂ times
-        the unit convention's (geometries.InclinedPlane, PlaneShearGravity)."""
+        the unit convention's (geometries.InclinedPlane, PlaneShearGravity).
+
+        Parameters
+        ----------
+        mu : float, optional
+            The stress ratio τ/P (tanθ on a chute).
+
+        Returns
+        -------
+        float
+            φ/φu, dimensionless.
+        """
         points = self.sorted_points
         mus = np.maximum.accumulate([p["mu"] for p in points])
         log_i = np.log([p["I"] for p in points])
@@ -109,7 +146,17 @@ class Calibration:
 
     def homogeneous_at(self, I):
         """{mu, mu_err, phi, phi_err} of the material's homogeneous flow at inertial number
-        I, interpolated in log I over the points; None outside their range."""
+        I, interpolated in log I over the points; None outside their range.
+
+        Parameters
+        ----------
+        I : float
+            The inertial number.
+
+        Returns
+        -------
+        dict or None
+        """
         points = self.sorted_points
         log_i = np.log([p["I"] for p in points])
         if not log_i[0] <= np.log(I) <= log_i[-1]:
@@ -123,6 +170,13 @@ class Calibration:
         return [p["run"] for p in self.points]
 
     def to_dict(self):
+        """The calibration for calibration.json: points, per law the Fit's fields with
+        ``undetermined`` and ``constrained``, runs, contact and flags.
+
+        Returns
+        -------
+        dict
+        """
         return {"points": self.points,
                 "laws": {law: asdict(fit) | {"undetermined": fit.undetermined, "constrained": fit.constrained}
                          for law, fit in self.fits.items()},
@@ -132,7 +186,27 @@ class Calibration:
 def load_run(source):
     """(provenance, data) of a processed case folder or a run directory: a simple-shear
     case's bulk.json (None if it has none), or a chute's depth profile (profile.json, or
-    profiled here from a run's dump)."""
+    profiled here from a run's dump).
+
+    Parameters
+    ----------
+    source : str or pathlib.Path
+
+    Returns
+    -------
+    provenance : dict
+    data : dict or None
+        bulk.json (read_bulk_point) or a DepthProfile's fields (z in d, u in √(gd),
+        stresses in ρgd).
+
+    Raises
+    ------
+    FileNotFoundError
+        No provenance.json in ``source``.
+    ValueError
+        A provenance without deck or parameters, a bulk.json out of range, or a chute run
+        to profile that did not finish steady.
+    """
     from validation.post.dumps import read_provenance
 
     source = Path(source)
@@ -162,7 +236,22 @@ POINT_RANGES = {"I": (0.0, False), "I_err": (0.0, True), "mu": (0.0, False), "mu
 
 def read_bulk_point(path):
     """A simple-shear bulk.json as a dict, each field a calibration point needs
-    (POINT_RANGES) checked finite and in range: ValueError naming the file and the field."""
+    (POINT_RANGES) checked finite and in range: ValueError naming the file and the field.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    dict
+        The whole bulk.json (I, μ, φ dimensionless; pressure in ρgd).
+
+    Raises
+    ------
+    ValueError
+        Not a JSON object, or a field of POINT_RANGES missing, not finite or out of range.
+    """
     from validation.post.dumps import read_json_object
 
     path = Path(path)
@@ -184,7 +273,23 @@ def _calibrates(geometry):
 
 def check_matching(runs):
     """The shared contact parameters of `runs`; ValueError unless they are all chute runs
-    or all simple-shear runs, with the same contact parameters."""
+    or all simple-shear runs (one deck), no run given twice, with the same contact
+    parameters.
+
+    Parameters
+    ----------
+    runs : list of (str, (dict, dict or None))
+        (path, (provenance, data)) per run, as `load_run` gives them.
+
+    Returns
+    -------
+    dict
+        {key of CONTACT_KEYS: the first run's value}.
+
+    Raises
+    ------
+    ValueError
+    """
     kinds = {provenance["deck"] for _, (provenance, _) in runs}
     if len(kinds) > 1 or not all(_calibrates(geometry_of(deck)) for deck in kinds):
         raise ValueError(f"calibration takes simple-shear cases or chute runs, one kind at a "
@@ -219,7 +324,25 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
     """Fit of ``law`` (a key of rheo_model.law.LAWS) to points (I ± I_err, μ ± μ_err): its
     HOMOGENEOUS parameters, from their defaults, within their search ranges, by curve_fit
     with absolute sigma and the effective variance of the errors of I; the parameters in
-    ``fixed`` ({name: value}) are held and carry no error."""
+    ``fixed`` ({name: value}) are held and carry no error.
+
+    Parameters
+    ----------
+    law : str
+    I, I_err, mu, mu_err : numpy.ndarray
+        One value per point, dimensionless (errors 1σ; mu_err > 0).
+    fixed : dict, optional
+
+    Returns
+    -------
+    Fit
+        errors None when dof ≤ 0 or the covariance is not finite.
+
+    Raises
+    ------
+    RuntimeError
+        curve_fit did not converge.
+    """
     fixed = fixed or {}
     cls = LAWS[law]
     all_names = cls.HOMOGENEOUS
@@ -259,7 +382,23 @@ def _point(path, provenance, data):
 
 def calibrate(sources):
     """Calibration of every registered law on the simple-shear cases or on the chute runs (or
-    processed chute cases) ``sources`` (one kind per calibration)."""
+    processed chute cases) ``sources`` (one kind per calibration).
+
+    Parameters
+    ----------
+    sources : list of str or pathlib.Path
+        Processed case folders or run directories.
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    ValueError
+        No more runs than the most parameters a law fits, mismatched runs
+        (check_matching), or a run that is not a steady flow (a simple shear without bulk).
+    """
     runs = [(str(s), load_run(s)) for s in sources]
     most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
     if len(runs) <= most:
@@ -289,7 +428,12 @@ def chute_bulks_against_homogeneous(calibration, cases):
     I, mu, phi with errors, and mu_hom, phi_hom (with errors): the homogeneous flow's at
     the bulk's I}. A chute whose bulk mu exceeds mu_hom while its phi matches phi_hom flows
     with more friction at the same I and phi than the simple shear (fig. 4's mu(I) is then
-    not the chute's)."""
+    not the chute's). θ in degrees, h in d.
+
+    Returns
+    -------
+    list of dict
+    """
     rows = []
     for name, provenance, profile in cases:
         if not geometry_of(provenance["deck"]).angle or profile is None:
@@ -304,7 +448,19 @@ def chute_bulks_against_homogeneous(calibration, cases):
 
 def against_homogeneous(calibration, name, values):
     """`values` (with I) and the calibration's homogeneous mu and phi at that I (mu_hom,
-    mu_hom_err, phi_hom, phi_hom_err), as one row named `name`; None outside its I range."""
+    mu_hom_err, phi_hom, phi_hom_err), as one row named `name`; None outside its I range.
+
+    Parameters
+    ----------
+    calibration : Calibration
+    name : str
+    values : dict
+        A point's fields, I among them.
+
+    Returns
+    -------
+    dict or None
+    """
     hom = calibration.homogeneous_at(values["I"])
     if hom is None:
         return None

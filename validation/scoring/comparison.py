@@ -30,12 +30,35 @@ the base and surface bins; model values are taken at h ± H_UNCERTAINTY to fold 
 
 
 def scored_by(provenance, family):
-    """Whether the metric family is measured on the geometry of a run (its provenance)."""
+    """Whether the metric family is measured on the geometry of a run (its provenance).
+
+    Parameters
+    ----------
+    provenance : dict
+        A run's provenance (its ``deck``).
+    family : str
+        A metric family (verdict.FAMILIES).
+
+    Returns
+    -------
+    bool
+    """
     return geometry_of(provenance["deck"]).scored_by(family)
 
 
 def metric_name(family, subject, quantity=None):
-    """'family/subject[/quantity]': how a metric is named in the report and results.json."""
+    """"family/subject[/quantity]": how a metric is named in the report and results.json.
+
+    Parameters
+    ----------
+    family, subject : str
+    quantity : str, optional
+        Left out when None or empty.
+
+    Returns
+    -------
+    str
+    """
     return "/".join(part for part in (family, subject, quantity) if part)
 
 
@@ -68,16 +91,35 @@ class Metric:
 
     @property
     def name(self):
+        """metric_name(family, subject, quantity)."""
         return metric_name(self.family, self.subject, self.quantity)
 
     def to_dict(self):
+        """The fields and ``name``, for results.json.
+
+        Returns
+        -------
+        dict
+        """
         return {"name": self.name, **asdict(self)}
 
 
 def format_metrics(metrics, markdown=False):
     """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown with
     the parameter set of each row ('paper' | 'calibrated', when marked), held-out rows
-    marked as such (they fitted a parameter and are not counted) and why a value is '-'."""
+    marked as such (they fitted a parameter and are not counted) and why a value is '-'.
+
+    Parameters
+    ----------
+    metrics : list of Metric or dict
+    markdown : bool, optional
+        False: fixed-width text ending with each law's count within tolerance.
+
+    Returns
+    -------
+    str
+        A sentence saying there are none when ``metrics`` is empty.
+    """
     rows = [m.to_dict() if isinstance(m, Metric) else m for m in metrics]
     if not rows:
         return "No metrics: the tests need DEM cases."
@@ -111,11 +153,22 @@ def _why_dash(m):
 
 
 def steady_flow(provenance, profile):
-    """Only finished runs that reached steady state, with a profile, enter a comparison."""
+    """Only finished runs that reached steady state, with a profile, enter a comparison.
+
+    Returns
+    -------
+    bool
+    """
     return provenance["status"] == "finished" and provenance["steady"]["reached"] and profile is not None
 
 
 def within(dem, model, tolerance):
+    """Whether |model − dem| ≤ tolerance; False when either value is None.
+
+    Returns
+    -------
+    bool
+    """
     return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
 
 
@@ -233,7 +286,27 @@ def _model_shape(incline, rheology, profile):
 def hstop_test(cases, rheologies, thermo_of, curve_angles=None):
     """DEM arrest bracket per angle (arrest_brackets) against each law's hstop. Tolerance:
     the bracket's half-width plus H_UNCERTAINTY. The rows also hold each law's hstop(θ) on
-    ``curve_angles`` (deg; default 19-27 in steps of 0.25) for the figure."""
+    ``curve_angles`` (deg; default 19-27 in steps of 0.25) for the figure.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        (name, provenance, profile) of processed runs.
+    rheologies : dict
+        {law: rheology}.
+    thermo_of : callable
+        ``thermo_of(name)``: a case's thermo series.
+    curve_angles : array_like, optional
+        Degrees.
+
+    Returns
+    -------
+    metrics : list of Metric
+    data : dict
+        {"angles": per angle with both sides, {theta (deg), arrested_h, flowing_h (d),
+        protocol, trials, models: {law: hstop, d}}; "curves": {law: {theta, hstop}} (none
+        without an angle); "hstart": start_brackets(cases)}.
+    """
     metrics, rows = [], []
     for theta, runs in sorted(arrest_brackets(cases, thermo_of).items()):
         if not runs["flowing"] or not runs["arrested"]:
@@ -260,7 +333,18 @@ def hstop_test(cases, rheologies, thermo_of, curve_angles=None):
 def start_brackets(cases):
     """[{theta, resting_h, started_h}] of the hstart bisections' trials (a layer tilted from
     rest: the thickest that did not start and the thinnest that did, d), by angle; an angle
-    needs both."""
+    needs both. Only trials in the 10 d box that finished or arrested count.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        (name, provenance, profile) of processed runs.
+
+    Returns
+    -------
+    list of dict
+        θ in degrees, ascending.
+    """
     by_angle = {}
     for _, p, _ in cases:
         trial = (p.get("campaign") or {}).get("bisection")
@@ -335,7 +419,16 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
     dδ/dlog10 u_plate at each P0 with 3 or more speeds (a band that stays finite as
     u_plate → 0 has a small slope; the local law's, which collapses, a large one).
     ``thermo_of(name)`` gives a case's thermo series; ``density`` the bed's φ/φu in the
-    model (PlaneShearGravity)."""
+    model (PlaneShearGravity).
+
+    Returns
+    -------
+    metrics : list of Metric
+        δ and the tail length in d, μ0 dimensionless.
+    data : dict
+        {"density", "cases": per case its p0 (ρgd), DEM ShearBand, profile and each law's
+        model band}.
+    """
     metrics, rows = [], []
     for name, p, profile in cases:
         if not scored_by(p, "shear") or not steady_flow(p, profile):

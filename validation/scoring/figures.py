@@ -1,7 +1,7 @@
 """The report's figures (`rheo validate`), drawn from its data file comparison.json and its
-leaderboard: the concave-profile test per angle, hstop(θ), the shear band, the
-calibration's μ(I) and the leaderboard. Units as in the data: lengths in d, velocities in
-√(gd), stresses in ρgd.
+leaderboard: the concave-profile test per angle, hstop(θ), the flow rule, the shear band,
+the calibration's μ(I) and the leaderboard. Units as in the data: lengths in d,
+velocities in √(gd), stresses in ρgd, angles in degrees.
 
 Every figure names the parameter set of its model curves, has every curve in a legend
 (line style = law, colour = DEM case), and draws DEM error bars at 2σ."""
@@ -47,7 +47,16 @@ def _save(fig, path):
 def draw_leaderboard(summary, path):
     """Bars of the fraction of metrics passed per test, one group per test, one bar per
     (parameters, law), each law in its colour, paper parameters hatched; every bar
-    labelled passed/scored, a bar at 0 drawn as an outline on the axis."""
+    labelled passed/scored, a bar at 0 drawn as an outline on the axis.
+
+    Parameters
+    ----------
+    summary : dict
+        verdict.summarize's {parameters: {law: {test: cell}}}; nothing is drawn without a
+        test.
+    path : str or pathlib.Path
+        The PNG to write.
+    """
     plt = _pyplot()
     rows = [(label, law, cells) for label, laws in summary.items() for law, cells in laws.items()]
     tests = sorted({t for _, _, cells in rows for t in cells})
@@ -74,7 +83,20 @@ def draw_leaderboard(summary, path):
 
 
 def draw_figures(data, folder):
-    """PNG figures from the comparison data; returns {title: path}."""
+    """PNG figures from the comparison data; returns {title: path}.
+
+    Parameters
+    ----------
+    data : dict
+        comparison.json's content.
+    folder : pathlib.Path
+        Where the PNGs go (it must exist).
+
+    Returns
+    -------
+    dict
+        {figure title: pathlib.Path}, only the figures with data to draw.
+    """
     made = {}
     parameters = data["figure_parameters"]
     laws = list(data["rheologies"])
@@ -101,7 +123,21 @@ def draw_figures(data, folder):
 
 def concave_figure(test, laws, parameters):
     """Normalised DEM and model profiles inside the layer (z ≤ h), and the shape ratio
-    u(h/2)/u_surface against thickness, at one angle."""
+    u(h/2)/u_surface against thickness, at one angle.
+
+    Parameters
+    ----------
+    test : dict
+        One of comparison.json's "concave" entries (its theta, cases).
+    laws : list of str
+        The laws whose curves are drawn.
+    parameters : str
+        Their parameter set's label, "calibrated" or "paper".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     concave = test["cases"]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.6))
@@ -140,7 +176,21 @@ def concave_figure(test, laws, parameters):
 def hstop_figure(hstop, laws, parameters, held_out):
     """Fig. 5b: the DEM arrest brackets (stopped and flowing thicknesses; bisection or
     ladder) and each law's hstop(θ) curve; the angle whose bracket fitted a free length is
-    marked. A law with hstop = 0 wherever it flows (the local law) is said in the legend."""
+    marked. A law with hstop = 0 wherever it flows (the local law) is said in the legend.
+
+    Parameters
+    ----------
+    hstop : dict
+        comparison.json's "hstop" (angles, curves, hstart; h in d).
+    laws : list of str
+        The laws whose curves are drawn.
+    parameters : str
+        Their parameter set's label, "calibrated" or "paper".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     angles, curves = hstop["angles"], hstop.get("curves", {})
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -176,7 +226,21 @@ def hstop_figure(hstop, laws, parameters, held_out):
 
 def flow_rule_figure(flowrule, laws, parameters):
     """Fig. 6: Fr = ū/√(gh cosθ) against h/hstop(θ), the DEM's (error bars: 2σ of Fr, the
-    bracket's spread in x) and each law's (its own hstop), with each one's line."""
+    bracket's spread in x) and each law's (its own hstop), with each one's line.
+
+    Parameters
+    ----------
+    flowrule : dict
+        comparison.json's "flowrule" (points, lines).
+    laws : list of str
+        The laws whose curves are drawn.
+    parameters : str
+        Their parameter set's label, "calibrated" or "paper".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     points, lines = flowrule["points"], flowrule["lines"]
     angles = sorted({pt["theta"] for pt in points})
@@ -202,8 +266,10 @@ def flow_rule_figure(flowrule, laws, parameters):
 
 
 def shear_figure(cases, laws, parameters):
-    """Plane shear under a plate: velocity profiles (linear and log), and the band width
-    against plate speed, on a 2 x 2 grid; the fourth panel is the plate friction."""
+    """Plane shear under a plate: velocity profiles (linear and log) and the band width δ
+    (d) against plate speed (√(gd)), on a 2 x 2 grid; the fourth panel is the plate
+    friction. ``cases``: comparison.json's shear cases; ``laws``, ``parameters`` (its
+    label): as the other figures'. Returns the matplotlib Figure."""
     plt = _pyplot()
     from matplotlib.ticker import LogLocator, NullFormatter
 
@@ -247,7 +313,19 @@ def shear_figure(cases, laws, parameters):
 def calibration_figure(calibration, chute_bulks):
     """The material's homogeneous μ(I): the simple-shear points (all fitted), the
     steady chutes' bulk (tan θ at their bulk I), and each law's fit, drawn solid when the
-    scoring used it and thin when it did not (with why)."""
+    scoring used it and thin when it did not (with why).
+
+    Parameters
+    ----------
+    calibration : dict
+        calibration.json's record (points, laws).
+    chute_bulks : list of dict
+        calibration.chute_bulks_against_homogeneous's rows (may be empty).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = _pyplot()
     from rheo_model.law import LAWS
 

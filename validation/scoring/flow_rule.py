@@ -38,14 +38,25 @@ through two points has no scatter)."""
 @dataclass(frozen=True)
 class Collapse:
     """The least-squares line Fr = ``beta`` x + ``offset`` through flow-rule points
-    (x = h/hstop) and ``scatter`` = rms(Fr − beta x − offset)/mean(Fr)."""
+    (x = h/hstop) and ``scatter`` = rms(Fr − beta x − offset)/mean(Fr); all three
+    dimensionless."""
     beta: float
     offset: float
     scatter: float
 
 
 def collapse(x, froude):
-    """Collapse of the points (x, Fr)."""
+    """Collapse of the points (x, Fr).
+
+    Parameters
+    ----------
+    x, froude : array_like
+        h/hstop(θ) and Fr of each point, dimensionless (two points or more).
+
+    Returns
+    -------
+    Collapse
+    """
     x, froude = np.asarray(x, float), np.asarray(froude, float)
     beta, offset = np.polyfit(x, froude, 1)
     residual = froude - (beta * x + offset)
@@ -53,12 +64,26 @@ def collapse(x, froude):
 
 
 def froude(u_mean, h, theta):
-    """Fr = ū/√(h cosθ) (ū in √(gd), h in d, θ in degrees)."""
+    """Fr = ū/√(h cosθ) (ū in √(gd), h in d, θ in degrees): dimensionless; array_like
+    arguments broadcast."""
     return u_mean / np.sqrt(h * np.cos(np.radians(theta)))
 
 
 def dem_point(profile, theta):
-    """(h, Fr, Fr_err) of a steady DEM chute profile (h: flowing_thickness)."""
+    """(h, Fr, Fr_err) of a steady DEM chute profile (h: flowing_thickness).
+
+    Parameters
+    ----------
+    profile : dict
+        A profile.json's fields (z in d, u and u_err in √(gd)).
+    theta : float
+        Degrees.
+
+    Returns
+    -------
+    tuple of float
+        h in d; Fr and its 1σ error (from the depth-mean speed's), dimensionless.
+    """
     h, _ = flowing_thickness(profile)
     z, u, u_err = (np.asarray(profile[k], float) for k in ("z", "u", "u_err"))
     mean, err = depth_mean_speed(z, u, h, u_err)
@@ -67,7 +92,23 @@ def dem_point(profile, theta):
 
 def model_froude(theta, h, rheology, density, profile):
     """The law's Fr at (θ, h), its profile averaged over the DEM bins (bin_average) and
-    depth-averaged as the DEM's is; None where the layer does not flow in the model."""
+    depth-averaged as the DEM's is; None where the layer does not flow in the model.
+
+    Parameters
+    ----------
+    theta, h : float
+        Degrees; d.
+    rheology
+        A law's rheology.
+    density : float
+        The layer's φ/φu in the model (InclinedPlane).
+    profile : dict
+        The DEM profile whose bins (z, bin in d) the model is read on.
+
+    Returns
+    -------
+    float or None
+    """
     flow = solve(InclinedPlane(theta, h, density), rheology)
     if not flow.flowing:
         return None
@@ -79,7 +120,22 @@ def model_froude(theta, h, rheology, density, profile):
 def flow_rule_test(cases, rheologies, hstop_rows, density):
     """(metrics, figure data) of the steady chute cases at the angles with a DEM arrest
     bracket (``hstop_rows``: comparison.hstop_test's, holding each law's hstop there), for
-    the laws ``rheologies``; ``density(tanθ)``: the layer's φ/φu in the model."""
+    the laws ``rheologies``; ``density(tanθ)``: the layer's φ/φu in the model.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        (name, provenance, profile) of processed runs.
+
+    Returns
+    -------
+    metrics : list of Metric
+        froude per case and law; the collapse's scatter and beta only with MIN_ANGLES
+        angles and MIN_POINTS points.
+    data : dict
+        {"points": per case (h in d, Fr, x = h/hstop and each law's), "lines": {"dem" or
+        law: Collapse fields}}.
+    """
     brackets = {row["theta"]: row for row in hstop_rows}
     points, metrics = [], []
     steady = [c for c in cases if scored_by(c[1], FAMILY) and steady_flow(c[1], c[2])
@@ -130,7 +186,23 @@ def _froude_metrics(point):
 
 def dem_collapse_draws(points, brackets, draws=MC_DRAWS, seed=MC_SEED):
     """Collapses of the DEM points with hstop(θ) drawn uniformly in each bracket and Fr
-    drawn normally about each point (its error): (beta array, scatter array)."""
+    drawn normally about each point (its error): (beta array, scatter array).
+
+    Parameters
+    ----------
+    points : list of dict
+        flow_rule_test's points (theta, h, froude, froude_err).
+    brackets : dict
+        {θ: hstop_test row}, each with arrested_h and flowing_h (d).
+    draws : int, optional
+    seed : int, optional
+        The generator's seed (numpy.random.default_rng).
+
+    Returns
+    -------
+    betas, scatters : numpy.ndarray
+        Shape (draws,), dimensionless.
+    """
     rng = np.random.default_rng(seed)
     angles = sorted({pt["theta"] for pt in points})
     h = np.array([pt["h"] for pt in points])

@@ -2,10 +2,10 @@
 what each case did against what the benchmark's README and Weinhart et al. 2012 lead one
 to expect.
 
-A case flows or arrests. Arrest is judged by both criteria (campaign.arrest_times): the
-project's KE per grain < 1e-5 m g d and MercuryDPM's E_kin/E_elastic < 1e-5, each after
-t = 10 √(d/g); the run stops at the one it was watched by (`arrest` in its case).
-"""
+A case flows or arrests. Arrest is judged by both criteria
+(validation.campaigns.jobs.arrest_times): the project's KE per grain < 1e-5 m g d and
+MercuryDPM's E_kin/E_elastic < 1e-5, each after t = 10 √(d/g); the run stops at the one it
+was watched by (`arrest` in its case). Units: h in d, θ in degrees, times in √(d/g)."""
 from dataclasses import asdict, dataclass
 
 README_SAYS = {14: "flows", 16: "flows", 18: "arrests", 20: "arrests"}
@@ -30,7 +30,21 @@ class OndemOutcome:
     ``outcome`` ('arrested' | 'flowing' | 'flowing, cut short' (finished before
     ``t_benchmark``) | 'running'), ``t_end`` (√(d/g)), ``ke_end`` (KE per grain at the end,
     m g d), ``arrest_times`` ({criterion: t or None}), what the README says and what the
-    unverified Weinhart hstop implies."""
+    unverified Weinhart hstop implies.
+
+    Attributes
+    ----------
+    case : str
+        The case's name, ondem_H{H}_t{θ}.
+    arrest_times : dict
+        {"ke" | "elastic": first time the test held, √(d/g), or None}.
+    readme_says : str or None
+        README_SAYS at 21 deg ("flows" | "arrests"), None at other angles or H.
+    weinhart_implies : str
+        "flows" | "arrests" from h against WEINHART_HSTOP_21 at 21 deg, "-" elsewhere.
+    t_benchmark : float
+        √(d/g), T_BENCHMARK.
+    """
 
     case: str
     H: int
@@ -45,11 +59,30 @@ class OndemOutcome:
     t_benchmark: float = T_BENCHMARK
 
     def to_dict(self):
+        """The fields by name, for comparison.json.
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
 
 def ondem_outcomes(cases, thermo_of):
-    """OndemOutcome of every ON-DEM case among (name, provenance, profile) ``cases``."""
+    """OndemOutcome of every ON-DEM case (named ondem_H…) among (name, provenance, profile)
+    ``cases``.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+    thermo_of : callable
+        ``thermo_of(name)``: the case's thermo series (time in √(d/g), ke per grain in
+        m g d).
+
+    Returns
+    -------
+    list of OndemOutcome
+    """
     rows = []
     for name, provenance, _ in cases:
         if not name.startswith("ondem_H"):
@@ -70,7 +103,17 @@ def ondem_outcomes(cases, thermo_of):
 
 
 def outcome_lines(rows):
-    """Markdown table of OndemOutcome rows."""
+    """Markdown table of OndemOutcome rows (h to 0.1 d, times in √(d/g)).
+
+    Parameters
+    ----------
+    rows : list of OndemOutcome
+
+    Returns
+    -------
+    list of str
+        Empty without rows.
+    """
     if not rows:
         return []
     lines = ["| case | h (d) | outcome | t_end | KE/grain at end | arrest t (KE / E_kin/E_el) | README says | "

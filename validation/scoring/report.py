@@ -1,10 +1,14 @@
 """`rheo validate`: the model on the paper's cases, calibration on DEM, the concave-profile,
-stopping-height and shear-band comparisons, and a Markdown report with its figures.
+surface-speed, stopping-height, flow-rule and shear-band comparisons, the numerical
+convergence study and the ON-DEM outcomes, and a Markdown report with its figures.
 
-Outputs in OUT/: ``results.json`` (one entry per metric: name, law, dem, dem_err, model,
-tolerance, passed, reason), ``comparison.json`` (all numbers the figures are drawn from),
-``calibration.json``, ``report.md``, ``figures/*.png`` and ``model/`` (the paper's figures).
-"""
+Outputs in OUT/: ``results.json`` ({"metrics": one entry per metric: name, family,
+subject, quantity, law, parameters, dem, dem_err, model, tolerance, passed, reason,
+missing, held_out; "summary"}), ``comparison.json`` (all numbers the figures are drawn
+from), ``calibration.json``, ``leaderboard.md``, ``leaderboard.json``,
+``leaderboard.png``, ``report.md``, ``figures/*.png`` and ``model/`` (the paper's
+figures). Units as in the data: lengths in d, velocities in √(gd), stresses in ρgd,
+angles in degrees, times in √(d/g)."""
 import json
 import math
 import sys
@@ -38,7 +42,20 @@ CALIBRATION_MIN_H = 10.0
 def load_cases(runs=None):
     """(name, provenance, profile or None) of every case, and a thermo lookup by name:
     the committed reference data, or the finished and arrested run directories under
-    ``runs`` (running and failed ones are left out)."""
+    ``runs`` (running and failed ones are left out).
+
+    Returns
+    -------
+    cases : list of (str, dict, dict or None)
+    thermo_of : callable
+        ``thermo_of(name)``: the case's thermo series, {column: list}.
+
+    Raises
+    ------
+    ValueError
+        A provenance.json under ``runs`` that is not a DEM run's, or a finished run's that
+        does not record whether it reached steady state.
+    """
     cases, thermo = [], {}
     if runs is None:
         for name in dataset.processed_cases():
@@ -74,7 +91,20 @@ def calibration_sources(cases, runs=None):
     every numerical knob at the deck's converged default; the other cases are convergence
     rows) with a bulk result at its p0 (pressure_reached) in the rigid-grain limit
     (kn/(P d) >= RIGID_LIMIT), or, without any, the steady flowing chute runs of nominal
-    h ≥ CALIBRATION_MIN_H (their bulk)."""
+    h ≥ CALIBRATION_MIN_H (their bulk).
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        `load_cases`'s.
+    runs : str or pathlib.Path, optional
+        The run directories' folder (default: the committed dataset, dataset.DATA_DIR).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The cases' folders.
+    """
     base = Path(runs) if runs else dataset.DATA_DIR
     simple = [(name, p) for name, p, bulk in _simple_shear_bulks(cases, base)
               if bulk.get("stiffness", math.inf) >= RIGID_LIMIT and bulk.get("pressure_reached", True)
@@ -94,7 +124,14 @@ def _simple_shear_bulks(cases, base):
 
 def convergence_table(cases, thermo_of, runs=None):
     """The convergence rows (validation.campaigns.convergence): the simple shear's knobs varied
-    by the cases, the thermo cadence of its committed series, then the chutes' dt."""
+    by the cases, the thermo cadence of its committed series, then the chutes' dt and base
+    pairs.
+
+    Returns
+    -------
+    list of dict
+        Rows of convergence.COLUMNS.
+    """
     bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
     return (convergence.convergence_rows(bulks)
             + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE)
@@ -147,7 +184,20 @@ class VerdictSetup:
 
 
 def verdict_setup(cases, thermo_of, runs=None):
-    """The VerdictSetup of `cases`: the calibration, the scored series, the law sets."""
+    """The VerdictSetup of `cases`: the calibration, the scored series, the law sets.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+    thermo_of : callable
+        ``thermo_of(name)``: a case's thermo series.
+    runs : str or pathlib.Path, optional
+        As for `calibration_sources`.
+
+    Returns
+    -------
+    VerdictSetup
+    """
     calibration, why = _calibration(cases, runs)
     scored, series_note = verdict.series(cases, calibration)
     paper = verdict.paper_rheologies()
@@ -201,7 +251,21 @@ def validate(out, runs=None, with_model_figures=True):
     """Run everything; return the list of metric dicts (also written to OUT/results.json as
     {"metrics": [...], "summary": {parameters: {law: {test: ...}}}}). The report is written
     into a stage beside OUT and swapped in only when complete (validation.campaigns.staging): an
-    interrupted run leaves the previous report whole, and no file of the user's is removed."""
+    interrupted run leaves the previous report whole, and no file of the user's is removed.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        OUT.
+    runs : str or pathlib.Path, optional
+        Run directories to score (default: the committed dataset).
+    with_model_figures : bool, optional
+        Also draw the paper's model figures into OUT/model.
+
+    Returns
+    -------
+    list of dict
+    """
     with StagedFolder(out) as stage:
         return _write_validation(stage, runs, with_model_figures)
 
@@ -289,7 +353,18 @@ CHUTE_BULK_HEADING = ("- Steady chutes' bulk (3 d from base and surface) against
 
 
 def convergence_lines(rows):
-    """The report's convergence section: one table row per knob varied (validation.campaigns.convergence)."""
+    """The report's convergence section: one table row per knob varied (validation.campaigns.convergence).
+
+    Parameters
+    ----------
+    rows : list of dict
+        `convergence_table`'s rows.
+
+    Returns
+    -------
+    list of str
+        Empty without rows.
+    """
     if not rows:
         return []
     lines = ["## Numerical convergence of the simple shear", "",
@@ -326,7 +401,19 @@ def _gaps(r):
 
 def case_state_lines(cases, ondem):
     """Report lines naming the DEM cases that are not a finished steady flow or an arrest:
-    finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's."""
+    finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's.
+
+    Parameters
+    ----------
+    cases : list of dict
+        comparison.json's case entries (name, deck, status, steady).
+    ondem : list of dict
+        OndemOutcome dicts.
+
+    Returns
+    -------
+    list of str
+    """
     unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")
                 and not geometry_of(c["deck"]).homogeneous]
     short = [f"{r['case']} (flowing at t = {r['t_end']:.0f}, the benchmark runs to {r['t_benchmark']:.0f})"
@@ -342,7 +429,20 @@ def case_state_lines(cases, ondem):
 
 def write_report(out, metrics, summary, data, figures):
     """report.md in `out`: the verdict and leaderboard, the calibration, the convergence study,
-    the ON-DEM outcomes, the figures and every metric with its tolerance."""
+    the ON-DEM outcomes, the figures and every metric with its tolerance.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+    metrics : list of dict
+        Marked metric dicts (verdict.mark).
+    summary : dict
+        verdict.summarize's.
+    data : dict
+        comparison.json's content.
+    figures : dict
+        {title: path} of the figures drawn (figures.draw_figures).
+    """
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
     lines += verdict.verdict_lines(metrics) + [""]
@@ -379,7 +479,17 @@ def write_report(out, metrics, summary, data, figures):
 
 def figure_captions(data):
     """{figure title: Markdown lines under it}: the DEM numbers the stopping-height and
-    flow-rule figures show (brackets and their protocol; the flow-rule lines)."""
+    flow-rule figures show (brackets and their protocol, in d; the flow-rule lines).
+
+    Parameters
+    ----------
+    data : dict
+        comparison.json's content.
+
+    Returns
+    -------
+    dict
+    """
     captions = {}
     angles = data["hstop"]["angles"]
     if angles:
@@ -404,7 +514,17 @@ def figure_captions(data):
 
 
 def calibration_section(data):
-    """The report's calibration table, notes and flags (none without a calibration)."""
+    """The report's calibration table, notes and flags (none without a calibration).
+
+    Parameters
+    ----------
+    data : dict
+        comparison.json's content (its "calibration", None without one).
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     calibration = data["calibration"]
     if calibration:
@@ -429,7 +549,16 @@ def calibration_section(data):
 
 
 def metric_section(metrics):
-    """The report's metric table and the tolerance of each metric family and quantity."""
+    """The report's metric table and the tolerance of each metric family and quantity.
+
+    Parameters
+    ----------
+    metrics : list of dict
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     lines += ["## Metrics", "", format_metrics(metrics, markdown=True), "", "Tolerances:", ""]
     for reason in sorted({m["reason"] for m in metrics}):

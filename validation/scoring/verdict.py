@@ -9,10 +9,9 @@ per-law, per-test summary that ranks them.
   contact law, polydispersity, time step): the scored cases are one series (one material,
   one base), never a mix.
 - The held-out observable (HELD_OUT) is left out of every score: it fitted a parameter.
-- Summary per law and test (the metric name's first part: concave, hstop, shear): passed
-  over scored, and χ²/dof = mean of ((model − DEM)/DEM error)² over the scored metrics
-  with a value and an error (trend metrics count in passed/scored only).
-"""
+- Summary per law and test (the metric's family, FAMILIES: concave, flow, flowrule, hstop,
+  shear): passed over scored, and χ²/dof = mean of ((model − DEM)/DEM error)² over the
+  scored metrics with a value and an error (trend metrics count in passed/scored only)."""
 import math
 from dataclasses import replace
 from functools import lru_cache
@@ -38,25 +37,65 @@ for the roots of hstop(length) − DEM hstop."""
 
 
 def paper_rheologies():
-    """Every registered law with its paper (glass-bead) defaults."""
+    """Every registered law with its paper (glass-bead) defaults.
+
+    Returns
+    -------
+    dict
+        {law: rheology}.
+    """
     return {law: cls() for law, cls in RHEOLOGIES.items()}
 
 
 def material(provenance):
-    """The material of a case: its contact parameters (calibration.CONTACT_KEYS)."""
+    """The material of a case: its contact parameters (calibration.CONTACT_KEYS).
+
+    Parameters
+    ----------
+    provenance : dict
+
+    Returns
+    -------
+    tuple of (str, object)
+        (key, value) pairs in CONTACT_KEYS order (None where not recorded): hashable.
+    """
     return tuple((k, provenance["parameters"].get(k)) for k in CONTACT_KEYS)
 
 
 def base_name(provenance):
     """The base of a chute or plate case: its recorded name, or 'sparse' for the runs made
-    before bases were named."""
+    before bases were named.
+
+    Parameters
+    ----------
+    provenance : dict
+
+    Returns
+    -------
+    str
+    """
     return (provenance.get("base") or {}).get("name") or provenance["parameters"].get("base", "sparse")
 
 
 def series(cases, calibration):
     """(cases to score, label): the chute and plate cases of the calibration's material
     (one base) when they hold a steady flowing case (_scorable), else those of the largest
-    series (material, base) with a note that the calibration does not apply."""
+    series (material, base) with a note that the calibration does not apply.
+
+    Parameters
+    ----------
+    cases : list of (str, dict, dict or None)
+        (name, provenance, profile); cases of decks without a profile (the simple shear)
+        are never scored.
+    calibration : Calibration or None
+
+    Returns
+    -------
+    cases : list of (str, dict, dict or None)
+    label : str
+        "the calibration's material on the <base> base", "the <base>-base series (n
+        cases)", or "no chute or plate case".
+    """
     scored = [c for c in cases if geometry_of(c[1]["deck"]).profile is not None]
     groups = {}
     for case in scored:
@@ -81,7 +120,17 @@ def _scorable(group):
 
 def hstop_bracket(hstop_rows):
     """(theta, DEM hstop) of the tightest arrest bracket (comparison.hstop_test rows), or
-    None without one."""
+    None without one; ties go to the smaller angle.
+
+    Parameters
+    ----------
+    hstop_rows : list of dict
+
+    Returns
+    -------
+    tuple of float or None
+        θ in degrees, hstop (the bracket's midpoint) in d.
+    """
     if not hstop_rows:
         return None
     row = min(hstop_rows, key=lambda r: (abs(r["flowing_h"] - r["arrested_h"]), r["theta"]))
@@ -95,7 +144,21 @@ def held_out_fit(law, fit, calibration, target):
     at each trial value while the other parameters are refitted on μ(I), so that the root
     satisfies both; hstop(α) then need not be monotonic (for the paper's law at 24° it has
     a minimum near α = 5), so the range is scanned (LENGTH_SCAN) and, of several roots,
-    the one whose μ(I) fit has the smallest χ² is kept. ValueError if there is none."""
+    the one whose μ(I) fit has the smallest χ² is kept. ValueError if there is none.
+
+    Parameters
+    ----------
+    law : str
+    fit : Fit
+        The law's fit on μ(I).
+    calibration : Calibration
+    target : tuple of float
+        (θ in degrees, DEM hstop in d), hstop_bracket's.
+
+    Returns
+    -------
+    tuple of (Fit, rheology)
+    """
     name = RHEOLOGIES[law].FREE_LENGTH
     low, high = RHEOLOGIES[law].search_range(name)
     theta, hstop = target
@@ -119,8 +182,10 @@ def held_out_fit(law, fit, calibration, target):
 def laws_used(calibration, hstop_rows):
     """({law: rheology} calibrated where possible, {law: record for calibration.json}).
 
-    record: used, parameters, errors (1σ), fitted_on (case names), held_out (metric names),
-    why (when not used)."""
+    record: used, parameters, errors (1σ), fitted_on (the runs' paths), held_out (metric
+    names), mu_s, chi2, dof, undetermined, why (when not used), and where they apply
+    fit_quality, length_from_mu_I and free_length. ``calibration``: a Calibration or None
+    (no laws, no records); ``hstop_rows``: comparison.hstop_test's rows of the scored series."""
     used, records = {}, {}
     target = hstop_bracket(hstop_rows)
     for law, fit in (calibration.fits.items() if calibration else []):
@@ -164,7 +229,18 @@ def _record(fit, calibration):
 
 def summarize(metrics):
     """{parameters label: {law: {test: {passed, scored, chi2_dof, n_chi2}}}} of metric dicts,
-    leaving out held-out metrics."""
+    leaving out held-out metrics.
+
+    Parameters
+    ----------
+    metrics : list of dict
+        Metric dicts with ``parameters`` and ``held_out`` (`mark`).
+
+    Returns
+    -------
+    dict
+        chi2_dof None where no metric had a value and an error.
+    """
     out = {}
     for m in metrics:
         if m["held_out"]:
@@ -185,7 +261,19 @@ def summarize(metrics):
 
 
 def mark(metrics, parameters, held_out=()):
-    """Metric dicts with `parameters` ('calibrated' | 'paper') and `held_out` added."""
+    """Metric dicts with `parameters` ('calibrated' | 'paper') and `held_out` added.
+
+    Parameters
+    ----------
+    metrics : list of dict
+    parameters : str
+    held_out : collection of str, optional
+        Metric names.
+
+    Returns
+    -------
+    list of dict
+    """
     return [{**m, "parameters": parameters, "held_out": m["name"] in held_out} for m in metrics]
 
 
@@ -195,7 +283,17 @@ NOTHING_SCORED = ("No test was scored: the cases hold no steady flowing chute or
 
 def leaderboard_lines(summary):
     """Markdown table: one row per (parameters, law), passed/scored and χ²/dof per test
-    (NOTHING_SCORED when no test was)."""
+    (NOTHING_SCORED when no test was).
+
+    Parameters
+    ----------
+    summary : dict
+        A `summarize`.
+
+    Returns
+    -------
+    list of str
+    """
     tests = sorted({t for laws in summary.values() for tests in laws.values() for t in tests})
     if not tests:
         return [NOTHING_SCORED]
@@ -241,7 +339,18 @@ def verdict_lines(metrics):
     """The report's opening verdict, a Markdown table: one row per law and parameter set,
     one column per test (FAMILIES): predicts / in part / misses, the metrics within
     tolerance over those scored, and the model/DEM ratio of the test's headline quantity
-    (HEADLINE). Held-out metrics are not counted."""
+    (HEADLINE). Held-out metrics are not counted.
+
+    Parameters
+    ----------
+    metrics : list of dict
+        Marked metric dicts (`mark`).
+
+    Returns
+    -------
+    list of str
+        [NOTHING_SCORED] when no test was scored.
+    """
     summary = summarize(metrics)
     families = [f for f in FAMILIES if any(f in tests for laws in summary.values() for tests in laws.values())]
     if not families:
