@@ -41,9 +41,9 @@ KNOBS = ("deform_every", "dt", "n_grains", "seed", "control")
 """The deck variables a convergence row varies, one at a time (n_grains comes with its
 seed: another box is also another packing)."""
 UNVARIED = {
-    "chute and plate dt": "the same contact law and dt = 1e-4 as the simple shear, at a similar "
-                          "stiffness number kn/(P d) ~ 1e4 near the base of a 16 d layer: the simple "
-                          "shear's dt row stands for them (not run separately)",
+    "plate dt": "the same contact law and dt = 1e-4 as the simple shear and the chutes, at a similar "
+                "stiffness number kn/(P d) ~ 1e4 near the base of a 16 d layer: their dt rows stand "
+                "for it (not run separately)",
     "plate drive, base freeze, gravity": "applied every step by their fixes (setforce/aveforce, freeze, "
                                          "gravity): no cadence to vary",
     "neighbour list": "rebuilt when a grain has moved half the 0.2 d skin, checked every step: no "

@@ -31,11 +31,9 @@ default thermo_every = 100 steps)."""
 
 
 def core_hours(provenance):
-    """Core-hours of a processed run: its ``campaign.cpu_time_s`` (LAMMPS's loop time,
-    jobs.lammps_loop_time), or without it the wall time, times the run's ``cores``, / 3600.
-
-    ``cpu_time_s`` is already summed over ranks (core-seconds, T × N per segment), so for a
-    run on more than one rank the ranks count twice here; the wall time is not.
+    """Core-hours of a processed run: its ``campaign.cpu_time_s`` (LAMMPS's loop time summed
+    over ranks, jobs.lammps_loop_time: already core-seconds), or without it the wall time
+    times the run's ``cores``, / 3600.
 
     Parameters
     ----------
@@ -47,8 +45,10 @@ def core_hours(provenance):
     float
         Core-hours (0 when neither time is recorded).
     """
-    seconds = (provenance.get("campaign") or {}).get("cpu_time_s") or provenance.get("wall_time_s") or 0.0
-    return seconds * provenance.get("cores", 1) / 3600.0
+    cpu = (provenance.get("campaign") or {}).get("cpu_time_s")
+    if cpu:
+        return cpu / 3600.0
+    return (provenance.get("wall_time_s") or 0.0) * provenance.get("cores", 1) / 3600.0
 
 
 def load_case(name, data_dir=DATA_DIR):
