@@ -192,3 +192,14 @@ def test_core_hours_count_each_rank_once():
     assert core_hours({"cores": 2, "wall_time_s": 1800.0, "campaign": {"cpu_time_s": 3600.0}}) == 1.0
     assert core_hours({"cores": 2, "wall_time_s": 1800.0}) == 1.0
     assert core_hours({}) == 0.0
+
+
+def test_the_report_puts_the_chute_pairs_in_a_table_of_their_own():
+    from validation.scoring.report import convergence_lines
+
+    chute = {"name": "half", "knob": "chute dt", "value": "5e-05", "reference": "twin (0.0001, base b)",
+             "I": 0.25, "d_I": 0.005, "d_I_err": 0.02, "phi": 0.57, "d_phi": -0.002, "d_phi_err": 0.006,
+             "u_surface": 3.6, "d_u_surface": 0.01, "d_u_surface_err": 0.02, "core_h": 1.0, "converged": True}
+    lines = convergence_lines([chute])
+    header = [l for l in lines if l.startswith("| case | knob | value | against |")]
+    assert header and any(l.startswith("| half | chute dt | 5e-05 |") and "+0.010 ± 0.020" in l for l in lines)

@@ -367,7 +367,9 @@ def convergence_lines(rows):
     """
     if not rows:
         return []
-    lines = ["## Numerical convergence of the simple shear", "",
+    chutes = [r for r in rows if r["knob"].startswith("chute")]
+    rows = [r for r in rows if r not in chutes]
+    lines = ["## Numerical convergence", "", "The simple shear (the calibration):", "",
              "Each numerical knob varied alone at one I, against the ladder's settings (box updated "
              "every step, dt = 1e-4, 1300 grains, seed 12345, sigma_yy held at p0). Converged: "
              f"|d mu| <= {convergence.MU_CONVERGED} + 2 sigma and |d phi| <= {convergence.PHI_CONVERGED} "
@@ -379,9 +381,29 @@ def convergence_lines(rows):
                      f"{r['mu']:.4f} ± {r['mu_err']:.4f} | {r['d_mu']:+.4f} ± {r['d_mu_err']:.4f} | "
                      f"{r['phi']:.4f} ± {r['phi_err']:.4f} | {r['d_phi']:+.4f} ± {r['d_phi_err']:.4f} | "
                      f"{r['core_h']:.2f} | {'yes' if r['converged'] else '**no**'} |")
+    lines += chute_convergence_lines(chutes)
     lines += ["", "Knobs of the chute and plate decks not varied by a run:", ""]
     lines += [f"- {knob}: {why}." for knob, why in convergence.UNVARIED.items()]
     return lines + [""]
+
+
+def chute_convergence_lines(rows):
+    """The chute pairs' table (convergence.chute_rows): the time step and the base's
+    realization, judged on the bulk I and φ (μ = tanθ by force balance), with the surface
+    speeds (√(gd)) that the base's slip moves; none without rows."""
+    if not rows:
+        return []
+    lines = ["", "Chutes: pairs of steady layers of the same physics that differ in dt, in the base's "
+             f"realization, or both. Converged: |d I| <= {convergence.CHUTE_I_CONVERGED} + 2 sigma and "
+             f"|d phi| <= {convergence.PHI_CONVERGED} + 2 sigma; u_s is shown, not judged.", "",
+             "| case | knob | value | against | I | d I | phi | d phi | u_s | d u_s | core-h | converged |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['knob']} | {r['value']} | {r['reference']} | {r['I']:.3f} | "
+                     f"{r['d_I']:+.3f} ± {r['d_I_err']:.3f} | {r['phi']:.4f} | {r['d_phi']:+.4f} ± "
+                     f"{r['d_phi_err']:.4f} | {r['u_surface']:.3f} | {r['d_u_surface']:+.3f} ± "
+                     f"{r['d_u_surface_err']:.3f} | {r['core_h']:.2f} | {'yes' if r['converged'] else '**no**'} |")
+    return lines
 
 
 def _gap_lines(heading, rows, label):
