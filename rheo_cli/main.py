@@ -220,6 +220,9 @@ def main(argv=None):
     except BaseException as err:  # the boundary: everything, Ctrl-C included
         if isinstance(err, SystemExit):
             raise
+        if isinstance(err, BrokenPipeError):  # the reader of stdout left (`| head`): not an error
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second one at exit
+            return 0
         if os.environ.get("RHEO_TRACEBACK"):
             import traceback
 

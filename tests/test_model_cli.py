@@ -128,3 +128,18 @@ def test_console_script_and_figures(tmp_path):
     assert flowing.sum() > 10 and np.all(np.diff(ngf[flowing]) < 0)
     # progress on stderr, one line per figure; stdout stays the JSON
     assert proc.stderr.count("figures: [") == 5
+
+
+def test_a_reader_that_stops_reading_is_not_an_error():
+    """`rheo ... | head -1`: stdout's reader gone before the output is written (EPIPE) ends
+    the command quietly, exit 0, with nothing on stderr."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    rheo = Path(sys.executable).parent / "rheo"
+    proc = subprocess.Popen([str(rheo), "model", "hstop", "--theta", "22", "24"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader leaves before a line is written
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0 and err == b"", err

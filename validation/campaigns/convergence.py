@@ -180,7 +180,8 @@ def chute_rows(cases, chute_dt=1e-4):
     steady = [(n, p, prof) for n, p, prof in cases  # layers on an incline: a bulk μ = tanθ
               if geometry_of(p["deck"]).angle is not None and prof is not None and p["steady"]["reached"]]
     dt = lambda p: float(p.get("dt") or p["parameters"].get("dt", chute_dt))  # the run's, else the deck's
-    physics = lambda p: (repr(sorted((k, str(v)) for k, v in p["parameters"].items()
+    value = lambda v: repr(float(v)) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+    physics = lambda p: (repr(sorted((k, value(v)) for k, v in p["parameters"].items()
                                      if k not in TIMING_KEYS + BUILD_KEYS)),
                          round(2 * float(p["geometry"]["h"])) / 2)
     base = lambda p: tuple((p.get("base") or {}).get(k) for k in ("grains_per_area", "probe_height_std"))
