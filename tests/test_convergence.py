@@ -187,7 +187,7 @@ def test_chute_pairs_separate_the_time_step_from_the_bases_realization():
 def test_core_hours_count_each_rank_once():
     """LAMMPS's loop time is summed over ranks already (T x N per segment): a 2-rank run of
     3600 core-seconds is 1 core-hour; without it, the wall time counts once per rank."""
-    from validation.campaigns.dataset import core_hours
+    from validation.campaigns.costs import core_hours
 
     assert core_hours({"cores": 2, "wall_time_s": 1800.0, "campaign": {"cpu_time_s": 3600.0}}) == 1.0
     assert core_hours({"cores": 2, "wall_time_s": 1800.0}) == 1.0

@@ -24,6 +24,7 @@ from math import cos, radians
 from pathlib import Path
 
 from rheo_model.units import PHI_UNITS
+from validation.campaigns.costs import core_hours
 
 START_INERTIAL_NUMBER = 0.3
 """I of the Bagnold profile each trial starts from: session 4's DEM-scaled start, below the
@@ -292,8 +293,6 @@ def bisection_table(found, data_dir):
         theta (deg), box (d), start, threshold, arrested, flowing, width and resolution (d),
         state, t_max (√(d/g)) and its trials; the content of FILE.
     """
-    from validation.campaigns.dataset import core_hours
-
     outcome_of = outcome_in(data_dir)
     angles = []
     for bisection in found:

@@ -27,7 +27,7 @@ from dem_inputs import decks
 from dem_inputs.engine import rundir
 from dem_inputs.engine.checks import check
 from dem_inputs.geometries import geometry_of
-from validation.campaigns.dataset import core_hours
+from validation.campaigns.costs import core_hours
 
 MU_CONVERGED = 0.005
 """Largest |Δμ| (beyond 2σ) for a knob to count as converged: an eighth of the box-update
