@@ -149,3 +149,14 @@ def test_a_resume_without_a_readable_restart_refuses(tmp_path, capfd):
     assert "restart.a:" in err and "restart.settled:" in err and "--overwrite" in err, err
     assert (out / rundir.THERMO).read_bytes() == thermo  # nothing overwritten
     assert json.loads((out / rundir.PROVENANCE).read_text())["status"] == "running"
+
+
+def test_a_resumed_segment_without_a_thermo_file_becomes_it(tmp_path):
+    """merge_thermo when thermo.csv is missing (removed, or never written before the first
+    resume): the segment's rows become thermo.csv with their header, not a FileNotFoundError."""
+    from dem_inputs.engine import rundir
+
+    (tmp_path / rundir.THERMO_RESUMED).write_text("step,time,ke\n100,0.01,0.5\n200,0.02,0.4\n")
+    rundir.merge_thermo(tmp_path)
+    assert (tmp_path / rundir.THERMO).read_text() == "step,time,ke\n100,0.01,0.5\n200,0.02,0.4\n"
+    assert not (tmp_path / rundir.THERMO_RESUMED).exists()

@@ -210,8 +210,10 @@ def merge_thermo(run_dir):
     rows = read_thermo(main) if main.exists() else None
     last = int(rows["step"][-1]) if rows is not None and len(rows["step"]) else -1
     with open(part) as f:
-        new = [line for line in f if line[0].isdigit() and int(line.split(",")[0]) > last]
-    write_atomic(main, main.read_text() + "".join(new))
+        lines = f.readlines()
+    new = [line for line in lines if line[0].isdigit() and int(line.split(",")[0]) > last]
+    head = main.read_text() if main.exists() else "".join(l for l in lines[:1] if not l[0].isdigit())
+    write_atomic(main, head + "".join(new))  # no thermo.csv yet: the segment's header starts one
     part.unlink()
 
 
@@ -257,7 +259,10 @@ def cut_dump(path, step):
                 continue
             if keep:
                 dst.write(line)
+        dst.flush()
+        os.fsync(dst.fileno())
     os.replace(tmp, path)
+    fsync_folder(Path(path).parent)
 
 
 def cut_profile(path, step):
