@@ -160,3 +160,23 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
     assert cells[1] == "**predicts** 2/3; u(h/2)/u_s model/DEM 1.00 (1.00-1.60)"
     assert cells[2] == "**misses** 0/3; u_s model/DEM 2.00 (2.00-2.00)"       # twice the DEM's speed
     assert cells[3] == "**predicts** 1/1; hstop model/DEM 0.86"                # theta21 held out
+
+
+def test_a_log_axis_over_one_decade_gets_plain_ticks_at_the_data():
+    """shear_band.png: matplotlib labelled the minor ticks of the plate-speed axis over less
+    than a decade, overlapping ('3x10^-1 4x10^-1'); the axis now has ticks at the plate
+    speeds only, as plain numbers."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from validation.scoring.figures import _plain_log_ticks
+
+    fig, ax = plt.subplots()
+    ax.plot([0.3, 1, 3], [1, 2, 3])
+    ax.set_xscale("log")
+    _plain_log_ticks(ax.xaxis, [0.3, 1.0, 3.0])
+    fig.canvas.draw()
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0.3", "1", "3"]
+    assert not ax.xaxis.get_minor_ticks() or not any(t.label1.get_text() for t in ax.xaxis.get_minor_ticks())
+    plt.close(fig)

@@ -305,9 +305,20 @@ def shear_figure(cases, laws, parameters):
     for a, label, title in ((ax_d, "band width delta / d (u = 10 % of u_plate)", "band width"),
                             (ax_mu, "plate friction tau0 / P0", "plate friction")):
         a.set(xscale="log", xlabel="u_plate / sqrt(g d)", ylabel=label, title=f"{title}, {parameters} parameters")
+        _plain_log_ticks(a.xaxis, sorted({r["dem"]["u_plate"] for r in cases}))
         handles, _ = a.get_legend_handles_labels()
         _legend(a, handles=handles + _law_handles(laws))
     return fig
+
+
+def _plain_log_ticks(axis, values):
+    """Ticks of a log axis at ``values`` only, written as plain numbers (matplotlib's minor
+    labels over less than a decade overlap, '3x10^-1 4x10^-1')."""
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    axis.set_major_locator(FixedLocator(values))
+    axis.set_minor_locator(NullLocator())
+    axis.set_major_formatter(lambda value, _: f"{value:g}")
 
 
 def calibration_figure(calibration, chute_bulks):
@@ -342,6 +353,8 @@ def calibration_figure(calibration, chute_bulks):
     for law, fit in calibration["laws"].items():
         rheology = LAWS[law](**{k: v for k, v in fit["parameters"].items() if k in LAWS[law].HOMOGENEOUS})
         status = "used" if fit["used"] else "not used: " + (fit.get("why") or "")[:40]
+        if fit.get("fit_quality"):  # e.g. poor: chi2/dof = 40.6 > 5
+            status += f"; {fit['fit_quality'].split(':')[0]} fit, chi2/dof {fit['chi2'] / max(fit['dof'], 1):.3g}"
         ax.semilogx(I, rheology.friction(I), STYLES.get(law, "-"), color="k", lw=1.5 if fit["used"] else 0.7,
                     label=f"{law} fit, mu_s = {fit['mu_s']:.3f} ({status})")
     mus = [p["mu"] for p in points] + [r["mu"] for r in chute_bulks]
