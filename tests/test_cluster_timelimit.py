@@ -5,6 +5,7 @@ uninterrupted run. With the warning sent to the batch shell (B:, the campaign's)
 runner stops LAMMPS cleanly; sent to the job's steps (no B:, SLURM's default), lmp dies
 of it and the case resumes from its last periodic restart."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -60,10 +61,14 @@ def scaled():
 @pytest.fixture
 def chute(tmp_path_factory, scaled):
     """CHUTE with the steps that take JOBS jobs here now (the machine's load varies)."""
-    probe = runner.run("chute", tmp_path_factory.mktemp("probe") / "run", dict(CHUTE, steps=16000),
-                       progress=None)
-    rate = (16000 + CHUTE["settle_steps"]) / probe["wall_time_s"]
-    return dict(CHUTE, steps=int(rate * JOBS * scaled[1] / 1000) * 1000)
+    folder = tmp_path_factory.mktemp("probe") / "run"
+    runner.run("chute", folder, dict(CHUTE, steps=16000), progress=None)
+    # LAMMPS's own rate over the tilted stage (its log's last loop): the run's wall time also
+    # holds the build and the start, which under load made the rate 3-5 times too low and
+    # the case so short that it ended within one job
+    loop = re.findall(r"Loop time of ([\d.e+-]+) on \d+ procs for (\d+) steps", (folder / "log.lammps").read_text())
+    seconds, steps = loop[-1]
+    return dict(CHUTE, steps=int(int(steps) / float(seconds) * JOBS * scaled[1] / 1000) * 1000)
 
 
 def case_file(path, chute):
