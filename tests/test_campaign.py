@@ -44,12 +44,13 @@ def test_process_case(tmp_path):
     assert "| synthetic |" in (tmp_path / "data" / "README.md").read_text()
 
 
-def test_thinned_thermo_keeps_the_last_row(tmp_path):
-    # an arrested run stops between strides: its last row, where the arrest test held, stays
+def test_thinned_thermo_keeps_the_last_two_rows(tmp_path):
+    # an arrested run stops between strides: the row where the arrest test held and the next
+    # (where LAMMPS read the STOP) stay; rows between strides before them do not
     source = tmp_path / "thermo.csv"
     source.write_text("step,time,ke\n" + "".join(f"{s},{s * 1e-4},1\n" for s in range(0, 2501, 100)))
     steps = [line.split(",")[0] for line in jobs._thin_thermo(source).splitlines()[1:]]
-    assert steps == ["0", "1000", "2000", "2500"]
+    assert steps == ["0", "1000", "2000", "2400", "2500"]
 
 
 def test_a_job_error_is_a_failure_unless_the_job_was_stopped(tmp_path):

@@ -101,7 +101,10 @@ def test_arrested_runs_stopped(case):
     # on the committed series at t >= 10 sqrt(d/g): its last row is at most one thinning
     # stride (0.1 sqrt(d/g)) before the arrest, where the KE is already below the threshold.
     rows = {k: np.array(v) for k, v in thermo.items()}
-    assert monitor.arrested(rows, record.get("arrest_criterion", "ke"))
+    # the runner stops LAMMPS at the thermo row after the one where the rule held (LAMMPS
+    # reads STOP there): an oscillating E_kin/E_elastic may be back above 1e-5 at the last row
+    criterion = record.get("arrest_criterion", "ke")
+    assert monitor.arrested(rows, criterion) or monitor.arrested({k: v[:-1] for k, v in rows.items()}, criterion)
     assert record["last_step"] - rows["step"][-1] < dataset.THERMO_STRIDE
 
 

@@ -883,22 +883,22 @@ def _bulk(record, rows, run_dir):
 
 
 def _thin_thermo(source):
-    """The thermo rows at multiples of THERMO_STRIDE steps, and the last row (where an
-    arrested run stopped: the arrest test holds there, not always a stride before), as
-    CSV text."""
+    """The thermo rows at multiples of THERMO_STRIDE steps, and the last two rows (an
+    arrested run's: the row where the arrest test held, and the next, where LAMMPS read the
+    STOP; an oscillating E_kin/E_elastic may be back above its threshold there), as CSV text."""
     g = io.StringIO(newline="")
     with open(source) as f:
         rows = csv.reader(f)
         writer = csv.writer(g)
         writer.writerow(next(rows))
-        last = None
+        tail = []  # the rows after the last one kept, at most two
         for row in rows:
-            last = row
             if int(float(row[0])) % THERMO_STRIDE == 0:
                 writer.writerow(row)
-                last = None
-        if last is not None:
-            writer.writerow(last)
+                tail = []
+            else:
+                tail = (tail + [row])[-2:]
+        writer.writerows(tail)
     return g.getvalue()
 
 
