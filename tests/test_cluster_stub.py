@@ -1,6 +1,10 @@
 """A stand-in SLURM for the tests: sbatch, srun, squeue, sacct, scancel, as one script
 (`python slurm_stub.py sbatch ...`), its state in the folder $STUB_DIR. Time runs
-$STUB_SCALE times as fast as SLURM's (0.05: a --time=2 job gets 6 s).
+$STUB_SCALE times as fast as SLURM's (0.05: a --time=2 job gets 6 s). With
+$STUB_CLOCK_FILES (paths joined by os.pathsep) a job's clock is instead the progress of
+the step numbers in those files' last lines (a LAMMPS run's thermo files): $STUB_STEPS_PER_S
+steps since the job started are one second, whatever the machine's load, and a job that
+makes no progress for $STUB_WALL_CAP_S wall seconds (600) times out.
 
 What it does as SLURM does (sbatch(1), srun(1), slurm.conf KillWait):
 - sbatch reads the script's #SBATCH lines, answers "Submitted batch job N", and runs the
@@ -28,7 +32,32 @@ from pathlib import Path
 
 STATE = Path(os.environ.get("STUB_DIR", "."))
 SCALE = float(os.environ.get("STUB_SCALE", "1"))
+CLOCK_FILES = [Path(p) for p in os.environ.get("STUB_CLOCK_FILES", "").split(os.pathsep) if p]
+STEPS_PER_S = float(os.environ.get("STUB_STEPS_PER_S", "1"))
+WALL_CAP_S = float(os.environ.get("STUB_WALL_CAP_S", "600"))
 KILL_WAIT_S = 30.0
+
+
+def last_step(paths):
+    """The largest step among the last lines of `paths` that start with an integer (the
+    first field, comma- or space-separated); None where there is none yet."""
+    found = []
+    for path in paths:
+        try:
+            with open(path, "rb") as f:
+                f.seek(max(0, f.seek(0, os.SEEK_END) - 4096))
+                tail = f.read()
+        except OSError:
+            continue
+        lines = tail.decode("utf-8", "replace").splitlines()
+        if not tail.endswith(b"\n"):
+            lines = lines[:-1]  # being written
+        for line in reversed(lines[1:] if len(lines) > 1 else lines):  # (the first may be cut)
+            field = re.split(r"[,\s]+", line.strip())[0]
+            if field.isdigit():
+                found.append(int(field))
+                break
+    return max(found, default=None)
 
 
 def _options(script):
@@ -105,10 +134,11 @@ class Task:
                                       stdin=subprocess.DEVNULL, stdout=open(out, "a"),
                                       stderr=open(err, "a"))
         self.started = time.monotonic()
-        self.limit_s = float(options["time"]) * 60 * SCALE if "time" in options else float("inf")
+        self.first_step = last_step(CLOCK_FILES) or 0
+        self.limit_s = float(options["time"]) * 60 if "time" in options else float("inf")
         warning = re.fullmatch(r"(B:)?(\w+)@(\d+)", str(options.get("signal", "")))
         self.warning = None if warning is None else (
-            bool(warning.group(1)), getattr(signal, "SIG" + warning.group(2)), float(warning.group(3)) * SCALE)
+            bool(warning.group(1)), getattr(signal, "SIG" + warning.group(2)), float(warning.group(3)))
         self.warned = self.timed_out = self.cancelled = False
         self.kill_at = None
         _set_state(self.id, "RUNNING")
@@ -144,9 +174,19 @@ class Task:
             self.signal_group(self.shell.pid, signum)
         self.signal_steps(signum)
 
+    def elapsed_s(self):
+        """The job's time so far, SLURM s: wall s / STUB_SCALE, or with STUB_CLOCK_FILES the
+        steps its run advanced / STUB_STEPS_PER_S (infinite after STUB_WALL_CAP_S of wall)."""
+        wall = time.monotonic() - self.started
+        if not CLOCK_FILES:
+            return wall / SCALE
+        if wall > WALL_CAP_S:
+            return float("inf")
+        return max(0, (last_step(CLOCK_FILES) or 0) - self.first_step) / STEPS_PER_S
+
     def tick(self):
         """Advance the task's clock; True once it has ended (its state then written)."""
-        elapsed = time.monotonic() - self.started
+        elapsed = self.elapsed_s()
         if self.warning and not self.warned and elapsed >= self.limit_s - self.warning[2]:
             self.warned = True
             batch_only, signum, _ = self.warning
@@ -235,9 +275,10 @@ def scancel(args):
                 (STATE / f"cancel_{task_id}").touch()
 
 
-def install(folder, state, scale):
+def install(folder, state, scale, clock_files=(), steps_per_s=1.0):
     """Write the commands sbatch, srun, squeue, sacct, scancel into `folder` (to put
-    first on PATH) and return the environment variables they read."""
+    first on PATH) and return the environment variables they read: the clock runs `scale`
+    times as fast as SLURM's, or, given `clock_files`, at `steps_per_s` of their steps."""
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("sbatch", "srun", "squeue", "sacct", "scancel"):
         command = folder / name
@@ -245,6 +286,7 @@ def install(folder, state, scale):
         command.chmod(0o755)
     state.mkdir(parents=True, exist_ok=True)
     return {"STUB_DIR": str(state), "STUB_SCALE": str(scale),
+            "STUB_CLOCK_FILES": os.pathsep.join(map(str, clock_files)), "STUB_STEPS_PER_S": str(steps_per_s),
             "MPIEXEC": str(Path(sys.prefix) / "bin" / "mpiexec")}
 
 
@@ -327,3 +369,27 @@ def test_stub_warns_the_batch_shell_with_B_and_the_steps_without(tmp_path, monke
                         "--time=2", "--signal=USR2@60")
     _wait_states(without_b)
     assert (tmp_path / "got").read_text() == "step\n"
+
+
+def test_stub_clock_runs_on_the_steps_of_the_clock_files(tmp_path, monkeypatch):
+    """With clock files, a --time=1 job warned 20 s before its limit at 10 steps per s is
+    warned once its run has advanced 400 steps past the step it started from, however
+    long that takes in wall time; one that never advances is not warned at all."""
+    progress = tmp_path / "thermo.csv"
+    progress.write_text("step,ke\n1000,0.5\n")  # where the job starts: a resumed run's last row
+    env = install(tmp_path / "bin", tmp_path / "slurm", 1.0, clock_files=[progress], steps_per_s=10)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}{os.pathsep}{os.environ['PATH']}")
+    # 10 steps per row, a row every 0.02 s: 400 steps take 0.8 s of wall against 40 s of SLURM's
+    body = (f"trap 'echo $step > {tmp_path}/warned; exit 0' USR2\nstep=1000\n"
+            f"while [ $step -lt 3000 ]; do step=$((step + 10)); echo $step,0.5 >> {progress}; sleep 0.02; done\n")
+    number = _submit(tmp_path, body, "--time=1", "--signal=B:USR2@20")
+    assert _wait_states(number) == {number: "COMPLETED"}
+    warned = int((tmp_path / "warned").read_text())
+    # the stub looks every 0.05 s: 2-3 rows late; 20 allowed for a loaded machine, and a
+    # wall clock would have warned at none of them (40 s)
+    assert 1400 <= warned <= 1600, warned
+    idle = _submit(tmp_path, f"sleep 2\necho done > {tmp_path}/idle\n", "--time=1", "--signal=B:USR2@59")
+    assert _wait_states(idle) == {idle: "COMPLETED"}  # 2 s of wall without a step: no warning
+    assert (tmp_path / "idle").read_text() == "done\n"

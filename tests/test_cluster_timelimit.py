@@ -5,7 +5,6 @@ uninterrupted run. With the warning sent to the batch shell (B:, the campaign's)
 runner stops LAMMPS cleanly; sent to the job's steps (no B:, SLURM's default), lmp dies
 of it and the case resumes from its last periodic restart."""
 import json
-import re
 
 import numpy as np
 import pytest
@@ -21,54 +20,16 @@ pytestmark = pytest.mark.dem
 
 CHUTE = dict(theta=24, h=4, lx=8, ly=8, base="sparse", poly=0, settle_steps=500, u_init=1.0,
              thermo_every=100, restart_every=500, dump_every=5000, profile_every=500,
-             profile_sample=100)
-"""A 300-grain chute (8000-13000 steps/s of one core here, with the other core's load)."""
-TIME_MIN, SIGNAL_S = 1, 20
-"""The stub's jobs ask --time=1 and are warned SIGNAL_S = 20 s before it: at STUB_SCALE s a
-job lasts 60 s and is warned 40 s after its start, both times s."""
-JOBS = 5.0
-"""Jobs the case's steps take: LAMMPS runs for 40 s − start-up in each (killed twice at
-least, with a margin for a machine that runs up to 1.6 times as fast after the
-measurements, which are made just before each test: the load of a shared machine moves)."""
-
-
-def start_up_s():
-    """s a job's Python takes here now to import what the runner needs before LAMMPS runs
-    (2-4 s on an idle core; 10 s and more on a machine busy with DEM)."""
-    import statistics
-    import subprocess
-    import sys
-    import time
-
-    def once():
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import numpy, submitit, lammps, dem_inputs.engine.runner"],
-                       check=True)
-        return time.perf_counter() - t
-    return statistics.median(once() for _ in range(3))
-
-
-@pytest.fixture
-def scaled():
-    """(STUB_SCALE, s of LAMMPS per job): the stub's clock slowed where start-up is slow, so
-    that each job runs LAMMPS for at least twice its start-up (0.2 on an idle machine, as
-    before: 12 s jobs warned after 8 s)."""
-    start = start_up_s()
-    scale = min(1.0, max(0.2, 3 * start / 40))
-    return scale, 40 * scale - start
-
-
-@pytest.fixture
-def chute(tmp_path_factory, scaled):
-    """CHUTE with the steps that take JOBS jobs here now (the machine's load varies)."""
-    folder = tmp_path_factory.mktemp("probe") / "run"
-    runner.run("chute", folder, dict(CHUTE, steps=16000), progress=None)
-    # LAMMPS's own rate over the tilted stage (its log's last loop): the run's wall time also
-    # holds the build and the start, which under load made the rate 3-5 times too low and
-    # the case so short that it ended within one job
-    loop = re.findall(r"Loop time of ([\d.e+-]+) on \d+ procs for (\d+) steps", (folder / "log.lammps").read_text())
-    seconds, steps = loop[-1]
-    return dict(CHUTE, steps=int(int(steps) / float(seconds) * JOBS * scaled[1] / 1000) * 1000)
+             profile_sample=100, steps=160_000)
+"""A 300-grain chute (10-25 thousand steps/s of one core here, by the other core's load)."""
+TIME_MIN, SIGNAL_S, STEPS_PER_S = 1, 20, 1000
+"""The stub's jobs ask --time=1 and are warned SIGNAL_S = 20 s before it, on a clock of
+STEPS_PER_S steps of the case's thermo rows per s: each job is warned once it has run
+40 000 steps and timed out at 60 000, whatever the load (a wall clock sized from a measured
+rate let a case finish in one job when the load dropped). 160 000 steps take 4 jobs: the
+warning is seen within 0.05 s and LAMMPS halts at its next thermo row (every 100 steps), so
+a job's own overshoot past 40 000 is ~1 000 steps and would need to be 40 000 (2-4 s) for
+the case to end in two."""
 
 
 def case_file(path, chute):
@@ -78,18 +39,20 @@ def case_file(path, chute):
     return path
 
 
-@pytest.fixture
-def reference(tmp_path_factory, chute):
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
     """The thermo series of the case run uninterrupted."""
     folder = tmp_path_factory.mktemp("reference") / "run"
-    runner.run("chute", folder, chute, progress=None)
+    runner.run("chute", folder, CHUTE, progress=None)
     return rundir.read_thermo(folder / rundir.THERMO)
 
 
 @pytest.mark.parametrize("batch_only", [True, False], ids=["B:USR2", "USR2 to the steps"])
 def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
-        tmp_path, monkeypatch, chute, reference, batch_only, scaled):
-    env = install(tmp_path / "bin", tmp_path / "slurm", scaled[0])
+        tmp_path, monkeypatch, reference, batch_only):
+    run = tmp_path / "runs" / "limited"
+    env = install(tmp_path / "bin", tmp_path / "slurm", 0.2,  # (KillWait: 6 s)
+                  clock_files=[run / rundir.THERMO, run / rundir.THERMO_RESUMED], steps_per_s=STEPS_PER_S)
     for name, value in env.items():
         monkeypatch.setenv(name, value)
     monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{__import__('os').environ['PATH']}")
@@ -97,20 +60,18 @@ def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
         options = jobs.sbatch_options
         monkeypatch.setattr(jobs, "sbatch_options", lambda e: {
             **options(e), "signal": options(e)["signal"].removeprefix("B:")})
-    table = cases.load(case_file(tmp_path / "cases.toml", chute))
+    table = cases.load(case_file(tmp_path / "cases.toml", CHUTE))
     engine = jobs.Engine(executor="slurm", cores=1, time_min=TIME_MIN, signal_s=SIGNAL_S, poll_s=0.2)
     lines = []
     outcomes = jobs.run_campaign(table, tmp_path / "runs", tmp_path / "data", engine, say=lines.append)
     assert outcomes == {"limited": "processed"}, lines
 
-    record = json.loads((tmp_path / "runs" / "limited" / rundir.PROVENANCE).read_text())
+    record = json.loads((run / rundir.PROVENANCE).read_text())
     segments = record["segments"]
     stopped = [s["stopped_by"] for s in segments]
     limit = runner.TIME_LIMIT if batch_only else "lmp killed by SIGUSR2"
-    # stopped by the warning twice at least (on a busy machine a job may also start too late
-    # for it and be ended by SLURM's SIGTERM); the last job ran to the end
-    assert len(segments) >= 3 and stopped[:-1].count(limit) >= 2, stopped
-    assert set(stopped[:-1]) <= {limit, "SIGTERM", "lmp killed by SIGTERM"}, stopped
+    # stopped by the warning in each job but the last, which ran to the end
+    assert len(segments) >= 3 and set(stopped[:-1]) == {limit}, stopped
     assert sum("stopped by its time limit" in l for l in lines) >= len(segments) - 1, lines
     warned = [what for _, _, what in events(tmp_path / "slurm") if what.startswith("signal")]
     assert len(warned) >= len(segments) - 1  # the last job may end before its warning
@@ -122,9 +83,9 @@ def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
         assert after["from_step"] <= before["to_step"]
         assert after["restart"] in rundir.RESTARTS + (rundir.SETTLED,)
         assert after["from_step"] >= before["from_step"]  # (equal after a job that stalled)
-    assert record["status"] == "finished" and record["last_step"] == chute["steps"]
+    assert record["status"] == "finished" and record["last_step"] == CHUTE["steps"]
 
-    rows = rundir.read_thermo(tmp_path / "runs" / "limited" / rundir.THERMO)
+    rows = rundir.read_thermo(run / rundir.THERMO)
     assert np.array_equal(rows["step"], reference["step"])  # every row once, none missing
     # the same series: identical up to the first resume; positions and velocities restart
     # exactly, but the forces recomputed there add one increment to sliding contacts'
