@@ -83,6 +83,15 @@ def test_a_failed_or_contradictory_trial_stops_the_bisection_and_says_why():
     assert b.bracket(everything_flows.get).state == "every layer down to h = 1 flows"
 
 
+def test_a_wide_bracket_whose_thin_end_flows_moves_down_to_one_grain_not_past_it():
+    # hstart(24 deg) from [4, 12]: h = 4 flowed from rest, 4 - 8 < 1 d (the thinnest layer
+    # a deck builds); the next trial is 1 d, then the bisection of [1, 4]
+    b = HstopBisection(24, 4, 12)
+    both = {"hstop_t24_h4": FLOWING, "hstop_t24_h12": FLOWING}
+    assert b.bracket(both.get).waiting == (1,)
+    assert b.bracket({**both, "hstop_t24_h1": ARRESTED}.get).waiting == (2.5,)
+
+
 @pytest.mark.parametrize("keys, message", [
     ("low = 4\nhigh = 3", "need 0 < low < high"),
     ("low = -1\nhigh = 3", "low = -1 is outside the allowed range"),

@@ -10,7 +10,7 @@ The protocol is MercuryDPM's FlowRulePaper's (issue #23):
 - a layer still moving at t_max has *flowed*.
 
 The bracket [arrested h, flowing h] starts from the table's `low` and `high`, both run as
-trials; an end on the wrong side moves the bracket outwards by the table's width
+trials; an end on the wrong side moves the bracket outwards by the table's width (not below one grain)
 (high − low). Each next trial is the midpoint, until the width is at most `resolution`.
 The workflow's state is the data: a trial's outcome is read off its processed run
 (validation/data/dem/<name>/provenance.json), so a campaign run again goes on where the
@@ -23,6 +23,7 @@ import json
 from math import cos, radians
 from pathlib import Path
 
+from dem_inputs.geometries.base import MIN_LAYER
 from rheo_model.units import PHI_UNITS
 from validation.campaigns.costs import core_hours
 
@@ -34,9 +35,7 @@ T_MAX = 500.0
 """√(d/g) after the tilt: MercuryDPM's hstop horizon (ON-DEM's protocol runs to 2500)."""
 RESOLUTION = 0.25
 """d: the bracket width at which the bisection stops."""
-MIN_H = 0.5
-"""d: no trial thinner than half a grain (the bracket's lower end moved down past it means
-every layer flows: hstop < MIN_H)."""
+
 
 ARRESTED, FLOWING, FAILED = "arrested", "flowing", "failed"
 STARTS = {"flowing": "hstop", "rest": "hstart"}
@@ -87,7 +86,7 @@ class Bracket:
         (h in d, ARRESTED | FLOWING | FAILED) of each decided trial, in the order run.
     state : str
         "resolved", "waiting for h = ...", or why the bisection stopped short (a failed
-        trial, a non-monotonic bracket, every layer down to MIN_H flowing).
+        trial, a non-monotonic bracket, every layer down to one grain (MIN_LAYER) flowing).
     waiting : tuple of float
         h (d) of the trials not decided yet.
     """
@@ -217,9 +216,10 @@ class HstopBisection:
         width = self.high - self.low
         if flowing is None:    # the thick end stopped: move up
             return arrested + width
-        if arrested is None:   # the thin end flowed: move down
-            below = flowing - width
-            return below if below >= MIN_H else f"every layer down to h = {flowing:g} flows"
+        if arrested is None:   # the thin end flowed: move down, to one grain at the least
+            if flowing <= MIN_LAYER:
+                return f"every layer down to h = {flowing:g} flows"
+            return max(flowing - width, MIN_LAYER)
         if arrested > flowing:
             return f"not monotonic: h = {arrested:g} arrested above h = {flowing:g} flowing"
         if flowing - arrested <= self.resolution + 1e-9:
