@@ -10,8 +10,8 @@ The protocol is MercuryDPM's FlowRulePaper's (issue #23):
 - a layer still moving at t_max has *flowed*.
 
 The bracket [arrested h, flowing h] starts from the table's `low` and `high`, both run as
-trials; an end on the wrong side moves the bracket outwards by the table's width (not below one grain)
-(high − low). Each next trial is the midpoint, until the width is at most `resolution`.
+trials; an end on the wrong side moves the bracket outwards by the table's width
+(high − low), not below one grain. Each next trial is the midpoint, until the width is at most `resolution`.
 The workflow's state is the data: a trial's outcome is read off its processed run
 (validation/data/dem/<name>/provenance.json), so a campaign run again goes on where the
 last one stopped.
