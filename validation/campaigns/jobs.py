@@ -718,8 +718,8 @@ def write_bisection_table(table, data_dir):
     from validation.campaigns import bisection
 
     found = bisection.bisections(table)
-    (Path(data_dir) / bisection.FILE).write_text(
-        json.dumps(bisection.bisection_table(found, data_dir), indent=1) + "\n")
+    rundir.write_atomic(Path(data_dir) / bisection.FILE,  # (a reader never sees it half written)
+                        json.dumps(bisection.bisection_table(found, data_dir), indent=1) + "\n")
 
 
 def lammps_loop_time(log_path):
