@@ -253,8 +253,7 @@ def convergence_table(args):
     if args.runs is not None and not Path(args.runs).is_dir():
         raise ValueError(f"--runs {args.runs}: no such folder" if not Path(args.runs).exists()
                          else f"--runs {args.runs}: not a folder")
-    cases, thermo_of = load_cases(args.runs)
-    rows = table(cases, thermo_of, args.runs)
+    rows = table(load_cases(args.runs), args.runs)
     if args.write:
         target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
         target.write_text(convergence.to_csv(rows))

@@ -24,7 +24,7 @@ def cmd_validate(args):
         raise FileNotFoundError(f"--runs {args.runs}: no such file or folder")
     if args.runs is not None and not Path(args.runs).is_dir():
         raise NotADirectoryError(f"--runs {args.runs}: not a folder (a file; give a folder of run directories)")
-    if args.runs is not None and not load_cases(args.runs)[0]:
+    if args.runs is not None and not load_cases(args.runs):
         raise ValueError(f"--runs {args.runs}: no usable run in it (a run directory with a provenance.json "
                          "of status finished or arrested and a thermo.csv)")
     metrics = validate(args.out, runs=args.runs, with_model_figures=not args.no_model_figures)

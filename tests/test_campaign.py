@@ -30,10 +30,11 @@ def test_process_case(tmp_path):
     case = {"name": "synthetic", "purpose": "test", "overrides": {}, "steady_window": 30.0}
     jobs.process_case(case, run_dir, tmp_path / "data")
     dataset.write_index(tmp_path / "data", [case])
-    stored, profile, thermo = dataset.load_case("synthetic", tmp_path / "data")
+    stored = dataset.load_case("synthetic", tmp_path / "data")
+    profile, thermo = stored.profile, stored.thermo
     assert thermo["step"] == [float(s) for s in range(0, 400001, dataset.THERMO_STRIDE)]
-    assert stored["steady"]["reached"] and stored["steady"]["from_step"] == 0
-    assert stored["campaign"]["cpu_time_s"] == 7.5 + 2 * 2.25  # core-seconds
+    assert stored.steady_reached and stored.steady["from_step"] == 0
+    assert stored.provenance["campaign"]["cpu_time_s"] == 7.5 + 2 * 2.25  # core-seconds
     assert profile["n_frames"] == 10
     inside = (np.array(profile["z"]) > 1) & (np.array(profile["z"]) < 7)
     # u is sampled at grain centres on the lattice layers; bins are 0.5 d, so u matches

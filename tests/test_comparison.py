@@ -6,6 +6,8 @@ make a thin layer concave, must fail the thin-layer shape metrics. This checks t
 metric definitions, the thickness and band-width extraction and the tolerances' plumbing
 without any DEM noise.
 """
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,7 @@ from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.thresholds import stopping_height
 from validation.scoring.calibration import check_matching, fit_law
 from validation.post.chute_data import bulk_point, dem_shape
+from validation.campaigns.dem_case import DemCase
 from validation.scoring.comparison import concave_profile_test, hstop_test, shear_band_test
 from support.synthetic import CONTACT, model_chute_profile, model_provenance, model_shear_case
 
@@ -22,24 +25,23 @@ LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
 
 def chute_case(theta, h):
     provenance = model_provenance("chute", "finished", {"theta": theta, "h": h})
-    return f"chute_t{theta}_h{h}", provenance, model_chute_profile(theta, h, NONLOCAL)
+    return DemCase(f"chute_t{theta}_h{h}", provenance, model_chute_profile(theta, h, NONLOCAL))
 
 
 def arrested_case(theta, h, u_init=1.0):
     provenance = model_provenance("chute", "arrested", {"theta": theta, "h": h})
     provenance["parameters"]["u_init"] = u_init
-    return f"chute_t{theta}_h{h}_u{u_init}", provenance, None
+    return DemCase(f"chute_t{theta}_h{h}_u{u_init}", provenance)
 
 
 def shear_case(p0, us):
     profile, thermo = model_shear_case(p0, us, NONLOCAL)
     provenance = model_provenance("shear_gravity", "finished", {"p0": p0, "us": us})
-    return f"shear_p{p0}_u{us}", provenance, profile, thermo
+    return DemCase(f"shear_p{p0}_u{us}", provenance, profile, thermo)
 
 
 def test_thickness_and_shape_of_a_known_profile():
-    name, provenance, profile = chute_case(24.0, 10.0)
-    shape = dem_shape(profile)
+    shape = dem_shape(chute_case(24.0, 10.0).profile)
     assert shape.h == pytest.approx(10.0, abs=0.01)  # ∫φ dz/φ_bulk on exact bins
     # Read off 0.5 d bins, u(h) is averaged over the top bin: the shape ratio exceeds the
     # model's point value by about 1 % at h = 10 (bin_average), within 0.015.
@@ -62,34 +64,31 @@ def test_concave_test_passes_for_the_model_that_made_the_data():
 
 def test_hstop_bracket():
     hstop = stopping_height(24.0, NONLOCAL).hstop[0]
-    cases = [arrested_case(24.0, hstop - 0.4), chute_case(24.0, hstop + 0.6)]
-    no_thermo = {}.__getitem__  # steady and arrested runs need no series
-    metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL}, no_thermo)
+    cases = [arrested_case(24.0, hstop - 0.4), chute_case(24.0, hstop + 0.6)]  # no series: none is needed
+    metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
     by_law = {m.law: m for m in metrics}
     assert by_law["nonlocal"].passed and not by_law["local"].passed  # local hstop = 0
     # A layer that never started (from rest) bounds hstart, not hstop: no bracket from it.
     from_rest = [arrested_case(24.0, hstop - 0.4, u_init=0.0), chute_case(24.0, hstop + 0.6)]
-    assert hstop_test(from_rest, {"nonlocal": NONLOCAL}, no_thermo)[0] == []
+    assert hstop_test(from_rest, {"nonlocal": NONLOCAL})[0] == []
 
 
 @pytest.mark.parametrize("rate, flowing", [(0.0, True), (0.01, True), (-0.01, False)])
 def test_an_unsteady_run_is_the_flowing_side_of_a_bracket_unless_it_is_slowing_down(rate, flowing):
     # KE changing by `rate` per time unit (-0.01: -45 % over the last 60 units, a layer on
     # its way to arrest) with 2 % noise; accelerating or flat counts as flowing.
-    name, provenance, _ = chute_case(24.0, 6.0)
-    provenance["steady"] = {"reached": False, "from_step": None}
+    case = chute_case(24.0, 6.0)
+    case.provenance["steady"] = {"reached": False, "from_step": None}
     t = np.arange(0, 100, 0.1)
     ke = np.exp(rate * t) * (1 + 0.02 * np.random.default_rng(1).standard_normal(len(t)))
-    cases = [arrested_case(24.0, 2.0), (name, provenance, None)]
-    _, data = hstop_test(cases, {"nonlocal": NONLOCAL}, {name: {"time": t, "ke": ke}}.__getitem__)
+    cases = [arrested_case(24.0, 2.0), replace(case, profile=None, thermo={"time": t, "ke": ke})]
+    _, data = hstop_test(cases, {"nonlocal": NONLOCAL})
     assert bool(data["angles"]) == flowing
 
 
 def test_shear_band_test_passes_for_the_model_that_made_the_data():
-    made = [shear_case(20.0, us) for us in (0.01, 0.1, 1.0)]
-    thermo = {name: t for name, _, _, t in made}
-    cases = [(name, p, prof) for name, p, prof, _ in made]
-    metrics, data = shear_band_test(cases, {"nonlocal": NONLOCAL}, thermo.__getitem__)
+    cases = [shear_case(20.0, us) for us in (0.01, 0.1, 1.0)]
+    metrics, data = shear_band_test(cases, {"nonlocal": NONLOCAL})
     assert {m.name.split("/")[-1] for m in metrics} >= {"band_width", "plate_friction", "tail_length",
                                                        "band_width_vs_log_u_plate"}
     assert all(m.passed for m in metrics), [m for m in metrics if not m.passed]
@@ -103,10 +102,8 @@ def test_the_local_law_fails_the_band_trend_on_a_band_that_stays_finite():
     # 1.6 d per decade): the same sign, so a sign test cannot tell them apart, but the
     # slope metric (2 sigma + 0.25 d per decade here) must fail it and pass the model
     # that made the data.
-    made = [shear_case(20.0, us) for us in (0.01, 0.1, 1.0)]
-    thermo = {name: t for name, _, _, t in made}
-    cases = [(name, p, prof) for name, p, prof, _ in made]
-    metrics, _ = shear_band_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL}, thermo.__getitem__)
+    cases = [shear_case(20.0, us) for us in (0.01, 0.1, 1.0)]
+    metrics, _ = shear_band_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
     trend = {m.law: m for m in metrics if m.name.endswith("band_width_vs_log_u_plate")}
     assert trend["nonlocal"].passed and not trend["local"].passed
 
@@ -115,11 +112,11 @@ def test_a_stress_driven_plate_is_scored_at_its_measured_speed():
     # The same model-made band at u_plate = 0.1, recorded as a stress-driven run: no set
     # speed, plate_vx fluctuating +-5 % about 0.1. Scored at the measured mean speed
     # (0.1 to 0.5 %: 100 rows of 5 % noise), every metric must pass as for the velocity drive.
-    name, provenance, profile, thermo = shear_case(20.0, 0.1)
+    case = shear_case(20.0, 0.1)
     rng = np.random.default_rng(3)
-    thermo = {**thermo, "plate_vx": (0.1 * (1 + 0.05 * rng.standard_normal(len(thermo["step"])))).tolist()}
-    provenance["geometry"] = {"p0": 20.0, "us": None, "mu0": thermo["plate_fx"][0]}
-    metrics, data = shear_band_test([(name, provenance, profile)], {"nonlocal": NONLOCAL}, {name: thermo}.__getitem__)
+    thermo = {**case.thermo, "plate_vx": (0.1 * (1 + 0.05 * rng.standard_normal(len(case.thermo["step"])))).tolist()}
+    case.provenance["geometry"] = {"p0": 20.0, "us": None, "mu0": thermo["plate_fx"][0]}
+    metrics, data = shear_band_test([replace(case, thermo=thermo)], {"nonlocal": NONLOCAL})
     assert data["cases"][0]["dem"]["u_plate"] == pytest.approx(0.1, rel=0.02)
     assert metrics and all(m.passed for m in metrics), [m for m in metrics if not m.passed]
 
@@ -153,11 +150,12 @@ def test_fit_over_a_narrow_range_leaves_parameters_undetermined():
 
 
 def test_bulk_point_and_mismatched_runs():
-    name, provenance, profile = chute_case(24.0, 12.0)
+    case = chute_case(24.0, 12.0)
+    provenance, profile = case.provenance, case.profile
     point = bulk_point(profile, 24.0)
     assert point.mu == pytest.approx(np.tan(np.radians(24.0)))
     with pytest.raises(ValueError, match="too thin"):
-        bulk_point(chute_case(24.0, 5.0)[2], 24.0)
+        bulk_point(chute_case(24.0, 5.0).profile, 24.0)
     other = dict(provenance, parameters=dict(CONTACT, mu=0.3))
     with pytest.raises(ValueError, match="mismatched runs: mu"):
         check_matching([("a", (provenance, profile)), ("b", (other, profile))])

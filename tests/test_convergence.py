@@ -2,11 +2,13 @@
 calibrate, the rows' arithmetic, and (on the committed data) that the ladder's settings
 are converged while the old box-update cadence is not."""
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from validation.campaigns import convergence, dataset
+from validation.campaigns.dem_case import DemCase
 from validation.scoring.report import calibration_sources, convergence_table, load_cases
 from support.synthetic import model_provenance
 
@@ -20,15 +22,15 @@ def case(name, I, knobs=None, **values):
     provenance = model_provenance("simple_shear", "finished", {})
     provenance["parameters"].update({"p0": 17.45, "inertial_number": I, **(knobs or {})})
     provenance["campaign"] = {"cpu_time_s": 3600.0}
-    return name, provenance, bulk(I, **values)
+    return DemCase(name, provenance), bulk(I, **values)
 
 
 def write(tmp_path, cases):
-    for name, provenance, values in cases:
-        (tmp_path / name).mkdir()
-        (tmp_path / name / "provenance.json").write_text(json.dumps(provenance))
-        (tmp_path / name / "bulk.json").write_text(json.dumps(values))
-    return [(n, p, None) for n, p, _ in cases]
+    for case, values in cases:
+        (tmp_path / case.name).mkdir()
+        (tmp_path / case.name / "provenance.json").write_text(json.dumps(case.provenance))
+        (tmp_path / case.name / "bulk.json").write_text(json.dumps(values))
+    return [case for case, _ in cases]
 
 
 def test_each_varied_knob_is_a_row_against_the_reference_at_its_own_I():
@@ -69,9 +71,14 @@ def test_only_the_ladder_at_its_p0_calibrates(tmp_path):
     assert [p.name for p in calibration_sources(cases, tmp_path)] == ["a", "b", "c"]
 
 
+def committed_bulk(folder):
+    """(DemCase, bulk dict or None) of a committed simple-shear case folder."""
+    provenance, values = convergence.read_bulk(folder)
+    return DemCase(folder.name, provenance), values
+
+
 COMMITTED = convergence.convergence_rows(
-    [(n, p, b) for n, p, b in
-     ((f.name, *convergence.read_bulk(f)) for f in sorted(dataset.DATA_DIR.glob("simple_*")) if f.is_dir())])
+    [committed_bulk(f) for f in sorted(dataset.DATA_DIR.glob("simple_*")) if f.is_dir()])
 
 
 def _rows(knob, value=None, near=None):
@@ -129,8 +136,7 @@ def test_constant_volume_holds_p0_at_the_pressure_boxs_phi():
 
 
 def test_the_committed_convergence_table_is_the_one_the_data_give():
-    cases, thermo_of = load_cases()
-    rows = convergence_table(cases, thermo_of)
+    rows = convergence_table(load_cases())
     committed = (dataset.DATA_DIR / convergence.FILE).read_text()
     assert committed == convergence.to_csv(rows), "regenerate: rheo dem convergence --write"
 
@@ -147,7 +153,7 @@ def test_a_chute_at_another_dt_is_a_row_against_its_twin_and_judged_on_I_and_phi
         p["parameters"].update(theta=22.0, h=h, dt=dt, steps=int(8e6 / scale), settle_steps=int(150000 / scale),
                                u_init=6.19)
         p["dt"] = dt
-        return name, p, model_chute_profile(22.0, h, SelfActivated())
+        return DemCase(name, p, model_chute_profile(22.0, h, SelfActivated()))
 
     cases = [chute("ref", 1e-4), chute("half", 5e-5, scale=0.5), chute("other", 5e-5, h=12.0, scale=0.5)]
     (row,) = convergence.chute_rows(cases)
@@ -156,8 +162,8 @@ def test_a_chute_at_another_dt_is_a_row_against_its_twin_and_judged_on_I_and_phi
     # the bulk I here is 0.087 +- 0.010 (its spread over the bulk bins): 10 % faster is within
     # CHUTE_I_CONVERGED + 2 sigma = 0.02 + 0.029, twice as fast (0.087 > 0.02 + 0.047) is not
     for factor, converged in ((1.1, True), (2.0, False)):
-        shifted = dict(cases[1][2], gamma_dot=[factor * g for g in cases[1][2]["gamma_dot"]])
-        (row,) = convergence.chute_rows([cases[0], (cases[1][0], cases[1][1], shifted)])
+        shifted = dict(cases[1].profile, gamma_dot=[factor * g for g in cases[1].profile["gamma_dot"]])
+        (row,) = convergence.chute_rows([cases[0], replace(cases[1], profile=shifted)])
         assert row["converged"] is converged
 
 
@@ -173,7 +179,7 @@ def test_chute_pairs_separate_the_time_step_from_the_bases_realization():
         p["parameters"].update(theta=22.0, h=9.0 if initial is None else 8.99, dt=dt, u_init=6.19,
                                **({"initial": initial} if initial else {}))
         p["dt"], p["base"] = dt, {"grains_per_area": base[0], "probe_height_std": base[1]}
-        return name, p, model_chute_profile(22.0, 9.0, SelfActivated())
+        return DemCase(name, p, model_chute_profile(22.0, 9.0, SelfActivated()))
 
     a, b = (1.47, 0.185), (1.41, 0.205)
     rows = convergence.chute_rows([chute("ref", 1e-4, a), chute("half", 5e-5, b),

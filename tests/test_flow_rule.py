@@ -7,6 +7,7 @@ import pytest
 
 from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.thresholds import stopping_height
+from validation.campaigns.dem_case import DemCase
 from validation.scoring import flow_rule
 from validation.scoring.comparison import arrest_brackets, hstop_test
 from support.synthetic import model_chute_profile, model_provenance
@@ -14,13 +15,12 @@ from support.synthetic import model_chute_profile, model_provenance
 NONLOCAL = SelfActivated()
 LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
 ANGLES = (23.0, 25.0)
-NO_THERMO = {}.__getitem__  # steady and arrested runs need no series
 
 
 def steady(theta, h):
     provenance = model_provenance("chute", "finished", {"theta": theta, "h": h})
     provenance["parameters"]["u_init"] = 1.0
-    return f"chute_t{theta:g}_h{h:g}", provenance, model_chute_profile(theta, h, NONLOCAL)
+    return DemCase(f"chute_t{theta:g}_h{h:g}", provenance, model_chute_profile(theta, h, NONLOCAL))
 
 
 def arrested(theta, h, bisection=None):
@@ -28,7 +28,7 @@ def arrested(theta, h, bisection=None):
     provenance["parameters"]["u_init"] = 1.0
     if bisection is not None:
         provenance["campaign"] = {"bisection": {"theta": theta, "box": bisection}}
-    return f"arrested_t{theta:g}_h{h:g}_{bisection}", provenance, None
+    return DemCase(f"arrested_t{theta:g}_h{h:g}_{bisection}", provenance)
 
 
 def flowing_trial(theta, h, box=10.0):
@@ -36,12 +36,13 @@ def flowing_trial(theta, h, box=10.0):
     provenance["parameters"]["u_init"] = 1.0
     provenance["steady"] = {"reached": False, "from_step": None}  # moving at t_max, not steady
     provenance["campaign"] = {"bisection": {"theta": theta, "box": box}}
-    return f"trial_t{theta:g}_h{h:g}_{box}", provenance, None
+    return DemCase(f"trial_t{theta:g}_h{h:g}_{box}", provenance)
 
 
 def synthetic_series():
     """Steady layers at 1.5-5 hstop at two angles, with bisection brackets of +-0.1 d about
-    the law's own hstop (so the DEM's h/hstop is the law's to 3 %)."""
+    the law's own hstop (so the DEM's h/hstop is the law's to 3 %); no thermo series:
+    steady, arrested and bisection runs need none."""
     cases = []
     for theta in ANGLES:
         hstop = float(stopping_height(theta, NONLOCAL).hstop[0])
@@ -52,7 +53,7 @@ def synthetic_series():
 
 
 def scored(cases, laws):
-    _, hstop = hstop_test(cases, laws, NO_THERMO, curve_angles=[22.0])
+    _, hstop = hstop_test(cases, laws, curve_angles=[22.0])
     return flow_rule.flow_rule_test(cases, laws, hstop["angles"], lambda mu: 1.0)
 
 
@@ -70,8 +71,7 @@ def test_the_law_that_made_the_data_passes_and_the_local_law_has_no_line():
 
 
 def test_the_dem_froude_is_the_depth_mean_speed_over_root_h_cos_theta():
-    name, provenance, profile = steady(24.0, 10.0)
-    h, fr, fr_err = flow_rule.dem_point(profile, 24.0)
+    h, fr, fr_err = flow_rule.dem_point(steady(24.0, 10.0).profile, 24.0)
     flow = solve(InclinedPlane(24.0, 10.0), NONLOCAL)
     # read off 0.5 d bins, as the model's own u_mean within 1 % (the binning's bias at h = 10)
     assert fr == pytest.approx(flow.froude, rel=0.01)
@@ -87,7 +87,7 @@ def test_points_on_a_line_have_no_scatter_and_the_slope_is_recovered():
 
 def test_the_monte_carlo_errors_are_reproducible_and_grow_with_the_brackets():
     cases = synthetic_series()
-    _, hstop = hstop_test(cases, {}, NO_THERMO, curve_angles=[22.0])
+    _, hstop = hstop_test(cases, {}, curve_angles=[22.0])
     _, data = flow_rule.flow_rule_test(cases, {}, hstop["angles"], lambda mu: 1.0)
     brackets = {r["theta"]: r for r in hstop["angles"]}
     first = flow_rule.dem_collapse_draws(data["points"], brackets, draws=500)
@@ -102,11 +102,11 @@ def test_a_complete_bisection_replaces_the_ladder_at_its_angle_and_a_box_check_d
     ladder = [arrested(22.0, 3.0), steady(22.0, 4.0)]
     trials = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75)]
     box_check = [arrested(22.0, 3.75, bisection=20.0)]
-    brackets = arrest_brackets(ladder + trials + box_check, NO_THERMO)
+    brackets = arrest_brackets(ladder + trials + box_check)
     assert brackets[22.0]["protocol"] == "bisection"
     assert (max(brackets[22.0]["arrested"]), min(brackets[22.0]["flowing"])) == (3.5, 3.75)
     # a bisection with one side so far leaves the angle to the ladder
-    under_way = arrest_brackets(ladder + trials[:1], NO_THERMO)
+    under_way = arrest_brackets(ladder + trials[:1])
     assert under_way[22.0]["protocol"] == "ladder"
     assert (max(under_way[22.0]["arrested"]), min(under_way[22.0]["flowing"])) == (3.0, 4.0)
 
@@ -115,9 +115,9 @@ def test_a_law_beyond_its_validity_is_a_missing_value_not_an_error():
     """The calibrated non-local law has mu2 ~ 0.49 < tan 26 deg: its hstop there is no
     number, said in the metric, and the curve has a gap."""
     cases = [arrested(26.0, 1.5), steady(24.0, 6.0), arrested(24.0, 2.0)]
-    cases[1][1]["geometry"]["theta"] = 26.0  # a flowing side at 26 deg (profile unused)
+    cases[1].geometry["theta"] = 26.0  # a flowing side at 26 deg (profile unused)
     low_mu2 = SelfActivated(mu2=0.48)
-    metrics, data = hstop_test(cases, {"nonlocal": low_mu2}, NO_THERMO, curve_angles=[24.0, 26.0])
+    metrics, data = hstop_test(cases, {"nonlocal": low_mu2}, curve_angles=[24.0, 26.0])
     at_26 = [m for m in metrics if m.subject == "theta26"][0]
     assert at_26.model is None and "no steady state at 26 deg" in at_26.missing
     assert np.isnan(data["curves"]["nonlocal"]["hstop"][1])
@@ -127,7 +127,7 @@ def test_the_report_captions_the_brackets_and_the_lines_with_the_numbers():
     from validation.scoring.report import figure_captions
 
     cases = synthetic_series()
-    _, hstop = hstop_test(cases, {"nonlocal": NONLOCAL}, NO_THERMO, curve_angles=[22.0])
+    _, hstop = hstop_test(cases, {"nonlocal": NONLOCAL}, curve_angles=[22.0])
     _, rule = flow_rule.flow_rule_test(cases, {"nonlocal": NONLOCAL}, hstop["angles"], lambda mu: 1.0)
     captions = figure_captions({"hstop": hstop, "flowrule": rule})
     low = hstop["angles"][0]
@@ -144,10 +144,10 @@ def test_hstart_trials_bound_hstart_and_never_the_hstop_bracket():
         provenance = model_provenance("chute", status, {"theta": 22.0, "h": h})
         provenance["campaign"] = {"bisection": {"theta": 22.0, "box": 10.0, "start": "rest"}}
         provenance["steady"] = {"reached": False, "from_step": None}
-        return f"hstart_t22_h{h:g}", provenance, None
+        return DemCase(f"hstart_t22_h{h:g}", provenance)
 
     cases = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75), rest(8.0, "arrested"),
              rest(9.0, "arrested"), rest(10.0, "finished")]
-    brackets = arrest_brackets(cases, NO_THERMO)
+    brackets = arrest_brackets(cases)
     assert (max(brackets[22.0]["arrested"]), min(brackets[22.0]["flowing"])) == (3.5, 3.75)
     assert start_brackets(cases) == [{"theta": 22.0, "resting_h": 9.0, "started_h": 10.0}]

@@ -15,21 +15,20 @@ from validation.scoring.report import calibration_sources
 from validation.post.shear_data import shear_band
 
 CASES = dataset.processed_cases()
-LOADED = {name: (name,) + dataset.load_case(name) for name in CASES}
+LOADED = {name: dataset.load_case(name) for name in CASES}
 
 
 def cases_where(keep):
-    """The loaded cases (name, provenance, profile, thermo) for which keep(...) holds: each
-    test runs on the cases it applies to, so that a skip never hides one."""
-    return [pytest.param(c, id=c[0]) for c in LOADED.values() if keep(*c)]
+    """The loaded cases (DemCase) for which keep(case) holds: each test runs on the cases
+    it applies to, so that a skip never hides one."""
+    return [pytest.param(c, id=c.name) for c in LOADED.values() if keep(c)]
 
 
-ALL = cases_where(lambda n, r, p, t: True)
-ARRESTED = cases_where(lambda n, r, p, t: r["status"] == "arrested")
-UNSTEADY = cases_where(lambda n, r, p, t: r["status"] == "finished" and not r["steady"]["reached"]
-                       and r["deck"] != "simple_shear")
-STEADY = cases_where(lambda n, r, p, t: r["status"] == "finished" and r["steady"]["reached"])
-WITH_PROFILE = cases_where(lambda n, r, p, t: p is not None)
+ALL = cases_where(lambda c: True)
+ARRESTED = cases_where(lambda c: c.status == "arrested")
+UNSTEADY = cases_where(lambda c: c.status == "finished" and not c.steady_reached and c.deck != "simple_shear")
+STEADY = cases_where(lambda c: c.status == "finished" and c.steady_reached)
+WITH_PROFILE = cases_where(lambda c: c.profile is not None)
 
 
 def test_dataset_lists_every_case():
@@ -40,23 +39,23 @@ def test_dataset_lists_every_case():
 
 @pytest.mark.parametrize("case", ALL)
 def test_provenance_is_complete(case):
-    name, record, _, _ = case
+    name, record = case.name, case.provenance
     for key in ("parameters", "seed", "lammps_version", "deck_sha256", "cores", "wall_time_s", "dt"):
         assert key in record, key
-    assert record["status"] in ("finished", "arrested"), f"{name}: {record['status']}"
+    assert case.status in ("finished", "arrested"), f"{name}: {case.status}"
     assert record["campaign"]["cpu_time_s"] > 0
 
 
 @pytest.mark.parametrize("case", UNSTEADY)
 def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
-    name, record, profile, thermo = case
-    assert profile is None  # no profile may be derived from a run that is not steady
+    record, thermo = case.provenance, case.thermo
+    assert case.profile is None  # no profile may be derived from a run that is not steady
     if "bisection" in record["campaign"]:
         # a bisection trial flowed by its protocol: not stopped by the elastic test at t_max
         rows = {k: np.array(v) for k, v in thermo.items()}
         assert not monitor.arrested(rows, "elastic")
         assert record["last_step"] * record["dt"] == pytest.approx(record["campaign"]["bisection"]["t_max"])
-    elif record["deck"] == "chute":
+    elif case.deck == "chute":
         # Kept only as the flowing side of an hstop bracket: it must really still flow.
         assert min(thermo["ke"][-2:]) > dataset.FLOWING_KE
 
@@ -71,15 +70,14 @@ def test_steady_window_is_flat(case):
     # Not for the plate's shear force: sampled every 1000 steps, a spiky force's drift
     # depends on the sampling phase (shear_std_p5_u1: -0.25 to +0.15 for offsets 0-700
     # steps, each with a stated 1-sigma of ~0.045, against -0.045 +- 0.019 on all rows).
-    name, record, profile, thermo = case
-    steady = record["steady"]
+    record, thermo, steady = case.provenance, case.thermo, case.steady
     steps = np.array(thermo["step"])
     window = steps >= steady["from_step"]
     duration = (steps[window][-1] - steps[window][0]) * record["dt"]
     assert duration >= record["campaign"]["steady_window"] * 0.95
     for change, error in zip(steady["drift"], steady["drift_err"]):
         assert abs(change) <= monitor.STEADY_TOL and error <= monitor.STEADY_TOL / 2
-    if record["deck"] == "shear_gravity":
+    if case.deck == "shear_gravity":
         return
     # Within 2 sigma of the larger of the two stated errors: each is a block estimate from 8
     # blocks (itself uncertain by ~1/sqrt(14) ~ 27 %), and where a series is spiky the
@@ -88,7 +86,7 @@ def test_steady_window_is_flat(case):
     # steps -0.071 to +0.004, each stated +-0.012 to 0.038.
     rows = {k: np.array(v) for k, v in thermo.items()}
     for series, recorded, recorded_error in zip(
-            monitor.watched_series(record["deck"], record["parameters"], rows), steady["drift"],
+            monitor.watched_series(case.deck, case.parameters, rows), steady["drift"],
             steady["drift_err"]):
         change, error = monitor.drift(series[window])
         assert abs(change - recorded) <= 2 * max(error, recorded_error), (change, error, recorded)
@@ -96,7 +94,7 @@ def test_steady_window_is_flat(case):
 
 @pytest.mark.parametrize("case", ARRESTED)
 def test_arrested_runs_stopped(case):
-    name, record, _, thermo = case
+    record, thermo = case.provenance, case.thermo
     # The runner's arrest rule (its criterion, KE per grain < 1e-5 m g d by default) holds
     # on the committed series at t >= 10 sqrt(d/g): its last row is at most one thinning
     # stride (0.1 sqrt(d/g)) before the arrest, where the KE is already below the threshold.
@@ -117,31 +115,31 @@ BAND_WIDTH_RESOLUTION = 0.5
 
 @pytest.mark.parametrize("case", WITH_PROFILE)
 def test_profile_error_bars(case):
-    name, record, profile, thermo = case
+    profile = case.profile
     assert profile["n_frames"] >= 5 and not profile["flags"]
     err = nan_array(profile["u_err"])
     dense = np.array(profile["phi"]) > 0.3
     assert np.all(np.isfinite(err[dense])) and np.all(err[dense] > 0)
     # The error bars must be small enough for the comparison's metrics to discriminate.
-    if record["deck"] == "chute":
+    if case.deck == "chute":
         assert dem_shape(profile).shape_ratio_err < SHAPE_RATIO_RESOLUTION
     else:
-        geometry = record["geometry"]
-        band = shear_band(profile, thermo, geometry["us"], geometry["p0"], from_step=record["steady"]["from_step"])
+        geometry = case.geometry
+        band = shear_band(profile, case.thermo, geometry["us"], geometry["p0"], from_step=case.steady["from_step"])
         assert band.band_width_err < BAND_WIDTH_RESOLUTION
 
 
 def _same_material(a, b):
     from validation.scoring.calibration import CONTACT_KEYS
-    return all(a["parameters"].get(k) == b["parameters"].get(k) for k in CONTACT_KEYS)
+    return all(a.parameters.get(k) == b.parameters.get(k) for k in CONTACT_KEYS)
 
 
-SIMPLE = [LOADED[folder.name] for folder in calibration_sources([c[:3] for c in LOADED.values()])
-          if LOADED[folder.name][1]["deck"] == "simple_shear"]
+SIMPLE = [LOADED[folder.name] for folder in calibration_sources(list(LOADED.values()))
+          if LOADED[folder.name].deck == "simple_shear"]
 """The material's simple-shear ladder the report calibrates on (validation.campaigns.convergence: every
 numerical knob at its converged default, sigma_yy at p0)."""
-THICK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
-                           and _same_material(r, SIMPLE[0][1]) and r["geometry"]["h"] >= 14)
+THICK_CHUTES = cases_where(lambda c: c.deck == "chute" and c.profile is not None and SIMPLE
+                           and _same_material(c, SIMPLE[0]) and c.h >= 14)
 MU_TOLERANCE = 0.01
 """Allowed gap between a thick chute's tan theta and the simple-shear mu at the chute's bulk
 I, beyond 2 sigma. The bulk is a band 3 d from base and surface over which I varies by
@@ -150,7 +148,7 @@ dmu/dlnI ~ 0.02-0.03 of the ladder at I = 0.15-0.35; 0.01 is that spread twice, 
 quarter of the 0.04 that the box-update artefact (deform_every = 10) made."""
 
 
-HOMOGENEOUS = Calibration([json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text()) for c in SIMPLE],
+HOMOGENEOUS = Calibration([json.loads((dataset.DATA_DIR / c.name / "bulk.json").read_text()) for c in SIMPLE],
                           {}, [], {}, ())
 """The simple-shear points, for Calibration.homogeneous_at (no fit needed)."""
 
@@ -159,8 +157,7 @@ def _against_simple_shear(case):
     """calibration.against_homogeneous's row (mu, phi and the simple shear's mu_hom,
     phi_hom at the bulk's I, with errors) of a chute case's bulk, as the report lists it."""
     from validation.post.chute_data import bulk_point
-    name, record, profile, _ = case
-    row = against_homogeneous(HOMOGENEOUS, name, asdict(bulk_point(profile, record["geometry"]["theta"])))
+    row = against_homogeneous(HOMOGENEOUS, case.name, asdict(bulk_point(case.profile, case.theta)))
     assert row is not None, "the chute's I lies outside the simple-shear range"
     return row
 
@@ -186,33 +183,33 @@ def test_simple_shear_mu_matches_thick_chute_bulk(case):
     error there and the chute's I error through dmu/dI. (The sparse-base chutes are a
     monodisperse material and are not compared.)"""
     row = _against_simple_shear(case)
-    tan_theta = np.tan(np.radians(case[1]["geometry"]["theta"]))
+    tan_theta = np.tan(np.radians(case.theta))
     sigma = np.hypot(row["mu_hom_err"], _mu_slope(row["I"]) * row["I_err"])
     assert abs(row["mu_hom"] - tan_theta) <= 2 * sigma + MU_TOLERANCE, (
-        f"{case[0]}: simple shear mu = {row['mu_hom']:.4f} at I = {row['I']:.3f}, tan theta = {tan_theta:.4f}")
+        f"{case.name}: simple shear mu = {row['mu_hom']:.4f} at I = {row['I']:.3f}, tan theta = {tan_theta:.4f}")
 
 
-def _has_bulk(record, profile):
+def _has_bulk(case):
     from validation.post.chute_data import bulk_point
     try:
-        bulk_point(profile, record["geometry"]["theta"])
+        bulk_point(case.profile, case.theta)
     except ValueError:  # too thin for BULK_MARGIN on both sides
         return False
     return True
 
 
-def _bulk_I(record, profile):
+def _bulk_I(case):
     from validation.post.chute_data import bulk_point
-    return bulk_point(profile, record["geometry"]["theta"]).I
+    return bulk_point(case.profile, case.theta).I
 
 
-LADDER_TOP = max(json.loads((dataset.DATA_DIR / c[0] / "bulk.json").read_text())["I"] for c in SIMPLE)
-BULK_CHUTES = cases_where(lambda n, r, p, t: r["deck"] == "chute" and p is not None and SIMPLE
-                          and _same_material(r, SIMPLE[0][1]) and _has_bulk(r, p))
+LADDER_TOP = max(json.loads((dataset.DATA_DIR / c.name / "bulk.json").read_text())["I"] for c in SIMPLE)
+BULK_CHUTES = cases_where(lambda c: c.deck == "chute" and c.profile is not None and SIMPLE
+                          and _same_material(c, SIMPLE[0]) and _has_bulk(c))
 """The steady chutes of the material with a bulk; those whose bulk I lies above the
 ladder's top (24 deg h = 8, above I = 0.58; the ladder point asked at I = 1 is queued)
 have no simple shear to compare with and are counted, not tested, below."""
-BULK_CHUTES_IN_RANGE = [c for c in BULK_CHUTES if _bulk_I(c.values[0][1], c.values[0][2]) <= LADDER_TOP]
+BULK_CHUTES_IN_RANGE = [c for c in BULK_CHUTES if _bulk_I(c.values[0]) <= LADDER_TOP]
 
 
 def test_at_most_one_bulk_chute_lies_beyond_the_ladder():

@@ -15,24 +15,24 @@ from validation.post.chute_data import BULK_MARGIN, bulk_point, flowing_thicknes
 from validation.scoring.comparison import concave_profile_test, hstop_test, shear_band_test, steady_chute_angles
 from validation.scoring.report import load_cases
 
-CASES, THERMO_OF = load_cases()
-STEADY_CHUTES = [(n, p, prof) for n, p, prof in CASES if p["deck"] == "chute" and prof is not None]
-BULK_CHUTES = [c for c in STEADY_CHUTES if flowing_thickness(c[2])[0] >= 2 * BULK_MARGIN + 1.5]
+CASES = load_cases()
+STEADY_CHUTES = [case for case in CASES if case.deck == "chute" and case.profile is not None]
+BULK_CHUTES = [c for c in STEADY_CHUTES if flowing_thickness(c.profile)[0] >= 2 * BULK_MARGIN + 1.5]
 """Steady chutes with a bulk: at least three 0.5 d bins farther than BULK_MARGIN from base
 and surface (24 deg h = 6, 7.0 d thick, has none)."""
 LAWS = {"local": LocalMuI(mu_s=SelfActivated().mu_s), "nonlocal": SelfActivated()}
 
 
-@pytest.mark.parametrize("name, provenance, profile", BULK_CHUTES, ids=[c[0] for c in BULK_CHUTES])
-def test_chute_bulk_obeys_force_balance(name, provenance, profile):
+@pytest.mark.parametrize("case", BULK_CHUTES, ids=[c.name for c in BULK_CHUTES])
+def test_chute_bulk_obeys_force_balance(case):
     # Steady uniform flow: τ/σzz = tanθ at every depth (eq. 2.2). The DEM stresses (virial +
     # kinetic, binned) must give it back within 2σ of the bulk point's error.
-    point = bulk_point(profile, provenance["geometry"]["theta"])
+    point = bulk_point(case.profile, case.theta)
     assert abs(point.mu - np.tan(np.radians(point.theta))) < 2 * point.mu_err
 
 
 def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
-    metrics, data = hstop_test(CASES, LAWS, THERMO_OF)
+    metrics, data = hstop_test(CASES, LAWS)
     if not data["angles"]:
         pytest.skip("no angle has both a flow that stopped and one that kept flowing")
     for row in data["angles"]:
@@ -44,7 +44,7 @@ def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
 
 def test_shear_band_is_wider_than_the_local_law_predicts():
     # Paper §2c: the local law's band shrinks towards the plate; DEM bands are 5-10 d.
-    metrics, data = shear_band_test(CASES, LAWS, THERMO_OF)
+    metrics, data = shear_band_test(CASES, LAWS)
     if not data["cases"]:
         pytest.skip("no steady plane-shear case")
     for row in data["cases"]:
@@ -63,11 +63,11 @@ def test_dem_profile_shape_trend_with_thickness(theta):
     assert trend.dem > trend.dem_err
 
 
-CONTACT_CHUTES = [c for c in STEADY_CHUTES if str(c[2].get("stress_method", "")).startswith("contacts")]
+CONTACT_CHUTES = [c for c in STEADY_CHUTES if str(c.profile.get("stress_method", "")).startswith("contacts")]
 
 
-@pytest.mark.parametrize("name, provenance, profile", CONTACT_CHUTES, ids=[c[0] for c in CONTACT_CHUTES])
-def test_contact_stress_holds_the_momentum_balance_next_to_the_base(name, provenance, profile):
+@pytest.mark.parametrize("case", CONTACT_CHUTES, ids=[c.name for c in CONTACT_CHUTES])
+def test_contact_stress_holds_the_momentum_balance_next_to_the_base(case):
     # With each contact's force along its branch vector (and the base grains' support), the
     # bin stresses are the tractions on horizontal planes: in a steady uniform chute
     # τ/σzz = tanθ (eq. 2.2) holds in the first d above the base too, where the per-atom
@@ -76,13 +76,14 @@ def test_contact_stress_holds_the_momentum_balance_next_to_the_base(name, proven
     # fluctuate together, so this is wider than the ratio's own error). Not bin by bin over
     # the layer: with 5 blocks a bin's error is itself uncertain (Student t, 4 dof), and
     # one of 32 bins beyond 3σ is what chance gives (22° h = 16: one bin at 3.0σ).
+    profile = case.profile
     z = np.asarray(profile["z"], float)
     tau, sigma = (np.asarray(profile[k], float) for k in ("shear_stress", "normal_stress"))
     tau_err, sigma_err = (np.asarray(profile[k], float) for k in ("shear_stress_err", "normal_stress_err"))
     near = z < 1
     ratio = tau[near] / sigma[near]
     err = np.abs(ratio) * np.hypot(tau_err[near] / tau[near], sigma_err[near] / sigma[near])
-    tan = np.tan(np.radians(provenance["geometry"]["theta"]))
+    tan = np.tan(np.radians(case.theta))
     mean, mean_err = ratio.mean(), np.sqrt(np.sum(err**2)) / len(err)
     assert abs(mean - tan) < 3 * mean_err, (mean, mean_err, tan)
 
@@ -91,7 +92,7 @@ def test_dem_stopping_height_falls_with_the_angle():
     """Fig. 5: hstop(theta) decreases. With brackets, a steeper angle's stopped layer must
     be thinner than a gentler angle's flowing one (the brackets could not hold a rising
     hstop)."""
-    _, data = hstop_test(CASES, {}, THERMO_OF)
+    _, data = hstop_test(CASES, {})
     rows = sorted(data["angles"], key=lambda r: r["theta"])
     if len(rows) < 2:
         pytest.skip(f"{len(rows)} angle(s) with a bracket: the trend needs 2")
@@ -105,7 +106,7 @@ def test_dem_flow_rule_rises_with_thickness_and_has_a_resolved_slope():
     Monte Carlo over the hstop brackets."""
     from validation.scoring.flow_rule import flow_rule_test
 
-    _, hstop = hstop_test(CASES, {}, THERMO_OF)
+    _, hstop = hstop_test(CASES, {})
     _, data = flow_rule_test(CASES, {}, hstop["angles"], lambda mu: 1.0)
     if not data["lines"]:
         pytest.skip(f"{len(data['points'])} flow-rule point(s): the collapse needs 2 angles, 4 points")

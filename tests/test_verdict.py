@@ -9,6 +9,7 @@ import pytest
 from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.ngf import NGF
 from rheo_model.thresholds import stopping_height
+from validation.campaigns.dem_case import DemCase
 from validation.scoring import verdict
 from validation.scoring.calibration import Calibration, chute_bulks_against_homogeneous, fit_law
 
@@ -99,9 +100,9 @@ def test_a_chute_bulk_is_read_against_the_homogeneous_flow_at_its_own_I():
     profile = {"z": z, "bin": 0.5, "u": 1.0 + z, "phi": np.full(z.size, 0.56), "phi_err": np.full(z.size, 0.004),
                "normal_stress": 16.0 - z, "normal_stress_err": 0.01 * (16.0 - z),
                "gamma_dot": I * np.sqrt(0.6 * (16.0 - z)), "gamma_dot_err": np.full(z.size, 0.01)}
-    chute = lambda name, friction: (name, {"deck": "chute", "geometry": {"theta": 22.0}},
-                                    {**profile, "shear_stress": friction * (16.0 - z),
-                                     "shear_stress_err": 0.01 * (16.0 - z)})
+    chute = lambda name, friction: DemCase(name, {"deck": "chute", "geometry": {"theta": 22.0}},
+                                           {**profile, "shear_stress": friction * (16.0 - z),
+                                            "shear_stress_err": 0.01 * (16.0 - z)})
     rows = chute_bulks_against_homogeneous(calibration, [chute("same", mu), chute("stiffer", mu + 0.04)])
     same, stiffer = rows
     assert same["I"] == pytest.approx(I, rel=1e-9) and same["mu_hom"] == pytest.approx(mu, rel=1e-9)
@@ -126,15 +127,13 @@ def test_a_held_out_metric_is_not_counted():
 def test_ondem_outcomes_set_each_case_against_both_expectations():
     from validation.scoring.ondem import ondem_outcomes, outcome_lines
 
-    def case(H, status, ke_end):
+    def case(H, status, t_end, ke_end):
         provenance = {"deck": "chute", "status": status, "geometry": {"theta": 21.0},
                       "arrest_times": {"ke": 120.0 if status == "arrested" else None, "elastic": None}}
-        return f"ondem_H{H}_t21", provenance, None
+        return DemCase(f"ondem_H{H}_t21", provenance, None, {"time": [0.0, t_end], "ke": [1.0, ke_end]})
 
-    thermo = {"ondem_H14_t21": {"time": [0.0, 120.0], "ke": [1.0, 9e-6]},
-              "ondem_H20_t21": {"time": [0.0, 500.0], "ke": [1.0, 0.3]}}
-    rows = ondem_outcomes([case(14, "arrested", 9e-6), case(20, "finished", 0.3),
-                           ("chute_std_t21_h9", {"status": "finished"}, None)], thermo.__getitem__)
+    rows = ondem_outcomes([case(14, "arrested", 120.0, 9e-6), case(20, "finished", 500.0, 0.3),
+                           DemCase("chute_std_t21_h9", {"status": "finished"})])
     # H20 flows at t = 500, short of the benchmark's 2500: cut short, not shown to flow
     assert [(r.H, r.outcome, r.readme_says, r.weinhart_implies) for r in rows] == [
         (14, "arrested", "flows", "arrests"), (20, "flowing, cut short", "arrests", "flows")]

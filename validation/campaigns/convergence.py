@@ -121,13 +121,13 @@ def _row(name, knob, value, reference, bulk, ref_bulk, core_h):
 
 
 def convergence_rows(cases):
-    """The convergence table of `cases` ((name, provenance, bulk dict or None) of processed
+    """The convergence table of `cases` ((DemCase, bulk dict or None) of processed
     simple-shear cases): one row per case that varies a knob and has a reference at its
     p0 and requested I, in the order of the cases.
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
+    cases : list of (DemCase, dict or None)
         Cases of other decks, and simple-shear cases without a bulk, are skipped.
 
     Returns
@@ -136,16 +136,17 @@ def convergence_rows(cases):
         One row per varied case, the keys of COLUMNS but the u_surface ones (μ, φ, I and
         their differences dimensionless, pressure in ρgd, core_h in core-hours).
     """
-    usable = [(n, p, b) for n, p, b in cases if geometry_of(p["deck"]).homogeneous and b is not None]
-    references = {_key(p["parameters"]): (n, p, b) for n, p, b in usable if not varied_knobs(p["parameters"])}
+    usable = [(case, bulk) for case, bulk in cases if geometry_of(case.deck).homogeneous and bulk is not None]
+    references = {_key(case.parameters): bulk for case, bulk in usable if not varied_knobs(case.parameters)}
     rows = []
-    for name, provenance, bulk in usable:
-        varied = varied_knobs(provenance["parameters"])
-        reference = references.get(_key(provenance["parameters"]))
+    for case, bulk in usable:
+        varied = varied_knobs(case.parameters)
+        reference = references.get(_key(case.parameters))
         if not varied or reference is None:
             continue
         knob, value = _label(varied)
-        rows.append(_row(name, knob, value, _reference_label(knob), bulk, reference[2], core_hours(provenance)))
+        rows.append(_row(case.name, knob, value, _reference_label(knob), bulk, reference,
+                         core_hours(case.provenance)))
     return rows
 
 
@@ -169,32 +170,32 @@ def chute_rows(cases, chute_dt=1e-4):
     ("chute base": the realization of the base and packing). A base is the same when its
     grains per area and probe-height spread are (the provenance's "base"). Bulk μ, φ and I
     (validation.post.chute_data.bulk_point) of both; converged when |ΔI| ≤
-    CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: (name, provenance,
-    profile) of processed runs.
+    CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: DemCase of processed
+    runs.
 
     Returns
     -------
     list of dict
         Rows of COLUMNS (pressure None; u_surface and d_u_surface in √(gd)).
     """
-    steady = [(n, p, prof) for n, p, prof in cases  # layers on an incline: a bulk μ = tanθ
-              if geometry_of(p["deck"]).angle is not None and prof is not None and p["steady"]["reached"]]
-    dt = lambda p: float(p.get("dt") or p["parameters"].get("dt", chute_dt))  # the run's, else the deck's
+    steady = [case for case in cases  # layers on an incline: a bulk μ = tanθ
+              if geometry_of(case.deck).angle is not None and case.profile is not None and case.steady_reached]
+    dt = lambda c: float(c.provenance.get("dt") or c.parameters.get("dt", chute_dt))  # the run's, else the deck's
     value = lambda v: repr(float(v)) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
-    physics = lambda p: (repr(sorted((k, value(v)) for k, v in p["parameters"].items()
+    physics = lambda c: (repr(sorted((k, value(v)) for k, v in c.parameters.items()
                                      if k not in TIMING_KEYS + BUILD_KEYS)),
-                         round(2 * float(p["geometry"]["h"])) / 2)
-    base = lambda p: tuple((p.get("base") or {}).get(k) for k in ("grains_per_area", "probe_height_std"))
-    at_dt = [c for c in steady if abs(dt(c[1]) - chute_dt) < 1e-12]
+                         round(2 * float(c.h)) / 2)
+    base = lambda c: tuple((c.provenance.get("base") or {}).get(k) for k in ("grains_per_area", "probe_height_std"))
+    at_dt = [c for c in steady if abs(dt(c) - chute_dt) < 1e-12]
     rows = []
     for varied in steady:
         for reference in at_dt:
-            if varied[0] == reference[0] or physics(varied[1]) != physics(reference[1]):
+            if varied.name == reference.name or physics(varied) != physics(reference):
                 continue
-            same_dt = abs(dt(varied[1]) - chute_dt) < 1e-12
-            if same_dt and varied[0] < reference[0]:
+            same_dt = abs(dt(varied) - chute_dt) < 1e-12
+            if same_dt and varied.name < reference.name:
                 continue  # a base pair once
-            same_base = base(varied[1]) == base(reference[1]) and None not in base(varied[1])
+            same_base = base(varied) == base(reference) and None not in base(varied)
             knob = ("chute base" if same_dt else "chute dt" if same_base else "chute dt, another base")
             if same_dt and same_base:
                 continue  # a replica, not a knob
@@ -207,12 +208,12 @@ def _chute_row(varied, reference, knob, dt):
     difference, which the base's slip moves."""
     from validation.post.chute_data import bulk_point, dem_shape
 
-    (name, provenance, profile), theta = varied, varied[1]["geometry"]["theta"]
-    bulk, ref = (asdict(bulk_point(prof, theta)) for prof in (profile, reference[2]))
-    value = f"{dt(provenance):g}" if knob != "chute base" else _base_label(provenance)
-    label = f"{reference[0]} ({dt(reference[1]):g}, {_base_label(reference[1])})"
-    row = _row(name, knob, value, label, dict(bulk, pressure=None), ref, core_hours(provenance))
-    surface, surface_ref = dem_shape(profile), dem_shape(reference[2])
+    provenance = varied.provenance
+    bulk, ref = (asdict(bulk_point(case.profile, varied.theta)) for case in (varied, reference))
+    value = f"{dt(varied):g}" if knob != "chute base" else _base_label(provenance)
+    label = f"{reference.name} ({dt(reference):g}, {_base_label(reference.provenance)})"
+    row = _row(varied.name, knob, value, label, dict(bulk, pressure=None), ref, core_hours(provenance))
+    surface, surface_ref = dem_shape(varied.profile), dem_shape(reference.profile)
     row.update(u_surface=surface.u_surface, d_u_surface=surface.u_surface - surface_ref.u_surface,
                d_u_surface_err=float(np.hypot(surface.u_surface_err, surface_ref.u_surface_err)))
     row["converged"] = bool(abs(row["d_I"]) <= CHUTE_I_CONVERGED + 2 * row["d_I_err"]
@@ -225,7 +226,7 @@ def _base_label(provenance):
     return f"base {base.get('grains_per_area')} grains/d^2, roughness {base.get('probe_height_std', 0):.3f} d"
 
 
-def thermo_cadence_rows(cases, thermo_of, stride):
+def thermo_cadence_rows(cases, stride):
     """The thermo-cadence check of each reference case: μ and φ from its committed thermo
     series (every `stride` steps) over the same steady window, against bulk.json's (every
     thermo_every steps). A series without the stress columns has no such check. Both are
@@ -234,11 +235,10 @@ def thermo_cadence_rows(cases, thermo_of, stride):
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-        (name, provenance, bulk dict) of processed simple-shear cases; only reference runs
-        (no knob varied) with a bulk are checked.
-    thermo_of : callable
-        ``thermo_of(name)``: the case's committed thermo series, {column: sequence}.
+    cases : list of (DemCase, dict or None)
+        Processed simple-shear cases, with their committed thermo series ({column:
+        sequence}), and their bulk dicts; only reference runs (no knob varied) with a bulk
+        are checked.
     stride : int
         LAMMPS timesteps between the committed rows (dataset.THERMO_STRIDE).
 
@@ -250,18 +250,18 @@ def thermo_cadence_rows(cases, thermo_of, stride):
     from validation.post.bulk import bulk_values
 
     rows = []
-    for name, provenance, bulk in cases:
-        if not geometry_of(provenance["deck"]).homogeneous or bulk is None or varied_knobs(provenance["parameters"]):
+    for case, bulk in cases:
+        if not geometry_of(case.deck).homogeneous or bulk is None or varied_knobs(case.parameters):
             continue
-        series = {k: np.asarray(v, float) for k, v in thermo_of(name).items()}
+        series = {k: np.asarray(v, float) for k, v in case.thermo.items()}
         if "pxy" not in series:
             continue
         try:
-            thin = bulk_values(series, provenance["parameters"], bulk["steps"][0])
+            thin = bulk_values(series, case.parameters, bulk["steps"][0])
         except ValueError:  # too few thinned rows in the window for the blocks
             continue
-        every = provenance["parameters"]["thermo_every"]
-        rows.append(_row(name, "thermo cadence", f"{stride} steps", f"{every} steps", thin, bulk,
+        every = case.parameters["thermo_every"]
+        rows.append(_row(case.name, "thermo cadence", f"{stride} steps", f"{every} steps", thin, bulk,
                          0.0))
     return rows
 

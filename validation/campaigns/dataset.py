@@ -18,6 +18,7 @@ from dem_inputs.engine import provenance, rundir
 from dem_inputs.engine.monitor import STEADY_BLOCKS, STEADY_TOL, STEADY_WINDOW
 from dem_inputs.geometries import geometry_of
 from rheo_model.units import PHI_UNITS
+from validation.campaigns.dem_case import DemCase
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dem"
 THERMO_STRIDE = 1000   # steps between the committed thermo rows
@@ -31,7 +32,7 @@ default thermo_every = 100 steps)."""
 
 
 def load_case(name, data_dir=DATA_DIR):
-    """(provenance, profile or None, thermo rows as dict of lists) of a processed case.
+    """A processed case: its provenance, profile (or None) and thermo rows.
 
     Parameters
     ----------
@@ -42,13 +43,10 @@ def load_case(name, data_dir=DATA_DIR):
 
     Returns
     -------
-    provenance : dict
-    profile : dict or None
-        profile.json (a DepthProfile's fields: z in d, u in √(gd), stresses in ρgd), None
-        without one (arrested, unsteady or simple-shear runs).
-    thermo : dict of list of float
-        thermo.csv by column (every THERMO_STRIDE steps and the last row; time in √(d/g),
-        KE per grain in m g d); empty for a file without rows.
+    DemCase
+        Its profile is profile.json, None without one (arrested, unsteady or simple-shear
+        runs); its thermo thermo.csv by column (every THERMO_STRIDE steps and the last row),
+        empty for a file without rows.
 
     Raises
     ------
@@ -66,7 +64,7 @@ def load_case(name, data_dir=DATA_DIR):
     with open(folder / "thermo.csv") as f:
         rows = list(csv.DictReader(f))
     thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
-    return record, profile, thermo
+    return DemCase(name, record, profile, thermo)
 
 
 def processed_cases(data_dir=DATA_DIR, cases=None):
@@ -173,11 +171,11 @@ def _index_header():
 
 def _index_row(name, data_dir):
     """One case's row of the index table."""
-    record, profile, _ = load_case(name, data_dir)
-    steady = record["steady"]
+    case = load_case(name, data_dir)
+    record, profile, steady = case.provenance, case.profile, case.steady
     t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
-    if not steady["reached"] and record["status"] == "finished":
-        t0 = "not steady" + (" (kept flowing)" if geometry_of(record["deck"]).can_arrest(record["parameters"]) else "")
+    if not case.steady_reached and case.status == "finished":
+        t0 = "not steady" + (" (kept flowing)" if geometry_of(case.deck).can_arrest(case.parameters) else "")
     frames = err = "—"
     if profile:
         u = [abs(v) for v in profile["u"] if v is not None]
@@ -190,7 +188,7 @@ def _index_row(name, data_dir):
         window = f"{steady['window']:g}"
         drift = ", ".join(drift_text(d, e) for d, e in zip(steady["drift"], steady["drift_err"]))
         ke_drift = drift_text(steady["ke_drift"], steady["ke_drift_err"])
-    return (f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {record['status']} | "
+    return (f"| {name} | {record.get('campaign', {}).get('purpose', '')} | {case.status} | "
             f"{t0} | {window} | {drift} | {ke_drift} | {frames} | {err} | "
             f"{'—' if cpu is None else f'{cpu:.0f}'} |")
 

@@ -423,7 +423,7 @@ def calibrate(sources):
 
 
 def chute_bulks_against_homogeneous(calibration, cases):
-    """For each steady chute of `cases` ((name, provenance, profile) triples) with a bulk
+    """For each steady chute of `cases` (DemCase) with a bulk
     (chute_data.bulk_point) at an I the calibration covers: {name, theta, h, and the bulk's
     I, mu, phi with errors, and mu_hom, phi_hom (with errors): the homogeneous flow's at
     the bulk's I}. A chute whose bulk mu exceeds mu_hom while its phi matches phi_hom flows
@@ -435,14 +435,14 @@ def chute_bulks_against_homogeneous(calibration, cases):
     list of dict
     """
     rows = []
-    for name, provenance, profile in cases:
-        if not geometry_of(provenance["deck"]).angle or profile is None:
+    for case in cases:
+        if not geometry_of(case.deck).angle or case.profile is None:
             continue
         try:
-            point = bulk_point(profile, provenance["geometry"]["theta"])
+            point = bulk_point(case.profile, case.theta)
         except ValueError:  # too thin for a bulk
             continue
-        rows.append(against_homogeneous(calibration, name, asdict(point)))
+        rows.append(against_homogeneous(calibration, case.name, asdict(point)))
     return [row for row in rows if row is not None]
 
 

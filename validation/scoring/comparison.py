@@ -29,13 +29,13 @@ H_UNCERTAINTY = 0.5
 the base and surface bins; model values are taken at h ± H_UNCERTAINTY to fold it in."""
 
 
-def scored_by(provenance, family):
-    """Whether the metric family is measured on the geometry of a run (its provenance).
+def scored_by(case, family):
+    """Whether the metric family is measured on the geometry of a run (its deck).
 
     Parameters
     ----------
-    provenance : dict
-        A run's provenance (its ``deck``).
+    case : DemCase
+        A run (validation.campaigns.dem_case).
     family : str
         A metric family (verdict.FAMILIES).
 
@@ -43,7 +43,7 @@ def scored_by(provenance, family):
     -------
     bool
     """
-    return geometry_of(provenance["deck"]).scored_by(family)
+    return geometry_of(case.deck).scored_by(family)
 
 
 def metric_name(family, subject, quantity=None):
@@ -152,14 +152,18 @@ def _why_dash(m):
     return "; ".join(notes)
 
 
-def steady_flow(provenance, profile):
+def steady_flow(case):
     """Only finished runs that reached steady state, with a profile, enter a comparison.
+
+    Parameters
+    ----------
+    case : DemCase
 
     Returns
     -------
     bool
     """
-    return provenance["status"] == "finished" and provenance["steady"]["reached"] and profile is not None
+    return case.status == "finished" and case.steady_reached and case.profile is not None
 
 
 def within(dem, model, tolerance):
@@ -222,18 +226,19 @@ def _slope(family, subject, quantity, law, x, dem_y, dem_err, model_y, what, rea
 def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
     """Metrics and figure data for the flowing chute cases at ``theta`` (deg).
 
-    cases: list of (name, provenance, profile) of processed runs; rheologies: {law: rheology};
+    cases: list of DemCase of processed runs; rheologies: {law: rheology};
     density: the layer's φ/φu in the model (InclinedPlane), the DEM material's at θ.
     Shape ratio u(h/2)/u_surface and surface shear ratio (see ChuteShape), DEM vs model at
     the DEM thickness, the model averaged over the DEM bins; and the flow rule's surface speed
     u_surface (√(gd), metrics flow/…). Tolerance: 2σ of the DEM value plus the model's
     change for h ± H_UNCERTAINTY.
     """
-    flowing = [(n, p, prof) for n, p, prof in cases
-               if scored_by(p, "concave") and steady_flow(p, prof) and abs(p["geometry"]["theta"] - theta) < 1e-6]
-    flowing.sort(key=lambda c: c[1]["geometry"]["h"])
+    flowing = [case for case in cases
+               if scored_by(case, "concave") and steady_flow(case) and abs(case.theta - theta) < 1e-6]
+    flowing.sort(key=lambda case: case.h)
     metrics, rows = [], []
-    for name, _, profile in flowing:
+    for case in flowing:
+        name, profile = case.name, case.profile
         dem = dem_shape(profile)
         row = {"case": name, "dem": asdict(dem), "z": profile["z"], "u": profile["u"],
                "u_err": profile["u_err"], "models": {}}
@@ -268,8 +273,7 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
 def steady_chute_angles(cases):
     """The inclinations (deg, ascending) that have at least one steady flowing chute case:
     each gets its own concave-profile test."""
-    return sorted({p["geometry"]["theta"] for _, p, profile in cases
-                   if scored_by(p, "concave") and steady_flow(p, profile)})
+    return sorted({case.theta for case in cases if scored_by(case, "concave") and steady_flow(case)})
 
 
 def _model_shape(incline, rheology, profile):
@@ -283,19 +287,17 @@ def _model_shape(incline, rheology, profile):
     return shape_numbers(centres, binned, incline.h), flow
 
 
-def hstop_test(cases, rheologies, thermo_of, curve_angles=None):
+def hstop_test(cases, rheologies, curve_angles=None):
     """DEM arrest bracket per angle (arrest_brackets) against each law's hstop. Tolerance:
     the bracket's half-width plus H_UNCERTAINTY. The rows also hold each law's hstop(θ) on
     ``curve_angles`` (deg; default 19-27 in steps of 0.25) for the figure.
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-        (name, provenance, profile) of processed runs.
+    cases : list of DemCase
+        Processed runs (an unsteady chute's thermo series is read).
     rheologies : dict
         {law: rheology}.
-    thermo_of : callable
-        ``thermo_of(name)``: a case's thermo series.
     curve_angles : array_like, optional
         Degrees.
 
@@ -308,7 +310,7 @@ def hstop_test(cases, rheologies, thermo_of, curve_angles=None):
         without an angle); "hstart": start_brackets(cases)}.
     """
     metrics, rows = [], []
-    for theta, runs in sorted(arrest_brackets(cases, thermo_of).items()):
+    for theta, runs in sorted(arrest_brackets(cases).items()):
         if not runs["flowing"] or not runs["arrested"]:
             continue
         lo, hi = max(runs["arrested"]), min(runs["flowing"])
@@ -337,8 +339,8 @@ def start_brackets(cases):
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-        (name, provenance, profile) of processed runs.
+    cases : list of DemCase
+        Processed runs.
 
     Returns
     -------
@@ -346,13 +348,13 @@ def start_brackets(cases):
         θ in degrees, ascending.
     """
     by_angle = {}
-    for _, p, _ in cases:
-        trial = (p.get("campaign") or {}).get("bisection")
+    for case in cases:
+        trial = case.bisection
         if trial is None or trial.get("start") != "rest" or trial["box"] != 10 or \
-                p["status"] not in ("finished", "arrested"):
+                case.status not in ("finished", "arrested"):
             continue
-        side = "resting" if p["status"] == "arrested" else "started"
-        by_angle.setdefault(p["geometry"]["theta"], {"resting": [], "started": []})[side].append(p["geometry"]["h"])
+        side = "resting" if case.status == "arrested" else "started"
+        by_angle.setdefault(case.theta, {"resting": [], "started": []})[side].append(case.h)
     return [{"theta": theta, "resting_h": max(runs["resting"]), "started_h": min(runs["started"])}
             for theta, runs in sorted(by_angle.items()) if runs["resting"] and runs["started"]]
 
@@ -371,7 +373,7 @@ def law_hstop(theta, rheology):
                f"{rheology.mu_s:.3g}, or hstop > 200 d)")
 
 
-def arrest_brackets(cases, thermo_of):
+def arrest_brackets(cases):
     """{θ: {"arrested": [h], "flowing": [h], "protocol", "trials": [[name, h, outcome]]}} of
     the chute runs that flowed, or arrested after a flowing start (a layer at rest that does
     not start bounds hstart, not hstop), h the nominal thickness (grain volume/(φu × base area); an arrested run has no
@@ -379,27 +381,27 @@ def arrest_brackets(cases, thermo_of):
     (validation.campaigns.bisection) on both sides, its bracket is theirs alone, "bisection": one protocol,
     MercuryDPM's (elastic arrest; still moving at t_max: flowing). Elsewhere, "ladder": the
     thickest run that arrested and the thinnest that kept flowing to its end (steady, or not
-    slowing down). ``thermo_of(name)`` gives a case's thermo series."""
+    slowing down: the case's thermo series)."""
     ladder, bisection = {}, {}
-    for name, p, _ in cases:
-        if not scored_by(p, "hstop") or p["status"] not in ("finished", "arrested"):
+    for case in cases:
+        if not scored_by(case, "hstop") or case.status not in ("finished", "arrested"):
             continue
-        if p["status"] == "arrested" and not float(p["parameters"].get("u_init", 0) or 0) > 0:
+        if case.status == "arrested" and not float(case.parameters.get("u_init", 0) or 0) > 0:
             continue  # a layer at rest that did not start bounds hstart, not hstop
-        trial = (p.get("campaign") or {}).get("bisection")
+        trial = case.bisection
         if trial is not None and (trial["box"] != 10 or trial.get("start", "flowing") != "flowing"):
             continue  # a box-size check, or an hstart trial: not the hstop bracket
-        if p["status"] == "arrested":
+        if case.status == "arrested":
             outcome = "arrested"
-        elif trial is not None or p["steady"]["reached"] or _not_slowing_down(thermo_of(name)):
+        elif trial is not None or case.steady_reached or _not_slowing_down(case.thermo):
             outcome = "flowing"
         else:
             continue
         angle = (bisection if trial is not None else ladder).setdefault(
-            p["geometry"]["theta"], {"arrested": [], "flowing": [], "trials": [],
-                                     "protocol": "bisection" if trial is not None else "ladder"})
-        angle[outcome].append(p["geometry"]["h"])
-        angle["trials"].append([name, p["geometry"]["h"], outcome])
+            case.theta, {"arrested": [], "flowing": [], "trials": [],
+                         "protocol": "bisection" if trial is not None else "ladder"})
+        angle[outcome].append(case.h)
+        angle["trials"].append([case.name, case.h, outcome])
     complete = {theta: runs for theta, runs in bisection.items() if runs["arrested"] and runs["flowing"]}
     return {**ladder, **complete}  # a bisection under way leaves its angle to the ladder
 
@@ -413,13 +415,13 @@ def _not_slowing_down(thermo):
     return change + 2 * error >= -STEADY_TOL
 
 
-def shear_band_test(cases, rheologies, thermo_of, density=1.0):
+def shear_band_test(cases, rheologies, density=1.0):
     """Plane shear under gravity: band width δ at the DEM plate speed, creeping-tail length,
     and the plate friction μ0 the model needs for that speed, per case and law; the slope
     dδ/dlog10 u_plate at each P0 with 3 or more speeds (a band that stays finite as
     u_plate → 0 has a small slope; the local law's, which collapses, a large one).
-    ``thermo_of(name)`` gives a case's thermo series; ``density`` the bed's φ/φu in the
-    model (PlaneShearGravity).
+    ``cases``: DemCase of processed runs (the plate's speed is read off their thermo
+    series); ``density`` the bed's φ/φu in the model (PlaneShearGravity).
 
     Returns
     -------
@@ -430,13 +432,14 @@ def shear_band_test(cases, rheologies, thermo_of, density=1.0):
         model band}.
     """
     metrics, rows = [], []
-    for name, p, profile in cases:
-        if not scored_by(p, "shear") or not steady_flow(p, profile):
+    for case in cases:
+        if not scored_by(case, "shear") or not steady_flow(case):
             continue
-        p0, start = p["geometry"]["p0"], p["steady"]["from_step"] or 0
+        name, profile = case.name, case.profile
+        p0, start = case.geometry["p0"], case.steady["from_step"] or 0
         # a stress-driven plate (geometry us None, mu0 set) is scored at its measured speed
-        us = p["geometry"]["us"] or plate_speed(thermo_of(name), start)[0]
-        band = shear_band(profile, thermo_of(name), us, p0, from_step=start)
+        us = case.geometry["us"] or plate_speed(case.thermo, start)[0]
+        band = shear_band(profile, case.thermo, us, p0, from_step=start)
         row = {"case": name, "p0": p0, "dem": asdict(band), "z": profile["z"], "u": profile["u"],
                "u_err": profile["u_err"], "models": {}}
         for law, rheology in rheologies.items():

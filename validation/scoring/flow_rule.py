@@ -124,8 +124,8 @@ def flow_rule_test(cases, rheologies, hstop_rows, density):
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-        (name, provenance, profile) of processed runs.
+    cases : list of DemCase
+        Processed runs.
 
     Returns
     -------
@@ -138,11 +138,11 @@ def flow_rule_test(cases, rheologies, hstop_rows, density):
     """
     brackets = {row["theta"]: row for row in hstop_rows}
     points, metrics = [], []
-    steady = [c for c in cases if scored_by(c[1], FAMILY) and steady_flow(c[1], c[2])
-              and c[1]["geometry"]["theta"] in brackets]
-    for name, p, profile in sorted(steady, key=lambda c: (c[1]["geometry"]["theta"], c[1]["geometry"]["h"])):
-        theta = p["geometry"]["theta"]
-        point = _point(name, profile, theta, brackets[theta], rheologies, density(np.tan(np.radians(theta))))
+    steady = [case for case in cases if scored_by(case, FAMILY) and steady_flow(case) and case.theta in brackets]
+    for case in sorted(steady, key=lambda case: (case.theta, case.h)):
+        theta = case.theta
+        point = _point(case.name, case.profile, theta, brackets[theta], rheologies,
+                       density(np.tan(np.radians(theta))))
         metrics += _froude_metrics(point)
         points.append(point)
     lines = {}

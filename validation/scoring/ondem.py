@@ -68,36 +68,33 @@ class OndemOutcome:
         return asdict(self)
 
 
-def ondem_outcomes(cases, thermo_of):
-    """OndemOutcome of every ON-DEM case (named ondem_H…) among (name, provenance, profile)
-    ``cases``.
+def ondem_outcomes(cases):
+    """OndemOutcome of every ON-DEM case (named ondem_H…) among ``cases``.
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-    thermo_of : callable
-        ``thermo_of(name)``: the case's thermo series (time in √(d/g), ke per grain in
-        m g d).
+    cases : list of DemCase
+        With their thermo series (time in √(d/g), ke per grain in m g d).
 
     Returns
     -------
     list of OndemOutcome
     """
     rows = []
-    for name, provenance, _ in cases:
-        if not name.startswith("ondem_H"):
+    for case in cases:
+        if not case.name.startswith("ondem_H"):
             continue
-        H = int(name.split("_")[1][1:])
-        thermo = thermo_of(name)
+        H = int(case.name.split("_")[1][1:])
+        thermo = case.thermo
         t_end = float(thermo["time"][-1])
-        outcome = {"arrested": "arrested", "finished": "flowing"}.get(provenance["status"], "running")
+        outcome = {"arrested": "arrested", "finished": "flowing"}.get(case.status, "running")
         if outcome == "flowing" and t_end < T_BENCHMARK:
             outcome = "flowing, cut short"
         h = THICKNESS_PER_H * H
-        theta = provenance["geometry"]["theta"]
+        theta = case.theta
         rows.append(OndemOutcome(
-            name, H, h, theta, outcome, t_end, float(thermo["ke"][-1]),
-            provenance.get("arrest_times") or {}, README_SAYS.get(H) if theta == 21 else None,
+            case.name, H, h, theta, outcome, t_end, float(thermo["ke"][-1]),
+            case.provenance.get("arrest_times") or {}, README_SAYS.get(H) if theta == 21 else None,
             ("flows" if h > WEINHART_HSTOP_21 else "arrests") if theta == 21 else "-"))
     return rows
 

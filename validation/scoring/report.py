@@ -22,6 +22,7 @@ from rheo_model import SelfActivated
 from rheo_model.results import to_jsonable
 from rheo_model.units import PHI_UNITS
 from validation.campaigns import convergence, dataset
+from validation.campaigns.dem_case import DemCase
 from validation.scoring import verdict
 from validation.scoring.figures import draw_figures, draw_leaderboard
 from validation.scoring.calibration import calibrate, chute_bulks_against_homogeneous, load_run
@@ -40,15 +41,14 @@ CALIBRATION_MIN_H = 10.0
 
 
 def load_cases(runs=None):
-    """(name, provenance, profile or None) of every case, and a thermo lookup by name:
-    the committed reference data, or the finished and arrested run directories under
-    ``runs`` (running and failed ones are left out).
+    """Every case, with its provenance, profile (or None) and thermo series: the committed
+    reference data, or the finished and arrested run directories under ``runs`` (running
+    and failed ones are left out).
 
     Returns
     -------
-    cases : list of (str, dict, dict or None)
-    thermo_of : callable
-        ``thermo_of(name)``: the case's thermo series, {column: list}.
+    list of DemCase
+        Thermo series read in full, {column: list}.
 
     Raises
     ------
@@ -56,16 +56,12 @@ def load_cases(runs=None):
         A provenance.json under ``runs`` that is not a DEM run's, or a finished run's that
         does not record whether it reached steady state.
     """
-    cases, thermo = [], {}
     if runs is None:
-        for name in dataset.processed_cases():
-            provenance, profile, rows = dataset.load_case(name)
-            cases.append((name, provenance, profile))
-            thermo[name] = rows
-        return cases, thermo.__getitem__
+        return [dataset.load_case(name) for name in dataset.processed_cases()]
     from dem_inputs.engine.rundir import read_thermo
     from validation.post.dumps import read_provenance
 
+    cases = []
     for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
         path = run_dir / "provenance.json"
         provenance = read_provenance(path)  # ValueError naming the file: not JSON, not an object
@@ -81,9 +77,9 @@ def load_cases(runs=None):
         profile = None
         if provenance["status"] == "finished":
             profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
-        cases.append((run_dir.name, provenance, profile))
-        thermo[run_dir.name] = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
-    return cases, thermo.__getitem__
+        thermo = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
+        cases.append(DemCase(run_dir.name, provenance, profile, thermo))
+    return cases
 
 
 def calibration_sources(cases, runs=None):
@@ -95,7 +91,7 @@ def calibration_sources(cases, runs=None):
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
+    cases : list of DemCase
         `load_cases`'s.
     runs : str or pathlib.Path, optional
         The run directories' folder (default: the committed dataset, dataset.DATA_DIR).
@@ -106,23 +102,23 @@ def calibration_sources(cases, runs=None):
         The cases' folders.
     """
     base = Path(runs) if runs else dataset.DATA_DIR
-    simple = [(name, p) for name, p, bulk in _simple_shear_bulks(cases, base)
+    simple = [case for case, bulk in _simple_shear_bulks(cases, base)
               if bulk.get("stiffness", math.inf) >= RIGID_LIMIT and bulk.get("pressure_reached", True)
-              and not convergence.varied_knobs(p["parameters"])]
+              and not convergence.varied_knobs(case.parameters)]
     if simple:
-        return [base / name for name, _ in simple]
-    return [base / name for name, p, profile in cases
-            if geometry_of(p["deck"]).angle and p["status"] == "finished" and profile is not None
-            and p["steady"]["reached"] and p["geometry"]["h"] >= CALIBRATION_MIN_H]
+        return [base / case.name for case in simple]
+    return [base / case.name for case in cases
+            if geometry_of(case.deck).angle and case.status == "finished" and case.profile is not None
+            and case.steady_reached and case.h >= CALIBRATION_MIN_H]
 
 
 def _simple_shear_bulks(cases, base):
-    """(name, provenance, bulk dict) of the simple-shear cases with a bulk.json."""
-    return [(name, p, json.loads((base / name / "bulk.json").read_text())) for name, p, _ in cases
-            if geometry_of(p["deck"]).homogeneous and (base / name / "bulk.json").exists()]
+    """(case, bulk dict) of the simple-shear cases with a bulk.json."""
+    return [(case, json.loads((base / case.name / "bulk.json").read_text())) for case in cases
+            if geometry_of(case.deck).homogeneous and (base / case.name / "bulk.json").exists()]
 
 
-def convergence_table(cases, thermo_of, runs=None):
+def convergence_table(cases, runs=None):
     """The convergence rows (validation.campaigns.convergence): the simple shear's knobs varied
     by the cases, the thermo cadence of its committed series, then the chutes' dt and base
     pairs.
@@ -134,7 +130,7 @@ def convergence_table(cases, thermo_of, runs=None):
     """
     bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
     return (convergence.convergence_rows(bulks)
-            + convergence.thermo_cadence_rows(bulks, thermo_of, dataset.THERMO_STRIDE)
+            + convergence.thermo_cadence_rows(bulks, dataset.THERMO_STRIDE)
             + convergence.chute_rows(cases))
 
 
@@ -150,12 +146,12 @@ def _calibration(cases, runs):
         return None, f"calibration failed: {err}"
 
 
-def select_rheologies(cases, runs=None, thermo_of=None):
+def select_rheologies(cases, runs=None):
     """({law: rheology}, Calibration or None, note): each law calibrated on the DEM material
     where the calibration determines it (validation.scoring.verdict.laws_used) and the scored
-    cases are of that material, else with the paper's parameters; the note says which.
-    thermo_of(name): a case's thermo series (default: read again by load_cases)."""
-    setup = verdict_setup(cases, thermo_of or load_cases(runs)[1], runs)
+    cases (`load_cases`'s) are of that material, else with the paper's parameters; the note
+    says which."""
+    setup = verdict_setup(cases, runs)
     return setup.rheologies, setup.calibration, setup.note
 
 
@@ -164,7 +160,7 @@ class VerdictSetup:
     """Everything the scoring needs (verdict_setup)."""
 
     cases: list
-    """The scored cases, one series: (name, provenance, profile)."""
+    """The scored cases, one series: DemCase."""
     paper: dict
     """{law: rheology} with the paper's parameters."""
     calibrated: dict
@@ -183,14 +179,12 @@ class VerdictSetup:
     """density(μ) = φ/φu of the material's layers at stress ratio μ (1 off its material)."""
 
 
-def verdict_setup(cases, thermo_of, runs=None):
+def verdict_setup(cases, runs=None):
     """The VerdictSetup of `cases`: the calibration, the scored series, the law sets.
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-    thermo_of : callable
-        ``thermo_of(name)``: a case's thermo series.
+    cases : list of DemCase
     runs : str or pathlib.Path, optional
         As for `calibration_sources`.
 
@@ -203,7 +197,7 @@ def verdict_setup(cases, thermo_of, runs=None):
     paper = verdict.paper_rheologies()
     own_material = calibration is not None and series_note.startswith("the calibration's")
     if own_material:
-        hstop_rows = hstop_test(scored, {}, thermo_of)[1]["angles"]
+        hstop_rows = hstop_test(scored, {})[1]["angles"]
         calibrated, records = verdict.laws_used(calibration, hstop_rows)
     else:
         calibrated, records = {}, verdict.laws_used(calibration, [])[1] if calibration else {}
@@ -227,7 +221,7 @@ def verdict_setup(cases, thermo_of, runs=None):
                         density=density)
 
 
-def _score(cases, rheologies, thermo_of, density):
+def _score(cases, rheologies, density):
     """(metric dicts, figure data) of every test on `cases` for the laws `rheologies`; the
     layers weigh density(μ) = φ/φu of the material (verdict_setup: the DEM's φ(I) on its
     own material, else 1: the paper's convention)."""
@@ -238,8 +232,8 @@ def _score(cases, rheologies, thermo_of, density):
         metrics += [m.to_dict() for m in found]
         data["concave"].append(figure_data)
     for key, (found, figure_data) in {
-            "hstop": hstop_test(cases, rheologies, thermo_of),
-            "shear": shear_band_test(cases, rheologies, thermo_of, density=density())}.items():
+            "hstop": hstop_test(cases, rheologies),
+            "shear": shear_band_test(cases, rheologies, density=density())}.items():
         metrics += [m.to_dict() for m in found]
         data[key] = figure_data
     found, data["flowrule"] = flow_rule_test(cases, rheologies, data["hstop"]["angles"], density)
@@ -288,14 +282,14 @@ def _write_validation(out, runs, with_model_figures):
         _stage("the paper's model figures")
         make_all(out / "model", SelfActivated(), resolution=8.0, progress=sys.stderr)
     _stage("reading the DEM cases")
-    cases, thermo_of = load_cases(runs)
+    cases = load_cases(runs)
     _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
-    setup = verdict_setup(cases, thermo_of, runs)
-    metrics, data = _score(setup.cases, setup.paper, thermo_of, setup.density)
+    setup = verdict_setup(cases, runs)
+    metrics, data = _score(setup.cases, setup.paper, setup.density)
     metrics = verdict.mark(metrics, "paper", setup.held_out)
     if setup.calibrated:
         _stage(f"scoring with the calibrated parameters of {', '.join(setup.calibrated)}")
-        calibrated, data = _score(setup.cases, setup.calibrated, thermo_of, setup.density)
+        calibrated, data = _score(setup.cases, setup.calibrated, setup.density)
         metrics += verdict.mark(calibrated, "calibrated", setup.held_out)
     calibration = setup.calibration
     record = {"laws": setup.records, "note": setup.note, "held_out": setup.held_out,
@@ -304,15 +298,15 @@ def _write_validation(out, runs, with_model_figures):
     data["calibration"] = record if calibration else None
     data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup.cases)
                            if setup.calibrated else [])
-    data["convergence"] = convergence_table(cases, thermo_of, runs)
+    data["convergence"] = convergence_table(cases, runs)
     data["figure_parameters"] = "calibrated" if setup.calibrated else "paper"
     data["rheologies"] = {law: r.parameters() for law, r in
                           (setup.calibrated or setup.paper).items()}
-    data["cases"] = [{"name": n, "deck": p["deck"], "status": p["status"], "steady": p["steady"],
-                      "geometry": p["geometry"]} for n, p, _ in cases]
-    data["scored"] = [n for n, _, _ in setup.cases]
+    data["cases"] = [{"name": case.name, "deck": case.deck, "status": case.status, "steady": case.steady,
+                      "geometry": case.geometry} for case in cases]
+    data["scored"] = [case.name for case in setup.cases]
     data["notes"] = [setup.note]
-    data["ondem"] = [r.to_dict() for r in ondem_outcomes(cases, thermo_of)]
+    data["ondem"] = [r.to_dict() for r in ondem_outcomes(cases)]
     summary = verdict.summarize(metrics)
     (out / "results.json").write_text(json.dumps({"metrics": metrics, "summary": summary}, indent=1))
     (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))

@@ -84,22 +84,21 @@ def series(cases, calibration):
 
     Parameters
     ----------
-    cases : list of (str, dict, dict or None)
-        (name, provenance, profile); cases of decks without a profile (the simple shear)
-        are never scored.
+    cases : list of DemCase
+        Cases of decks without a profile (the simple shear) are never scored.
     calibration : Calibration or None
 
     Returns
     -------
-    cases : list of (str, dict, dict or None)
+    cases : list of DemCase
     label : str
         "the calibration's material on the <base> base", "the <base>-base series (n
         cases)", or "no chute or plate case".
     """
-    scored = [c for c in cases if geometry_of(c[1]["deck"]).profile is not None]
+    scored = [case for case in cases if geometry_of(case.deck).profile is not None]
     groups = {}
     for case in scored:
-        groups.setdefault((material(case[1]), base_name(case[1])), []).append(case)
+        groups.setdefault((material(case.provenance), base_name(case.provenance)), []).append(case)
     if not groups:
         return [], "no chute or plate case"
     if calibration is not None:
@@ -115,7 +114,7 @@ def series(cases, calibration):
 def _scorable(group):
     """Whether a series holds a steady flowing case (a profile or band to score; arrest
     brackets alone need one too, on their flowing side, to be more than a bound)."""
-    return any(p["status"] == "finished" and p["steady"]["reached"] for _, p, _ in group)
+    return any(case.status == "finished" and case.steady_reached for case in group)
 
 
 def hstop_bracket(hstop_rows):
