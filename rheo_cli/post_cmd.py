@@ -247,6 +247,7 @@ def convergence_table(args):
     from pathlib import Path
 
     from validation.campaigns import convergence, dataset
+    from dem_inputs.engine.rundir import write_atomic
     from validation.scoring.report import convergence_table as table
     from validation.scoring.report import load_cases
 
@@ -256,7 +257,7 @@ def convergence_table(args):
     rows = table(load_cases(args.runs), args.runs)
     if args.write:
         target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
-        target.write_text(convergence.to_csv(rows))
+        write_atomic(target, convergence.to_csv(rows))
     emit({"rows": rows}, args.json, summary=lambda r: convergence.to_csv(r["rows"]).rstrip())
     return 0
 
