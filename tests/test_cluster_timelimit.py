@@ -89,11 +89,14 @@ def test_a_case_stopped_by_its_time_limit_resumes_to_the_uninterrupted_series(
     assert np.array_equal(rows["step"], reference["step"])  # every row once, none missing
     # the same series: identical up to the first resume; positions and velocities restart
     # exactly, but the forces recomputed there add one increment to sliding contacts'
-    # tangential history (dem_inputs/README.md): 1e-7 100 steps later, <= 1e-5 after 1000
-    # (measured), which this thin, chaotic layer then amplifies (a few % after 3e4 steps,
-    # as two seeds differ), so later rows are not compared one by one
+    # tangential history (dem_inputs/README.md), which this thin, chaotic layer amplifies:
+    # KE off by <= 7e-7 100-300 steps after a resume, <= 1.1e-6 after 500, 8e-6 after 1000
+    # and up to 1e-4 there (10 resume steps, 40 000-100 000, and 3 of 20 runs of this test),
+    # 5e-3 after 5000 (a few % after 3e4 steps, as two seeds differ); so the rows up to
+    # 300 steps after the resume are compared, to 14 times the largest seen
     first = segments[1]["from_step"]
     ke, ref, step = rows["ke"], reference["ke"], rows["step"]
     assert np.array_equal(ke[step <= first], ref[step <= first])
-    near = (step > first) & (step <= first + 1000)
-    assert np.allclose(ke[near], ref[near], rtol=1e-4, atol=0), np.max(abs(ke[near] / ref[near] - 1))
+    near = (step > first) & (step <= first + 300)
+    assert near.sum() == 3 and np.allclose(ke[near], ref[near], rtol=1e-5, atol=0), \
+        np.max(abs(ke[near] / ref[near] - 1))
