@@ -151,3 +151,28 @@ def test_hstart_trials_bound_hstart_and_never_the_hstop_bracket():
     brackets = arrest_brackets(cases)
     assert (max(brackets[22.0]["arrested"]), min(brackets[22.0]["flowing"])) == (3.5, 3.75)
     assert start_brackets(cases) == [{"theta": 22.0, "resting_h": 9.0, "started_h": 10.0}]
+
+
+def test_a_box_check_is_its_own_bracket_and_the_caption_says_whether_it_moved():
+    from validation.scoring.comparison import box_checks
+    from validation.scoring.report import box_check_line
+
+    reference = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75)]
+    row = {"theta": 22.0, "arrested_h": 3.5, "flowing_h": 3.75}
+    assert box_checks(reference) == []  # the reference box's trials are no check
+    # the small box's arrested h flowed in the large one: under way, moving down
+    checks = box_checks(reference + [flowing_trial(22.0, 3.5, box=20.0)])
+    assert checks == [{"theta": 22.0, "box": 20.0, "arrested_h": None, "flowing_h": 3.5}]
+    line = box_check_line(checks[0], row)
+    assert line == ("- box check at 22 deg: hstop in [?, 3.5] d in a 20 x 20 d box, [3.5, 3.75] in 10 x 10 d: "
+                    "under way, h = 3.5 flowed where the smaller box arrested it")
+    adjacent = box_checks(reference + [flowing_trial(22.0, 3.5, box=20.0), arrested(22.0, 3.25, bisection=20.0)])
+    assert box_check_line(adjacent[0], row).endswith(
+        ": one bracket width lower (0.25 d): the trial at h = 3.5 went opposite ways, the box's effect or that "
+        "trial's chaotic arrest (one trial each), within the hstop scores' 0.5 d thickness tolerance")
+    farther = box_checks(reference + [flowing_trial(22.0, 3.0, box=20.0), arrested(22.0, 2.75, bisection=20.0)])
+    assert "lower by more than a bracket width, so the 10 d brackets" in box_check_line(farther[0], row)
+    same = box_checks(reference + [arrested(22.0, 3.5, bisection=20.0), flowing_trial(22.0, 3.75, box=20.0)])
+    assert box_check_line(same[0], row).endswith(": the same bracket (the box does not change hstop at this resolution)")
+    under_way = box_checks(reference + [arrested(22.0, 3.5, bisection=20.0)])
+    assert box_check_line(under_way[0], row).endswith(": under way")

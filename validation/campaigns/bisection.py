@@ -27,6 +27,10 @@ from dem_inputs.geometries.base import MIN_LAYER
 from rheo_model.units import PHI_UNITS
 from validation.campaigns.costs import core_hours
 
+REFERENCE_BOX = 10.0
+"""d: the side of the square periodic box of the bisections that make the hstop and hstart
+brackets; a bisection in another box (a trial named _L{box}) is a box-size check of them."""
+
 START_INERTIAL_NUMBER = 0.3
 """I of the Bagnold profile each trial starts from: session 4's DEM-scaled start, below the
 thick-layer I of 21-24 deg (0.25-0.5), so the start neither stops a layer that would flow
@@ -136,7 +140,7 @@ class HstopBisection:
     high: float
     resolution: float = RESOLUTION
     t_max: float = T_MAX
-    box: float = 10.0
+    box: float = REFERENCE_BOX
     start: str = "flowing"
 
     def __post_init__(self):
@@ -158,7 +162,7 @@ class HstopBisection:
         -------
         str
         """
-        return f"{STARTS[self.start]}_t{self.theta:g}_h{h:g}" + (f"_L{self.box:g}" if self.box != 10 else "")
+        return f"{STARTS[self.start]}_t{self.theta:g}_h{h:g}" + (f"_L{self.box:g}" if self.box != REFERENCE_BOX else "")
 
     def start_speed(self, h):
         """√(gd): the surface speed of the Bagnold start at START_INERTIAL_NUMBER (eq. 2.3),

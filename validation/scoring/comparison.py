@@ -18,6 +18,7 @@ from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.errors import ModelValidityError
 from rheo_model.thresholds import stopping_height
 from rheo_model.geometries import decay_length
+from validation.campaigns.bisection import REFERENCE_BOX
 from validation.post.chute_data import bin_average, dem_shape, shape_numbers
 from validation.post.shear_data import plate_speed, shear_band
 
@@ -307,7 +308,7 @@ def hstop_test(cases, rheologies, curve_angles=None):
     data : dict
         {"angles": per angle with both sides, {theta (deg), arrested_h, flowing_h (d),
         protocol, trials, models: {law: hstop, d}}; "curves": {law: {theta, hstop}} (none
-        without an angle); "hstart": start_brackets(cases)}.
+        without an angle); "hstart": start_brackets(cases); "box_checks": box_checks(cases)}.
     """
     metrics, rows = [], []
     for theta, runs in sorted(arrest_brackets(cases).items()):
@@ -329,13 +330,27 @@ def hstop_test(cases, rheologies, curve_angles=None):
     grid = np.arange(19.0, 27.01, 0.25) if curve_angles is None else np.asarray(curve_angles, float)
     curves = {law: {"theta": grid.tolist(), "hstop": [law_hstop(t, rheology)[0] for t in grid]}
               for law, rheology in rheologies.items()} if rows else {}
-    return metrics, {"angles": rows, "curves": curves, "hstart": start_brackets(cases)}
+    return metrics, {"angles": rows, "curves": curves, "hstart": start_brackets(cases),
+                     "box_checks": box_checks(cases)}
+
+
+def _trial_sides(cases, keep):
+    """{(θ in deg, box in d): ([h arrested], [h still moving at t_max])} of the processed
+    bisection trials (validation.campaigns.bisection) whose record ``keep(trial)`` accepts."""
+    sides = {}
+    for case in cases:
+        trial = case.bisection
+        if trial is None or case.status not in ("finished", "arrested") or not keep(trial):
+            continue
+        stopped, moving = sides.setdefault((case.theta, trial["box"]), ([], []))
+        (stopped if case.status == "arrested" else moving).append(case.h)
+    return sides
 
 
 def start_brackets(cases):
     """[{theta, resting_h, started_h}] of the hstart bisections' trials (a layer tilted from
     rest: the thickest that did not start and the thinnest that did, d), by angle; an angle
-    needs both. Only trials in the 10 d box that finished or arrested count.
+    needs both. Only trials in the reference box (bisection.REFERENCE_BOX) count.
 
     Parameters
     ----------
@@ -347,16 +362,30 @@ def start_brackets(cases):
     list of dict
         θ in degrees, ascending.
     """
-    by_angle = {}
-    for case in cases:
-        trial = case.bisection
-        if trial is None or trial.get("start") != "rest" or trial["box"] != 10 or \
-                case.status not in ("finished", "arrested"):
-            continue
-        side = "resting" if case.status == "arrested" else "started"
-        by_angle.setdefault(case.theta, {"resting": [], "started": []})[side].append(case.h)
-    return [{"theta": theta, "resting_h": max(runs["resting"]), "started_h": min(runs["started"])}
-            for theta, runs in sorted(by_angle.items()) if runs["resting"] and runs["started"]]
+    sides = _trial_sides(cases, lambda trial: trial.get("start") == "rest" and trial["box"] == REFERENCE_BOX)
+    return [{"theta": theta, "resting_h": max(resting), "started_h": min(started)}
+            for (theta, _), (resting, started) in sorted(sides.items()) if resting and started]
+
+
+def box_checks(cases):
+    """[{theta, box, arrested_h, flowing_h}] of the hstop bisections in a box other than the
+    reference one: the thickest trial that arrested and the thinnest that flowed (d; None
+    for a side without a trial yet), by angle and box side (d).
+
+    Parameters
+    ----------
+    cases : list of DemCase
+        Processed runs.
+
+    Returns
+    -------
+    list of dict
+        θ in degrees, ascending.
+    """
+    sides = _trial_sides(cases, lambda trial: trial.get("start", "flowing") == "flowing"
+                         and trial["box"] != REFERENCE_BOX)
+    return [{"theta": theta, "box": box, "arrested_h": max(stopped, default=None),
+             "flowing_h": min(flowed, default=None)} for (theta, box), (stopped, flowed) in sorted(sides.items())]
 
 
 def law_hstop(theta, rheology):
@@ -377,8 +406,8 @@ def arrest_brackets(cases):
     """{θ: {"arrested": [h], "flowing": [h], "protocol", "trials": [[name, h, outcome]]}} of
     the chute runs that flowed, or arrested after a flowing start (a layer at rest that does
     not start bounds hstart, not hstop), h the nominal thickness (grain volume/(φu × base area); an arrested run has no
-    flowing profile). Where an angle has hstop-bisection trials in the reference 10 d box
-    (validation.campaigns.bisection) on both sides, its bracket is theirs alone, "bisection": one protocol,
+    flowing profile). Where an angle has hstop-bisection trials in the reference box
+    (validation.campaigns.bisection.REFERENCE_BOX) on both sides, its bracket is theirs alone, "bisection": one protocol,
     MercuryDPM's (elastic arrest; still moving at t_max: flowing). Elsewhere, "ladder": the
     thickest run that arrested and the thinnest that kept flowing to its end (steady, or not
     slowing down: the case's thermo series)."""
@@ -389,7 +418,7 @@ def arrest_brackets(cases):
         if case.status == "arrested" and not float(case.parameters.get("u_init", 0) or 0) > 0:
             continue  # a layer at rest that did not start bounds hstart, not hstop
         trial = case.bisection
-        if trial is not None and (trial["box"] != 10 or trial.get("start", "flowing") != "flowing"):
+        if trial is not None and (trial["box"] != REFERENCE_BOX or trial.get("start", "flowing") != "flowing"):
             continue  # a box-size check, or an hstart trial: not the hstop bracket
         if case.status == "arrested":
             outcome = "arrested"

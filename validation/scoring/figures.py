@@ -181,7 +181,7 @@ def hstop_figure(hstop, laws, parameters, held_out):
     Parameters
     ----------
     hstop : dict
-        comparison.json's "hstop" (angles, curves, hstart; h in d).
+        comparison.json's "hstop" (angles, curves, hstart, box_checks; h in d).
     laws : list of str
         The laws whose curves are drawn.
     parameters : str
@@ -205,8 +205,15 @@ def hstop_figure(hstop, laws, parameters, held_out):
     for k, row in enumerate(hstop.get("hstart", [])):
         ax.plot([row["theta"]] * 2, [row["resting_h"], row["started_h"]], "-", color="tab:blue", lw=4,
                 alpha=0.5, label="DEM hstart bracket (from rest)" if k == 0 else None)
+    checks = hstop.get("box_checks", [])
+    for k, row in enumerate(checks):  # one side so far: a triangle pointing to where hstop is
+        sides = [h for h in (row["arrested_h"], row["flowing_h"]) if h is not None]
+        marker = "s" if len(sides) == 2 else "v" if row["arrested_h"] is None else "^"
+        ax.plot([row["theta"] + 0.15] * len(sides), sides, marker + "-", color="tab:purple", ms=5, mfc="none",
+                label=f"DEM, {row['box']:g} x {row['box']:g} d box" if k == 0 else None)
     theta = [r["theta"] for r in angles]
-    top = 1.8 * max([r["flowing_h"] for r in angles] + [r["started_h"] for r in hstop.get("hstart", [])])
+    top = 1.8 * max([r["flowing_h"] for r in angles] + [r["started_h"] for r in hstop.get("hstart", [])]
+                    + [h for r in checks for h in (r["arrested_h"], r["flowing_h"]) if h is not None])
     for law in laws:
         curve = curves.get(law) or {"theta": theta, "hstop": [r["models"][law] for r in angles]}
         values = np.array(curve["hstop"], float)

@@ -22,11 +22,12 @@ from rheo_model import SelfActivated
 from rheo_model.results import to_jsonable
 from rheo_model.units import PHI_UNITS
 from validation.campaigns import convergence, dataset
+from validation.campaigns.bisection import REFERENCE_BOX
 from validation.campaigns.dem_case import DemCase
 from validation.scoring import verdict
 from validation.scoring.figures import draw_figures, draw_leaderboard
 from validation.scoring.calibration import calibrate, chute_bulks_against_homogeneous, load_run
-from validation.scoring.comparison import (concave_profile_test, format_metrics, hstop_test, shear_band_test,
+from validation.scoring.comparison import (H_UNCERTAINTY, concave_profile_test, format_metrics, hstop_test, shear_band_test,
                                    steady_chute_angles)
 from validation.scoring.flow_rule import flow_rule_test
 from validation.scoring.ondem import OndemOutcome, ondem_outcomes, outcome_lines
@@ -517,6 +518,9 @@ def figure_captions(data):
             f"- hstart at {r['theta']:g} deg (a layer tilted from rest that starts): [{r['resting_h']:g}, "
             f"{r['started_h']:g}] d" for r in data["hstop"].get("hstart", [])] + (
             [""] if data["hstop"].get("hstart") else [])
+        checks = data["hstop"].get("box_checks", [])
+        captions["Stopping height"] += [box_check_line(c, next((r for r in angles if r["theta"] == c["theta"]), None))
+                                        for c in checks] + ([""] if checks else [])
     lines = data.get("flowrule", {}).get("lines", {})
     if lines:
         dem = lines["dem"]
@@ -527,6 +531,48 @@ def figure_captions(data):
             + "; ".join(f"{law} beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %"
                         for law, line in lines.items() if law != "dem") + ".", ""]
     return captions
+
+
+def box_check_line(check, reference):
+    """A caption line: an hstop bisection in another box (comparison.box_checks) against the
+    reference box's bracket at its angle (a hstop_test row, or None). The same (the brackets
+    overlap); moved by one bracket width (they touch: one trial thickness went opposite ways,
+    which the box or that trial's chaotic arrest may do, not told apart by one trial each);
+    moved farther (the box changes hstop); or under way.
+
+    Parameters
+    ----------
+    check : dict
+        theta (deg), box (d), arrested_h and flowing_h (d, or None).
+    reference : dict or None
+        theta, arrested_h, flowing_h (d) in the reference box.
+
+    Returns
+    -------
+    str
+    """
+    side = lambda h: "?" if h is None else f"{h:g}"
+    low, high = check["arrested_h"], check["flowing_h"]
+    line = (f"- box check at {check['theta']:g} deg: hstop in [{side(low)}, {side(high)}] d in a "
+            f"{check['box']:g} x {check['box']:g} d box")
+    if reference is None:
+        return line
+    ref_low, ref_high = reference["arrested_h"], reference["flowing_h"]
+    line += f", [{ref_low:g}, {ref_high:g}] in {REFERENCE_BOX:g} x {REFERENCE_BOX:g} d"
+    below, above = high is not None and high <= ref_low, low is not None and low >= ref_high
+    if None in (low, high):
+        return line + (": under way" + (f", h = {high:g} flowed where the smaller box arrested it" if below else
+                                        f", h = {low:g} arrested where the smaller box let it flow" if above else ""))
+    if not (below or above):
+        return line + ": the same bracket (the box does not change hstop at this resolution)"
+    if high == ref_low or low == ref_high:
+        width, trial = high - low, high if below else low
+        return line + (f": one bracket width {'lower' if below else 'higher'} ({width:g} d): the trial at "
+                       f"h = {trial:g} went opposite ways, the box's effect or that trial's chaotic arrest "
+                       "(one trial each)" + (f", within the hstop scores' {H_UNCERTAINTY:g} d thickness tolerance"
+                                             if width <= H_UNCERTAINTY else ""))
+    return line + (f": {'lower' if below else 'higher'} by more than a bracket width, so the {REFERENCE_BOX:g} d "
+                   "brackets (and the hstop scores) depend on the box")
 
 
 def calibration_section(data):
