@@ -328,7 +328,8 @@ def test_sigterm_stops_a_local_campaign_cleanly(tmp_path):
 
     def terminate_once_running(proc):
         thermo, deadline = tmp_path / "runs" / "e" / rundir.THERMO, time.monotonic() + 300
-        while not (thermo.exists() and len(rundir.read_thermo(thermo)["step"]) > 10):
+        # (read_thermo is None while the file exists without its header line yet)
+        while not (thermo.exists() and len((rundir.read_thermo(thermo) or {"step": []})["step"]) > 10):
             assert time.monotonic() < deadline, "the case never started"
             time.sleep(0.05)
         proc.send_signal(signal.SIGTERM)

@@ -202,18 +202,9 @@ def hstop_figure(hstop, laws, parameters, held_out):
         if hstop_metric_name(row["theta"]) in held_out:
             ax.annotate("fitted (held out)", (row["theta"], row["flowing_h"]), textcoords="offset points",
                         xytext=(4, 6), fontsize=7)
-    for k, row in enumerate(hstop.get("hstart", [])):
-        ax.plot([row["theta"]] * 2, [row["resting_h"], row["started_h"]], "-", color="tab:blue", lw=4,
-                alpha=0.5, label="DEM hstart bracket (from rest)" if k == 0 else None)
-    checks = hstop.get("box_checks", [])
-    for k, row in enumerate(checks):  # one side so far: a triangle pointing to where hstop is
-        sides = [h for h in (row["arrested_h"], row["flowing_h"]) if h is not None]
-        marker = "s" if len(sides) == 2 else "v" if row["arrested_h"] is None else "^"
-        ax.plot([row["theta"] + 0.15] * len(sides), sides, marker + "-", color="tab:purple", ms=5, mfc="none",
-                label=f"DEM, {row['box']:g} x {row['box']:g} d box" if k == 0 else None)
+    beside = _draw_hstart_and_box_checks(ax, hstop.get("hstart", []), hstop.get("box_checks", []))
     theta = [r["theta"] for r in angles]
-    top = 1.8 * max([r["flowing_h"] for r in angles] + [r["started_h"] for r in hstop.get("hstart", [])]
-                    + [h for r in checks for h in (r["arrested_h"], r["flowing_h"]) if h is not None])
+    top = 1.8 * max([r["flowing_h"] for r in angles] + beside)
     for law in laws:
         curve = curves.get(law) or {"theta": theta, "hstop": [r["models"][law] for r in angles]}
         values = np.array(curve["hstop"], float)
@@ -229,6 +220,23 @@ def hstop_figure(hstop, laws, parameters, held_out):
            xlim=(min(theta) - 1, max(theta) + 1))
     ax.legend(fontsize=7, handlelength=3)
     return fig
+
+
+def _draw_hstart_and_box_checks(ax, hstart, checks):
+    """The brackets shown beside the scored ones: hstart from rest (comparison.start_brackets,
+    blue) and the box checks (comparison.box_checks, purple; one side so far is a triangle
+    pointing to where hstop is). Returns their thicknesses (d), for the axis' range."""
+    for k, row in enumerate(hstart):
+        ax.plot([row["theta"]] * 2, [row["resting_h"], row["started_h"]], "-", color="tab:blue", lw=4,
+                alpha=0.5, label="DEM hstart bracket (from rest)" if k == 0 else None)
+    heights = [row["started_h"] for row in hstart]
+    for k, row in enumerate(checks):
+        sides = [h for h in (row["arrested_h"], row["flowing_h"]) if h is not None]
+        marker = "s" if len(sides) == 2 else "v" if row["arrested_h"] is None else "^"
+        ax.plot([row["theta"] + 0.15] * len(sides), sides, marker + "-", color="tab:purple", ms=5, mfc="none",
+                label=f"DEM, {row['box']:g} x {row['box']:g} d box" if k == 0 else None)
+        heights += sides
+    return heights
 
 
 def flow_rule_figure(flowrule, laws, parameters):
