@@ -307,8 +307,8 @@ if __name__ == "__main__":
 
 # --- the stub's own tests: it behaves as SLURM does (no LAMMPS) ---------------------------
 
-def _stub(tmp_path, monkeypatch, scale):
-    env = install(tmp_path / "bin", tmp_path / "slurm", scale)
+def _stub(tmp_path, monkeypatch, scale, **clock):
+    env = install(tmp_path / "bin", tmp_path / "slurm", scale, **clock)
     for name, value in env.items():
         monkeypatch.setenv(name, value)
     monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}{os.pathsep}{os.environ['PATH']}")
@@ -377,10 +377,7 @@ def test_stub_clock_runs_on_the_steps_of_the_clock_files(tmp_path, monkeypatch):
     long that takes in wall time; one that never advances is not warned at all."""
     progress = tmp_path / "thermo.csv"
     progress.write_text("step,ke\n1000,0.5\n")  # where the job starts: a resumed run's last row
-    env = install(tmp_path / "bin", tmp_path / "slurm", 1.0, clock_files=[progress], steps_per_s=10)
-    for name, value in env.items():
-        monkeypatch.setenv(name, value)
-    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}{os.pathsep}{os.environ['PATH']}")
+    _stub(tmp_path, monkeypatch, 1.0, clock_files=[progress], steps_per_s=10)
     # 10 steps per row, a row every 0.02 s: 400 steps take 0.8 s of wall against 40 s of SLURM's
     body = (f"trap 'echo $step > {tmp_path}/warned; exit 0' USR2\nstep=1000\n"
             f"while [ $step -lt 3000 ]; do step=$((step + 10)); echo $step,0.5 >> {progress}; sleep 0.02; done\n")
