@@ -264,7 +264,7 @@ def run_command(args):
         print(f"rheo: warning: {line}", file=sys.stderr)
     if record["status"] not in ("finished", "arrested"):
         return 3
-    return write_bulk(record, args.steady_tol) if geometry_of(deck).profile is None else 0
+    return write_bulk(record, args.steady_tol) if geometry_of(deck).measurement == "bulk" else 0
 
 
 def write_bulk(record, tol):

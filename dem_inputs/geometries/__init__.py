@@ -8,6 +8,6 @@ geometry and the tests that score it. Adding a geometry is one module here plus 
 (plus a model geometry in rheo_model where the solver lacks one).
 """
 from dem_inputs.geometries.base import GEOMETRIES, Geometry, by_cli_name, geometry_of, with_profiles
-from dem_inputs.geometries import chute, shear_gravity, simple_shear  # noqa: F401  (registers them)
+from dem_inputs.geometries import chute, shear_gravity, simple_shear, split_bottom  # noqa: F401  (registers them)
 
 __all__ = ["GEOMETRIES", "Geometry", "by_cli_name", "geometry_of", "with_profiles"]

@@ -45,6 +45,10 @@ class Geometry:
         A homogeneous shear whose length is given as a strain (``--strain``).
     reads_initial : bool
         It can start from a configuration file (``--initial``).
+    measurement : str
+        What a finished run is processed into (validation.post.MEASUREMENTS): "profile"
+        (depth profiles: ``profile`` is set), "bulk" (a homogeneous run's bulk values) or
+        "field" (a 2D velocity field u_x(y, z): the split-bottom cell).
     model : type or None
         The rheo_model geometry that solves the same flow.
     tests : tuple of str
@@ -63,6 +67,7 @@ class Geometry:
     angle = None
     homogeneous = False
     reads_initial = False
+    measurement = "profile"
     model = None
     tests = ()
 

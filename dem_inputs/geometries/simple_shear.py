@@ -45,6 +45,7 @@ class SimpleShear(Geometry):
     deck, deck_file = "simple_shear", "in.simple_shear"
     cli_name, kind, queue = "simple-shear", "simple_shear", "simple"
     homogeneous = True
+    measurement = "bulk"
     model = PlaneShear
     tests = ("calibration",)
 

@@ -108,9 +108,33 @@ def _series_name(kind, base, rest):
     return f"{kind}_{'std_' if base == 'standard' else ''}{rest}"
 
 
-def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0):
+DEFAULT_SEED = 12345
+"""The decks' default ``seed`` (in.chute, in.shear_gravity): the realization every case
+was run on before issue #29. A seed draws one realization: the base (seed + 2), the
+packing (seed) and the diameters (seed) in in.build and in.base_standard."""
+
+
+def realization(seed):
+    """The name tag and deck variables of realization ``seed``: ("", {}) for DEFAULT_SEED
+    (the names and set-ups of the cases run before realizations were an axis), else
+    ("_s{seed}", {"seed": seed}).
+
+    Parameters
+    ----------
+    seed : int
+        A positive integer (LAMMPS random seeds).
+
+    Returns
+    -------
+    tuple of (str, dict)
+    """
+    return ("", {}) if seed == DEFAULT_SEED else (f"_s{seed}", {"seed": seed})
+
+
+def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0, seed=DEFAULT_SEED):
     """A chute at θ (deg) with a layer h (d) on a ``box`` × ``box`` d base (name tagged
-    _L{box} off 10). ``u_init`` > 0 (surface speed, √(gd)), or "bagnold" (the local law's
+    _L{box} off 10), realization ``seed`` (name tagged _s{seed} off DEFAULT_SEED).
+    ``u_init`` > 0 (surface speed, √(gd)), or "bagnold" (the local law's
     steady profile), starts the layer flowing, so that an arrest measures hstop (a flow
     stopping) rather than hstart and the transient is shorter.
 
@@ -127,6 +151,8 @@ def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0):
         A key of BASES ("standard" or "sparse"); "standard" tags the name ``std``.
     box : float, optional
         The base's side, d.
+    seed : int, optional
+        The realization (base, packing, diameters): `realization`.
 
     Returns
     -------
@@ -140,17 +166,19 @@ def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0):
     """
     if u_init == "bagnold":
         u_init = bagnold_surface_speed(theta, h)
+    tag, seeded = realization(seed)
     name = _series_name("chute", base, f"t{theta:g}_h{h:g}" + (f"_u{u_init:g}" if u_init else "")
-                        + (f"_L{box:g}" if box != 10 else ""))
+                        + (f"_L{box:g}" if box != 10 else "") + tag)
     return {"name": name, "deck": "chute", "purpose": purpose, "steady_window": STEADY_WINDOW,
             "overrides": {"theta": theta, "h": h, "settle_steps": settle_steps(h), "steps": steps,
                           **BASES[base], **({"u_init": u_init} if u_init else {}),
-                          **({"lx": box, "ly": box} if box != 10 else {})}}
+                          **({"lx": box, "ly": box} if box != 10 else {}), **seeded}}
 
 
-def shear(p0, us, h, steps, purpose, base="standard"):
+def shear(p0, us, h, steps, purpose, base="standard", seed=DEFAULT_SEED):
     """Plane shear under gravity at plate pressure p0 (ρgd) and plate speed ``us``
-    (√(gd)) over a bed h (d). Its steady window spans a plate displacement of 6 d, at
+    (√(gd)) over a bed h (d), realization ``seed`` (`realization`: name tagged _s{seed}
+    off DEFAULT_SEED). Its steady window spans a plate displacement of 6 d, at
     least 30 √(d/g): plate friction fluctuates with the rearrangements, which come per
     distance sheared rather than per time.
 
@@ -169,10 +197,42 @@ def shear(p0, us, h, steps, purpose, base="standard"):
     dict
         The case (deck shear_gravity, the plate driven at constant velocity).
     """
-    return {"name": _series_name("shear", base, f"p{p0:g}_u{us:g}"), "deck": "shear_gravity",
+    tag, seeded = realization(seed)
+    return {"name": _series_name("shear", base, f"p{p0:g}_u{us:g}") + tag, "deck": "shear_gravity",
             "purpose": purpose, "steady_window": max(30.0, 6.0 / us),
             "overrides": {"p0": p0, "us": us, "h": h, "drive": "velocity",
-                          "settle_steps": 2 * settle_steps(h), "steps": steps, **BASES[base]}}
+                          "settle_steps": 2 * settle_steps(h), "steps": steps, **BASES[base], **seeded}}
+
+
+def split_bottom(h, v, ly, steps, purpose, lx=8.0, seed=DEFAULT_SEED):
+    """A linear split-bottom cell (dem_inputs/in.split_bottom): a layer of depth h (d) over
+    base halves sliding at the relative speed v (√(gd)), in an lx × ly d doubly periodic
+    box (two zones, ly/2 apart), realization ``seed``. Its steady window spans 6 d of the
+    halves' relative travel, at least 30 √(d/g) (the drag, like a plate's, fluctuates per
+    distance sheared). Name split_h{h}_v{v}_L{ly}[_s{seed}].
+
+    Parameters
+    ----------
+    h, v, ly : float
+        d; √(gd); d.
+    steps : int
+        LAMMPS timesteps of the sheared stage (settling: settle_steps(h)).
+    purpose : str
+    lx : float, optional
+        The box along the shear, d.
+    seed : int, optional
+        The realization (`realization`).
+
+    Returns
+    -------
+    dict
+        The case.
+    """
+    tag, seeded = realization(seed)
+    return {"name": f"split_h{h:g}_v{v:g}_L{ly:g}{tag}", "deck": "split_bottom", "purpose": purpose,
+            "steady_window": max(30.0, 6.0 / v),
+            "overrides": {"h": h, "v": v, "lx": lx, "ly": ly, "settle_steps": settle_steps(h),
+                          "steps": steps, **seeded}}
 
 
 ONDEM_T_MAX = 500.0
@@ -319,6 +379,41 @@ def hstart(theta, low, high, purpose, resolution=2 * RESOLUTION, t_max=HSTART_T_
                             purpose, outcome_of)
 
 
+def hstop_trials(theta, h, purpose, seed=DEFAULT_SEED, t_max=T_MAX, box=10.0):
+    """One arrest trial of the hstop ensemble (issue #29): the bisection's trial at θ (deg)
+    and h (d), the same start, arrest test, box and t_max (√(d/g)), on realization
+    ``seed``. hstop is then the h at which P(arrest | h) = 1/2 (validation.scoring.
+    arrest_probability), fitted over every trial at θ: these, the bisection's, the box
+    checks' and the ladder's. Name hstop_t{θ}_h{h}[_L{box}][_s{seed}]; with DEFAULT_SEED
+    it is the bisection trial of that h itself.
+
+    Parameters
+    ----------
+    theta, h : float
+        Degrees; d.
+    purpose : str
+    seed : int, optional
+        The realization (`realization`).
+    t_max, box : float, optional
+        √(d/g); d.
+
+    Returns
+    -------
+    dict
+        The case, with ``trial`` (theta, h, box, t_max, start, seed: the record that
+        makes it a threshold trial) and ``arrest`` = "elastic".
+    """
+    bisection = HstopBisection(theta, h, h + RESOLUTION, t_max=t_max, box=box)
+    tag, seeded = realization(seed)
+    return {"name": bisection.name(h) + tag, "deck": "chute", "purpose": purpose, "arrest": "elastic",
+            "steady_window": STEADY_WINDOW,
+            "trial": {"theta": theta, "h": h, "box": box, "t_max": t_max, "start": bisection.start, "seed": seed},
+            "overrides": {"theta": theta, "h": h, "settle_steps": settle_steps(h),
+                          "steps": int(round(t_max / DT)), **BASES["standard"],
+                          "u_init": bisection.start_speed(h), **({"lx": box, "ly": box} if box != 10 else {}),
+                          **seeded}}
+
+
 def _bisection_cases(bisection, purpose, outcome_of):
     """The chute cases of a bisection's trials so far (outcome_of) and the next."""
     theta, box = bisection.theta, bisection.box
@@ -368,7 +463,8 @@ def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arres
 
 
 KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
-         "hstop": hstop, "hstart": hstart, "deck": deck_case}
+         "hstop": hstop, "hstart": hstart, "hstop_trials": hstop_trials,
+         "split_bottom": split_bottom, "deck": deck_case}
 """The case kinds with derivations of their own (names, settling, output cadence). A kind
 whose constructor takes ``outcome_of`` is a workflow: it returns a list of cases that
 depends on the outcomes of those already run (``outcome_of(name)``)."""
@@ -420,7 +516,8 @@ NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in 
     ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
     ("seed", math.inf, ""), ("H", math.inf, "d"), ("deform_every", math.inf, "steps"),
     ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, ""), ("steady_window", math.inf, "sqrt(d/g)"),
-    ("low", math.inf, "d"), ("high", math.inf, "d"), ("resolution", math.inf, "d"), ("box", math.inf, "d")))
+    ("low", math.inf, "d"), ("high", math.inf, "d"), ("resolution", math.inf, "d"), ("box", math.inf, "d"),
+    ("v", math.inf, "sqrt(g d)"), ("lx", math.inf, "d"), ("ly", math.inf, "d")))
 """The kinds' numeric keys and their open ranges (help = unit): checked before anything is
 derived from them (a negative h would reach a square root)."""
 INTEGERS = ("steps", "n_grains", "seed", "deform_every", "H")

@@ -745,6 +745,17 @@ def lammps_loop_time(log_path):
     return total
 
 
+THRESHOLD_RECORDS = ("bisection", "trial")
+"""The case fields that make a run a threshold trial (an hstop or hstart bisection's, or
+one of the hstop ensemble's: cases.hstop_trials), copied into its provenance's campaign
+record."""
+
+
+def threshold_trial(case):
+    """Whether a loaded case is a threshold trial (THRESHOLD_RECORDS)."""
+    return any(key in case for key in THRESHOLD_RECORDS)
+
+
 def process_case(case, run_dir, data_dir):
     """Write the committed, small form of a finished or arrested run into
     ``data_dir/<name>/`` (the index, dataset.write_index, is the caller's). Only a run
@@ -770,15 +781,15 @@ def process_case(case, run_dir, data_dir):
         record["steady"] = monitor.steady_record(record["deck"], record["parameters"], rows,
                                                  case["steady_window"], STEADY_TOL)
     if (geometry.can_arrest(record["parameters"]) and record["status"] == "finished" and not record["steady"]["reached"]
-            and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE and "bisection" not in case):
+            and min(rows["ke"][-LAST_ROWS:]) <= FLOWING_KE and not threshold_trial(case)):
         shutil.rmtree(out, ignore_errors=True)  # undecided: neither steady, stopped, nor clearly flowing
-        return record  # (a bisection trial is decided by its protocol: moving at t_max, flowing)
+        return record  # (a threshold trial is kept whatever its end: the arrest statistics judge it)
     record["campaign"] = {"purpose": case["purpose"], "overrides": case["overrides"],
                           "steady_window": case["steady_window"], "steady_tol": STEADY_TOL,
                           "thermo_stride": THERMO_STRIDE,
                           "cpu_time_s": lammps_loop_time(Path(run_dir) / rundir.LOG),
                           "processed": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                          **({"bisection": case["bisection"]} if "bisection" in case else {})}
+                          **{key: case[key] for key in THRESHOLD_RECORDS if key in case}}
     if geometry.can_arrest(record["parameters"]):
         record["arrest_times"] = arrest_times(rows)
     files = {"thermo.csv": _thin_thermo(Path(run_dir) / rundir.THERMO)}
