@@ -12,7 +12,14 @@ fit, iterated twice):
     NGF (Kamrin & Koval 2012) homogeneous:  μ = μs + b I                  (μs, b)
 NGF's length A, like the self-activated α where μ(I) does not pin it, only shows in
 inhomogeneous flows. With no more points than parameters the errors are undefined.
-Every point is fitted (no point is left out of the range of I).
+Every point is fitted unless a range of I is asked for (`calibrate`'s ``I_range``).
+
+How far to trust a fit (issue #29): its χ² has a p-value (scipy.stats.chi2.sf); a fit with
+p < MISFIT_P is a *misfit*: the functional form misses the points beyond their errors.
+Where χ²/dof > 1 the parameter covariance is scaled by χ²/dof (the Birge ratio squared),
+which is the error the misfit's scatter implies if the form is right; a misfit says that
+even that error is a lower bound. The covariance, so scaled, is what the model
+predictions' calibration errors propagate (`Fit.sigma_points`).
 Units: I, μ and φ dimensionless; pressures in ρgd."""
 import json
 from dataclasses import asdict, dataclass
@@ -20,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import curve_fit
+from scipy.stats import chi2 as chi2_distribution
 from dem_inputs.geometries import geometry_of
 
 from rheo_model.law import LAWS
@@ -31,6 +39,9 @@ CONTACT_KEYS = ("kn", "kt_kn", "gamman", "gammat_gamman", "mu", "contact", "damp
 """Deck variables that must agree between the runs of one calibration."""
 
 EFFECTIVE_VARIANCE_PASSES = 2
+MISFIT_P = 0.01
+"""A fit whose χ² has a p-value below this is a misfit (issue #29: χ²/dof = 3.9 on 9 dof
+has p = 6e-5)."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +69,55 @@ class Fit:
     mu_s: float
     at_bound: list
     fixed: tuple = ()
+    covariance: list | None = None
+    """The fitted parameters' covariance (curve_fit's, absolute σ: not scaled), rows and
+    columns in the order of ``fitted``; None where errors are."""
+    fitted: tuple = ()
+    """The names of the fitted parameters (HOMOGENEOUS order, ``fixed`` left out)."""
+
+    @property
+    def p_value(self):
+        """P(χ² ≥ the fit's χ² | the form is right and the errors are), dof degrees of
+        freedom; None without dof."""
+        return float(chi2_distribution.sf(self.chi2, self.dof)) if self.dof > 0 else None
+
+    @property
+    def misfit(self):
+        """Whether p_value < MISFIT_P."""
+        return self.p_value is not None and self.p_value < MISFIT_P
+
+    @property
+    def birge_ratio(self):
+        """√(χ²/dof) when above 1, else 1: the factor the parameter errors are scaled by."""
+        return max(1.0, (self.chi2 / self.dof) ** 0.5) if self.dof > 0 else 1.0
+
+    @property
+    def scaled_errors(self):
+        """{name: 1σ} of the fitted parameters scaled by the Birge ratio; None as errors."""
+        return None if self.errors is None else {n: e * self.birge_ratio for n, e in self.errors.items()}
+
+    def sigma_points(self):
+        """The parameter sets one scaled standard deviation along each principal axis of the
+        scaled covariance, both ways: [(axis, sign, {name: value})] (2 per fitted parameter),
+        from which a prediction's calibration error is propagated (validation.scoring.
+        uncertainty.model_errors: the half-difference of the pair, summed in quadrature over
+        the axes, is the linearised error). Empty when the errors are undefined.
+
+        Returns
+        -------
+        list of tuple
+        """
+        if self.covariance is None:
+            return []
+        values, vectors = np.linalg.eigh(np.asarray(self.covariance, float) * self.birge_ratio ** 2)
+        points = []
+        for axis, (value, vector) in enumerate(zip(values, vectors.T)):
+            for sign in (1, -1):
+                shifted = dict(self.parameters)
+                for name, component in zip(self.fitted, vector):
+                    shifted[name] += sign * np.sqrt(max(value, 0.0)) * component
+                points.append((axis, sign, shifted))
+        return points
 
     @property
     def undetermined(self):
@@ -178,7 +238,9 @@ class Calibration:
         dict
         """
         return {"points": self.points,
-                "laws": {law: asdict(fit) | {"undetermined": fit.undetermined, "constrained": fit.constrained}
+                "laws": {law: asdict(fit) | {"undetermined": fit.undetermined, "constrained": fit.constrained,
+                                             "p_value": fit.p_value, "misfit": fit.misfit,
+                                             "birge_ratio": fit.birge_ratio, "scaled_errors": fit.scaled_errors}
                          for law, fit in self.fits.items()},
                 "runs": self.runs, "contact": self.contact, "flags": list(self.flags)}
 
@@ -366,7 +428,8 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
     at_bound = [n for n, v, lo, hi in zip(names, values, *bounds)
                 if np.isclose(v, lo, rtol=1e-6) or np.isclose(v, hi, rtol=1e-6)]
     return Fit(law, parameters, errors, float(np.sum(residuals ** 2)), dof,
-               float(cls(**parameters).mu_s), at_bound, tuple(fixed))
+               float(cls(**parameters).mu_s), at_bound, tuple(fixed),
+               covariance.tolist() if errors is not None else None, tuple(names))
 
 
 def _columns(points):
