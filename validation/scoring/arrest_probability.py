@@ -147,9 +147,9 @@ def _log_likelihood(h, arrested, hstop, width):
     log_p = -np.logaddexp(0.0, x)                        # log P(arrest)
     log_q = -np.logaddexp(0.0, -x)                       # log P(flowing)
     loglik = np.sum(np.where(arrested, log_p, log_q), axis=-1)
-    w = np.exp(log_p + log_q)                            # p (1 - p); information in (b0, b1) = X^T W X / s^2
-    s0, s1, s2 = w.sum(-1), (w * h).sum(-1), (w * h * h).sum(-1)
-    determinant = (s0 * s2 - s1 ** 2) / width ** 4
+    w = np.exp(log_p + log_q)                            # p (1 - p): the information in
+    s0, s1, s2 = w.sum(-1), (w * h).sum(-1), (w * h * h).sum(-1)   # (b0, b1) is X^T W X
+    determinant = s0 * s2 - s1 ** 2      # Firth's penalty, in the (b0, b1) of logit P = b0 + b1 h
     return loglik + 0.5 * np.log(np.maximum(determinant, 1e-300))
 
 
