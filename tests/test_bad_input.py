@@ -12,6 +12,9 @@ import errno
 import importlib.util
 import json
 import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +22,7 @@ import pytest
 
 from rheo_cli.main import main
 
+ROOT = Path(__file__).resolve().parents[1]
 HAS_MDA = importlib.util.find_spec("MDAnalysis") is not None
 HAS_LAMMPS = importlib.util.find_spec("lammps") is not None
 needs_mda = pytest.mark.skipif(not HAS_MDA, reason="needs MDAnalysis (the [dem] extra)")
@@ -74,7 +78,11 @@ def files(tmp_path, monkeypatch):
 
 def check_one_line(capfd, code, argv, fragments, status):
     """The exit status, nothing on stdout, one line on stderr holding every fragment."""
-    out, err = capfd.readouterr()
+    check_output(*capfd.readouterr(), code, argv, fragments, status)
+
+
+def check_output(out, err, code, argv, fragments, status):
+    """check_one_line on a finished process's stdout, stderr and exit status."""
     assert code == status, (argv, code, err)
     assert "Traceback" not in err and out == "", (out, err)
     lines = err.splitlines()
@@ -372,11 +380,28 @@ def test_permission_error_deep_inside_names_the_option(capfd, files, monkeypatch
     check_one_line(capfd, main(argv), argv, "--out ro/run: permission denied", 2)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_really_read_only_out(capfd, files):
+def without_permission_override():
+    """The command prefix that runs a process under the kernel's file permission checks:
+    none for a user; for root (as in CI), setpriv (util-linux) dropping CAP_DAC_OVERRIDE and
+    CAP_DAC_READ_SEARCH, with which root writes into read-only folders. The uid stays 0, so
+    root's own files (the interpreter, the checkout, tmp_path) stay readable."""
+    if os.geteuid() != 0:
+        return []
+    setpriv = shutil.which("setpriv")
+    assert setpriv, "as root this test needs setpriv (util-linux) to drop CAP_DAC_OVERRIDE"
+    return [setpriv, "--inh-caps=-all", "--bounding-set=-dac_override,-dac_read_search"]
+
+
+def test_really_read_only_out(files):
+    # a real 0555 folder, refused by the kernel's permission check rather than a stub
     Path("ro").mkdir(mode=0o555)
     argv = ["figures", "--out", "ro/figs"]
-    check_one_line(capfd, main(argv), argv, "--out ro/figs: ro is not writable", 2)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([*without_permission_override(), sys.executable, "-m", "rheo_cli.main", *argv],
+                          capture_output=True, text=True, env=env, timeout=120)
+    check_output(done.stdout, done.stderr, done.returncode, argv,
+                 ["--out ro/figs: ", f"{files / 'ro'} is not writable (permission denied)"], 2)
+    assert not Path("ro/figs").exists()
 
 
 # --- JSON: inf is not NaN --------------------------------------------------------------------

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("MDAnalysis", reason="the post-processing needs the [dem] extra")
 
-from validation.post.contacts import VIRIAL_RTOL, ContactMismatch, branch_weights
+from validation.post.contacts import ContactMismatch, branch_weights
 from rheo_model.units import RHO_P
 from validation.post.profiles import profile_run
 from support.synthetic import simple_cubic, write_run
@@ -101,14 +101,23 @@ def test_per_atom_virial_smears_the_near_base_stress(tmp_path):
     assert np.allclose(p.shear_stress[p.z < LAYERS], 0, atol=1e-9)
 
 
-def test_velocities_are_taken_back_to_the_half_step(tmp_path):
+@pytest.mark.parametrize("dumped_push, shown", [(0.0, "0.77%"), (0.99 * PUSH, "0.01%")])
+def test_velocities_are_taken_back_to_the_half_step(tmp_path, dumped_push, shown):
     """The control for the exact test above: a force dump without the push (the dumped
     velocities then taken for the half-step ones) leaves each of the 100 base contacts
-    0.2 m g short: 0.77 % of the frame's virial trace, which the frame check refuses
-    (VIRIAL_RTOL)."""
-    assert VIRIAL_RTOL < 0.0077 / 10
-    with pytest.raises(ContactMismatch, match="at step 100 .* by 0.77%"):
-        profile_run(stack(tmp_path, dumped_push=0.0), bin=1.0)
+    0.2 m g short: 0.77 % of the frame's virial trace, which the frame check refuses. A
+    force dump 1 % short of the push leaves 0.0077 %, below the 1e-4 that the ghost
+    images' missing half step left on real chutes (VIRIAL_RTOL's notes): refused too."""
+    with pytest.raises(ContactMismatch, match=f"at step 100 .* by {shown}"):
+        profile_run(stack(tmp_path, dumped_push=dumped_push), bin=1.0)
+
+
+def test_a_push_dumped_to_six_digits_passes_the_frame_check(tmp_path):
+    """A force dump 2e-5 short of the push (1.5e-7 of the trace, the 6-digit round-off
+    measured on real frames, VIRIAL_RTOL's notes) is accepted: the profile takes its
+    stress from the contacts."""
+    p = profile_run(stack(tmp_path, dumped_push=PUSH * (1 - 2e-5)), bin=1.0)
+    assert p.stress_method.startswith("contacts")
 
 
 def test_pair_dump_must_cover_the_window(tmp_path):

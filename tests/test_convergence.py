@@ -1,12 +1,14 @@
 """The simple shear's numerical convergence: which cases are convergence rows and which
 calibrate, the rows' arithmetic, and (on the committed data) that the ladder's settings
 are converged while the old box-update cadence is not."""
+import csv
 import json
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from dem_inputs import decks
 from validation.campaigns import convergence, dataset
 from validation.campaigns.dem_case import DemCase
 from validation.scoring.report import calibration_sources, convergence_table, load_cases
@@ -111,6 +113,19 @@ def test_the_ladders_settings_are_converged():
     for row in COMMITTED:
         if (row["knob"], row["value"]) != ("deform_every", "10"):
             assert row["converged"], row
+
+
+def test_the_decks_default_cadence_is_the_one_the_committed_table_measured_against():
+    """The committed table (convergence.csv, written from the DEM runs when they were
+    processed) varied the box-update cadence against the cadence the ladder ran with: the
+    deck's default must be that cadence, and finer than every cadence the table finds
+    unconverged (every 10 steps: mu 0.04 low)."""
+    with open(dataset.DATA_DIR / convergence.FILE, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["knob"] == "deform_every"]
+    default = int(decks.defaults("simple_shear")["deform_every"])
+    assert rows and {int(r["reference"]) for r in rows} == {default}
+    unconverged = [int(r["value"]) for r in rows if r["converged"] == "False"]
+    assert unconverged and min(unconverged) > default
 
 
 def test_the_box_updated_every_10_steps_is_the_artefact():

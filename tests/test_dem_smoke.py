@@ -14,7 +14,6 @@ import pytest
 
 pytest.importorskip("lammps")  # needs the [dem] extra
 
-from dem_inputs import decks
 from dem_inputs.engine import rundir, runner
 
 pytestmark = pytest.mark.dem
@@ -361,11 +360,6 @@ def test_simple_shear_holds_sigma_yy_and_streaming_free_stresses(simple_shear):
     sxx, syy, szz = bulk.normal_stresses
     assert sxx == pytest.approx(syy, rel=0.15)
     assert 0 < bulk.mu < 0.6 and bulk.phi_err < 0.01
-
-
-def test_simple_shear_defaults_update_the_box_every_step():
-    # the converged cadence (validation/data/dem/convergence.csv): every 10 steps lowered mu by 0.04
-    assert decks.defaults("simple_shear")["deform_every"] == "1"
 
 
 def test_simple_shear_run_writes_bulk_json_and_refuses_an_unreached_p0(tmp_path, capsys):

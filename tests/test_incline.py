@@ -14,18 +14,25 @@ def bagnold(law, theta, h, z):
     return 2 / 3 * I * np.sqrt(law.phi * np.cos(np.radians(theta))) * (h ** 1.5 - (h - z) ** 1.5)
 
 
+def bagnold_shear_rate(law, theta, h, z):
+    """du/dz of eq. 2.3: γ̇ = I √(φ cosθ) (h − z)^{1/2}, in √(g/d)."""
+    I = law.inertial_number(np.tan(np.radians(theta)))
+    return I * np.sqrt(law.phi * np.cos(np.radians(theta))) * np.sqrt(h - z)
+
+
 @pytest.mark.parametrize("resolution", [8, 32])
 def test_local_rheology_gives_the_bagnold_profile(resolution):
-    # The local solve has no modelling error: γ̇ = I√(φP) exactly at the nodes. Only the
-    # midpoint rule's error on γ̇ ∝ √(h − z) remains, O((dz/h)^{3/2}) with a constant
-    # well below 1, so (dz/h)^{3/2} bounds it.
+    # The local solve has no modelling error: γ̇ is exact at the nodes, the derivative of
+    # eq. 2.3, I √(φ cosθ (h − z)), to round-off (1e-12). Only the midpoint rule's error
+    # on u, the integral of γ̇ ∝ √(h − z), remains, O((dz/h)^{3/2}) with a constant well
+    # below 1, so (dz/h)^{3/2} bounds it.
     law, theta, h = LocalMuI(), 24.0, 10.0
     flow = solve(InclinedPlane(theta, h), law, resolution)
     exact = bagnold(law, theta, h, flow.z)
     bound = (1 / (resolution * h)) ** 1.5
     assert np.max(np.abs(flow.u - exact)) / exact[-1] < bound
     assert flow.shape_ratio == pytest.approx(BAGNOLD_SHAPE, abs=bound)
-    assert flow.gamma_dot == pytest.approx(flow.inertial_number * np.sqrt(law.phi * flow.pressure))
+    assert flow.gamma_dot == pytest.approx(bagnold_shear_rate(law, theta, h, flow.z), rel=1e-12)
 
 
 def test_local_rheology_has_a_single_critical_angle():
@@ -79,11 +86,31 @@ def test_profiles_turn_from_bagnold_to_concave_at_24_degrees():
     assert shapes[-1] < 0.5
 
 
-def test_froude_number_and_mean_velocity():
-    flow = solve(InclinedPlane(26.0, 15.0))
-    assert flow.u_mean == pytest.approx(np.trapezoid(flow.u, flow.z) / 15.0, rel=1e-2)
-    assert flow.froude == pytest.approx(flow.u_mean / np.sqrt(15.0 * np.cos(np.radians(26.0))))
-    assert 0 < flow.u_mean < flow.u_surface
+@pytest.mark.parametrize("resolution", [8, 32])
+def test_froude_number_of_the_bagnold_profile(resolution):
+    # Eq. 2.3 averaged over the layer: ū = (2/5) I √(φ cosθ) h^{3/2}, so
+    # Fr = ū/√(h cosθ) = (2/5) I √φ h. The midpoint rules on u and on ū leave an error
+    # the (dz/h)^{3/2} of the profile test bounds (measured 1.1e-5 at 8 points per d,
+    # 6.7e-7 at 32: second order on the mean).
+    law, theta, h = LocalMuI(), 26.0, 15.0
+    flow = solve(InclinedPlane(theta, h), law, resolution)
+    I = law.inertial_number(np.tan(np.radians(theta)))
+    bound = (1 / (resolution * h)) ** 1.5
+    assert flow.u_mean == pytest.approx(0.4 * I * np.sqrt(law.phi * np.cos(np.radians(theta))) * h ** 1.5,
+                                        rel=bound)
+    assert flow.froude == pytest.approx(0.4 * I * np.sqrt(law.phi) * h, rel=bound)
+
+
+def test_froude_number_of_the_nonlocal_profile_converges():
+    # No closed form: the reference is the Richardson extrapolation of 8, 16 and 32
+    # points per d. The change must shrink at better than first order (measured order 2:
+    # ratio 4.1) and the default grid be within the 2e-3 that DEFAULT_RESOLUTION
+    # promises for u_surface (measured 9e-5).
+    froude = np.array([solve(InclinedPlane(26.0, 15.0), resolution=r).froude for r in (8, 16, 32)])
+    changes = np.abs(np.diff(froude))
+    assert changes[0] / changes[1] > 2.0
+    reference = froude[-1] + (froude[-1] - froude[-2]) / 3
+    assert froude[0] == pytest.approx(reference, rel=2e-3)
 
 
 @pytest.mark.parametrize("theta, h, match", [

@@ -5,6 +5,9 @@ import pytest
 from scipy.integrate import quad, solve_bvp
 
 from rheo_model import NGF, InclinedPlane, PlaneShear, PlaneShearGravity, solve
+from rheo_model.domain import Domain
+from rheo_model.geometries import PLATE
+from rheo_model.grid import Grid
 from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import critical_friction, rest_state_stability, stopping_height
 
@@ -64,14 +67,33 @@ def plate_reference():
     return plate_bvp(PLATE.p0, PLATE.mu0, PLATE.depth)
 
 
-def test_homogeneous_law_is_linear():
-    I = np.array([0.0, 0.01, 0.3, 2.0])
-    assert LAW.friction(I) == pytest.approx(LAW.mu_s + LAW.b * I, rel=1e-15)
-    assert LAW.inertial_number(LAW.friction(I)) == pytest.approx(I, abs=1e-14)
-    flow = solve(PlaneShear(pressure=4.0, mu=0.5), LAW)
-    # g_loc = √(φP)(μ − μs)/(bμ) and γ̇ = μ g_loc: I = (μ − μs)/b exactly
-    assert flow.inertial_number == pytest.approx((0.5 - LAW.mu_s) / LAW.b, rel=1e-14)
-    assert not solve(PlaneShear(pressure=4.0, mu=0.3), LAW).flowing
+def uniform_layer(pressure, mu, length=5.0, resolution=8):
+    """A Domain of uniform P (ρgd) and τ = μP between two walls with g' = 0 (plates, under
+    either boundary condition): g'' = 0 is allowed, so the steady fluidity equation's
+    flowing solution is the homogeneous one."""
+    grid = Grid.with_resolution(length, resolution)
+    return Domain(grid, np.full(grid.n, pressure), np.full(grid.n, mu * pressure),
+                  np.full(grid.n + 1, pressure), (PLATE, PLATE), mu)
+
+
+def test_homogeneous_law_is_the_uniform_steady_state_of_the_fluidity_equation():
+    # friction(I) and inertial_number(μ) are closed forms; the reference is the steady
+    # fluidity equation itself, solved by the Newton solver (its residual and dissipation
+    # coefficient) on a uniform layer: μ must come back from the I that solve gives, at
+    # every stress ratio, to round-off (1e-12: the solve stops at a relative residual of
+    # 1e-10 on g, and g is uniform and exact here, so only round-off remains).
+    law = NGF(mu_s=0.3, b=0.6)  # away from the defaults, so that a swapped field shows
+    for mu in (0.31, 0.45, 0.8, 2.0):
+        domain = uniform_layer(4.0, mu)
+        rate = law.steady_shear_rate(domain)
+        I = rate.gamma_dot / np.sqrt(law.phi * domain.pressure)
+        assert rate.flowing and rate.residual <= 1e-10
+        assert law.friction(I) == pytest.approx(np.full_like(I, mu), rel=1e-12)
+        assert law.inertial_number(mu) == pytest.approx(I, rel=1e-12)
+        assert solve(PlaneShear(pressure=4.0, mu=mu), law).inertial_number == pytest.approx(I[0], rel=1e-12)
+    below = law.steady_shear_rate(uniform_layer(4.0, 0.29))
+    assert not below.flowing and np.all(below.gamma_dot == 0)
+    assert not solve(PlaneShear(pressure=4.0, mu=0.29), law).flowing
 
 
 @pytest.mark.parametrize("theta", [22.0, 24.0, 28.0])

@@ -11,6 +11,7 @@ from rheo_cli.main import main
 from rheo_model import LAWS, InclinedPlane, LocalMuI, PlaneShear, SelfActivated, solve
 from rheo_model.grid import Grid
 from rheo_model.kernel import self_activated_kernel
+from rheo_model.kernel import steady_shear_rate as self_activated_steady_shear_rate
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RestState, SteadyShearRate
 from rheo_model.thresholds import critical_friction, stopping_height
@@ -35,13 +36,37 @@ def test_mu_s_is_where_homogeneous_eq_3_8_balances():
 def test_friction_rises_from_mu_s_to_mu2():
     r = SelfActivated()
     I = np.logspace(-5, 3, 40)
-    mu = r.friction(I)
-    assert np.all(np.diff(mu) > 0)
-    assert r.friction(0.0) == r.mu_s
-    # Eq. 3.9 at I → 0 is linear in μ − μs (slope finite), so μ(1e-5) − μs ~ 1e-5·O(1).
-    assert mu[0] - r.mu_s < 1e-4
-    # As I → ∞, I/I0 ~ √(π/α) e^{-(μ2-μ)}/√(μ2-μ): μ2 − μ ~ (I0/I)² → at I = 1e3, < 1e-5.
-    assert r.mu2 - mu[-1] < 1e-5
+    assert np.all(np.diff(r.friction(I)) > 0)
+
+
+def test_friction_leaves_mu_s_with_the_slope_of_eq_3_9():
+    # The reference is eq. 3.9 differentiated by hand at μs, x± = μ2 ∓ μs:
+    # dI/dμ = I0 √(π/α) [e^{−x−}/√x− (1 + 1/2x−) + e^{−x+}/√x+ (1 + 1/2x+)].
+    # friction() inverts eq. 3.9 by brentq: (μ − μs)/I must reach 1/(dI/dμ) with an O(I)
+    # error (measured −1.8 I), so the deviation falls tenfold per decade of I (within
+    # 5 %; brentq's 1e-14 in μ is 1e-9 of μ − μs at I = 1e-4).
+    r = SelfActivated()
+    lo, hi = r.mu2 - r.mu_s, r.mu2 + r.mu_s
+    slope = r.i0 * np.sqrt(np.pi / r.alpha) * (np.exp(-lo) / np.sqrt(lo) * (1 + 0.5 / lo)
+                                               + np.exp(-hi) / np.sqrt(hi) * (1 + 0.5 / hi))
+    I = np.array([1e-3, 1e-4])
+    deviation = (r.friction(I) - r.mu_s) * slope / I - 1
+    assert abs(deviation[0]) < 5e-3
+    assert deviation[0] / deviation[1] == pytest.approx(10.0, rel=0.05)
+
+
+def test_friction_approaches_mu2_as_the_asymptote_of_eq_3_9():
+    # At large I, x = μ2 − μ → 0 in eq. 3.9: I/I0 + 1 + E = √(π/α) e^{−x}/√x with
+    # E = √(π/α) e^{−2μ2}/√(2μ2), so x = (π/α)(I0/I)² [1 − 2(1 + E) I0/I + O((I0/I)²)].
+    # The relative deviation from (π/α)(I0/I)², over I0/I, must be −2(1 + E) within 1 %
+    # (the next order is ~I0/I: 0.3 % at I = 100, 0.03 % at 1000; brentq's 1e-14 in μ
+    # is 2e-7 of x there).
+    r = SelfActivated()
+    E = np.sqrt(np.pi / r.alpha) * np.exp(-2 * r.mu2) / np.sqrt(2 * r.mu2)
+    for I in (100.0, 1000.0):
+        x = r.mu2 - r.friction(I)
+        deviation = x / (np.pi / r.alpha * (r.i0 / I) ** 2) - 1
+        assert deviation / (r.i0 / I) == pytest.approx(-2 * (1 + E), rel=0.01)
 
 
 def test_friction_inverts_eq_3_9():
@@ -71,12 +96,23 @@ def test_local_law_and_its_inverse():
     assert law.inertial_number(law.friction(0.1)) == pytest.approx(0.1, rel=1e-12)
 
 
-def test_homogeneous_plane_shear():
-    flow = solve(PlaneShear(pressure=4.0, mu=0.45))
+@pytest.mark.parametrize("mu", [0.4, 0.45, 0.55])
+def test_homogeneous_plane_shear_is_the_bulk_of_a_long_layer(mu):
+    # PlaneShear uses eq. 3.9's closed form; the reference is eq. 3.8 itself, solved on a
+    # 40 d layer of uniform P and τ: away from the ends (where the integral is cut) γ̇ is
+    # the homogeneous one. The end effect decays exponentially (1.5e-3 at the middle of
+    # 20 d, 2e-6 at the middle of 40 d, measured), the solve stops at 1e-10 and the
+    # midpoint rule on the ~1 d Gaussian is exact to < 1e-8: 2e-5 bounds them.
     r = SelfActivated()
-    assert flow.flowing
-    assert flow.inertial_number == pytest.approx(r.inertial_number(0.45))
-    assert flow.gamma_dot == pytest.approx(flow.inertial_number * np.sqrt(r.phi * 4.0))  # I = γ̇/√(φP)
+    flow = solve(PlaneShear(pressure=4.0, mu=mu))
+    grid = Grid.with_resolution(40.0, 8)
+    pressure = np.full(grid.n, 4.0)
+    layer = self_activated_steady_shear_rate(r, grid, pressure, mu * pressure)
+    assert flow.flowing and layer.flowing
+    assert flow.gamma_dot == pytest.approx(layer.gamma_dot[grid.n // 2], rel=2e-5)
+
+
+def test_no_homogeneous_flow_below_mu_s():
     assert not solve(PlaneShear(pressure=4.0, mu=0.3)).flowing
 
 

@@ -15,9 +15,20 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("rheo_model", "dem_inputs", "validation", "rheo_cli", "benchmarks")
 
 
+def test_the_shear_rate_is_gdr_midis_inertial_number_in_si_units():
+    # The reference is the dimensional definition I = γ̇ d/√(P/ρp) (GDR MiDi 2004), worked
+    # in SI for glass beads (d = 1 mm, ρp = 2500 kg/m³, g = 9.81 m/s²) at the stress unit's
+    # φu = 0.6 and at a flow's own φ = 0.55: P = 17.45 ρgd with ρ = φρp is 17.45 φ ρp g d Pa,
+    # and γ̇ in s⁻¹ over √(g/d) is in the project's unit. Only round-off separates them.
+    d, rho_p, g = 1e-3, 2500.0, 9.81
+    for phi in (units.PHI_UNITS, 0.55):
+        pressure_si = 17.45 * phi * rho_p * g * d
+        gamma_dot_si = 0.1 * math.sqrt(pressure_si / rho_p) / d
+        assert units.shear_rate(0.1, 17.45, phi) == pytest.approx(gamma_dot_si / math.sqrt(g / d), rel=1e-13)
+        assert units.inertial_number(gamma_dot_si / math.sqrt(g / d), 17.45, phi) == pytest.approx(0.1, rel=1e-13)
+
+
 def test_the_inertial_number_and_the_shear_rate_invert_each_other():
-    # I = γ̇/√(φP): at φ = 0.6, P = 17.45 ρgd, I = 0.1 is γ̇ = 0.1·√10.47 = 0.32357 √(g/d)
-    assert units.shear_rate(0.1, 17.45) == pytest.approx(0.1 * math.sqrt(0.6 * 17.45), rel=1e-15)
     assert units.inertial_number(units.shear_rate(0.03, 5.0, 0.58), 5.0, 0.58) == pytest.approx(0.03, rel=1e-15)
     assert units.inertial_number(-0.5, 10.0) == units.inertial_number(0.5, 10.0)   # |γ̇|
 

@@ -3,7 +3,7 @@
 What is asserted here is what the DEM data establish with their own error bars; how far
 each model is from them is recorded by `rheo validate` in results.json and the report,
 not hidden behind a tolerance chosen to pass. A check that needs cases the dataset does
-not hold yet is skipped with the reason.
+not hold fails with the reason: the dataset is committed, so a missing case is lost data.
 """
 import numpy as np
 import pytest
@@ -32,21 +32,21 @@ def test_chute_bulk_obeys_force_balance(case):
 
 
 def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
+    # The local law has one critical angle: hstop = 0 above it (tanθ > μs at every
+    # bracketed angle). The DEM's brackets must each miss 0 by more than the metric's
+    # tolerance (half-width + H_UNCERTAINTY) at every angle. The committed dataset holds
+    # the bisections (20-26 deg): an empty result is lost data, not a skip.
     metrics, data = hstop_test(CASES, LAWS)
-    if not data["angles"]:
-        pytest.skip("no angle has both a flow that stopped and one that kept flowing")
-    for row in data["angles"]:
-        assert row["arrested_h"] < row["flowing_h"]  # a real bracket
-        assert row["arrested_h"] > 0  # layers that flow when thick stop when thin
+    assert len(data["angles"]) >= 2, "the committed hstop bisections are missing"
     local = [m for m in metrics if m.law == "local"]
-    assert local and not any(m.passed for m in local)  # local hstop = 0 for tanθ > μs
+    assert len(local) == len(data["angles"]) and all(m.model == 0.0 for m in local)
+    assert not any(m.passed for m in local)
 
 
 def test_shear_band_is_wider_than_the_local_law_predicts():
     # Paper §2c: the local law's band shrinks towards the plate; DEM bands are 5-10 d.
     metrics, data = shear_band_test(CASES, LAWS)
-    if not data["cases"]:
-        pytest.skip("no steady plane-shear case")
+    assert data["cases"], "the committed steady plane-shear cases are missing"
     for row in data["cases"]:
         dem, local = row["dem"], row["models"]["local"]
         assert dem["band_width"] - local["band_width"] > 2 * dem["band_width_err"]
@@ -55,8 +55,7 @@ def test_shear_band_is_wider_than_the_local_law_predicts():
 @pytest.mark.parametrize("theta", steady_chute_angles(CASES) or [24.0])
 def test_dem_profile_shape_trend_with_thickness(theta):
     metrics, data = concave_profile_test(CASES, LAWS, theta=theta)
-    if len(data["cases"]) < 3:
-        pytest.skip(f"{len(data['cases'])} steady chute case(s) at {theta:g} deg: the trend needs 3")
+    assert len(data["cases"]) >= 3, f"{len(data['cases'])} steady chute case(s) at {theta:g} deg: the trend needs 3"
     trend = [m for m in metrics if m.name.endswith("shape_ratio_vs_h") and m.law == "nonlocal"][0]
     # Thinner layers are less Bagnold-like (fig. 7): a positive slope of the shape ratio in
     # h, beyond its 1-sigma error (from the block error bars and the scatter, see _trend).
@@ -89,15 +88,15 @@ def test_contact_stress_holds_the_momentum_balance_next_to_the_base(case):
 
 
 def test_dem_stopping_height_falls_with_the_angle():
-    """Fig. 5: hstop(theta) decreases. With brackets, a steeper angle's stopped layer must
-    be thinner than a gentler angle's flowing one (the brackets could not hold a rising
-    hstop)."""
+    """Fig. 5: hstop(theta) decreases, resolved by the brackets: at each angle the thinnest
+    layer that kept flowing is no thicker than the thickest that stopped one degree
+    gentler (the brackets do not overlap; 22-23 deg are the closest, [3.5, 3.75] and
+    [3, 3.25] d). Overlapping brackets, or a rising hstop, fail."""
     _, data = hstop_test(CASES, {})
     rows = sorted(data["angles"], key=lambda r: r["theta"])
-    if len(rows) < 2:
-        pytest.skip(f"{len(rows)} angle(s) with a bracket: the trend needs 2")
+    assert len(rows) >= 2, "the committed hstop bisections are missing"
     for gentle, steep in zip(rows, rows[1:]):
-        assert steep["arrested_h"] < gentle["flowing_h"], (gentle, steep)
+        assert steep["flowing_h"] <= gentle["arrested_h"], (gentle, steep)
 
 
 def test_dem_flow_rule_rises_with_thickness_and_has_a_resolved_slope():
@@ -108,8 +107,7 @@ def test_dem_flow_rule_rises_with_thickness_and_has_a_resolved_slope():
 
     _, hstop = hstop_test(CASES, {})
     _, data = flow_rule_test(CASES, {}, hstop["angles"], lambda mu: 1.0)
-    if not data["lines"]:
-        pytest.skip(f"{len(data['points'])} flow-rule point(s): the collapse needs 2 angles, 4 points")
+    assert data["lines"], f"{len(data['points'])} flow-rule point(s): the collapse needs 2 angles, 4 points"
     for theta in sorted({p["theta"] for p in data["points"]}):
         at = sorted((p for p in data["points"] if p["theta"] == theta), key=lambda p: p["h"])
         for thin, thick in zip(at, at[1:]):
