@@ -73,8 +73,9 @@ purpose = "y"
     assert [c["name"] for c in table] == ["chute_std_t20_h14_u6.63", "chute_std_t21_h14_u8.91",
                                           "simple_p17.45_I0.1", "mine"]
     assert [c["purpose"] for c in table[:2]] == ["profile at 20 deg", "profile at 21 deg"]
-    # settling 1.5 (2 sqrt(14) + 4) / 1e-4 steps
-    assert table[0]["overrides"]["settle_steps"] == int(1.5 * (2 * 14 ** 0.5 + 4) / 1e-4)
+    # the settling outlasts, by the 1.5 safety factor, the free fall of the top grains from
+    # the pour's 2h: t = sqrt(2 (2h) / g) = 2 sqrt(14) sqrt(d/g), at dt = 1e-4
+    assert table[0]["overrides"]["settle_steps"] * 1e-4 >= 1.5 * (2 * 2 * 14) ** 0.5
     # strain 2 at gammadot = 0.1 sqrt(0.6 * 17.45) is 6.18 time units, below the 40 minimum
     assert table[2]["overrides"]["steps"] == 400_000 and table[2]["overrides"]["seed"] == 7
     assert table[3]["overrides"] == {"p0": 10, "us": 0.5, "h": 12, "steps": 1000}

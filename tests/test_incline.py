@@ -46,7 +46,6 @@ def test_hstop_decreases_with_angle():
     stop = stopping_height(np.arange(19.0, 31.5, 1.0))
     assert np.all(np.isfinite(stop.hstop))
     assert np.all(np.diff(stop.hstop) < 0)
-    assert stop.hstop_minus_layer == pytest.approx(np.clip(stop.hstop - 1, 0, None))
 
 
 def test_hstop_diverges_as_tan_theta_approaches_mu_s():

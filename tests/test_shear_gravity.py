@@ -55,17 +55,23 @@ def test_band_width_finite_in_quasi_static_limit_and_widening(threshold):
 
 
 def test_creeping_tail_is_exponential(threshold):
-    # Fig. 8a inset: u never vanishes and decays exponentially below the band. The fitted
-    # decay length must describe ln u over the fit window to 5 % of its span (2 decades),
-    # and the local law must show no tail (u = 0 beyond zc).
+    # Fig. 8a inset: u never vanishes and decays exponentially below the band. The line
+    # e^{-z/ℓ} with the reported tail_length must describe ln u over the fit window to 5 %
+    # of its span (2 decades), and ℓ must agree with another estimator, the secant of
+    # ln u across the two decades (depth between u = 1e-2 and 1e-4 u_plate, over ln 100),
+    # within 10 %: the local decay length falls from 1.11 to 0.83 d across the window, so
+    # two averages of it can differ by a fraction of that ±15 %. The local law must show
+    # no tail (u = 0 beyond zc).
     flow = solve(PlaneShearGravity(P0, threshold + 0.05))
     assert np.all(flow.u > 0)
     ratio = flow.u / flow.u_plate
     window = (ratio > 1e-4) & (ratio < 1e-2)
-    fit = np.polyfit(flow.z[window], np.log(ratio[window]), 1)
-    assert -1 / fit[0] == pytest.approx(flow.tail_length)
-    misfit = np.max(np.abs(np.polyval(fit, flow.z[window]) - np.log(ratio[window])))
+    log_u = np.log(ratio[window])
+    line = -flow.z[window] / flow.tail_length
+    misfit = np.max(np.abs(line - np.mean(line - log_u) - log_u))
     assert misfit < 0.05 * np.log(100)
+    depth = np.interp(np.log([1e-4, 1e-2]), np.log(ratio[::-1]), flow.z[::-1])
+    assert flow.tail_length == pytest.approx((depth[0] - depth[1]) / np.log(100), rel=0.1)
     local = solve(PlaneShearGravity(P0, 0.45), LocalMuI())
     assert local.tail_length is None and local.u[-1] == 0.0
 
