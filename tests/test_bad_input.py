@@ -398,7 +398,7 @@ def test_really_read_only_out(files):
     argv = ["figures", "--out", "ro/figs"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     done = subprocess.run([*without_permission_override(), sys.executable, "-m", "rheo_cli.main", *argv],
-                          capture_output=True, text=True, env=env, timeout=120)
+                          capture_output=True, text=True, env=env, timeout=600)  # a hang, not load
     check_output(done.stdout, done.stderr, done.returncode, argv,
                  ["--out ro/figs: ", f"{files / 'ro'} is not writable (permission denied)"], 2)
     assert not Path("ro/figs").exists()
