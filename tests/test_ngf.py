@@ -6,7 +6,7 @@ from scipy.integrate import quad, solve_bvp
 
 from rheo_model import NGF, InclinedPlane, PlaneShear, PlaneShearGravity, solve
 from rheo_model.domain import Domain
-from rheo_model.geometries import PLATE
+from rheo_model.geometries import PLATE as PLATE_END
 from rheo_model.grid import Grid
 from rheo_model.steady_flow import solve_plate_speed
 from rheo_model.thresholds import critical_friction, rest_state_stability, stopping_height
@@ -73,7 +73,7 @@ def uniform_layer(pressure, mu, length=5.0, resolution=8):
     flowing solution is the homogeneous one."""
     grid = Grid.with_resolution(length, resolution)
     return Domain(grid, np.full(grid.n, pressure), np.full(grid.n, mu * pressure),
-                  np.full(grid.n + 1, pressure), (PLATE, PLATE), mu)
+                  np.full(grid.n + 1, pressure), (PLATE_END, PLATE_END), mu)
 
 
 def test_homogeneous_law_is_the_uniform_steady_state_of_the_fluidity_equation():
