@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from dem_inputs.geometries import geometry_of, with_profiles
+from dem_inputs.geometries import GEOMETRIES, geometry_of, with_profiles
 
 DUMP_NAME = "dump.lammpstrj"
 PROVENANCE_NAME = "provenance.json"
@@ -427,15 +427,33 @@ def find_dump(path):
     raise FileNotFoundError(f"no dump at {dump}")
 
 
-def open_run(path, from_step=None, allow_unsteady=False):
+def origin_key(geometry):
+    """The provenance geometry key of the LAMMPS z from which a run's heights or depths are
+    measured: the profile's origin (``geometry.profile[0]``), or for a field (the
+    split-bottom cell, no depth profile) the base's top layer, ``z_base``.
+
+    Parameters
+    ----------
+    geometry : dem_inputs.geometries.Geometry
+
+    Returns
+    -------
+    str
+    """
+    return geometry.profile[0] if geometry.profile is not None else "z_base"
+
+
+def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     """Find the dump and provenance of a run directory (or a dump inside one): a Run.
 
     The steady window starts at `from_step` (a LAMMPS timestep), by default provenance
     ``steady.from_step``. A run that is not finished, or whose steady state was not
     reached, is refused with a ValueError, unless `allow_unsteady`: then the reasons are
     returned in ``Run.flags`` and must travel with the result. ValueError also for a
-    provenance that is malformed, of a deck without depth profiles or without the
-    profile's origin; FileNotFoundError without the dump or its provenance.json.
+    provenance that is malformed, of a deck whose measurement is not `measurement`
+    ("profile": depth profiles; "field": the split-bottom cell's u_x(y, z), heights above
+    the base) or without the origin (`origin_key`); FileNotFoundError without the dump or
+    its provenance.json.
     """
     path = Path(path)
     check_from_step(from_step)
@@ -447,10 +465,12 @@ def open_run(path, from_step=None, allow_unsteady=False):
                                 "geometry: --geometry chute|shear-gravity)")
     prov = read_provenance(prov_path)
     geometry = prov.get("deck")
-    profiled = [g.deck for g in with_profiles()]
-    if geometry not in profiled:
-        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected one of {', '.join(profiled)}")
-    key = geometry_of(geometry).profile[0]
+    measured = [g.deck for g in GEOMETRIES.values() if g.measurement == measurement]
+    if geometry not in measured:
+        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected "
+                         f"{'one of ' if len(measured) > 1 else ''}{', '.join(measured)} "
+                         f"(a {measurement} measurement)")
+    key = origin_key(geometry_of(geometry))
     z_ref = (prov.get("geometry") or {}).get(key)
     if z_ref is None:
         raise ValueError(f"{prov_path}: geometry.{key} is missing: the profile has no origin")
