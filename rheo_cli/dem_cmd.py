@@ -233,7 +233,7 @@ def run_command(args):
     -------
     int
         The exit status: 3 if the run did not finish or arrest; for a simple-shear run that
-        of :func:`write_bulk`; else 0.
+        of :func:`write_bulk`, for a split-bottom run that of :func:`write_field`; else 0.
     """
     check_options(args)
     from dem_inputs.engine import runner
@@ -264,7 +264,45 @@ def run_command(args):
         print(f"rheo: warning: {line}", file=sys.stderr)
     if record["status"] not in ("finished", "arrested"):
         return 3
-    return write_bulk(record, args.steady_tol) if geometry_of(deck).measurement == "bulk" else 0
+    measurement = geometry_of(deck).measurement
+    if measurement == "bulk":
+        return write_bulk(record, args.steady_tol)
+    return write_field(record, args.steady_tol) if measurement == "field" else 0
+
+
+def write_field(record, tol):
+    """field.json (validation.post.split_field.SplitField over the steady window, with its
+    in-situ cross-check) in a finished, steady split-bottom run's folder, and its one-line
+    summary (W at the surface) on stderr; a run not steady gets a warning and no field.json.
+
+    Parameters
+    ----------
+    record : dict
+        The run's provenance.
+    tol : float
+        The largest relative drift (--steady-tol; the runner has judged the window).
+
+    Returns
+    -------
+    int
+        The exit status: 0 (the run itself finished; `rheo dem field --allow-unsteady`
+        averages an unsteady one).
+    """
+    from dem_inputs.engine import rundir
+    from rheo_model.results import to_jsonable
+    from validation.post import MEASUREMENTS
+    from validation.post.split_field import summary_line
+
+    run_dir = Path(record["run_dir"])
+    measured = MEASUREMENTS["field"]
+    result = measured.measure(run_dir, record, rundir.read_thermo(run_dir / rundir.THERMO), tol)
+    if result is None:
+        print(f"rheo: warning: the run did not reach steady state: no {measured.file} (run longer, "
+              f"--until-steady, or `rheo dem field {run_dir} --allow-unsteady`)", file=sys.stderr)
+        return 0
+    rundir.write_atomic(run_dir / measured.file, json.dumps(to_jsonable(result)))
+    print(f"field: {summary_line(result)} -> {run_dir / measured.file}", file=sys.stderr)
+    return 0
 
 
 def write_bulk(record, tol):

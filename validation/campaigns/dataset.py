@@ -4,7 +4,8 @@ how to read one case, and its index (README.md).
 A processed case is a folder ``DATA/<name>/``: ``provenance.json`` (the runner's, plus a
 ``campaign`` block: purpose, overrides, steady window, CPU time), ``thermo.csv`` (the run's
 thermo series thinned to every THERMO_STRIDE steps), and for flowing runs ``profile.json``
-(the steady-window depth profile) or, for simple shear, ``bulk.json``. The project's own
+(the steady-window depth profile) or, for simple shear, ``bulk.json``, or, for the
+split-bottom cell, ``field.json`` (validation.post.split_field). The project's own
 dataset is DATA_DIR (committed); a user's case file is processed into a folder of its own.
 
 Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp, rheo_model.units).
@@ -32,7 +33,7 @@ default thermo_every = 100 steps)."""
 
 
 def load_case(name, data_dir=DATA_DIR):
-    """A processed case: its provenance, profile (or None) and thermo rows.
+    """A processed case: its provenance, profile (or None), thermo rows and field (or None).
 
     Parameters
     ----------
@@ -46,7 +47,8 @@ def load_case(name, data_dir=DATA_DIR):
     DemCase
         Its profile is profile.json, None without one (arrested, unsteady or simple-shear
         runs); its thermo thermo.csv by column (every THERMO_STRIDE steps and the last row),
-        empty for a file without rows.
+        empty for a file without rows; its field field.json (split-bottom cases), None
+        without one.
 
     Raises
     ------
@@ -59,12 +61,12 @@ def load_case(name, data_dir=DATA_DIR):
     record = provenance.read(folder / "provenance.json")
     if record is None:
         raise FileNotFoundError(2, "no processed case here (no provenance.json)", str(folder))
-    profile_path = folder / "profile.json"
-    profile = json.loads(profile_path.read_text()) if profile_path.exists() else None
+    profile, field = (json.loads((folder / f).read_text()) if (folder / f).exists() else None
+                      for f in ("profile.json", "field.json"))
     with open(folder / "thermo.csv") as f:
         rows = list(csv.DictReader(f))
     thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
-    return DemCase(name, record, profile, thermo)
+    return DemCase(name, record, profile, thermo, field)
 
 
 def processed_cases(data_dir=DATA_DIR, cases=None):
@@ -177,10 +179,12 @@ def _index_row(name, data_dir):
     if not case.steady_reached and case.status == "finished":
         t0 = "not steady" + (" (kept flowing)" if geometry_of(case.deck).can_arrest(case.parameters) else "")
     frames = err = "—"
-    if profile:
-        u = [abs(v) for v in profile["u"] if v is not None]
-        e = [v for v in profile["u_err"] if v is not None]
-        frames = profile["n_frames"]
+    measured = profile or case.field   # a split-bottom field's u is (n_y, n_z): flattened
+    if measured:
+        flat = lambda rows: [v for row in rows for v in (row if isinstance(row, list) else [row])]
+        u = [abs(v) for v in flat(measured["u"]) if v is not None]
+        e = [v for v in flat(measured["u_err"]) if v is not None]
+        frames = measured["n_frames"]
         err = f"{max(e) / max(u):.2g}" if u and e else "—"
     cpu = record.get("campaign", {}).get("cpu_time_s")
     window = drift = ke_drift = "—"

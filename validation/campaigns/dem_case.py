@@ -1,4 +1,5 @@
-"""One DEM case as the scoring reads it: its provenance, depth profile and thermo series,
+"""One DEM case as the scoring reads it: its provenance, depth profile (or split-bottom
+field) and thermo series,
 by name (a processed case, dataset.load_case, or a run directory,
 validation.scoring.report.load_cases).
 
@@ -35,6 +36,10 @@ class DemCase:
     thermo : dict or None, optional
         The thermo series by column, {column: list of float} (time in √(d/g), KE per
         grain in m g d); None where none was read.
+    field : dict or None, optional
+        field.json of a split-bottom case (validation.post.split_field.SplitField's
+        fields: y' and z in d, u_x in √(gd), W in d, stresses in ρgd); None without one
+        (other geometries, unsteady runs).
 
     Examples
     --------
@@ -48,6 +53,7 @@ class DemCase:
     provenance: dict
     profile: dict | None = field(default=None, repr=False)
     thermo: dict | None = field(default=None, repr=False)
+    field: dict | None = field(default=None, repr=False)
 
     deck = _entry("deck", doc="The deck's name, a key of dem_inputs.geometries.GEOMETRIES.")
     status = _entry("status", doc='The run\'s end: "finished" or "arrested" (a run directory\'s may be "running").')

@@ -3,8 +3,10 @@
 Each case runs with the project's decks and runner into ``RUNS/<name>/`` (raw outputs,
 not committed), then is processed into ``DATA/<name>/``: ``provenance.json`` (the
 runner's, plus the processing parameters and CPU time), ``thermo.csv`` (the KE / plate
-series thinned), and for flowing runs ``profile.json`` (the steady-window depth profile
-of `rheo dem profile`, with block-average error bars). Arrested runs keep their series:
+series thinned), and for flowing runs their measurement (validation.post.MEASUREMENTS, by
+the geometry's): ``profile.json`` (the steady-window depth profile of `rheo dem profile`,
+with block-average error bars), ``bulk.json`` (simple shear) or ``field.json`` (the
+split-bottom cell's u_x(y, z), `rheo dem field`). Arrested runs keep their series:
 the arrest is the result. Processing runs where the campaign was submitted, after the
 case's run (one submitit job, local or SLURM: `executor`) has ended. A case that a
 job's time limit stopped (the runner's clean stop on SLURM's warning, or SLURM's
@@ -759,14 +761,15 @@ def threshold_trial(case):
 def process_case(case, run_dir, data_dir):
     """Write the committed, small form of a finished or arrested run into
     ``data_dir/<name>/`` (the index, dataset.write_index, is the caller's). Only a run
-    that reached steady state gets a profile (a finished simple shear: bulk.json, unless
-    its window drifts): a finished run that did not is kept as evidence that the layer
+    that reached steady state gets its measurement (validation.post.MEASUREMENTS, by the
+    geometry's ``measurement``: profile.json, or field.json for the split-bottom cell; a
+    finished simple shear: bulk.json, unless its window drifts): a finished run that did not is kept as evidence that the layer
     went on flowing (the flowing side of an hstop bracket), and is extended by raising its
     steps; one whose KE falls to FLOWING_KE within its last LAST_ROWS rows (undecided;
     not a bisection trial) is removed from data_dir. Returns the run's provenance (nothing is written for a
     running or failed run); BadInput when run_dir holds no provenance."""
     from rheo_model.results import to_jsonable
-    from validation.post.profiles import profile_run
+    from validation.post import MEASUREMENTS
 
     out = Path(data_dir) / case["name"]
     recover(out)
@@ -793,13 +796,10 @@ def process_case(case, run_dir, data_dir):
     if geometry.can_arrest(record["parameters"]):
         record["arrest_times"] = arrest_times(rows)
     files = {"thermo.csv": _thin_thermo(Path(run_dir) / rundir.THERMO)}
-    if geometry.profile is None and record["status"] == "finished":
-        bulk = _bulk(record, rows, run_dir)
-        if bulk is not None:
-            files["bulk.json"] = json.dumps(to_jsonable(bulk), indent=1)
-    elif record["status"] == "finished" and record["steady"]["reached"]:
-        profile = profile_run(run_dir, from_step=record["steady"]["from_step"]).to_dict()
-        files["profile.json"] = json.dumps(to_jsonable(profile))
+    measured = MEASUREMENTS[geometry.measurement]
+    content = measured.measure(run_dir, record, rows, STEADY_TOL)
+    if content is not None:
+        files[measured.file] = json.dumps(to_jsonable(content), indent=measured.indent)
     files["provenance.json"] = json.dumps(record, indent=1)
     replace_folder(out, files)
     return record
@@ -876,21 +876,6 @@ def arrest_times(rows):
         hit = (rows["time"] >= monitor.ARREST_AFTER) & (series < threshold)
         times[criterion] = float(rows["time"][hit][0]) if hit.any() else None
     return times
-
-
-def _bulk(record, rows, run_dir):
-    """The bulk.json content of a simple-shear run (validation.post.bulk.steady_bulk; None for a
-    drifting run), its window verdict in the provenance. Each case's drifts are in its
-    provenance."""
-    from validation.post.bulk import pressure_warning, steady_bulk
-
-    verdict, result = steady_bulk(run_dir, record, rows, STEADY_TOL)
-    record["steady"]["window_verdict"] = verdict
-    if result is None:
-        return None
-    if pressure_warning(result):
-        print(f"   {record.get('name', run_dir)}: warning: {pressure_warning(result)}", file=sys.stderr)
-    return {**result.to_dict(), "window_verdict": verdict}
 
 
 def _thin_thermo(source):

@@ -63,6 +63,8 @@ whose per-atom virials are spread over a hemisphere: validation.post.profiles)."
 ZONE_SEPARATION = 2.0
 """The two zones are separate when each half-cell ly/4 (split to midway) holds
 ZONE_SEPARATION widths W: there erf(2) = 0.995 of the velocity jump is reached."""
+FLOAT_PRECISION = 1e-6
+"""Relative precision of a dumped velocity (6 significant digits; MDAnalysis reads float32)."""
 MIN_FIT_BINS = 5
 """Fewest bins with a finite velocity and error for a profile to be fitted (2 parameters)."""
 
@@ -107,7 +109,8 @@ def fold_edges(ly, bin):
 class SplitFieldAnalysis(AnalysisBase):
     """Stream a dump and accumulate the folded field u_x(y', z) of the selected grains on
     `bin` x `bin` d boxes, per block of frames; ``results`` holds ``sums`` (n_blocks, n_y,
-    n_z, 3: mass, mass x vx, count, summed over the block's frames), ``block_frames``, and
+    n_z, 4: mass, mass x vx, count, vx, summed over the block's frames: [..., 2:] gives the
+    count-weighted u_x of fix ave/chunk), ``block_frames``, and
     the grids ``y_edges``, ``z_edges`` (d).
 
     Parameters
@@ -173,7 +176,7 @@ class SplitFieldAnalysis(AnalysisBase):
             raise ValueError(f"too few frames for block averages: {self.n_frames} frame(s) "
                              f"in the window for {self._n_blocks} blocks")
         n_y, n_z = len(self.results.y_edges) - 1, len(self.results.z_edges) - 1
-        self.results.sums = np.zeros((self._n_blocks, n_y, n_z, 3))
+        self.results.sums = np.zeros((self._n_blocks, n_y, n_z, 4))
         self.results.block_frames = np.zeros(self._n_blocks)
 
     def _single_frame(self):
@@ -190,7 +193,7 @@ class SplitFieldAnalysis(AnalysisBase):
         inside = (i >= 0) & (i < n_y) & (j >= 0) & (j < n_z)
         block = self._frame_index * self._n_blocks // self.n_frames
         flat = i[inside] * n_z + j[inside]
-        for q, weight in enumerate((m, m * vx, np.ones_like(m))):
+        for q, weight in enumerate((m, m * vx, np.ones_like(m), vx)):
             self.results.sums[block, :, :, q] += np.bincount(
                 flat, weight[inside], n_y * n_z).reshape(n_y, n_z)
         self.results.block_frames[block] += 1
@@ -212,8 +215,24 @@ def velocity_field(sums):
     """
     with np.errstate(invalid="ignore", divide="ignore"):
         u = sums[..., 1].sum(0) / sums[..., 0].sum(0)
-        blocks = sums[..., 1] / sums[..., 0]
-    return u, block_error(blocks)
+    return u, block_error(block_velocities(sums))
+
+
+def block_velocities(sums):
+    """Each block's mass-weighted u_x (NaN where the bin is empty in that block), sqrt(g d).
+
+    Parameters
+    ----------
+    sums : numpy.ndarray
+        (n_blocks, ..., 2 or more): mass and mass x vx per block, last axis.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape sums.shape[:-1].
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return sums[..., 1] / sums[..., 0]
 
 
 @dataclass(frozen=True)
@@ -443,21 +462,30 @@ class SplitField:
         """
         return asdict(self)
 
-    def summary(self):
-        """One line: W at the surface, y_c, the lithostatic deviation, the zones' separation.
 
-        Returns
-        -------
-        str
-        """
-        litho = self.lithostatic
-        return (f"W_surface = {self.W_surface:.3g} +- {self.W_surface_err:.2g} d (blocks: "
-                f"+- {self.W_surface_blocks_err:.2g}), y_c = {self.y_c_surface:+.2g} +- "
-                f"{self.y_c_surface_err:.2g} d, chi2/dof {self.chi2_dof_surface:.2g} "
-                f"(surface bins z = {self.surface_z[0]:.2f}-{self.surface_z[1]:.2f} d); p "
-                f"lithostatic to {litho['deviation']:.1%} (sigma_zz {litho['deviation_zz']:.1%}); "
-                f"zones {'separate' if self.zones_separate else 'OVERLAP'} (ly/4 = "
-                f"{self.half_cell:g} d, {ZONE_SEPARATION:g} W = {ZONE_SEPARATION * self.zone_width:.3g} d)")
+def summary_line(field):
+    """One line of a field (SplitField.to_dict, or field.json as read): W at the surface with
+    its errors, y_c, the lithostatic deviations, whether the zones are separate.
+
+    Parameters
+    ----------
+    field : dict
+
+    Returns
+    -------
+    str
+    """
+    f, litho = field, field["lithostatic"]
+    num = lambda x, spec: "nan" if x is None else format(x, spec)   # JSON null: not fitted
+    return (f"W_surface = {num(f['W_surface'], '.3g')} +- {num(f['W_surface_err'], '.2g')} d "
+            f"(blocks: +- {num(f['W_surface_blocks_err'], '.2g')}), y_c = "
+            f"{num(f['y_c_surface'], '+.2g')} +- {num(f['y_c_surface_err'], '.2g')} d, chi2/dof "
+            f"{num(f['chi2_dof_surface'], '.2g')} (surface bins z = {f['surface_z'][0]:.2f}-"
+            f"{f['surface_z'][1]:.2f} d); p lithostatic to {num(litho['deviation'], '.1%')} "
+            f"(sigma_zz {num(litho['deviation_zz'], '.1%')}) over z = {num(litho['z_range'][0], '.2f')}-"
+            f"{num(litho['z_range'][1], '.2f')} d; zones "
+            f"{'separate' if f['zones_separate'] else 'NOT separate'} (ly/4 = {f['half_cell']:g} d, "
+            f"{ZONE_SEPARATION:g} W = {num(f['zone_width'] and ZONE_SEPARATION * f['zone_width'], '.3g')} d)")
 
 
 def _fit_surface(y, sums, layer, v):
@@ -465,8 +493,7 @@ def _fit_surface(y, sums, layer, v):
     merged = sums[:, :, layer].sum(2)
     u, u_err = velocity_field(merged)
     fit = fit_erf(y, u, u_err, v)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        blocks = merged[..., 1] / merged[..., 0]
+    blocks = block_velocities(merged)
     widths = np.array([fit_erf(y, b, np.ones_like(b), v).W for b in blocks])  # equal weights
     return u, u_err, fit, float(block_error(widths[:, None])[0])
 
@@ -594,12 +621,14 @@ def field_run(path, bin=0.5, from_step=None, n_blocks=5, allow_unsteady=False,
 class InsituField:
     """The folded field of profile_yz.chunk over the outputs from a step on: y (n_y,), z
     (n_z,) bin centres (y' and the height above the chunk grid's lower edge z_lo, d), u,
-    u_err (n_y, n_z): Ncount-weighted vx and its block error, sqrt(g d); count: mean Ncount
-    per output; steps (first, last output), n_outputs."""
+    u_err (n_y, n_z): Ncount-weighted vx and its block error, sqrt(g d); u_blocks
+    (n_blocks, n_y, n_z): each block's u; count: mean Ncount per output; steps (first, last
+    output), n_outputs."""
     y: np.ndarray
     z: np.ndarray
     u: np.ndarray
     u_err: np.ndarray
+    u_blocks: np.ndarray
     count: np.ndarray
     z_lo: float
     steps: tuple
@@ -679,28 +708,37 @@ def read_insitu_field(path, ly, bin, from_step=0, n_blocks=5):
             np.add.at(sums[k * n_blocks // len(outputs), :, :, q], (i, j), weight)
     u, u_err = velocity_field(sums)
     return InsituField((y_edges[1:] + y_edges[:-1]) / 2, bin * (np.arange(n_z) + 0.5), u, u_err,
-                       sums[..., 0].sum(0) / len(outputs), float(z_lo),
+                       block_velocities(sums), sums[..., 0].sum(0) / len(outputs), float(z_lo),
                        (int(outputs[0][0]), int(outputs[-1][0])), len(outputs))
 
 
 @dataclass
 class InsituFieldCheck:
     """The dump's folded field against profile_yz.chunk's on the chunk grid (y' and z above
-    its lower edge, d): u_dump, u_dump_err, u_insitu, u_insitu_err (n_y, n_z), sqrt(g d);
-    z_score = (u_dump - u_insitu) / their combined error (NaN where either is missing);
-    chi2_dof = mean z_score^2 over the n_bins compared; max_z_score. The two share the
-    grains (and the dump's frames are among the in-situ samples), so for the same field
-    chi2_dof is at most about 1."""
+    its lower edge, d): u_dump, u_dump_err, u_insitu, u_insitu_err (n_y, n_z), sqrt(g d),
+    each with its own block error, both count-weighted (as fix ave/chunk averages; the
+    field itself is mass-weighted, which differs where grains of different sizes move
+    differently: in the base-free gap); difference_err: the block error of the blockwise
+    difference u_dump - u_insitu (paired: a drift both see, a transient, cancels, and what
+    is left is the snapshots' sampling noise against the in-situ averages); z_score =
+    (u_dump - u_insitu) / difference_err, that error at least FLOAT_PRECISION |u| (the
+    velocities' precision: a grain locked to the base moves at exactly v/2 in every block)
+    (NaN where either is missing, and in bins holding
+    less than one grain per sample on average: the grains above the surface, whose few
+    blocks are not Gaussian); chi2_dof = mean z_score^2 over the n_bins compared, expected (n_blocks - 1)/(n_blocks - 3) for the same
+    field (a t distribution with n_blocks - 1 degrees of freedom); max_z_score; n_blocks."""
     y: np.ndarray
     z: np.ndarray
     u_dump: np.ndarray
     u_dump_err: np.ndarray
     u_insitu: np.ndarray
     u_insitu_err: np.ndarray
+    difference_err: np.ndarray
     z_score: np.ndarray
     chi2_dof: float
     max_z_score: float
     n_bins: int
+    n_blocks: int
 
     def to_dict(self):
         """Every field by name, for JSON.
@@ -734,11 +772,14 @@ def insitu_check(run, universe, index, n_blocks=5):
     analysis = SplitFieldAnalysis(universe, index, insitu.z_lo, ly, bin=bin, n_blocks=n_blocks,
                                   z_max=insitu.z[-1] + bin / 2, source=str(run.dump))
     analysis.run(start=int(np.searchsorted(index.steps, run.from_step)))
-    u_d, e_d = velocity_field(analysis.results.sums)
+    sums = analysis.results.sums[..., 2:]        # count, vx: count-weighted as ave/chunk
+    u_d, e_d = velocity_field(sums)
+    diff_err = np.maximum(block_error(block_velocities(sums) - insitu.u_blocks),
+                          FLOAT_PRECISION * np.abs(u_d))
     with np.errstate(invalid="ignore", divide="ignore"):
-        z_score = (u_d - insitu.u) / np.hypot(e_d, insitu.u_err)
+        z_score = (u_d - insitu.u) / np.where((diff_err > 0) & (insitu.count >= 1), diff_err, np.nan)
     finite = np.isfinite(z_score)
-    return InsituFieldCheck(insitu.y, insitu.z, u_d, e_d, insitu.u, insitu.u_err, z_score,
+    return InsituFieldCheck(insitu.y, insitu.z, u_d, e_d, insitu.u, insitu.u_err, diff_err, z_score,
                             float(np.mean(z_score[finite] ** 2)) if finite.any() else np.nan,
                             float(np.max(np.abs(z_score[finite]))) if finite.any() else np.nan,
-                            int(finite.sum()))
+                            int(finite.sum()), int(n_blocks))
