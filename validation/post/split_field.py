@@ -752,7 +752,10 @@ class InsituFieldCheck:
 
 def insitu_check(run, universe, index, n_blocks=5):
     """Compare the dump's folded field with profile_yz.chunk's over the same window, on the
-    chunk's grid (its bin, z from its lower edge), both folded alike.
+    chunk's grid (its bin, z from its lower edge), both folded alike. The window is that of
+    the in-situ outputs from the run's from_step on: the dump's frames from the first such
+    output's step (an output at step N averages the samples up to N; the deck writes none
+    at step 0), so that with dump_every = profile_every each block holds a frame per output.
 
     Parameters
     ----------
@@ -771,7 +774,7 @@ def insitu_check(run, universe, index, n_blocks=5):
     insitu = read_insitu_field(run.dump.with_name(INSITU_FIELD_NAME), ly, bin, run.from_step, n_blocks)
     analysis = SplitFieldAnalysis(universe, index, insitu.z_lo, ly, bin=bin, n_blocks=n_blocks,
                                   z_max=insitu.z[-1] + bin / 2, source=str(run.dump))
-    analysis.run(start=int(np.searchsorted(index.steps, run.from_step)))
+    analysis.run(start=int(np.searchsorted(index.steps, insitu.steps[0])))
     sums = analysis.results.sums[..., 2:]        # count, vx: count-weighted as ave/chunk
     u_d, e_d = velocity_field(sums)
     diff_err = np.maximum(block_error(block_velocities(sums) - insitu.u_blocks),
