@@ -286,16 +286,24 @@ def write_field(record, tol):
     -------
     int
         The exit status: 0 (the run itself finished; `rheo dem field --allow-unsteady`
-        averages an unsteady one).
+        averages an unsteady one); a window that cannot be averaged (fewer frames than
+        blocks) is a warning too.
     """
     from dem_inputs.engine import rundir
+    from dem_inputs.engine.errors import deliberate
     from rheo_model.results import to_jsonable
     from validation.post import MEASUREMENTS
     from validation.post.split_field import summary_line
 
     run_dir = Path(record["run_dir"])
     measured = MEASUREMENTS["field"]
-    result = measured.measure(run_dir, record, rundir.read_thermo(run_dir / rundir.THERMO), tol)
+    try:
+        result = measured.measure(run_dir, record, rundir.read_thermo(run_dir / rundir.THERMO), tol)
+    except ValueError as err:   # the steady window cannot be averaged (too few frames, ...)
+        if not deliberate(err):
+            raise
+        print(f"rheo: warning: no {measured.file}: {err}", file=sys.stderr)
+        return 0
     if result is None:
         print(f"rheo: warning: the run did not reach steady state: no {measured.file} (run longer, "
               f"--until-steady, or `rheo dem field {run_dir} --allow-unsteady`)", file=sys.stderr)

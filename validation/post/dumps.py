@@ -467,7 +467,8 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     geometry = prov.get("deck")
     measured = [g.deck for g in GEOMETRIES.values() if g.measurement == measurement]
     if geometry not in measured:
-        raise ValueError(f"{prov_path}: deck is {geometry!r}, expected "
+        found = f" (a {GEOMETRIES[geometry].measurement} measurement)" if geometry in GEOMETRIES else ""
+        raise ValueError(f"{prov_path}: deck is {geometry!r}{found}, expected "
                          f"{'one of ' if len(measured) > 1 else ''}{', '.join(measured)} "
                          f"(a {measurement} measurement)")
     key = origin_key(geometry_of(geometry))

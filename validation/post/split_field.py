@@ -32,6 +32,15 @@ fit treats the bins as independent, though neighbouring bins share grains' colle
 motion; `W_surface_blocks_err` (the spread of the fits to each block's field) is the
 check that does not assume it.
 
+The pressure p(z) = trace/3 and sigma_zz(z), averaged over x and y, come from the per-atom
+virials (validation.post.profiles.DepthProfileAnalysis, spread over the grains' volumes;
+the base grains' halves over their flow-side hemispheres) plus the kinetic part, which in a
+quasi-static zone is negligible (measured: `Lithostatic.kinetic_fraction`). They are
+compared with the weight of the grains above, (1/phi_u) integral of phi from z up, which is
+phi rho_p g (H - z) for a uniform layer: sigma_zz must equal it (the vertical force
+balance, averaged over the periodic y), p = trace/3 equals it only if the normal stresses
+are isotropic.
+
 Units: lengths in d, velocities in sqrt(g d), stresses in rho g d with rho = phi_u rho_p
 (phi_u: the run's phi_for_stress_units, rheo_model.units; LAMMPS' c_sa is -stress x volume
 in m g d, divided by the bin volume and by phi_u rho_p), shear rates in sqrt(g/d).
@@ -394,13 +403,17 @@ class SplitField:
     z, per-atom virials, box bins, the y and x average): pressure, pressure_err (trace/3),
     normal_stress, normal_stress_err (sigma_zz), kinetic_pressure, p_lithostatic (the
     weight above, `weight_above`), rho g d; phi, phi_err; lithostatic: Lithostatic as a
-    dict (its deviations are relative).
+    dict (its deviations are relative). The kinetic part (in pressure, and alone in
+    kinetic_pressure) is taken about the streaming velocity of each z bin averaged over y,
+    so it also holds the mean flow's spread across the zone, at most phi rho_p (v/2)^2 / 3:
+    an upper bound, 1e-4 of p in the quasi-static pilot (h 4, v 0.04).
     zones_separate: ly/4 >= ZONE_SEPARATION x zone_width (zone_width = the largest fitted
     W, surface or height, d; half_cell = ly/4, d).
     Run: v (sqrt(g d)), lx, ly, h (d), z_ref (LAMMPS z of z = 0, d), bin (d), n_blocks,
     n_frames, steps (first, last: LAMMPS timesteps of the window's frames), phi_units,
     source, flags (why it is not a clean steady state; empty when it is),
-    fit_errors (how the fits' errors are made).
+    fit_errors (how the fits' errors are made); insitu_check: InsituFieldCheck as a dict,
+    or None when not asked for.
     """
 
     y: np.ndarray
