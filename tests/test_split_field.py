@@ -122,6 +122,10 @@ def test_the_fit_recovers_the_zone_width(tmp_path):
     assert np.all(np.abs(field.W_z[fitted] - W0) < 3 * field.W_z_err[fitted])
     assert abs(field.y_c_surface) < 3 * field.y_c_surface_err       # the cell's symmetry
     assert field.W_surface_err < 0.1 * W0                             # and the fit resolves W
+    # grains independent from bin to bin: the fits to each block alone scatter as the fit's
+    # error says (a ratio within 3: an error from 5 blocks is itself uncertain by ~35 %)
+    assert 1 / 3 < field.W_surface_blocks_err / field.W_surface_err < 3
+    assert 1 / 3 < field.y_c_surface_blocks_err / field.y_c_surface_err < 3
     assert field.zones_separate and field.half_cell == LY / 4
     # the folded field holds both zones' grains: ly/4 x lx x (one layer) per bin row
     assert field.u.shape == (2 * int(LY / 4 / 0.5), len(field.z))

@@ -394,8 +394,10 @@ class SplitField:
     The surface profile: u_surface, u_surface_err (n_y,) over the bins with centres in
     surface_z = (lo, hi), d, the top SURFACE_LAYER below z_surface (the free surface, d:
     free_surface of phi); its fit W_surface, W_surface_err, y_c_surface, y_c_surface_err
-    (d), chi2_dof_surface; W_surface_blocks_err: the standard error of W over fits to each
-    block's surface profile alone (d; NaN if a block's fit fails).
+    (d), chi2_dof_surface; W_surface_blocks_err, y_c_surface_blocks_err: the standard
+    errors of W and y_c over fits to each block's surface profile alone (d; NaN if a
+    block's fit fails): the bins share the grains' collective motion, which the fit's
+    errors ignore (on the pilot, h 4: 0.24 against the fit's 0.07 d for W).
     Each height's fit: W_z, W_z_err, y_c_z, y_c_z_err (d), chi2_dof_z (n_z,), NaN where
     not fitted (above z_surface, or too few bins); I_centre: the inertial number at the
     zone's centre, (v / (sqrt(pi) W_z)) / sqrt(phi_u p), the erf's largest shear rate.
@@ -430,6 +432,7 @@ class SplitField:
     W_surface_blocks_err: float
     y_c_surface: float
     y_c_surface_err: float
+    y_c_surface_blocks_err: float
     chi2_dof_surface: float
     W_z: np.ndarray
     W_z_err: np.ndarray
@@ -492,7 +495,8 @@ def summary_line(field):
     num = lambda x, spec: "nan" if x is None else format(x, spec)   # JSON null: not fitted
     return (f"W_surface = {num(f['W_surface'], '.3g')} +- {num(f['W_surface_err'], '.2g')} d "
             f"(blocks: +- {num(f['W_surface_blocks_err'], '.2g')}), y_c = "
-            f"{num(f['y_c_surface'], '+.2g')} +- {num(f['y_c_surface_err'], '.2g')} d, chi2/dof "
+            f"{num(f['y_c_surface'], '+.2g')} +- {num(f['y_c_surface_err'], '.2g')} d (blocks: "
+            f"+- {num(f['y_c_surface_blocks_err'], '.2g')}), chi2/dof "
             f"{num(f['chi2_dof_surface'], '.2g')} (surface bins z = {f['surface_z'][0]:.2f}-"
             f"{f['surface_z'][1]:.2f} d); p lithostatic to {num(litho['deviation'], '.1%')} "
             f"(sigma_zz {num(litho['deviation_zz'], '.1%')}) over z = {num(litho['z_range'][0], '.2f')}-"
@@ -502,13 +506,14 @@ def summary_line(field):
 
 
 def _fit_surface(y, sums, layer, v):
-    """(profile u, u_err, ErfFit, block-spread error of W) of the bins `layer` (a z slice)."""
+    """(profile u, u_err, ErfFit, block-spread errors of W and y_c) of the bins `layer` (a z
+    slice)."""
     merged = sums[:, :, layer].sum(2)
     u, u_err = velocity_field(merged)
     fit = fit_erf(y, u, u_err, v)
-    blocks = block_velocities(merged)
-    widths = np.array([fit_erf(y, b, np.ones_like(b), v).W for b in blocks])  # equal weights
-    return u, u_err, fit, float(block_error(widths[:, None])[0])
+    blocks = [fit_erf(y, b, np.ones_like(b), v) for b in block_velocities(merged)]  # equal weights
+    spread = block_error(np.array([[f.W, f.y_c] for f in blocks]))
+    return u, u_err, fit, float(spread[0]), float(spread[1])
 
 
 def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=5,
@@ -555,7 +560,7 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=5,
     layer = (z > z_surface - SURFACE_LAYER) & (z < z_surface)
     if not layer.any():
         layer = z == z[z < z_surface][-1]
-    u_s, u_s_err, surface, blocks_err = _fit_surface(y, sums, layer, v)
+    u_s, u_s_err, surface, W_blocks_err, y_c_blocks_err = _fit_surface(y, sums, layer, v)
     fits = [fit_erf(y, u[:, k], u_err[:, k], v) if z[k] < z_surface else no_fit()
             for k in range(len(z))]
     W_z = np.array([f.W for f in fits])
@@ -570,8 +575,9 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=5,
         y=y, z=z, u=u, u_err=u_err, n_grains=sums[..., 2].sum(0) / analysis.n_frames,
         z_surface=z_surface, surface_z=(float(z[layer][0]), float(z[layer][-1])),
         u_surface=u_s, u_surface_err=u_s_err, W_surface=surface.W, W_surface_err=surface.W_err,
-        W_surface_blocks_err=blocks_err, y_c_surface=surface.y_c,
-        y_c_surface_err=surface.y_c_err, chi2_dof_surface=surface.chi2_dof,
+        W_surface_blocks_err=W_blocks_err, y_c_surface=surface.y_c,
+        y_c_surface_err=surface.y_c_err, y_c_surface_blocks_err=y_c_blocks_err,
+        chi2_dof_surface=surface.chi2_dof,
         W_z=W_z, W_z_err=np.array([f.W_err for f in fits]), y_c_z=np.array([f.y_c for f in fits]),
         y_c_z_err=np.array([f.y_c_err for f in fits]),
         chi2_dof_z=np.array([f.chi2_dof for f in fits]), I_centre=I_centre,
