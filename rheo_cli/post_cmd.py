@@ -109,7 +109,8 @@ def register_field(dem_commands):
     p.add_argument("--bin", type=float, default=0.5, help="bin width in y and z, d")
     p.add_argument("--from-step", type=int, help="start of the window (default: the "
                    "provenance's steady.from_step)")
-    p.add_argument("--blocks", type=int, default=5, help="blocks in time for error bars")
+    p.add_argument("--blocks", type=int, default=10, help="blocks in time for error bars "
+                   "(default 10: validation.post.split_field.FIELD_BLOCKS)")
     p.add_argument("--allow-unsteady", action="store_true", help="average a run that is "
                    "unfinished or not steady; the result carries 'flags'")
     p.add_argument("--allow-truncated", action="store_true", help="drop an incomplete "

@@ -74,6 +74,10 @@ ZONE_SEPARATION = 2.0
 ZONE_SEPARATION widths W: there erf(2) = 0.995 of the velocity jump is reached."""
 FLOAT_PRECISION = 1e-6
 """Relative precision of a dumped velocity (6 significant digits; MDAnalysis reads float32)."""
+FIELD_BLOCKS = 10
+"""Blocks in time for the field's error bars (more than the profiles' 5: the fits weight each
+bin by its block error, and a weight from 5 blocks is uncertain by 35 %; on synthetic
+profiles the pull (W - W0)/W_err scattered by 1.4 with 5 blocks, 1.1 with 10)."""
 MIN_FIT_BINS = 5
 """Fewest bins with a finite velocity and error for a profile to be fitted (2 parameters)."""
 
@@ -154,7 +158,7 @@ class SplitFieldAnalysis(AnalysisBase):
         At ``run``, a non-finite position or velocity.
     """
 
-    def __init__(self, universe, index, z_ref, ly, bin=0.5, n_blocks=5, z_max=None,
+    def __init__(self, universe, index, z_ref, ly, bin=0.5, n_blocks=FIELD_BLOCKS, z_max=None,
                  select="type 1", rho_p=RHO_P, source="", **kwargs):
         super().__init__(universe.trajectory, **kwargs)
         if not (np.isfinite(bin) and 0 < bin <= ly / 4):
@@ -262,14 +266,38 @@ def no_fit(n_bins=0):
     return ErfFit(np.nan, np.nan, np.nan, np.nan, np.nan, n_bins)
 
 
+def bin_averaged_erf(y, w, c, bin):
+    """erf((y' - c)/w) averaged over bins of width `bin` centred on `y` (the grains of a
+    bin fill it evenly): (w/bin) [F(x+) - F(x-)], F(x) = x erf(x) + exp(-x^2)/sqrt(pi),
+    x+- = (y +- bin/2 - c)/w. Its width is sqrt(w^2 + bin^2/6): the erf at the bin
+    centres would give a W too large by that (0.5 % at W = 2 d, bin 0.5 d).
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        Bin centres, d.
+    w, c : float
+        Width and centre, d.
+    bin : float
+        d.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    antiderivative = lambda x: x * erf(x) + np.exp(-x * x) / np.sqrt(np.pi)
+    return w / bin * (antiderivative((y + bin / 2 - c) / w) - antiderivative((y - bin / 2 - c) / w))
+
+
 def fit_erf(y, u, u_err, v):
-    """Fit u/(v/2) = erf((y - y_c)/W) to a profile (curve_fit, sigma = u_err/(v/2),
+    """Fit u/(v/2) = erf((y - y_c)/W), averaged over each bin (`bin_averaged_erf`, the bin
+    width from the spacing of `y`), to a profile (curve_fit, sigma = u_err/(v/2),
     absolute_sigma; errors scaled by the Birge ratio when chi2/dof > 1).
 
     Parameters
     ----------
     y : numpy.ndarray
-        Folded coordinate y', d.
+        Folded coordinate y', d: bin centres, evenly spaced.
     u, u_err : numpy.ndarray
         u_x and its error, sqrt(g d) (bins where either is not finite, or u_err <= 0, are
         left out).
@@ -284,8 +312,9 @@ def fit_erf(y, u, u_err, v):
     n = int(use.sum())
     if n < MIN_FIT_BINS:
         return no_fit(n)
+    bin = float(np.median(np.diff(y)))
     y, target, sigma = y[use], u[use] / (v / 2), u_err[use] / (v / 2)
-    model = lambda y, w, c: erf((y - c) / w)
+    model = lambda y, w, c: bin_averaged_erf(y, w, c, bin)
     try:
         (w, c), cov = curve_fit(model, y, target, p0=(1.0, 0.0), sigma=sigma,
                                 absolute_sigma=True, bounds=((1e-3, -np.inf), (np.inf, np.inf)))
@@ -516,7 +545,7 @@ def _fit_surface(y, sums, layer, v):
     return u, u_err, fit, float(spread[0]), float(spread[1])
 
 
-def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=5,
+def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIELD_BLOCKS,
                 phi_units=PHI_UNITS, source="", flags=()):
     """The SplitField of an open dump over the frames from `from_step` (see `field_run`).
 
@@ -592,7 +621,7 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=5,
         flags=tuple(flags))
 
 
-def field_run(path, bin=0.5, from_step=None, n_blocks=5, allow_unsteady=False,
+def field_run(path, bin=0.5, from_step=None, n_blocks=FIELD_BLOCKS, allow_unsteady=False,
               allow_truncated=False, check_insitu=False):
     """The SplitField of a split-bottom run directory over its steady window (default: from
     provenance steady.from_step), stresses in rho g d with the run's phi_for_stress_units.
@@ -679,7 +708,7 @@ def _chunk_outputs(path, from_step):
     return names, outputs
 
 
-def read_insitu_field(path, ly, bin, from_step=0, n_blocks=5):
+def read_insitu_field(path, ly, bin, from_step=0, n_blocks=FIELD_BLOCKS):
     """The in-situ field (profile_yz.chunk: Coord1 = y, Coord2 = z bin centres, LAMMPS
     coordinates) folded as the dump's (`split_distance`): an InsituField.
 
@@ -769,7 +798,7 @@ class InsituFieldCheck:
         return asdict(self)
 
 
-def insitu_check(run, universe, index, n_blocks=5):
+def insitu_check(run, universe, index, n_blocks=FIELD_BLOCKS):
     """Compare the dump's folded field with profile_yz.chunk's over the same window, on the
     chunk's grid (its bin, z from its lower edge), both folded alike. The window is that of
     the in-situ outputs from the run's from_step on: the dump's frames from the first such
