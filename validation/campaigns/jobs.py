@@ -37,6 +37,7 @@ from dem_inputs.engine.monitor import STEADY_TOL
 from dem_inputs.engine.runner import DONE, TIME_LIMIT, RunInUse
 from dem_inputs.geometries import geometry_of
 from validation.campaigns.dataset import FLOWING_KE, LAST_ROWS, THERMO_STRIDE, write_index
+from validation.dataset.schemas import check_case_files
 
 
 JOBS = ".submitit"
@@ -801,6 +802,7 @@ def process_case(case, run_dir, data_dir):
         profile = profile_run(run_dir, from_step=record["steady"]["from_step"]).to_dict()
         files["profile.json"] = json.dumps(to_jsonable(profile))
     files["provenance.json"] = json.dumps(record, indent=1)
+    check_case_files(files, record["deck"])  # BadInput naming a file its schema refuses (validation/dataset)
     replace_folder(out, files)
     return record
 

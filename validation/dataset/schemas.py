@@ -1,0 +1,259 @@
+"""The schemas of a processed DEM case's files: JSON Schemas (draft 2020-12) for the JSON
+files and Frictionless Table Schemas for the CSV files, kept in the dataset itself
+(``<dataset>/schemas/``, SCHEMA_FOLDER) so that a copy of the folder carries them.
+
+Which schema a file has follows from its name (SCHEMA_OF), and for thermo.csv from its
+case's deck (provenance.json beside it): ``thermo.<deck>.schema.json``. The JSON checks
+use `jsonschema`; the CSV checks here read the header (its columns must be among the
+schema's fields, `fieldsMatch: superset`, and hold step, time and ke) and, when asked,
+every cell against its field's type. Units are in each field's description.
+"""
+import csv
+import io
+import json
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+SCHEMA_FOLDER = "schemas"
+PROJECT_SCHEMAS = Path(__file__).resolve().parents[1] / "data" / "dem" / SCHEMA_FOLDER
+"""The project's schemas (in the committed dataset); `rheo data manifest` copies them into
+a user's folder."""
+SCHEMA_OF = {"provenance.json": "provenance.schema.json", "profile.json": "profile.schema.json",
+             "bulk.json": "bulk.schema.json", "field.json": "field.schema.json",
+             "hstop_bisection.json": "hstop_bisection.schema.json",
+             "convergence.csv": "convergence.schema.json"}
+"""File name -> its schema's file name (thermo.csv: thermo_schema_name)."""
+REQUIRED_COLUMNS = ("step", "time", "ke")
+
+
+def thermo_schema_name(deck):
+    """The Table Schema file of a deck's thermo.csv.
+
+    Parameters
+    ----------
+    deck : str
+        The provenance's deck (chute, shear_gravity, simple_shear, split_bottom).
+
+    Returns
+    -------
+    str
+    """
+    return f"thermo.{deck}.schema.json"
+
+
+def schema_name(relpath, deck_of):
+    """The schema file (under SCHEMA_FOLDER) of a dataset file, or None (README.md, the
+    schemas themselves).
+
+    Parameters
+    ----------
+    relpath : str
+        The file's path in the dataset, "/"-separated.
+    deck_of : callable
+        case folder name -> its deck (for thermo.csv).
+
+    Returns
+    -------
+    str or None
+    """
+    parts = relpath.split("/")
+    if parts[0] == SCHEMA_FOLDER:
+        return None
+    if parts[-1] == "thermo.csv" and len(parts) == 2:
+        return thermo_schema_name(deck_of(parts[0]))
+    return SCHEMA_OF.get(parts[-1])
+
+
+@lru_cache(maxsize=None)
+def _load(folder, name):
+    return json.loads((Path(folder) / name).read_text())
+
+
+def load_schema(folder, name):
+    """A schema of a dataset's SCHEMA_FOLDER (read once per process).
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        The dataset's schema folder.
+    name : str
+
+    Returns
+    -------
+    dict
+    """
+    return _load(str(Path(folder).resolve()), name)
+
+
+@lru_cache(maxsize=None)
+def _validator(folder, name):
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(_load(folder, name))
+
+
+def json_problems(value, folder, name):
+    """What makes a JSON document invalid against a JSON Schema: one line per error.
+
+    Parameters
+    ----------
+    value : object
+        The parsed document.
+    folder : str or pathlib.Path
+        The dataset's schema folder.
+    name : str
+        The schema's file name in it.
+
+    Returns
+    -------
+    list of str
+        "at <path>: <message>", empty when it validates.
+    """
+    validator = _validator(str(Path(folder).resolve()), name)
+    errors = sorted(validator.iter_errors(value), key=lambda e: list(map(str, e.absolute_path)))
+    return [f"at {'/'.join(map(str, e.absolute_path)) or '(top)'}: {e.message[:160]}" for e in errors]
+
+
+BOOLEANS = ("true", "false", "True", "False", "TRUE", "FALSE", "1", "0")
+"""Table Schema's default trueValues and falseValues."""
+
+
+def _boolean(text):
+    if text not in BOOLEANS:
+        raise ValueError(text)
+
+
+CONVERT = {"integer": int, "number": float, "boolean": _boolean, "string": str}
+
+
+def _cell_ok(text, kind):
+    """Whether one cell is of its field's type ("" is a missing value: Table Schema's
+    default missingValues)."""
+    try:
+        text == "" or CONVERT[kind](text)
+    except ValueError:
+        return False
+    return True
+
+
+def _numeric_table(text, kinds):
+    """Whether a table of numeric fields only parses whole (numpy, in C: the thermo series),
+    its integer fields integral; False sends it to the row-by-row check, which names the cell."""
+    if any(k not in ("integer", "number") for k in kinds):
+        return False
+    try:
+        values = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
+    except ValueError:
+        return False
+    integers = [n for n, k in enumerate(kinds) if k == "integer"]
+    return values.shape[1] == len(kinds) and bool(np.all(values[:, integers] == np.round(values[:, integers])))
+
+
+def table_problems(text, schema, cells=True):
+    """What makes a CSV text invalid against a Table Schema of this dataset: a header
+    column that is not one of its fields (fieldsMatch superset), a missing step, time or
+    ke (thermo), a row of the wrong length, and with `cells` a cell that is not of its
+    field's type (the first few).
+
+    Parameters
+    ----------
+    text : str
+        The CSV text.
+    schema : dict
+        A Table Schema ({"fields": [{"name", "type"}, ...]}).
+    cells : bool, optional
+        Check every row (default); False checks the header only.
+
+    Returns
+    -------
+    list of str
+    """
+    rows = csv.reader(io.StringIO(text))
+    header = next(rows, None)
+    if header is None:
+        return ["empty: no header row"]
+    types = {f["name"]: f["type"] for f in schema["fields"]}
+    problems = [f"column {c!r} is not a field of {schema.get('$id', 'its schema')}" for c in header if c not in types]
+    if schema.get("$id", "").startswith("thermo."):
+        problems += [f"no column {c!r}" for c in REQUIRED_COLUMNS if c not in header]
+    if problems or not cells:
+        return problems
+    kinds = [types[c] for c in header]
+    if _numeric_table(text, kinds):
+        return []
+    converters = [CONVERT[k] for k in kinds]
+    for number, row in enumerate(rows, start=2):
+        if len(row) != len(header):
+            problems.append(f"row {number}: {len(row)} cells, the header has {len(header)}")
+        else:
+            try:  # the fast path: every cell converts
+                [convert(v) for convert, v in zip(converters, row) if v]
+            except ValueError:
+                problems += [f"row {number}, column {c!r}: {v!r} is not {k}" for c, v, k in zip(header, row, kinds)
+                             if not _cell_ok(v, k)]
+        if len(problems) >= 5:
+            break
+    return problems
+
+
+def file_problems(name, text, folder, schema, cells=True):
+    """What makes a dataset file's text invalid against its schema (JSON or Table Schema).
+
+    Parameters
+    ----------
+    name : str
+        The file's name (".json" or ".csv").
+    text : str
+    folder : str or pathlib.Path
+        The dataset's schema folder.
+    schema : str
+        The schema's file name in it (schema_name).
+    cells : bool, optional
+        CSV: check every cell (default) or the header only.
+
+    Returns
+    -------
+    list of str
+    """
+    if name.endswith(".csv"):
+        return table_problems(text, load_schema(folder, schema), cells)
+    try:
+        value = json.loads(text)  # NaN and Infinity as Python reads them (the writers' json.dumps)
+    except json.JSONDecodeError as err:
+        return [f"not JSON: {err}"]
+    return json_problems(value, folder, schema)
+
+
+def check_case_files(files, deck, schema_folder=PROJECT_SCHEMAS):
+    """BadInput naming the first file of a processed case, as about to be written, that
+    does not validate against its schema: the campaign's check that what it commits is
+    what the schemas say.
+
+    Parameters
+    ----------
+    files : dict of str
+        {file name: text} of one case folder (validation.campaigns.jobs.process_case).
+    deck : str
+        The case's deck.
+    schema_folder : str or pathlib.Path, optional
+        Where the schemas are (default the project's).
+
+    Raises
+    ------
+    BadInput
+        A file whose text does not validate (its name, the schema, the first problems).
+    """
+    from dem_inputs.engine.errors import BadInput
+
+    for name, text in files.items():
+        schema = schema_name(f"case/{name}", lambda _: deck)
+        if schema is None:
+            continue
+        if not (Path(schema_folder) / schema).is_file():
+            raise BadInput(f"{name}: no schema {schema} in {schema_folder} (a deck of its own needs its "
+                           "thermo Table Schema there)")
+        problems = file_problems(name, text, schema_folder, schema)
+        if problems:
+            raise BadInput(f"{name} does not validate against {schema}: {'; '.join(problems[:3])}")
