@@ -20,7 +20,7 @@ import os
 import sys
 from pathlib import Path
 
-from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
+from rheo_cli import campaign_cmd, data_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
 from dem_inputs.engine.errors import BadInput, RunFailed, Unavailable, deliberate
 from rheo_model.law import load_installed_laws
 from rheo_cli.output import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL
@@ -65,6 +65,7 @@ def build_parser():
     post_cmd.register_dem(dem)
     campaign_cmd.register(dem)
     validate_cmd.register(commands)
+    data_cmd.register(commands)
     return parser
 
 

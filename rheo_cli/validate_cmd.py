@@ -1,4 +1,6 @@
 """`rheo validate` (the main job) and `rheo calibrate`."""
+import sys
+
 from rheo_cli.output import emit
 
 
@@ -27,6 +29,13 @@ def cmd_validate(args):
     if args.runs is not None and not load_cases(args.runs):
         raise ValueError(f"--runs {args.runs}: no usable run in it (a run directory with a provenance.json "
                          "of status finished or arrested and a thermo.csv)")
+    if not args.no_verify:  # a corrupt package is refused (BadInput naming its file); an unpackaged --runs noted
+        from validation.campaigns.dataset import DATA_DIR
+        from validation.dataset.verify import check_before_scoring
+
+        note = check_before_scoring(DATA_DIR if args.runs is None else args.runs)
+        if note:
+            print(f"rheo: {note}", file=sys.stderr)
     metrics = validate(args.out, runs=args.runs, with_model_figures=not args.no_model_figures)
     if not metrics:
         raise ValueError(f"nothing to score: the cases{f' in {args.runs}' if args.runs else ''} hold no steady "
@@ -106,6 +115,8 @@ def register(commands):
     p.add_argument("--runs", help="folder of your own run directories (default: the committed "
                                    "reference data in validation/data/dem)")
     p.add_argument("--no-model-figures", action="store_true", help="skip the paper's model figures")
+    p.add_argument("--no-verify", action="store_true", help="score the dataset without checking it against its "
+                                                            "datapackage.json first (for edits on purpose)")
     p.add_argument("--law", action="append", default=[], metavar="MODULE:CLASS", help=LAW_HELP)
     p.add_argument("--json", action="store_true", help="one JSON summary on stdout")
     p.set_defaults(func=cmd_validate)

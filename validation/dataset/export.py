@@ -1,0 +1,199 @@
+"""The dataset as one tidy long table: one row per case, quantity and (where it has one)
+coordinate, with its value, 1σ error, unit and the file it came from; written as CSV with
+its Frictionless Table Schema beside it (``<OUT>.schema.json``), so that pandas or R read
+it without this project.
+
+Quantities (QUANTITIES): the steady depth profiles of profile.json per bin (u, phi, I, mu,
+pressure at coordinate z); the simple shears' bulk I, mu, phi, pressure (bulk.json); the
+arrest trials' outcome, arrest time and t_max (hstop/hstart trials: provenance.json); the
+plane shears' band width, creeping tail and plate friction (validation.post.shear_data on
+profile.json and thermo.csv, as the scoring computes them); the split-bottom zone width W
+at the surface and per height (field.json). Every case row carries the case's parameters
+(theta, h, p0, plate speed, I asked, seed).
+"""
+import csv
+import io
+import json
+from pathlib import Path
+
+from dem_inputs.engine import rundir
+from dem_inputs.geometries import geometry_of
+from validation.campaigns.dataset import processed_cases
+from validation.campaigns.dem_case import DemCase
+
+COLUMNS = (
+    ("case", "string", "the case (its folder in the dataset)"),
+    ("deck", "string", "the LAMMPS deck: chute, shear_gravity, simple_shear, split_bottom"),
+    ("series", "string", "standard (std base, polydisperse grains), sparse (the older monodisperse sparse-base "
+                         "series: never score it with the standard one), ondem (the ON-DEM benchmark's files)"),
+    ("theta", "number", "inclination, degrees"),
+    ("h", "number", "layer thickness asked, d"),
+    ("p0", "number", "plate or box pressure asked, rho g d"),
+    ("plate_speed", "number", "plate speed asked, sqrt(g d) (split-bottom: the halves' relative speed)"),
+    ("inertial_number_asked", "number", "simple shear: the I asked"),
+    ("seed", "integer", "random seed of the packing (one realization per seed)"),
+    ("quantity", "string", "what `value` is (QUANTITIES)"),
+    ("coordinate", "string", "what z is: height above base, depth below plate, height above the split-bottom base"),
+    ("z", "number", "the bin's coordinate, d (empty: a scalar quantity)"),
+    ("value", "number", "the quantity, in `unit`"),
+    ("error", "number", "its 1 sigma error (block averages over the steady window), in `unit`"),
+    ("text", "string", "a quantity's word (trial outcome: arrested or flowing)"),
+    ("unit", "string", "unit of value and error: d, sqrt(g d), sqrt(d/g), rho g d, or 1 (dimensionless)"),
+    ("source", "string", "the dataset file(s) the number comes from"),
+)
+PROFILE = {"u": "sqrt(g d)", "phi": "1", "I": "1", "mu": "1", "pressure": "rho g d"}
+"""profile.json's per-bin quantities exported, and their units."""
+BULK = {"I": "1", "mu": "1", "phi": "1", "pressure": "rho g d"}
+BAND = {"band_width": "d", "tail_length": "d", "mu0": "1"}
+"""validation.post.shear_data.ShearBand's fields exported, with their errors (``*_err``)."""
+QUANTITIES = ("profile_" + ", profile_".join(PROFILE) + "; bulk_" + ", bulk_".join(BULK)
+              + "; trial_outcome, trial_arrest_time, trial_t_max; shear_" + ", shear_".join(BAND)
+              + "; split_W_surface, split_W_z")
+
+
+def _series(name):
+    return "ondem" if name.startswith("ondem") else "standard" if "std" in name or not name.startswith(
+        ("chute_", "shear_", "hstop_", "hstart_")) else "sparse"
+
+
+def _case_columns(case):
+    """The columns every row of a case shares."""
+    p = case.parameters
+    return {"case": case.name, "deck": case.deck, "series": _series(case.name), "theta": p.get("theta"),
+            "h": p.get("h"), "p0": p.get("p0"), "plate_speed": p.get("us", p.get("v")),
+            "inertial_number_asked": p.get("inertial_number"), "seed": case.provenance.get("seed")}
+
+
+def _profile_rows(case):
+    profile = case.profile
+    source = f"{case.name}/profile.json"
+    for quantity, unit in PROFILE.items():
+        errors = profile.get(f"{quantity}_err") or [None] * len(profile["z"])
+        for z, value, error in zip(profile["z"], profile[quantity], errors):
+            yield {"quantity": f"profile_{quantity}", "coordinate": profile["coordinate"], "z": z,
+                   "value": value, "error": error, "unit": unit, "source": source}
+
+
+def _bulk_rows(folder, case):
+    bulk = json.loads((folder / "bulk.json").read_text())
+    for quantity, unit in BULK.items():
+        yield {"quantity": f"bulk_{quantity}", "value": bulk[quantity], "error": bulk[f"{quantity}_err"],
+               "unit": unit, "source": f"{case.name}/bulk.json"}
+
+
+def _trial_rows(case):
+    campaign = case.provenance["campaign"]
+    trial = campaign.get("bisection") or campaign.get("trial")
+    source = f"{case.name}/provenance.json"
+    outcome = {"arrested": "arrested", "finished": "flowing"}[case.status]
+    arrest = (case.provenance.get("arrest_times") or {}).get("elastic")
+    yield {"quantity": "trial_outcome", "text": outcome, "unit": "1", "source": source}
+    yield {"quantity": "trial_arrest_time", "value": arrest, "unit": "sqrt(d/g)", "source": source}
+    yield {"quantity": "trial_t_max", "value": trial["t_max"], "unit": "sqrt(d/g)", "source": source}
+
+
+def _band_rows(folder, case):
+    from validation.post.shear_data import plate_speed, shear_band
+
+    start = case.steady["from_step"] or 0
+    thermo = rundir.read_thermo(folder / "thermo.csv")
+    us = case.geometry["us"] or plate_speed(thermo, start)[0]
+    band = shear_band(case.profile, thermo, us, case.geometry["p0"], from_step=start)
+    source = f"{case.name}/profile.json, thermo.csv (validation.post.shear_data.shear_band)"
+    for quantity, unit in BAND.items():
+        yield {"quantity": f"shear_{quantity}", "value": getattr(band, quantity),
+               "error": getattr(band, f"{quantity}_err"), "unit": unit, "source": source}
+
+
+def _field_rows(folder, case):
+    field = json.loads((folder / "field.json").read_text())
+    source = f"{case.name}/field.json"
+    yield {"quantity": "split_W_surface", "value": field["W_surface"], "error": field["W_surface_err"],
+           "unit": "d", "source": source}
+    for z, w, e in zip(field["z"], field["W_z"], field.get("W_z_err") or [None] * len(field["z"])):
+        yield {"quantity": "split_W_z", "coordinate": "height above the split-bottom base", "z": z,
+               "value": w, "error": e, "unit": "d", "source": source}
+
+
+def case_rows(data_dir, name):
+    """The table's rows of one processed case.
+
+    Parameters
+    ----------
+    data_dir : str or pathlib.Path
+    name : str
+
+    Returns
+    -------
+    list of dict
+        Keys among COLUMNS' names; None where a row has no such value.
+    """
+    folder = Path(data_dir) / name
+    profile = folder / "profile.json"
+    case = DemCase(name, json.loads((folder / "provenance.json").read_text()),
+                   json.loads(profile.read_text()) if profile.is_file() else None)
+    campaign = case.provenance.get("campaign", {})
+    rows = []
+    if "bisection" in campaign or "trial" in campaign:
+        rows += _trial_rows(case)
+    if case.profile is not None:
+        rows += _profile_rows(case)
+        if geometry_of(case.deck).scored_by("shear") and case.steady_reached:
+            rows += _band_rows(folder, case)
+    if (folder / "bulk.json").is_file():
+        rows += _bulk_rows(folder, case)
+    if (folder / "field.json").is_file():
+        rows += _field_rows(folder, case)
+    shared = _case_columns(case)
+    return [{**shared, **row} for row in rows]
+
+
+def table_schema():
+    """The table's Frictionless Table Schema.
+
+    Returns
+    -------
+    dict
+    """
+    return {"title": "The DEM reference dataset as a tidy long table (validation/dataset/export.py)",
+            "description": f"One row per case, quantity and coordinate. Quantities: {QUANTITIES}.",
+            "fields": [{"name": n, "type": t, "description": d} for n, t, d in COLUMNS],
+            "missingValues": [""]}
+
+
+def _cell(value):
+    if value is None or (isinstance(value, float) and value != value):
+        return ""
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def export(data_dir, out):
+    """Write the tidy table of a processed dataset to `out` (CSV) and its Table Schema to
+    ``<out>.schema.json``.
+
+    Parameters
+    ----------
+    data_dir : str or pathlib.Path
+        A processed dataset.
+    out : str or pathlib.Path
+        The CSV file to write (its folder must exist).
+
+    Returns
+    -------
+    dict
+        ``out``, ``schema`` (paths), ``rows``, ``cases`` (cases with rows).
+    """
+    rows, cases = [], 0
+    for name in processed_cases(data_dir):
+        found = case_rows(data_dir, name)
+        cases += bool(found)
+        rows += found
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow([n for n, _, _ in COLUMNS])
+    writer.writerows([_cell(row.get(n)) for n, _, _ in COLUMNS] for row in rows)
+    out = Path(out)
+    schema = out.with_name(out.name + ".schema.json")
+    rundir.write_atomic(out, text.getvalue())
+    rundir.write_atomic(schema, json.dumps(table_schema(), indent=1) + "\n")
+    return {"out": str(out), "schema": str(schema), "rows": len(rows), "cases": cases}
