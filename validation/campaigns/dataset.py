@@ -142,10 +142,48 @@ def drift_text(change, error):
     return f"{change:+.3f} ± {error:.3f}"
 
 
+PREAMBLE = """\
+A citable, checkable DEM reference of one granular material (the Frictionless Data Package
+`datapackage.json` here lists every file with its SHA-256, size, schema and licence; its
+version and `CHANGELOG.md` say what changed; `rheo data verify` checks a copy, `rheo data
+export DIR --to table.csv` writes one tidy long table that pandas or R read without this
+project; cite it with the repository's `CITATION.cff`).
+
+What was simulated (LAMMPS, `dem_inputs/`): flows on a rough inclined plane (`chute_*`,
+and the ON-DEM benchmark's `ondem_*`), arrest and start trials near the stopping height
+(`hstop_*`, `hstart_*`: bisections in h at fixed angle, `hstop_bisection.json`), plane
+shear under gravity below a rough plate at pressure p0 and speed u (`shear_*`),
+homogeneous simple shear in a Lees-Edwards box at pressure p0 and inertial number I
+(`simple_*`: the material's mu(I), phi(I); `convergence.csv`: its numerical knobs), and the
+linear split-bottom cell (`split_*`: a velocity field, field.json).
+Material (dem_inputs/README.md): Hookean contacts with tangential history, kn = 2e5 m g/d,
+kt = 2/7 kn, normal damping 50 sqrt(g/d) per reduced mass (restitution ~0.88), tangential
+damping half of it (contact set `project`; `ondem`: equal), friction 0.5, dt = 1e-4 sqrt(d/g);
+diameters uniform in [0.9, 1.1] d, grain density 6/pi (mass 1 for d = 1); the standard
+base is a frozen 1.2 d slice of a random packing (`chute_std_*`, `shear_std_*`); the
+sparse-base series (names without `std`, monodisperse grains) is an older material: never
+score the two together.
+Arrest: a run stops when the KE per grain falls below 1e-5 m g d (`ke`) or E_kin/E_elastic
+below 1e-5 (`elastic`, MercuryDPM's hstop test) at t >= 10 sqrt(d/g); an hstop trial that
+still flows at t_max (500) counts as flowing.
+Known limits: one realization (one seed: one base, one packing) per case unless its name is
+tagged `_s{seed}`; block errors measure time noise, not the spread over realizations
+(issue #29). The raw dumps are not part of the dataset: profiles and fields cannot be
+recomputed from it, the thermo series are thinned (`campaign.thermo_stride` in each
+provenance), and bulk.json's thermo-derived values are computed from the committed,
+thinned series (since 1.0.0). The steady-state drifts in provenance were judged on the
+full series: the chutes' recompute from thermo.csv to 0.02 sigma, the plates' and simple
+shears' (stress series that decorrelate within 1000 steps) do not.
+Licence: CC-BY-4.0 (data); dem_inputs/ondem/ files BSD 2-Clause.
+"""
+"""The index's fixed preamble: what was simulated, the material, the arrest rule, the known
+limits and the licence."""
+
+
 def _index_header():
-    """The index's preamble (what a case folder holds, the units, the steady-state test) and
-    its table header."""
-    return ["# DEM reference dataset", "",
+    """The index's preamble (PREAMBLE, what a case folder holds, the units, the steady-state
+    test) and its table header."""
+    return ["# DEM reference dataset", "", *PREAMBLE.splitlines(), "",
             "Produced by `rheo dem campaign` from a case table with the project's decks and",
             "runner (cores and launcher per run in its provenance); the raw dumps stay in the runs",
             "folder. Per case: `provenance.json` (all parameters, seed, LAMMPS version, deck hash,",
