@@ -126,7 +126,7 @@ def resource(folder, relpath, deck_of):
              "encoding": "utf-8", "bytes": path.stat().st_size, "hash": f"sha256:{sha256(path)}",
              "licenses": [LICENCE]}
     schema = schemas.schema_name(relpath, deck_of)
-    if schema is not None:
+    if schema is not None and (Path(folder) / schemas.SCHEMA_FOLDER / schema).is_file():  # (a user's deck: none)
         entry["schema" if fmt == "csv" else "jsonSchema"] = f"{schemas.SCHEMA_FOLDER}/{schema}"
     if fmt == "csv":
         entry["dialect"] = {"delimiter": ",", "header": True}
@@ -261,12 +261,25 @@ def invalid_files(folder, paths, deck_of):
     found = {}
     for relpath in paths:
         schema = schemas.schema_name(relpath, deck_of)
-        if schema is not None:
+        if schema is not None and (folder / schemas.SCHEMA_FOLDER / schema).is_file():
             problems = schemas.file_problems(relpath, (folder / relpath).read_text(),
                                              folder / schemas.SCHEMA_FOLDER, schema)
             if problems:
                 found[relpath] = problems
     return found
+
+
+def refuse_invalid(folder, paths, deck_of):
+    """BadInput naming every file of `paths` that does not validate (invalid_files).
+
+    Raises
+    ------
+    BadInput
+    """
+    bad = invalid_files(folder, paths, deck_of)
+    if bad:
+        raise BadInput("invalid files, not manifested: " + "; ".join(
+            f"{p}: {problems[0]}" for p, problems in bad.items()))
 
 
 def copy_schemas(folder):
@@ -319,7 +332,8 @@ def write_manifest(folder):
     Raises
     ------
     BadInput
-        Not a folder, no case in it, or files that do not validate (each named).
+        Not a folder, no case in it, files that do not validate (each named), or names
+        that clash.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -329,25 +343,19 @@ def write_manifest(folder):
     copy_schemas(folder)
     deck_of = deck_reader(folder)
     resources = [resource(folder, p, deck_of) for p in package_files(folder)]
-    names = [r["name"] for r in resources]
-    if len(set(names)) != len(names):
+    if len({r["name"] for r in resources}) != len(resources):
         raise BadInput(f"{folder}: two files differ only in letter case: resource names would clash")
     old = read_descriptor(folder)
     added, changed, removed = changes(old["resources"] if old else [], resources)
     level = bump_level(added, changed, removed) if old else "first release"
-    # an unchanged file under unchanged schemas is the one the previous manifest validated
-    unvalidated = [r["path"] for r in resources] if level in ("major", "first release") else added + changed
-    bad = invalid_files(folder, unvalidated, deck_of)
-    if bad:
-        raise BadInput("invalid files, not manifested: " + "; ".join(
-            f"{p}: {problems[0]}" for p, problems in bad.items()))
+    refuse_invalid(folder, [r["path"] for r in resources] if level in ("major", "first release")
+                   else added + changed, deck_of)  # an unchanged file under unchanged schemas: validated before
     version = FIRST_VERSION if old is None else bumped(old["version"], level) if level else old["version"]
     descriptor = _descriptor(folder, version, resources)
     if level:
-        today = time.strftime("%Y-%m-%d", time.gmtime())
+        entry = changelog_entry(version, level, added, changed, removed, time.strftime("%Y-%m-%d", time.gmtime()))
         log = folder / CHANGELOG
-        previous = log.read_text().split("\n", 2)[2] if log.is_file() else ""
-        entry = changelog_entry(version, level, added, changed, removed, today)
+        previous = log.read_text().split("\n", 2)[2] if log.is_file() else ""  # (its title and blank line off)
         rundir.write_atomic(log, f"# CHANGELOG of {descriptor['name']}\n\n{entry}\n{previous}")
         rundir.write_atomic(folder / DESCRIPTOR, json.dumps(descriptor, indent=1) + "\n")
     return {"version": version, "previous": old["version"] if old else None, "level": level,

@@ -229,7 +229,8 @@ def file_problems(name, text, folder, schema, cells=True):
 def check_case_files(files, deck, schema_folder=PROJECT_SCHEMAS):
     """BadInput naming the first file of a processed case, as about to be written, that
     does not validate against its schema: the campaign's check that what it commits is
-    what the schemas say.
+    what the schemas say (a thermo.csv of a deck without its thermo.<deck>.schema.json, a
+    geometry of the user's own, is not checked).
 
     Parameters
     ----------
@@ -252,8 +253,7 @@ def check_case_files(files, deck, schema_folder=PROJECT_SCHEMAS):
         if schema is None:
             continue
         if not (Path(schema_folder) / schema).is_file():
-            raise BadInput(f"{name}: no schema {schema} in {schema_folder} (a deck of its own needs its "
-                           "thermo Table Schema there)")
+            continue  # a deck of a user's own geometry, without a thermo Table Schema: not checked
         problems = file_problems(name, text, schema_folder, schema)
         if problems:
             raise BadInput(f"{name} does not validate against {schema}: {'; '.join(problems[:3])}")

@@ -61,15 +61,15 @@ def _invalid(folder, relpath, deck_of):
         schema = schemas.schema_name(relpath, deck_of)
     except package.BadInput as err:
         return [f"{relpath}: invalid ({err})"]
-    if schema is None:
-        return []
+    if schema is None or not (Path(folder) / schemas.SCHEMA_FOLDER / schema).is_file():
+        return []  # no schema (README.md, the schemas, a user's own deck's thermo.csv)
     try:
         text = (Path(folder) / relpath).read_text()
     except UnicodeDecodeError:
         return [f"{relpath}: invalid (not UTF-8 text)"]
     try:
         bad = schemas.file_problems(relpath, text, Path(folder) / schemas.SCHEMA_FOLDER, schema)
-    except (OSError, ValueError) as err:  # the schema itself missing or not JSON (named as such too)
+    except (OSError, ValueError) as err:  # the schema itself not readable JSON (named as changed too)
         return [f"{relpath}: invalid (its schema {schema} cannot be read: {type(err).__name__})"]
     return [f"{relpath}: invalid ({'; '.join(bad[:3])})"] if bad else []
 
