@@ -15,8 +15,10 @@ from dataclasses import fields
 
 import numpy as np
 
-from rheo_cli.output import check_folder, check_number, emit
-from rheo_model import DEFAULT_RESOLUTION, InclinedPlane, PlaneShearGravity, SelfActivated, solve
+from rheo_cli.output import BadInput, check_folder, check_number, emit
+from rheo_model import (DEFAULT_RESOLUTION, InclinedPlane, PlaneShearGravity, SelfActivated, SplitBottomCell,
+                        solve)
+from rheo_model import antiplane
 from rheo_model.domain import MAX_DEPTH
 from rheo_model.grid import MIN_RESOLUTION
 from rheo_model.law import LAWS
@@ -315,6 +317,74 @@ def cmd_critical_friction(args):
     emit({"p0": args.p0, "mu0_c": mu0_c}, args.json)
 
 
+MAX_NODES_2D = 200_000
+"""Largest split-bottom grid (nodes of the half cell, (ly/4 res + 1)(H res + 1)) the CLI
+solves on: each Newton step factorises a sparse matrix of that size (NGF: twice), ~10 s
+per step at 50 000 nodes here."""
+SPLIT_KEYS = ["zone_width", "zone_heights", "zone_widths", "y", "u_surface", "fit_rms", "midline_deficit",
+              "zone_inertial_number", "residual", "iterations", "resolution", "parameters"]
+
+
+def check_split_bottom(args):
+    """--H, --V, --ly, --resolution and --regularisation of `rheo model split-bottom`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Raises
+    ------
+    BadInput
+        For a value out of its range, or a grid coarser than antiplane.MIN_RESOLUTION.
+    ValueError
+        For a grid of more than MAX_NODES_2D nodes, fewer than antiplane.MIN_CELLS cells, or
+        --regularisation with a law other than local.
+    """
+    check_number("--H", args.H, 0.0, unit="d (the layer depth)")
+    check_number("--V", args.V, 0.0, unit="sqrt(g d) (the halves' relative speed)")
+    check_number("--ly", args.ly, 0.0, unit="d (the period across the splits)")
+    check_number("--density", args.density, 0.0, unit="(phi/phi_u)")
+    check_number("--resolution", args.resolution, antiplane.MIN_RESOLUTION, low_closed=True,
+                 unit="points per d (the split-bottom solver needs 2)")
+    check_number("--regularisation", args.regularisation, 0.0, 1.0, unit="(eps over V/d)")
+    if args.regularisation is not None and args.rheology != "local":
+        raise BadInput(f"--regularisation applies to --rheology local only (it regularises the local "
+                       f"law's rigid zones), not to {args.rheology}")
+    nodes = (args.ly / 4 * args.resolution + 1) * (args.H * args.resolution + 1)
+    if nodes > MAX_NODES_2D:
+        raise BadInput(f"--H {args.H:g} --ly {args.ly:g} at --resolution {args.resolution:g} needs "
+                       f"{nodes:.3g} grid nodes, more than the {MAX_NODES_2D} this command solves on: "
+                       "lower --resolution")
+
+
+def cmd_split_bottom(args):
+    """`rheo model split-bottom`: the steady field of the linear split-bottom cell.
+    """
+    rheology = rheology_from(args)
+    check_split_bottom(args)
+    cell = SplitBottomCell(args.H, args.ly, args.V, args.density)
+    field = antiplane.solve_split_bottom(cell, rheology, args.resolution, regularisation=args.regularisation)
+    data = field.to_dict()
+    emit({key: data[key] for key in SPLIT_KEYS}, args.json, summary=_split_summary)
+
+
+def _split_summary(r):
+    """A few lines: W at the surface, W(z) at about five heights, u at the surface."""
+    z, widths = np.array(r["zone_heights"]), np.array(r["zone_widths"])
+    picks = np.unique(np.linspace(0, z.size - 1, 5).round().astype(int))
+    y, u = np.array(r["y"]), np.array(r["u_surface"])
+    y_picks = np.unique(np.linspace(0, y.size - 1, 6).round().astype(int))
+    p = r["parameters"]
+    lines = [f"split-bottom cell H = {p['H']:g} d, ly = {p['ly']:g} d, V = {p['V']:g} sqrt(g d), "
+             f"{p['rheology']} law, {r['resolution']:g} points per d",
+             f"zone width at the surface W = {r['zone_width']:.4g} d (erf fit rms {r['fit_rms']:.2g} of V/2; "
+             f"u at the midline {100 * r['midline_deficit']:.2g} % below V/2)",
+             "W(z): " + ", ".join(f"z = {z[i]:.3g}: {widths[i]:.3g}" for i in picks) + " (d)",
+             "u(y - ly/4, H): " + ", ".join(f"{y[i] - y[0]:.3g}: {u[i]:.3g}" for i in y_picks) + " (d: sqrt(g d))",
+             f"I at mid-depth in the zone: {r['zone_inertial_number']:.3g}; Newton residual {r['residual']:.2g}"]
+    return "\n".join(lines)
+
+
 def _emit_profile(flow, kind, as_json):
     data = flow.to_dict()
     emit({key: data[key] for key in PROFILE_KEYS[kind]}, as_json)
@@ -374,6 +444,17 @@ def register(commands):
     _rheology_options(p)
     _grid_option(p)
     p.set_defaults(func=cmd_shear_gravity)
+
+    p = sub.add_parser("split-bottom", help="linear split-bottom cell: the zone width W(z) of u_x(y, z)")
+    p.add_argument("--H", type=float, required=True, help="layer depth in d")
+    p.add_argument("--ly", type=float, default=32.0, help="period across the splits in d (default 32, the DEM deck's)")
+    p.add_argument("--V", type=float, default=0.04, help="relative speed of the base halves in sqrt(g d) (default 0.04)")
+    p.add_argument("--density", type=float, default=1.0, help="phi/phi_u of the layer (default 1)")
+    p.add_argument("--regularisation", type=float,
+                   help=f"local law only: eps over V/d (default {antiplane.DEFAULT_REGULARISATION:g})")
+    _rheology_options(p)
+    _grid_option(p)
+    p.set_defaults(func=cmd_split_bottom, rheology="ngf")  # nonlocal has no 2D form: not the default here
 
     p = sub.add_parser("critical-friction", help="threshold tau0/P0 for the plate to move (fig. 8b)")
     p.add_argument("--p0", type=float, nargs="+", required=True, help="plate pressures in rho g d")

@@ -8,6 +8,7 @@ from typing import Optional
 import numpy as np
 
 from rheo_model.results import InclineProfile, ShearGravityProfile
+from rheo_model.split_bottom import SplitBottomField
 from rheo_model.units import PHI_UNITS
 
 
@@ -327,3 +328,46 @@ class PlaneShearGravity:
         """
         return {"geometry": "shear_gravity", "p0": self.p0, "mu0": self.mu0, "depth": self.depth,
                 "density": self.density}
+
+
+@dataclass(frozen=True)
+class SplitBottomCell:
+    """The linear split-bottom cell (dem_inputs/in.split_bottom): a layer of depth ``H`` (d)
+    on a rough base, periodic in x (the shear direction) and in y with period ``ly`` (d); the
+    base moves at +``V``/2 (√(gd)) along x for ly/4 < y < 3ly/4 and at −V/2 elsewhere (splits
+    at y = ly/4 and 3ly/4), gravity along −z, free surface at z = H. Anti-plane flow u_x(y, z)
+    with P = φ̂ (H − z) (ρgd, lithostatic; ``density`` φ̂ = φ/φu as for InclinedPlane).
+
+    u is odd about each split line and even about the midlines y = 0 and ly/2, so the solver
+    (rheo_model.antiplane) works on the half cell ly/4 ≤ y ≤ ly/2 with u = 0 on the split line
+    and ∂u/∂y = 0 on the midline.
+
+    Raises
+    ------
+    ValueError
+        If ``H`` ≤ 0, ``ly`` ≤ 0, ``V`` ≤ 0 or ``density`` ≤ 0.
+    """
+
+    H: float
+    ly: float = 32.0
+    V: float = 0.04
+    density: float = 1.0
+
+    result_type = SplitBottomField
+    boundaries = (ROUGH_BASE, FREE_SURFACE)
+    """What z = 0 and z = H are (the sides are symmetry lines of the periodic cell)."""
+
+    def __post_init__(self):
+        _require(self.H > 0, f"H must be > 0 (the layer depth, in d), got {self.H}")
+        _require(self.ly > 0, f"ly must be > 0 (the cell's period across the splits, in d), got {self.ly}")
+        _require(self.V > 0, f"V must be > 0 (the halves' relative speed, in sqrt(g d)), got {self.V}")
+        _require(self.density > 0, f"density must be > 0 (phi / {PHI_UNITS:g}), got {self.density}")
+
+    def parameters(self):
+        """The dict recorded with every result: ``geometry`` and the fields.
+
+        Returns
+        -------
+        dict
+        """
+        return {"geometry": "split_bottom", "H": self.H, "ly": self.ly, "V": self.V, "density": self.density}

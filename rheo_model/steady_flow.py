@@ -7,8 +7,9 @@
 import numpy as np
 from scipy.optimize import brentq
 
+from rheo_model.antiplane import solve_split_bottom
 from rheo_model.domain import DEFAULT_RESOLUTION, discretise, on_deep_enough_bed
-from rheo_model.geometries import PlaneShear, PlaneShearGravity
+from rheo_model.geometries import PlaneShear, PlaneShearGravity, SplitBottomCell
 from rheo_model.results import HomogeneousShear
 from rheo_model.rheologies import SelfActivated
 from rheo_model.solvers import RTOL
@@ -23,8 +24,9 @@ def solve(geometry, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
 
     Parameters
     ----------
-    geometry : InclinedPlane, PlaneShearGravity or PlaneShear
-        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed.
+    geometry : InclinedPlane, PlaneShearGravity, PlaneShear or SplitBottomCell
+        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed; a
+        SplitBottomCell is solved in 2D by :func:`rheo_model.antiplane.solve_split_bottom`.
     rheology : Law, optional
         The law; default :class:`SelfActivated`.
     resolution : float, optional
@@ -34,9 +36,9 @@ def solve(geometry, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
 
     Returns
     -------
-    InclineProfile, ShearGravityProfile or HomogeneousShear
-        The geometry's result type (:class:`InclineProfile`,
-        :class:`ShearGravityProfile`) or :class:`HomogeneousShear` for :class:`PlaneShear`.
+    InclineProfile, ShearGravityProfile, HomogeneousShear or SplitBottomField
+        The geometry's result type (:class:`InclineProfile`, :class:`ShearGravityProfile`,
+        :class:`SplitBottomField`) or :class:`HomogeneousShear` for :class:`PlaneShear`.
         Below the flow threshold the result has ``flowing=False`` and zero velocities.
 
     Raises
@@ -53,6 +55,8 @@ def solve(geometry, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
     rheology = SelfActivated() if rheology is None else rheology
     if isinstance(geometry, PlaneShear):
         return _homogeneous(geometry, rheology)
+    if isinstance(geometry, SplitBottomCell):
+        return solve_split_bottom(geometry, rheology, resolution, rtol)
     return on_deep_enough_bed(geometry, rheology.mu_s,
                               lambda fixed: _solve_on(fixed, rheology, resolution, rtol))
 
