@@ -52,11 +52,14 @@ from rheo_model.split_bottom import SplitBottomField, zone_profile
 RTOL = 1e-9
 """Default relative residual of the Newton solves (module doc)."""
 DEFAULT_REGULARISATION = 1e-4
-"""ε of the local form over V/d (ε = 1e-4 V/d): W changes by < 0.5 % from 1e-3 to 1e-5
-at H = 8 d (tests/test_antiplane.py)."""
+"""ε of the local form over V/d (ε = 1e-4 V/d). Measured at H = 8 d, ly = 32 d, V = 0.04,
+8 points per d: W = 1.078 d, against 1.075 at 1e-5 (0.25 %) and 1.103 at 1e-3 (2.6 %);
+tests/test_antiplane.py checks 1e-4 against 1e-5 within 1 %."""
 MIN_RESOLUTION = 2.0
-"""Fewest grid points per d: NGF's cooperativity length A d/√|μ − μs| is ≥ A d ≈ 0.5 d at
-|μ − μs| ~ 1, and W at 2 points per d is within ~2 % of the converged one for NGF."""
+"""Fewest grid points per d (a cell of half a grain): NGF's cooperativity length
+A d/√|μ − μs| is ≥ A d ≈ 0.5 d at |μ − μs| ~ 1. Measured (ly = 48 d, V = 0.04): NGF's W
+at 4 points per d is within 0.4 % of 8 for H = 4-12 d; the local law's within 3 % (it is
+narrower, ~1 d)."""
 MIN_CELLS = 8
 """Fewest grid cells across H and across the half cell ly/4."""
 ZONE_SEPARATION = 2.0
