@@ -248,13 +248,13 @@ def convergence_table(args):
 
     from validation.campaigns import convergence, dataset
     from dem_inputs.engine.rundir import write_atomic
-    from validation.scoring.report import convergence_table as table
-    from validation.scoring.report import load_cases
+    from validation.scoring.pipeline import convergence_table as table
+    from validation.scoring.pipeline import load_cases
 
     if args.runs is not None and not Path(args.runs).is_dir():
         raise ValueError(f"--runs {args.runs}: no such folder" if not Path(args.runs).exists()
                          else f"--runs {args.runs}: not a folder")
-    rows = table(load_cases(args.runs), args.runs)
+    rows = table(load_cases(args.runs))
     if args.write:
         target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
         write_atomic(target, convergence.to_csv(rows))

@@ -15,7 +15,7 @@ def cmd_validate(args):
     from pathlib import Path
 
     from rheo_cli.output import check_folder
-    from validation.scoring.report import load_cases, validate
+    from validation.scoring.pipeline import load_cases, validate
     from validation.scoring.verdict import leaderboard_lines
 
     check_folder("--out", args.out)

@@ -46,7 +46,8 @@ def load_case(name, data_dir=DATA_DIR):
     DemCase
         Its profile is profile.json, None without one (arrested, unsteady or simple-shear
         runs); its thermo thermo.csv by column (every THERMO_STRIDE steps and the last row),
-        empty for a file without rows.
+        empty for a file without rows; its bulk bulk.json (a simple-shear case's), None
+        without one; its folder ``data_dir/name``.
 
     Raises
     ------
@@ -59,12 +60,25 @@ def load_case(name, data_dir=DATA_DIR):
     record = provenance.read(folder / "provenance.json")
     if record is None:
         raise FileNotFoundError(2, "no processed case here (no provenance.json)", str(folder))
-    profile_path = folder / "profile.json"
-    profile = json.loads(profile_path.read_text()) if profile_path.exists() else None
+    profile, bulk = (read_json(folder / f) for f in ("profile.json", "bulk.json"))
     with open(folder / "thermo.csv") as f:
         rows = list(csv.DictReader(f))
     thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
-    return DemCase(name, record, profile, thermo)
+    return DemCase(name, record, profile, thermo, folder, bulk)
+
+
+def read_json(path):
+    """The JSON file at `path` as read, or None where there is none.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+
+    Returns
+    -------
+    object or None
+    """
+    return json.loads(path.read_text()) if path.exists() else None
 
 
 def processed_cases(data_dir=DATA_DIR, cases=None):

@@ -1,10 +1,11 @@
 """One DEM case as the scoring reads it: its provenance, depth profile and thermo series,
 by name (a processed case, dataset.load_case, or a run directory,
-validation.scoring.report.load_cases).
+validation.scoring.pipeline.load_cases).
 
 Units as in the data: lengths in d, velocities in √(gd), stresses in ρgd, angles in
 degrees, times in √(d/g)."""
 from dataclasses import dataclass, field
+from pathlib import Path
 
 
 def _entry(*path, doc):
@@ -35,6 +36,12 @@ class DemCase:
     thermo : dict or None, optional
         The thermo series by column, {column: list of float} (time in √(d/g), KE per
         grain in m g d); None where none was read.
+    folder : pathlib.Path or None, optional
+        Where it was read from (its processed folder or run directory); None for a case
+        made in memory.
+    bulk : dict or None, optional
+        bulk.json of a homogeneous (simple-shear) case (validation.post.bulk: I, mu, phi
+        with errors, pressure in ρgd, stiffness kn/(P d)); None without one.
 
     Examples
     --------
@@ -48,6 +55,8 @@ class DemCase:
     provenance: dict
     profile: dict | None = field(default=None, repr=False)
     thermo: dict | None = field(default=None, repr=False)
+    folder: Path | None = field(default=None, repr=False)
+    bulk: dict | None = field(default=None, repr=False)
 
     deck = _entry("deck", doc="The deck's name, a key of dem_inputs.geometries.GEOMETRIES.")
     status = _entry("status", doc='The run\'s end: "finished" or "arrested" (a run directory\'s may be "running").')

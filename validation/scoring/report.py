@@ -1,324 +1,18 @@
-"""`rheo validate`: the model on the paper's cases, calibration on DEM, the concave-profile,
-surface-speed, stopping-height, flow-rule and shear-band comparisons, the numerical
-convergence study and the ON-DEM outcomes, and a Markdown report with its figures.
-
-Outputs in OUT/: ``results.json`` ({"metrics": one entry per metric: name, family,
-subject, quantity, law, parameters, dem, dem_err, model, tolerance, passed, reason,
-missing, held_out; "summary"}), ``comparison.json`` (all numbers the figures are drawn
-from), ``calibration.json``, ``leaderboard.md``, ``leaderboard.json``,
-``leaderboard.png``, ``report.md``, ``figures/*.png`` and ``model/`` (the paper's
-figures). Units as in the data: lengths in d, velocities in √(gd), stresses in ρgd,
-angles in degrees, times in √(d/g)."""
-import json
+"""The report of `rheo validate` (validation.scoring.pipeline), formatted from its data
+files alone: report.md (the verdict and the leaderboard, the calibration, the convergence
+study, each test family's section with its figures, every metric with its tolerance), the
+figures and the leaderboard's bars. Units as in the data: lengths in d, velocities in
+√(gd), stresses in ρgd, angles in degrees, times in √(d/g)."""
 import math
-import sys
-import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from dem_inputs.geometries import geometry_of
-from rheo_model import SelfActivated
-from rheo_model.results import to_jsonable
 from rheo_model.units import PHI_UNITS
-from validation.campaigns import convergence, dataset
-from validation.campaigns.bisection import REFERENCE_BOX
-from validation.campaigns.dem_case import DemCase
-from validation.scoring import verdict
-from validation.scoring.figures import draw_figures, draw_leaderboard
-from validation.scoring.calibration import calibrate, chute_bulks_against_homogeneous, load_run
-from validation.scoring.comparison import (H_UNCERTAINTY, concave_profile_test, format_metrics, hstop_test, shear_band_test,
-                                   steady_chute_angles)
-from validation.scoring.flow_rule import flow_rule_test
-from validation.scoring.ondem import OndemOutcome, ondem_outcomes, outcome_lines
-from validation.campaigns.staging import StagedFolder
-
-RIGID_LIMIT = 5e3
-"""Smallest stiffness number kn/(P d) of a simple-shear case that calibrates: the chute and
-plate flows run at 1e4 and above; a softer packing is denser (seen: phi 0.597 at 1e3 against
-0.590 at 1e4, I = 0.014)."""
-CALIBRATION_MIN_H = 10.0
-"""Thinnest chute run (nominal h, d) whose bulk enters the calibration."""
-
-
-def load_cases(runs=None):
-    """Every case, with its provenance, profile (or None) and thermo series: the committed
-    reference data, or the finished and arrested run directories under ``runs`` (running
-    and failed ones are left out).
-
-    Returns
-    -------
-    list of DemCase
-        Thermo series read in full, {column: list}.
-
-    Raises
-    ------
-    ValueError
-        A provenance.json under ``runs`` that is not a DEM run's, or a finished run's that
-        does not record whether it reached steady state.
-    """
-    if runs is None:
-        return [dataset.load_case(name) for name in dataset.processed_cases()]
-    from dem_inputs.engine.rundir import read_thermo
-    from validation.post.dumps import read_provenance
-
-    cases = []
-    for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
-        path = run_dir / "provenance.json"
-        provenance = read_provenance(path)  # ValueError naming the file: not JSON, not an object
-        for key in ("status", "deck"):
-            if not isinstance(provenance.get(key), str):
-                raise ValueError(f"{path}: '{key}' should be a string, got "
-                                 f"{provenance.get(key)!r:.60}: not a DEM run's provenance")
-        if provenance["status"] == "finished" and "reached" not in (provenance.get("steady") or {}):
-            raise ValueError(f"{path}: a finished run's provenance records whether it reached "
-                             "steady state ('steady': {\"reached\": ...}), this one does not")
-        if provenance["status"] not in ("finished", "arrested") or not (run_dir / "thermo.csv").exists():
-            continue  # still running, failed, or never reached its production stage
-        profile = None
-        if provenance["status"] == "finished":
-            profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
-        thermo = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
-        cases.append(DemCase(run_dir.name, provenance, profile, thermo))
-    return cases
-
-
-def calibration_sources(cases, runs=None):
-    """The cases the laws are calibrated on: the simple-shear ladder (validation.campaigns.convergence:
-    every numerical knob at the deck's converged default; the other cases are convergence
-    rows) with a bulk result at its p0 (pressure_reached) in the rigid-grain limit
-    (kn/(P d) >= RIGID_LIMIT), or, without any, the steady flowing chute runs of nominal
-    h ≥ CALIBRATION_MIN_H (their bulk).
-
-    Parameters
-    ----------
-    cases : list of DemCase
-        `load_cases`'s.
-    runs : str or pathlib.Path, optional
-        The run directories' folder (default: the committed dataset, dataset.DATA_DIR).
-
-    Returns
-    -------
-    list of pathlib.Path
-        The cases' folders.
-    """
-    base = Path(runs) if runs else dataset.DATA_DIR
-    simple = [case for case, bulk in _simple_shear_bulks(cases, base)
-              if bulk.get("stiffness", math.inf) >= RIGID_LIMIT and bulk.get("pressure_reached", True)
-              and not convergence.varied_knobs(case.parameters)]
-    if simple:
-        return [base / case.name for case in simple]
-    return [base / case.name for case in cases
-            if geometry_of(case.deck).angle and case.status == "finished" and case.profile is not None
-            and case.steady_reached and case.h >= CALIBRATION_MIN_H]
-
-
-def _simple_shear_bulks(cases, base):
-    """(case, bulk dict) of the simple-shear cases with a bulk.json."""
-    return [(case, json.loads((base / case.name / "bulk.json").read_text())) for case in cases
-            if geometry_of(case.deck).homogeneous and (base / case.name / "bulk.json").exists()]
-
-
-def convergence_table(cases, runs=None):
-    """The convergence rows (validation.campaigns.convergence): the simple shear's knobs varied
-    by the cases, the thermo cadence of its committed series, then the chutes' dt and base
-    pairs.
-
-    Returns
-    -------
-    list of dict
-        Rows of convergence.COLUMNS.
-    """
-    bulks = _simple_shear_bulks(cases, Path(runs) if runs else dataset.DATA_DIR)
-    return (convergence.convergence_rows(bulks)
-            + convergence.thermo_cadence_rows(bulks, dataset.THERMO_STRIDE)
-            + convergence.chute_rows(cases))
-
-
-def _calibration(cases, runs):
-    """(Calibration or None, note) on calibration_sources."""
-    sources = calibration_sources(cases, runs)
-    if len(sources) < 2:
-        return None, f"only {len(sources)} calibration case(s): at least 2 are needed"
-    try:
-        calibration = calibrate(sources)
-        return calibration, f"fitted on {len(calibration.points)} of {len(sources)} cases"
-    except ValueError as err:
-        return None, f"calibration failed: {err}"
-
-
-def select_rheologies(cases, runs=None):
-    """({law: rheology}, Calibration or None, note): each law calibrated on the DEM material
-    where the calibration determines it (validation.scoring.verdict.laws_used) and the scored
-    cases (`load_cases`'s) are of that material, else with the paper's parameters; the note
-    says which."""
-    setup = verdict_setup(cases, runs)
-    return setup.rheologies, setup.calibration, setup.note
-
-
-@dataclass(frozen=True)
-class VerdictSetup:
-    """Everything the scoring needs (verdict_setup)."""
-
-    cases: list
-    """The scored cases, one series: DemCase."""
-    paper: dict
-    """{law: rheology} with the paper's parameters."""
-    calibrated: dict
-    """{law: rheology} calibrated on the DEM material, for the laws where it is used."""
-    rheologies: dict
-    """{law: rheology}: calibrated where used, else the paper's."""
-    records: dict
-    """{law: calibration record} for calibration.json (used, why, held_out, ...)."""
-    held_out: list
-    """Names of the metrics that fitted a parameter (not counted)."""
-    calibration: object
-    """The Calibration, or None."""
-    note: str
-    """Which parameters are used, and on what series."""
-    density: Callable
-    """density(μ) = φ/φu of the material's layers at stress ratio μ (1 off its material)."""
-
-
-def verdict_setup(cases, runs=None):
-    """The VerdictSetup of `cases`: the calibration, the scored series, the law sets.
-
-    Parameters
-    ----------
-    cases : list of DemCase
-    runs : str or pathlib.Path, optional
-        As for `calibration_sources`.
-
-    Returns
-    -------
-    VerdictSetup
-    """
-    calibration, why = _calibration(cases, runs)
-    scored, series_note = verdict.series(cases, calibration)
-    paper = verdict.paper_rheologies()
-    own_material = calibration is not None and series_note.startswith("the calibration's")
-    if own_material:
-        hstop_rows = hstop_test(scored, {})[1]["angles"]
-        calibrated, records = verdict.laws_used(calibration, hstop_rows)
-    else:
-        calibrated, records = {}, verdict.laws_used(calibration, [])[1] if calibration else {}
-        for record in records.values():
-            record.update(used=False, why=f"not applied: the scored cases are {series_note}, "
-                                          "not the calibration's material")
-    rheologies = {law: calibrated.get(law, r) for law, r in paper.items()}
-    loose = {law: r.get("why") for law, r in records.items() if not r["used"]}
-    if calibrated:
-        note = (f"calibrated on the DEM material ({why}): {', '.join(calibrated)}"
-                + "".join(f"; {law} NOT calibrated, its paper parameters are used: {text}" for law, text in loose.items())
-                + f"; scored on {series_note}; every law is also scored with its paper parameters")
-    else:
-        reasons = "".join(f"; {law}: {text}" for law, text in loose.items())
-        note = (f"NOT calibrated ({why}{reasons}): every law is scored with its "
-                f"paper parameters only; scored on {series_note}")
-    held_out = sorted({name for r in records.values() if r["used"] for name in r["held_out"]})
-    density = calibration.density if own_material else (lambda mu=None: 1.0)
-    return VerdictSetup(cases=scored, paper=paper, calibrated=calibrated, rheologies=rheologies,
-                        records=records, held_out=held_out, calibration=calibration, note=note,
-                        density=density)
-
-
-def _score(cases, rheologies, density):
-    """(metric dicts, figure data) of every test on `cases` for the laws `rheologies`; the
-    layers weigh density(μ) = φ/φu of the material (verdict_setup: the DEM's φ(I) on its
-    own material, else 1: the paper's convention)."""
-    metrics, data = [], {"concave": []}
-    for theta in steady_chute_angles(cases) or [24.0]:
-        found, figure_data = concave_profile_test(cases, rheologies, theta=theta,
-                                                  density=density(math.tan(math.radians(theta))))
-        metrics += [m.to_dict() for m in found]
-        data["concave"].append(figure_data)
-    for key, (found, figure_data) in {
-            "hstop": hstop_test(cases, rheologies),
-            "shear": shear_band_test(cases, rheologies, density=density())}.items():
-        metrics += [m.to_dict() for m in found]
-        data[key] = figure_data
-    found, data["flowrule"] = flow_rule_test(cases, rheologies, data["hstop"]["angles"], density)
-    metrics += [m.to_dict() for m in found]
-    return metrics, data
-
-
-def validate(out, runs=None, with_model_figures=True):
-    """Run everything; return the list of metric dicts (also written to OUT/results.json as
-    {"metrics": [...], "summary": {parameters: {law: {test: ...}}}}). The report is written
-    into a stage beside OUT and swapped in only when complete (validation.campaigns.staging): an
-    interrupted run leaves the previous report whole, and no file of the user's is removed.
-
-    Parameters
-    ----------
-    out : str or pathlib.Path
-        OUT.
-    runs : str or pathlib.Path, optional
-        Run directories to score (default: the committed dataset).
-    with_model_figures : bool, optional
-        Also draw the paper's model figures into OUT/model.
-
-    Returns
-    -------
-    list of dict
-    """
-    with StagedFolder(out) as stage:
-        return _write_validation(stage, runs, with_model_figures)
-
-
-def _stage_printer():
-    """A function printing one progress line on stderr (stdout stays clean for --json),
-    with the seconds since it was made."""
-    start = time.monotonic()
-    return lambda text: print(f"validate: {text} ({time.monotonic() - start:.0f} s so far)",
-                              file=sys.stderr, flush=True)
-
-
-def _write_validation(out, runs, with_model_figures):
-    """Everything `validate` writes, into the folder `out` (its stage); the metric dicts."""
-    _stage = _stage_printer()
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    if with_model_figures:
-        from rheo_model.figures.pouliquen_forterre_2009 import make_all
-
-        _stage("the paper's model figures")
-        make_all(out / "model", SelfActivated(), resolution=8.0, progress=sys.stderr)
-    _stage("reading the DEM cases")
-    cases = load_cases(runs)
-    _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
-    setup = verdict_setup(cases, runs)
-    metrics, data = _score(setup.cases, setup.paper, setup.density)
-    metrics = verdict.mark(metrics, "paper", setup.held_out)
-    if setup.calibrated:
-        _stage(f"scoring with the calibrated parameters of {', '.join(setup.calibrated)}")
-        calibrated, data = _score(setup.cases, setup.calibrated, setup.density)
-        metrics += verdict.mark(calibrated, "calibrated", setup.held_out)
-    calibration = setup.calibration
-    record = {"laws": setup.records, "note": setup.note, "held_out": setup.held_out,
-              **({k: v for k, v in calibration.to_dict().items() if k != "laws"} if calibration else {})}
-    (out / "calibration.json").write_text(json.dumps(to_jsonable(record), indent=1))
-    data["calibration"] = record if calibration else None
-    data["chute_bulks"] = (chute_bulks_against_homogeneous(calibration, setup.cases)
-                           if setup.calibrated else [])
-    data["convergence"] = convergence_table(cases, runs)
-    data["figure_parameters"] = "calibrated" if setup.calibrated else "paper"
-    data["rheologies"] = {law: r.parameters() for law, r in
-                          (setup.calibrated or setup.paper).items()}
-    data["cases"] = [{"name": case.name, "deck": case.deck, "status": case.status, "steady": case.steady,
-                      "geometry": case.geometry} for case in cases]
-    data["scored"] = [case.name for case in setup.cases]
-    data["notes"] = [setup.note]
-    data["ondem"] = [r.to_dict() for r in ondem_outcomes(cases)]
-    summary = verdict.summarize(metrics)
-    (out / "results.json").write_text(json.dumps({"metrics": metrics, "summary": summary}, indent=1))
-    (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))
-    (out / "leaderboard.md").write_text("\n".join(["# Leaderboard", ""] + verdict.leaderboard_lines(summary)) + "\n")
-    (out / "leaderboard.json").write_text(json.dumps(summary, indent=1))
-    draw_leaderboard(json.loads((out / "leaderboard.json").read_text()), out / "leaderboard.png")
-    data = json.loads((out / "comparison.json").read_text())  # figures are drawn from the data file
-    _stage("drawing the figures and writing the report")
-    write_report(out, metrics, summary, data, draw_figures(data, out / "figures"))
-    return metrics
-
+from validation.campaigns import convergence
+from validation.scoring import law_sets, verdict
+from validation.scoring.families import FAMILIES, Drawing
+from validation.scoring.figures import calibration_figure, draw_leaderboard, save
+from validation.scoring.metrics import format_metrics
 
 def _calibration_notes(calibration, data):
     """Report lines: the free lengths (from μ(I) or the held-out
@@ -416,16 +110,14 @@ def _gaps(r):
     return f"{gap('mu', 3)}; {gap('phi', 4)}"
 
 
-def case_state_lines(cases, ondem):
-    """Report lines naming the DEM cases that are not a finished steady flow or an arrest:
-    finished but unsteady, and ON-DEM cases run to a shorter horizon than the benchmark's.
+def case_state_lines(cases):
+    """Report lines naming the scored DEM cases that are finished but unsteady (neither a
+    steady flow nor an arrest).
 
     Parameters
     ----------
     cases : list of dict
         comparison.json's case entries (name, deck, status, steady).
-    ondem : list of dict
-        OndemOutcome dicts.
 
     Returns
     -------
@@ -433,33 +125,74 @@ def case_state_lines(cases, ondem):
     """
     unsteady = [c["name"] for c in cases if c["status"] == "finished" and not (c["steady"] or {}).get("reached")
                 and not geometry_of(c["deck"]).homogeneous]
-    short = [f"{r['case']} (flowing at t = {r['t_end']:.0f}, the benchmark runs to {r['t_benchmark']:.0f})"
-             for r in ondem if r["outcome"] == "flowing, cut short"]
-    lines = []
-    if unsteady:
-        lines += [f"Unsteady at their end ({len(unsteady)}; scored only as flowing sides of hstop brackets): "
-                  + ", ".join(unsteady) + ".", ""]
-    if short:
-        lines += [f"Cut short: {', '.join(short)}.", ""]
-    return lines
+    if not unsteady:
+        return []
+    return [f"Unsteady at their end ({len(unsteady)}; scored only as flowing sides of hstop brackets): "
+            + ", ".join(unsteady) + ".", ""]
 
 
-def write_report(out, metrics, summary, data, figures):
-    """report.md in `out`: the verdict and leaderboard, the calibration, the convergence study,
-    the ON-DEM outcomes, the figures and every metric with its tolerance.
+def draw_figures(data, folder):
+    """Every family's figures and the calibration's, into `folder`, from comparison.json's
+    content `data`; {family (or "calibration"): {title: path}}.
 
     Parameters
     ----------
-    out : str or pathlib.Path
+    data : dict
+    folder : pathlib.Path
+        It must exist.
+
+    Returns
+    -------
+    dict
+    """
+    drawing = Drawing(list(data["rheologies"]), data["figure_parameters"],
+                      (data.get("calibration") or {}).get("held_out", []))
+    made = {name: family.figure(data[name], folder, drawing) for name, family in FAMILIES.items() if name in data}
+    if data["calibration"]:
+        save(calibration_figure(data["calibration"], data.get("chute_bulks", [])), folder / "calibration.png")
+        made["calibration"] = {"Calibration": folder / "calibration.png"}
+    return made
+
+
+def write_report(out, metrics, summary, data):
+    """The figures (draw_figures), the leaderboard's bars and report.md in `out`: the
+    verdict and leaderboard, the calibration, the convergence study, each family's section,
+    and every metric with its tolerance.
+
+    Parameters
+    ----------
+    out : pathlib.Path
     metrics : list of dict
         Marked metric dicts (verdict.mark).
     summary : dict
-        verdict.summarize's.
+        leaderboard.json's content (verdict.summarize's).
     data : dict
         comparison.json's content.
-    figures : dict
-        {title: path} of the figures drawn (figures.draw_figures).
     """
+    draw_leaderboard(summary, out / "leaderboard.png", {name: family.title for name, family in FAMILIES.items()})
+    figures = draw_figures(data, out / "figures")
+    lines = verdict_section(metrics, data) + ["## Leaderboard", "", "Per law and test: metrics passed / scored, "
+                                              "and chi2/dof against the DEM error bars (trend metrics count in "
+                                              "passed/scored only).", ""]
+    lines += verdict.leaderboard_lines(summary) + [""]
+    if (out / "leaderboard.png").exists():   # drawn when a test was scored
+        lines += ["![leaderboard](leaderboard.png)", ""]
+    lines += calibration_section(data)
+    lines += convergence_lines(data.get("convergence", []))
+    lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
+    for name, family in FAMILIES.items():
+        if name in data:
+            lines += family.section(data[name], figures.get(name, {}))
+    for title, path in figures.get("calibration", {}).items():
+        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""]
+    lines += metric_section(metrics)
+    lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
+    (out / "report.md").write_text("\n".join(lines))
+
+
+def verdict_section(metrics, data):
+    """The report's title and verdict: the per-law table, how to read it, the unsteady
+    cases, the count within tolerance and the notes on the parameters used."""
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
     lines += verdict.verdict_lines(metrics) + [""]
@@ -467,112 +200,13 @@ def write_report(out, metrics, summary, data, figures):
         lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
                   "**misses** below 1/3; the metrics within tolerance over those scored, and the model/DEM "
                   "ratio of the test's main quantity (median, range over the DEM cases).", ""]
-    lines += case_state_lines([c for c in data["cases"] if c["name"] in data["scored"]], data.get("ondem", []))
+    lines += case_state_lines([c for c in data["cases"] if c["name"] in data["scored"]])
     lines += [f"In all, {sum(m['passed'] for m in scored)} of {len(scored)} scored metrics are within "
               f"tolerance ({len(metrics) - len(scored)} held out: they fitted a parameter), on "
               f"{len(data['cases'])} DEM cases.", ""]
     for note in data["notes"]:
         lines += [f"> {note}", ""]
-    lines += ["## Leaderboard", "", "Per law and test: metrics passed / scored, and chi2/dof against "
-              "the DEM error bars (trend metrics count in passed/scored only).", ""]
-    lines += verdict.leaderboard_lines(summary) + [""]
-    if (Path(out) / "leaderboard.png").exists():   # drawn when a test was scored
-        lines += ["![leaderboard](leaderboard.png)", ""]
-    lines += calibration_section(data)
-    lines += convergence_lines(data.get("convergence", []))
-    if data.get("ondem"):
-        lines += ["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
-                  "statement and an UNVERIFIED recollection of Weinhart et al. 2012's stopping height "
-                  "(validation/scoring/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
-        lines += outcome_lines([OndemOutcome(**r) for r in data["ondem"]]) + [""]
-    lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
-    captions = figure_captions(data)
-    for title, path in figures.items():
-        lines += [f"## {title}", "", f"![{title}](figures/{Path(path).name})", ""] + captions.get(title, [])
-    lines += metric_section(metrics)
-    lines += ["", "The paper's model figures (figs 4-8) are in [model/](model/).", ""]
-    (Path(out) / "report.md").write_text("\n".join(lines))
-
-
-def figure_captions(data):
-    """{figure title: Markdown lines under it}: the DEM numbers the stopping-height and
-    flow-rule figures show (brackets and their protocol, in d; the flow-rule lines).
-
-    Parameters
-    ----------
-    data : dict
-        comparison.json's content.
-
-    Returns
-    -------
-    dict
-    """
-    captions = {}
-    angles = data["hstop"]["angles"]
-    if angles:
-        captions["Stopping height"] = ["DEM hstop brackets (d; bisection: MercuryDPM's protocol, "
-                                       "validation/campaigns/bisection.py; ladder: the coarse runs):", ""] + [
-            f"- {r['theta']:g} deg: [{r['arrested_h']:g}, {r['flowing_h']:g}] ({r.get('protocol', 'ladder')}, "
-            f"{len(r.get('trials', []))} runs)" for r in angles] + [""]
-        captions["Stopping height"] += [
-            f"- hstart at {r['theta']:g} deg (a layer tilted from rest that starts): [{r['resting_h']:g}, "
-            f"{r['started_h']:g}] d" for r in data["hstop"].get("hstart", [])] + (
-            [""] if data["hstop"].get("hstart") else [])
-        checks = data["hstop"].get("box_checks", [])
-        captions["Stopping height"] += [box_check_line(c, next((r for r in angles if r["theta"] == c["theta"]), None))
-                                        for c in checks] + ([""] if checks else [])
-    lines = data.get("flowrule", {}).get("lines", {})
-    if lines:
-        dem = lines["dem"]
-        captions["Flow rule"] = [
-            f"Lines Fr = beta h/hstop + c through each set of points ({len(data['flowrule']['points'])} steady "
-            f"layers): DEM beta = {dem['beta']:.3g} ± {dem['beta_err']:.2g}, scatter "
-            f"{100 * dem['scatter']:.1f} ± {100 * dem['scatter_err']:.1f} % of the mean Fr; "
-            + "; ".join(f"{law} beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %"
-                        for law, line in lines.items() if law != "dem") + ".", ""]
-    return captions
-
-
-def box_check_line(check, reference):
-    """A caption line: an hstop bisection in another box (comparison.box_checks) against the
-    reference box's bracket at its angle (a hstop_test row, or None). The same (the brackets
-    overlap); moved by one bracket width (they touch: one trial thickness went opposite ways,
-    which the box or that trial's chaotic arrest may do, not told apart by one trial each);
-    moved farther (the box changes hstop); or under way.
-
-    Parameters
-    ----------
-    check : dict
-        theta (deg), box (d), arrested_h and flowing_h (d, or None).
-    reference : dict or None
-        theta, arrested_h, flowing_h (d) in the reference box.
-
-    Returns
-    -------
-    str
-    """
-    side = lambda h: "?" if h is None else f"{h:g}"
-    low, high = check["arrested_h"], check["flowing_h"]
-    line = (f"- box check at {check['theta']:g} deg: hstop in [{side(low)}, {side(high)}] d in a "
-            f"{check['box']:g} x {check['box']:g} d box")
-    if reference is None:
-        return line
-    ref_low, ref_high = reference["arrested_h"], reference["flowing_h"]
-    line += f", [{ref_low:g}, {ref_high:g}] in {REFERENCE_BOX:g} x {REFERENCE_BOX:g} d"
-    below, above = high is not None and high <= ref_low, low is not None and low >= ref_high
-    if None in (low, high):
-        return line + (": under way" + (f", h = {high:g} flowed where the smaller box arrested it" if below else
-                                        f", h = {low:g} arrested where the smaller box let it flow" if above else ""))
-    if not (below or above):
-        return line + ": the same bracket (the box does not change hstop at this resolution)"
-    if high == ref_low or low == ref_high:
-        width, trial = high - low, high if below else low
-        return line + (f": one bracket width {'lower' if below else 'higher'} ({width:g} d): the trial at "
-                       f"h = {trial:g} went opposite ways, the box's effect or that trial's chaotic arrest "
-                       "(one trial each)" + (f", within the hstop scores' {H_UNCERTAINTY:g} d thickness tolerance"
-                                             if width <= H_UNCERTAINTY else ""))
-    return line + (f": {'lower' if below else 'higher'} by more than a bracket width, so the {REFERENCE_BOX:g} d "
-                   "brackets (and the hstop scores) depend on the box")
+    return lines
 
 
 def calibration_section(data):
@@ -593,7 +227,7 @@ def calibration_section(data):
         lines += ["## Calibration on the DEM material", "",
                   "| law | status | fitted parameters (± 1σ) | paper parameters | μs | χ² / dof | held out | fit quality |",
                   "|---|---|---|---|---|---|---|---|"]
-        paper = verdict.paper_rheologies()
+        paper = law_sets.paper_rheologies()
         for law, fit in calibration["laws"].items():
             errors = fit["errors"] or {}
             text = ", ".join(f"{k} = {v:.4g}" + (f" ± {errors[k]:.2g}" if k in errors else "")
@@ -602,7 +236,7 @@ def calibration_section(data):
             status = "used, calibrated" if fit["used"] else f"not used (paper parameters scored): {fit.get('why', '')}"
             lines.append(f"| {law} | {status} | {text} | {ref} | {fit['mu_s']:.3f} | "
                          f"{fit['chi2']:.2f} / {fit['dof']} | {', '.join(fit['held_out']) or '-'} | "
-                         f"{fit.get('fit_quality') or f'fits the DEM points (chi2/dof <= {verdict.POOR_FIT:g})'} |")
+                         f"{fit.get('fit_quality') or f'fits the DEM points (chi2/dof <= {law_sets.POOR_FIT:g})'} |")
         lines.append("")
         lines += _calibration_notes(calibration, data)
         for flag in calibration.get("flags", []):

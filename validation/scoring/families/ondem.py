@@ -5,8 +5,12 @@ to expect.
 A case flows or arrests. Arrest is judged by both criteria
 (validation.campaigns.jobs.arrest_times): the project's KE per grain < 1e-5 m g d and
 MercuryDPM's E_kin/E_elastic < 1e-5, each after t = 10 √(d/g); the run stops at the one it
-was watched by (`arrest` in its case). Units: h in d, θ in degrees, times in √(d/g)."""
+was watched by (`arrest` in its case). A family of the report with no metric: its cases
+are of the benchmark's own material and base, outside the scored series, and the laws are
+not run on them. Units: h in d, θ in degrees, times in √(d/g)."""
 from dataclasses import asdict, dataclass
+
+from validation.scoring.families.base import Family
 
 README_SAYS = {14: "flows", 16: "flows", 18: "arrests", 20: "arrests"}
 """At 21 deg, as the benchmark's README writes it: "the flows of height 20 and 18 should
@@ -68,6 +72,11 @@ class OndemOutcome:
         return asdict(self)
 
 
+def is_ondem(case):
+    """Whether a DEM case is one of the benchmark's (named ondem_H…)."""
+    return case.name.startswith("ondem_H")
+
+
 def ondem_outcomes(cases):
     """OndemOutcome of every ON-DEM case (named ondem_H…) among ``cases``.
 
@@ -82,7 +91,7 @@ def ondem_outcomes(cases):
     """
     rows = []
     for case in cases:
-        if not case.name.startswith("ondem_H"):
+        if not is_ondem(case):
             continue
         H = int(case.name.split("_")[1][1:])
         thermo = case.thermo
@@ -121,3 +130,33 @@ def outcome_lines(rows):
         lines.append(f"| {r.case} | {r.h:.1f} | {r.outcome} | {r.t_end:.0f} | {r.ke_end:.2g} | {times} | "
                      f"{r.readme_says or '-'} | {r.weinhart_implies} |")
     return lines
+
+
+def cut_short_line(rows):
+    """The report's line naming the cases that ended flowing before the benchmark's horizon
+    (OndemOutcome rows); none without one."""
+    short = [f"{r.case} (flowing at t = {r.t_end:.0f}, the benchmark runs to {r.t_benchmark:.0f})"
+             for r in rows if r.outcome == "flowing, cut short"]
+    return [f"Cut short: {', '.join(short)}.", ""] if short else []
+
+
+class Ondem(Family):
+    """The ON-DEM benchmark at 21 deg: what each case did (report lines, no metric)."""
+
+    name = "ondem"
+    title = "ON-DEM benchmark (21 deg)"
+
+    def cases(self, dataset):
+        return [case for case in dataset.every if is_ondem(case)]
+
+    def score(self, cases, rheologies, scoring):
+        return [], [row.to_dict() for row in ondem_outcomes(cases)]
+
+    def section(self, data, figures):
+        if not data:
+            return []
+        rows = [OndemOutcome(**r) for r in data]
+        return (["## ON-DEM benchmark (21 deg)", "", "What each case did, against the benchmark README's "
+                 "statement and an UNVERIFIED recollection of Weinhart et al. 2012's stopping height "
+                 "(validation/scoring/families/ondem.py; not checked against the paper); t in sqrt(d/g).", ""]
+                + cut_short_line(rows) + outcome_lines(rows) + [""])

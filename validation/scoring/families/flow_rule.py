@@ -15,7 +15,8 @@ Metrics (family "flowrule"):
 - ``flowrule/collapse/beta``: the line's slope β.
 DEM errors on the collapse come from a Monte Carlo over the hstop brackets (hstop uniform
 between the arrested and flowing thickness) and the Fr errors (normal), MC_DRAWS draws
-from MC_SEED: reproducible.
+from MC_SEED: reproducible. The brackets are the stopping-height family's evidence
+(families.hstop.hstop_brackets), handed in by the pipeline.
 """
 from dataclasses import asdict, dataclass
 
@@ -23,7 +24,10 @@ import numpy as np
 
 from rheo_model import InclinedPlane, solve
 from validation.post.chute_data import bin_average, depth_mean_speed, flowing_thickness
-from validation.scoring.comparison import H_UNCERTAINTY, Metric, scored_by, steady_flow, within
+from validation.scoring.families.base import Family, scored_by
+from validation.scoring.families.hstop import law_hstop
+from validation.scoring.figures import MARKERS, STYLES, law_handles, legend, pyplot, save
+from validation.scoring.metrics import H_UNCERTAINTY, Metric, steady_flow, within
 
 FAMILY = "flowrule"
 MC_DRAWS = 4000
@@ -117,15 +121,18 @@ def model_froude(theta, h, rheology, density, profile):
     return float(froude(depth_mean_speed(centres, binned, h)[0], h, theta))
 
 
-def flow_rule_test(cases, rheologies, hstop_rows, density):
+def flow_rule_test(cases, rheologies, brackets, density):
     """(metrics, figure data) of the steady chute cases at the angles with a DEM arrest
-    bracket (``hstop_rows``: comparison.hstop_test's, holding each law's hstop there), for
-    the laws ``rheologies``; ``density(tanθ)``: the layer's φ/φu in the model.
+    bracket, for the laws ``rheologies`` (each divides by its own hstop, law_hstop);
+    ``density(tanθ)``: the layer's φ/φu in the model.
 
     Parameters
     ----------
     cases : list of DemCase
         Processed runs.
+    brackets : list of dict
+        The DEM's arrest brackets (families.hstop.hstop_brackets: theta in deg,
+        arrested_h and flowing_h in d).
 
     Returns
     -------
@@ -136,12 +143,14 @@ def flow_rule_test(cases, rheologies, hstop_rows, density):
         {"points": per case (h in d, Fr, x = h/hstop and each law's), "lines": {"dem" or
         law: Collapse fields}}.
     """
-    brackets = {row["theta"]: row for row in hstop_rows}
+    brackets = {row["theta"]: row for row in brackets}
+    hstops = {theta: {law: law_hstop(theta, rheology)[0] for law, rheology in rheologies.items()}
+              for theta in brackets}
     points, metrics = [], []
     steady = [case for case in cases if scored_by(case, FAMILY) and steady_flow(case) and case.theta in brackets]
     for case in sorted(steady, key=lambda case: (case.theta, case.h)):
         theta = case.theta
-        point = _point(case.name, case.profile, theta, brackets[theta], rheologies,
+        point = _point(case.name, case.profile, theta, brackets[theta], hstops[theta], rheologies,
                        density(np.tan(np.radians(theta))))
         metrics += _froude_metrics(point)
         points.append(point)
@@ -152,9 +161,10 @@ def flow_rule_test(cases, rheologies, hstop_rows, density):
     return metrics, {"points": points, "lines": lines}
 
 
-def _point(name, profile, theta, bracket, rheologies, density):
+def _point(name, profile, theta, bracket, hstops, rheologies, density):
     """One steady case: the DEM's (h, Fr ± err, x = h/hstop ± half the bracket's spread)
-    and each law's Fr at h and h ± H_UNCERTAINTY, and its own x."""
+    and each law's Fr at h and h ± H_UNCERTAINTY, and its own x (``hstops``: {law: hstop at
+    θ, d})."""
     h, fr, fr_err = dem_point(profile, theta)
     mid = 0.5 * (bracket["arrested_h"] + bracket["flowing_h"])
     point = {"case": name, "theta": theta, "h": h, "froude": fr, "froude_err": fr_err,
@@ -162,7 +172,7 @@ def _point(name, profile, theta, bracket, rheologies, density):
              "models": {}}
     for law, rheology in rheologies.items():
         values = [model_froude(theta, h + dh, rheology, density, profile) for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
-        hstop = bracket["models"].get(law)
+        hstop = hstops[law]
         finite = hstop is not None and np.isfinite(hstop) and hstop > 0
         point["models"][law] = {"froude": values[0], "froude_minus": values[1], "froude_plus": values[2],
                                 "hstop": hstop, "x": h / hstop if finite else None}
@@ -193,7 +203,7 @@ def dem_collapse_draws(points, brackets, draws=MC_DRAWS, seed=MC_SEED):
     points : list of dict
         flow_rule_test's points (theta, h, froude, froude_err).
     brackets : dict
-        {θ: hstop_test row}, each with arrested_h and flowing_h (d).
+        {θ: hstop_brackets row}, each with arrested_h and flowing_h (d).
     draws : int, optional
     seed : int, optional
         The generator's seed (numpy.random.default_rng).
@@ -254,3 +264,77 @@ def _why_no_collapse(models):
     if any(m["froude"] is None for m in models):
         return "the law's layer does not flow at some (theta, h)"
     return None
+
+
+class FlowRule(Family):
+    """The flow rule Fr against h/hstop (fig. 6); it reads the stopping-height family's
+    DEM brackets."""
+
+    name = FAMILY
+    title = "flow rule Fr vs h/hstop (fig. 6)"
+    headline = ("froude", "Fr")
+    needs = ("hstop",)
+
+    def score(self, cases, rheologies, scoring):
+        return flow_rule_test(cases, rheologies, scoring.evidence["hstop"], scoring.density)
+
+    def figure(self, data, folder, drawing):
+        if not data["points"]:
+            return {}
+        save(flow_rule_figure(data, drawing.laws, drawing.parameters), folder / "flow_rule.png")
+        return {"Flow rule": folder / "flow_rule.png"}
+
+    def captions(self, data):
+        lines = data["lines"]
+        if not lines:
+            return {}
+        dem = lines["dem"]
+        return {"Flow rule": [
+            f"Lines Fr = beta h/hstop + c through each set of points ({len(data['points'])} steady "
+            f"layers): DEM beta = {dem['beta']:.3g} ± {dem['beta_err']:.2g}, scatter "
+            f"{100 * dem['scatter']:.1f} ± {100 * dem['scatter_err']:.1f} % of the mean Fr; "
+            + "; ".join(f"{law} beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %"
+                        for law, line in lines.items() if law != "dem") + ".", ""]}
+
+
+def flow_rule_figure(flowrule, laws, parameters):
+    """Fig. 6: Fr = ū/√(gh cosθ) against h/hstop(θ), the DEM's (error bars: 2σ of Fr, the
+    bracket's spread in x) and each law's (its own hstop), with each one's line.
+
+    Parameters
+    ----------
+    flowrule : dict
+        comparison.json's "flowrule" (points, lines).
+    laws : list of str
+        The laws whose curves are drawn.
+    parameters : str
+        Their parameter set's label, "calibrated" or "paper".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    plt = pyplot()
+    points, lines = flowrule["points"], flowrule["lines"]
+    angles = sorted({pt["theta"] for pt in points})
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    for pt in points:
+        colour = f"C{angles.index(pt['theta'])}"
+        ax.errorbar(pt["x"], pt["froude"], xerr=pt["x_err"], yerr=2 * pt["froude_err"], fmt="o", color=colour,
+                    label=f"DEM {pt['theta']:g} deg" if pt is next(q for q in points if q["theta"] == pt["theta"]) else None)
+        for law in laws:
+            model = pt["models"][law]
+            if model["x"] is not None and model["froude"] is not None:
+                ax.plot(model["x"], model["froude"], MARKERS.get(law, "o"), color=colour, mfc="w", ms=5)
+    span = np.linspace(0, 1.1 * max(max(pt["x"] for pt in points),
+                                     *[pt["models"][law]["x"] or 0 for pt in points for law in laws]), 20)
+    for name, line in lines.items():
+        style = "-" if name == "dem" else STYLES.get(name, "-")
+        ax.plot(span, line["beta"] * span + line["offset"], style, color="k" if name != "dem" else "0.4",
+                label=f"{'DEM' if name == 'dem' else name}: beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %")
+    legend(ax, handles=ax.get_legend_handles_labels()[0] + law_handles(laws, marker="own"))
+    ax.set(xlabel="h / hstop(theta)", ylabel="Fr = u_mean / sqrt(g h cos theta)", xlim=(0, None), ylim=(0, None),
+           title=f"flow rule, {parameters} parameters (laws: their own hstop)")
+    return fig
+
+

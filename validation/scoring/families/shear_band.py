@@ -1,0 +1,180 @@
+"""The shear-band test (the paper's fig. 8): plane shear under a plate driven over a
+gravity bed. Per case and law: the band width δ at the DEM plate speed, the creeping
+tail's decay length, and the plate friction μ0 the model needs for that speed; at each P0
+with 3 plate speeds or more, the slope dδ/dlog10 u_plate (a band that stays finite as
+u_plate → 0 has a small slope; the local law's, which collapses, a large one). δ and the
+tail length in d, μ0 dimensionless, P0 in ρgd, speeds in √(gd).
+"""
+from dataclasses import asdict
+
+import numpy as np
+
+from rheo_model.geometries import decay_length
+from rheo_model.results import nan_array
+from rheo_model.steady_flow import solve_plate_speed
+from validation.post.shear_data import plate_speed, shear_band
+from validation.scoring.families.base import Family, scored_by
+from validation.scoring.figures import STYLES, law_handles, legend, plain_log_ticks, pyplot, save
+from validation.scoring.metrics import Metric, slope_metric, steady_flow, within
+
+BAND_READING = 0.5
+"""d: the reading error of a band width δ taken on 0.5 d bins, a quarter bin at each end of
+the speed range (0.25 d + 0.25 d) on top of the DEM u errors at δ."""
+
+
+def shear_band_test(cases, rheologies, density=1.0):
+    """Plane shear under gravity: band width δ at the DEM plate speed, creeping-tail length,
+    and the plate friction μ0 the model needs for that speed, per case and law; the slope
+    dδ/dlog10 u_plate at each P0 with 3 or more speeds (a band that stays finite as
+    u_plate → 0 has a small slope; the local law's, which collapses, a large one).
+    ``cases``: DemCase of processed runs (the plate's speed is read off their thermo
+    series); ``density`` the bed's φ/φu in the model (PlaneShearGravity).
+
+    Returns
+    -------
+    metrics : list of Metric
+        δ and the tail length in d, μ0 dimensionless.
+    data : dict
+        {"density", "cases": per case its p0 (ρgd), DEM ShearBand, profile and each law's
+        model band}.
+    """
+    metrics, rows = [], []
+    for case in cases:
+        if not scored_by(case, "shear") or not steady_flow(case):
+            continue
+        name, profile = case.name, case.profile
+        p0, start = case.geometry["p0"], case.steady["from_step"] or 0
+        # a stress-driven plate (geometry us None, mu0 set) is scored at its measured speed
+        us = case.geometry["us"] or plate_speed(case.thermo, start)[0]
+        band = shear_band(profile, case.thermo, us, p0, from_step=start)
+        row = {"case": name, "p0": p0, "dem": asdict(band), "z": profile["z"], "u": profile["u"],
+               "u_err": profile["u_err"], "models": {}}
+        for law, rheology in rheologies.items():
+            row["models"][law] = _model_band(p0, us, rheology, density, band)
+            metrics += _band_metrics(name, law, band, row["models"][law])
+        rows.append(row)
+    metrics += _band_width_slopes(rows, rheologies)
+    return metrics, {"density": density, "cases": rows}
+
+
+def _model_band(p0, us, rheology, density, band):
+    """The model's plate shear at the DEM's p0 and plate speed: {mu0, band_width,
+    tail_length (on the DEM's fit window), z, u}, or {error} where it has no such flow."""
+    try:
+        flow = solve_plate_speed(p0, us, rheology, density=density)
+    except ValueError as err:
+        return {"error": str(err)}
+    tail = decay_length(flow.z, flow.u, band.tail_lower, band.tail_upper)
+    return {"mu0": flow.parameters["mu0"], "band_width": flow.band_width,
+            "tail_length": tail, "z": flow.z.tolist(), "u": flow.u.tolist()}
+
+
+def _band_metrics(name, law, band, model):
+    """Band width, plate friction and (where the DEM resolves it) tail length of one case."""
+    why = lambda key, text=None: None if model.get(key) is not None else model.get("error", text)
+    metrics = [
+        Metric("shear", name, "band_width", law, band.band_width, band.band_width_err,
+               model.get("band_width"), 2 * band.band_width_err + 0.5,
+               within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
+               "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
+               why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
+        Metric("shear", name, "plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
+               2 * band.mu0_err + 0.005,
+               within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
+               "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
+               why("mu0")),
+    ]
+    if band.tail_length is not None and band.tail_length_err is not None:
+        tolerance = 2 * band.tail_length_err
+        metrics.append(Metric(
+            "shear", name, "tail_length", law, band.tail_length, band.tail_length_err,
+            model.get("tail_length"), tolerance,
+            within(band.tail_length, model.get("tail_length"), tolerance),
+            "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
+            "the model fitted on the same u window",
+            why("tail_length", f"the model's u has fewer than 3 points in the DEM's fit window "
+                               f"{band.tail_lower:.2g}-{band.tail_upper:.2g} (a local law's "
+                               "flow stops at a finite depth: no creeping tail)")))
+    return metrics
+
+
+def _band_width_slopes(rows, rheologies):
+    """dδ/dlog10 u_plate, DEM against each law, at each p0 with 3 or more plate speeds."""
+    metrics = []
+    for p0 in sorted({r["p0"] for r in rows}):
+        group = sorted((r for r in rows if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
+        if len(group) < 3:
+            continue
+        x = np.log10([r["dem"]["u_plate"] for r in group])
+        for law in rheologies:
+            model = [r["models"][law].get("band_width") for r in group]
+            metrics.append(slope_metric("shear", f"p0_{p0:g}", "band_width_vs_log_u_plate", law, x,
+                                        [r["dem"]["band_width"] for r in group],
+                                        [r["dem"]["band_width_err"] for r in group], model,
+                                        "delta)/dlog10 u_plate", BAND_READING))
+    return metrics
+
+
+class ShearBand(Family):
+    """The shear band under a plate (fig. 8)."""
+
+    name = "shear"
+    title = "shear band under a plate (fig. 8)"
+    headline = ("band_width", "band width")
+
+    def score(self, cases, rheologies, scoring):
+        return shear_band_test(cases, rheologies, density=scoring.density())
+
+    def figure(self, data, folder, drawing):
+        if not data["cases"]:
+            return {}
+        save(shear_figure(data["cases"], drawing.laws, drawing.parameters), folder / "shear_band.png")
+        return {"Shear-band test": folder / "shear_band.png"}
+
+
+def shear_figure(cases, laws, parameters):
+    """Plane shear under a plate: velocity profiles (linear and log) and the band width δ
+    (d) against plate speed (√(gd)), on a 2 x 2 grid; the fourth panel is the plate
+    friction. ``cases``: comparison.json's shear cases; ``laws``, ``parameters`` (its
+    label): as the other figures'. Returns the matplotlib Figure."""
+    plt = pyplot()
+    from matplotlib.ticker import LogLocator, NullFormatter
+
+    fig, ((ax, ax_log), (ax_d, ax_mu)) = plt.subplots(2, 2, figsize=(11, 8.5))
+    for i, row in enumerate(cases):
+        u_p = row["dem"]["u_plate"]
+        for a in (ax, ax_log):
+            a.errorbar(nan_array(row["u"]) / u_p, nan_array(row["z"]), xerr=2 * nan_array(row["u_err"]) / u_p,
+                       fmt="o", ms=2, color=f"C{i}", label=f"DEM P0 = {row['p0']:g}, u_plate = {u_p:g}")
+            for law, model in row["models"].items():
+                if "u" in model:
+                    a.plot(np.array(model["u"]) / u_p, model["z"], STYLES.get(law, "-"), color=f"C{i}")
+        if row["dem"]["noise_floor"]:
+            ax_log.axvline(row["dem"]["noise_floor"] / u_p, color=f"C{i}", lw=0.5)
+    ax.set(xlabel="u / u_plate", ylabel="depth below plate / d", ylim=(16, 0),
+           title=f"shear band, {parameters} parameters")
+    ax_log.set(xscale="log", xlim=(1e-5, 2), xlabel="u / u_plate (thin lines: DEM noise floor)", ylim=(16, 0),
+               title="creeping tail")
+    ax_log.xaxis.set_major_locator(LogLocator(numticks=7))
+    ax_log.xaxis.set_minor_formatter(NullFormatter())
+    handles, _ = ax.get_legend_handles_labels()
+    legend(ax, handles=handles + law_handles(laws), loc="lower right")
+    for j, p0 in enumerate(sorted({r["p0"] for r in cases})):
+        group = sorted((r for r in cases if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
+        u = [r["dem"]["u_plate"] for r in group]
+        ax_d.errorbar(u, [r["dem"]["band_width"] for r in group], yerr=[2 * r["dem"]["band_width_err"] for r in group],
+                      fmt="o", color=f"C{j}", label=f"DEM P0 = {p0:g}")
+        ax_mu.errorbar(u, [r["dem"]["mu0"] for r in group], yerr=[2 * r["dem"]["mu0_err"] for r in group],
+                       fmt="o", color=f"C{j}", label=f"DEM P0 = {p0:g}")
+        for law in laws:
+            ax_d.plot(u, [r["models"][law].get("band_width", np.nan) for r in group], STYLES.get(law, "-"), color=f"C{j}")
+            ax_mu.plot(u, [r["models"][law].get("mu0", np.nan) for r in group], STYLES.get(law, "-"), color=f"C{j}")
+    for a, label, title in ((ax_d, "band width delta / d (u = 10 % of u_plate)", "band width"),
+                            (ax_mu, "plate friction tau0 / P0", "plate friction")):
+        a.set(xscale="log", xlabel="u_plate / sqrt(g d)", ylabel=label, title=f"{title}, {parameters} parameters")
+        plain_log_ticks(a.xaxis, sorted({r["dem"]["u_plate"] for r in cases}))
+        handles, _ = a.get_legend_handles_labels()
+        legend(a, handles=handles + law_handles(laws))
+    return fig
+
+

@@ -1,0 +1,191 @@
+"""The Metric: one comparison of a model value with a DEM value, and what every test
+family builds its metrics from: names, the tolerance check, trend and slope metrics, the
+steady-flow filter and the metric table.
+
+Every comparison is a :class:`Metric`: the DEM value with its error, the model's value,
+a tolerance with its reason, and whether the model is within it. Quantitative gaps are
+recorded, not hidden: the paper itself expects only qualitative agreement for the
+thinnest flows, and the report says so with the numbers. Trend metrics check the sign of
+a dependence (profile shape vs thickness, band width vs plate speed).
+"""
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+H_UNCERTAINTY = 0.5
+"""d: the DEM flowing thickness ∫φdz/φ_bulk is uncertain by about one bin (0.5 d) through
+the base and surface bins; model values are taken at h ± H_UNCERTAINTY to fold it in."""
+
+
+def metric_name(family, subject, quantity=None):
+    """"family/subject[/quantity]": how a metric is named in the report and results.json.
+
+    Parameters
+    ----------
+    family, subject : str
+    quantity : str, optional
+        Left out when None or empty.
+
+    Returns
+    -------
+    str
+    """
+    return "/".join(part for part in (family, subject, quantity) if part)
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One comparison. ``family``: the test it belongs to (a key of
+    validation.scoring.families.FAMILIES); ``subject``: what it is measured on (a case, an
+    angle, a series); ``quantity``: the compared quantity (None when the family has one,
+    hstop); ``law`` (a key of rheo_model.law.LAWS); ``dem`` ± ``dem_err``, ``model``,
+    ``tolerance`` (None for a trend), ``passed``, ``reason`` (of the tolerance),
+    ``missing``: why ``model`` is None (e.g. the speed is beyond the model's largest steady
+    speed), else None. Its ``name`` is metric_name(family, subject, quantity). Fields added
+    later take defaults, so that every family's metrics stay valid; to_dict writes them
+    all."""
+
+    family: str
+    subject: str
+    quantity: str | None
+    law: str
+    dem: float | None
+    dem_err: float | None
+    model: float | None
+    tolerance: float | None
+    passed: bool
+    reason: str
+    missing: str | None = None
+
+    @property
+    def name(self):
+        """metric_name(family, subject, quantity)."""
+        return metric_name(self.family, self.subject, self.quantity)
+
+    def to_dict(self):
+        """The fields and ``name``, for results.json.
+
+        Returns
+        -------
+        dict
+        """
+        return {"name": self.name, **asdict(self)}
+
+
+def format_metrics(metrics, markdown=False):
+    """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown with
+    the parameter set of each row ('paper' | 'calibrated', when marked), held-out rows
+    marked as such (they fitted a parameter and are not counted) and why a value is '-'.
+
+    Parameters
+    ----------
+    metrics : list of Metric or dict
+    markdown : bool, optional
+        False: fixed-width text ending with each law's count within tolerance.
+
+    Returns
+    -------
+    str
+        A sentence saying there are none when ``metrics`` is empty.
+    """
+    rows = [m.to_dict() if isinstance(m, Metric) else m for m in metrics]
+    if not rows:
+        return "No metrics: the tests need DEM cases."
+    f = lambda v, digits=4: "-" if v is None else f"{v:.{digits}g}"
+    passed = lambda m: ("held out" if m.get("held_out") else
+                        "yes" if m["passed"] else ("**no**" if markdown else "NO"))
+    cells = [(m["name"], m["law"], m.get("parameters", "-"), f(m["dem"]), f(m["dem_err"], 2), f(m["model"]),
+              "trend" if m["tolerance"] is None else f(m["tolerance"], 2), passed(m)) for m in rows]
+    header = ("metric", "law", "parameters", "DEM", "+-", "model", "tolerance", "passed")
+    if markdown:
+        header += ("why '-' / note",)
+        cells = [c + (_why_dash(m),) for c, m in zip(cells, rows)]
+        return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+                         + ["| " + " | ".join(c) + " |" for c in cells])
+    lines = [f"{header[0]:50s} {header[1]:8s} {header[2]:10s} " + " ".join(f"{h:>9s}" for h in header[3:])]
+    lines += [f"{c[0]:50s} {c[1]:8s} {c[2]:10s} " + " ".join(f"{v:>9s}" for v in c[3:]) for c in cells]
+    for law in sorted({m["law"] for m in rows}):
+        mine = [m for m in rows if m["law"] == law and not m.get("held_out")]
+        lines.append(f"{law}: {sum(m['passed'] for m in mine)} of {len(mine)} within tolerance")
+    return "\n".join(lines)
+
+
+def _why_dash(m):
+    """Why a metric row shows '-' (or that it is held out), for the Markdown table."""
+    notes = [m["missing"]] if m.get("missing") else []
+    if m["dem_err"] is None and m["dem"] is not None:
+        notes.append("+-: a trend's DEM slope has no error bar of its own here")
+    if m.get("held_out"):
+        notes.append("held out: it fitted the law's free length, so it is not a test")
+    return "; ".join(notes)
+
+
+def steady_flow(case):
+    """Only finished runs that reached steady state, with a profile, enter a comparison.
+
+    Parameters
+    ----------
+    case : DemCase
+
+    Returns
+    -------
+    bool
+    """
+    return case.status == "finished" and case.steady_reached and case.profile is not None
+
+
+def within(dem, model, tolerance):
+    """Whether |model − dem| ≤ tolerance; False when either value is None.
+
+    Returns
+    -------
+    bool
+    """
+    return model is not None and dem is not None and bool(abs(model - dem) <= tolerance)
+
+
+def dem_slope(x, y, sigma):
+    """(slope, 1σ) of the DEM's y(x) by least squares with weights 1/σ: the error is the
+    larger of the one from the error bars and (with more than 3 points) the one from the
+    scatter about the line."""
+    x, y, sigma = (np.asarray(v, float) for v in (x, y, sigma))
+    (slope, _), cov = np.polyfit(x, y, 1, w=1 / sigma, cov="unscaled")
+    slope_err = float(np.sqrt(cov[0, 0]))
+    if len(x) > 3:
+        slope_err = max(slope_err, float(np.sqrt(np.polyfit(x, y, 1, w=1 / sigma, cov=True)[1][0, 0])))
+    return float(slope), slope_err
+
+
+def _model_slope(x, model_y):
+    return float(np.polyfit(np.asarray(x, float), model_y, 1)[0]) if None not in model_y else None
+
+
+def _missing(model_y):
+    n = sum(v is None for v in model_y)
+    return f"the model has no value at {n} of the {len(model_y)} points" if n else None
+
+
+def trend_metric(family, subject, quantity, law, x, dem_y, dem_err, model_y, what):
+    """Sign of the least-squares slope of y(x), DEM vs model. Passes when the DEM slope
+    is resolved (beyond its error, dem_slope), the model's slope has the same sign, and
+    the model's slope is itself beyond that error: a model whose y does not depend on x
+    (the local law's profile shape) must not pass on the sign of its round-off."""
+    slope, slope_err = dem_slope(x, dem_y, dem_err)
+    model_slope = _model_slope(x, model_y)
+    passed = (model_slope is not None and abs(slope) > slope_err
+              and np.sign(model_slope) == np.sign(slope) and abs(model_slope) > slope_err)
+    return Metric(family, subject, quantity, law, slope, slope_err, model_slope, None, bool(passed),
+                  f"trend: sign of d({what}) must agree, both slopes beyond the DEM slope's 1 sigma",
+                  _missing(model_y))
+
+
+def slope_metric(family, subject, quantity, law, x, dem_y, dem_err, model_y, what, reading):
+    """The least-squares slope of y(x), DEM (dem_slope) vs model, within 2σ of the DEM
+    slope plus ``reading`` (the y reading error, e.g. half a bin, over the span of x)."""
+    slope, slope_err = dem_slope(x, dem_y, dem_err)
+    model_slope = _model_slope(x, model_y)
+    tolerance = 2 * slope_err + reading / float(np.ptp(x))
+    return Metric(family, subject, quantity, law, slope, slope_err, model_slope, tolerance,
+                  within(slope, model_slope, tolerance),
+                  f"slope d({what}): 2 sigma of the DEM slope + {reading:g} d over the span of x",
+                  _missing(model_y))

@@ -1,0 +1,253 @@
+"""`rheo validate`, one way through: the DEM cases are loaded once (DemCase), the material
+is calibrated and the law sets chosen (law_sets), every registered test family scores
+every law with the paper's and the calibrated parameters (validation.scoring.families),
+the verdict and the leaderboard are summed (verdict), and the report is written from the
+data (report). No stage reads back into an earlier one: what a later stage needs (the
+families' cases and DEM evidence, the law sets) is handed forward.
+
+Outputs in OUT/: ``results.json`` ({"metrics": one entry per metric: name, family,
+subject, quantity, law, parameters, dem, dem_err, model, tolerance, passed, reason,
+missing, held_out; "summary"}), ``comparison.json`` (all numbers the figures are drawn
+from: per family its data, then the calibration, the convergence study and the cases),
+``calibration.json``, ``leaderboard.md``, ``leaderboard.json``, ``leaderboard.png``,
+``report.md``, ``figures/*.png`` and ``model/`` (the paper's figures). Units as in the
+data: lengths in d, velocities in √(gd), stresses in ρgd, angles in degrees, times in
+√(d/g)."""
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dem_inputs.geometries import geometry_of
+from rheo_model import SelfActivated
+from rheo_model.results import to_jsonable
+from validation.campaigns import convergence, dataset
+from validation.campaigns.dem_case import DemCase
+from validation.campaigns.staging import StagedFolder
+from validation.scoring import law_sets, report, verdict
+from validation.scoring.calibration import chute_bulks_against_homogeneous, load_run
+from validation.scoring.families import FAMILIES, Dataset, Scoring, load_installed_families
+
+
+def load_cases(runs=None):
+    """Every case, with its provenance, profile (or None), thermo series, folder and bulk
+    (or None): the committed reference data, or the finished and arrested run directories
+    under ``runs`` (running and failed ones are left out).
+
+    Returns
+    -------
+    list of DemCase
+        Thermo series read in full, {column: list}.
+
+    Raises
+    ------
+    ValueError
+        A provenance.json under ``runs`` that is not a DEM run's, or a finished run's that
+        does not record whether it reached steady state.
+    """
+    if runs is None:
+        return [dataset.load_case(name) for name in dataset.processed_cases()]
+    from dem_inputs.engine.rundir import read_thermo
+    from validation.post.dumps import read_provenance
+
+    cases = []
+    for run_dir in sorted(p for p in Path(runs).iterdir() if (p / "provenance.json").exists()):
+        path = run_dir / "provenance.json"
+        provenance = read_provenance(path)  # ValueError naming the file: not JSON, not an object
+        for key in ("status", "deck"):
+            if not isinstance(provenance.get(key), str):
+                raise ValueError(f"{path}: '{key}' should be a string, got "
+                                 f"{provenance.get(key)!r:.60}: not a DEM run's provenance")
+        if provenance["status"] == "finished" and "reached" not in (provenance.get("steady") or {}):
+            raise ValueError(f"{path}: a finished run's provenance records whether it reached "
+                             "steady state ('steady': {\"reached\": ...}), this one does not")
+        if provenance["status"] not in ("finished", "arrested") or not (run_dir / "thermo.csv").exists():
+            continue  # still running, failed, or never reached its production stage
+        profile = None
+        if provenance["status"] == "finished":
+            profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
+        thermo = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
+        cases.append(DemCase(run_dir.name, provenance, profile, thermo, run_dir,
+                             dataset.read_json(run_dir / "bulk.json")))
+    return cases
+
+
+def convergence_table(cases):
+    """The convergence rows (validation.campaigns.convergence): the simple shear's knobs varied
+    by the cases, the thermo cadence of its committed series, then the chutes' dt and base
+    pairs.
+
+    Returns
+    -------
+    list of dict
+        Rows of convergence.COLUMNS.
+    """
+    bulks = [(case, case.bulk) for case in cases if case.bulk is not None and geometry_of(case.deck).homogeneous]
+    return (convergence.convergence_rows(bulks)
+            + convergence.thermo_cadence_rows(bulks, dataset.THERMO_STRIDE)
+            + convergence.chute_rows(cases))
+
+
+@dataclass(frozen=True)
+class Selection:
+    """What is scored, chosen once after loading: the ``series`` (DemCases of one material
+    and one base, law_sets.series), ``cases`` ({family: its DemCases}) and ``evidence``
+    ({family: its DEM evidence, Family.evidence})."""
+
+    series: list
+    cases: dict
+    evidence: dict
+
+
+def select(cases, calibration):
+    """(Selection, the scored series' label) of the loaded `cases`: the scored series
+    (law_sets.series, by the calibration's material), each family's cases and evidence.
+
+    Parameters
+    ----------
+    cases : list of DemCase
+    calibration : Calibration or None
+
+    Returns
+    -------
+    tuple
+    """
+    series, note = law_sets.series(cases, calibration)
+    chosen = {name: family.cases(Dataset(cases, series)) for name, family in FAMILIES.items()}
+    return Selection(series, chosen, {name: FAMILIES[name].evidence(chosen[name]) for name in FAMILIES}), note
+
+
+def prepare(cases):
+    """The stages before scoring, on the loaded `cases`: the material's calibration, the
+    scored series with each family's cases and evidence, and the law sets (the held-out
+    fit reads the HELD_OUT family's evidence).
+
+    Parameters
+    ----------
+    cases : list of DemCase
+        load_cases'.
+
+    Returns
+    -------
+    laws : law_sets.LawSets
+    selection : Selection
+    """
+    calibration, why = law_sets.calibrate_material(cases)
+    selection, series_note = select(cases, calibration)
+    return law_sets.law_sets(calibration, why, series_note, selection.evidence.get(law_sets.HELD_OUT)), selection
+
+
+def score(selection, rheologies, density):
+    """(metric dicts, {family: data}) of every family on its cases for the laws
+    `rheologies`, each handed the evidence it declares it needs (Family.needs).
+
+    Parameters
+    ----------
+    selection : Selection
+    rheologies : dict
+        {law: rheology}.
+    density : callable
+        LawSets.density.
+
+    Returns
+    -------
+    tuple
+    """
+    metrics, data = [], {}
+    for name, family in FAMILIES.items():
+        scoring = Scoring(density, {need: selection.evidence[need] for need in family.needs})
+        found, data[name] = family.score(selection.cases[name], rheologies, scoring)
+        metrics += [m.to_dict() for m in found]
+    return metrics, data
+
+
+def validate(out, runs=None, with_model_figures=True):
+    """Run everything; return the list of metric dicts (also written to OUT/results.json as
+    {"metrics": [...], "summary": {parameters: {law: {test: ...}}}}). The report is written
+    into a stage beside OUT and swapped in only when complete (validation.campaigns.staging): an
+    interrupted run leaves the previous report whole, and no file of the user's is removed.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        OUT.
+    runs : str or pathlib.Path, optional
+        Run directories to score (default: the committed dataset).
+    with_model_figures : bool, optional
+        Also draw the paper's model figures into OUT/model.
+
+    Returns
+    -------
+    list of dict
+
+    Raises
+    ------
+    ValueError
+        An installed family plug-in that does not load (one line naming it).
+    """
+    load_installed_families()
+    with StagedFolder(out) as stage:
+        return _write_validation(stage, runs, with_model_figures)
+
+
+def _stage_printer():
+    """A function printing one progress line on stderr (stdout stays clean for --json),
+    with the seconds since it was made."""
+    start = time.monotonic()
+    return lambda text: print(f"validate: {text} ({time.monotonic() - start:.0f} s so far)",
+                              file=sys.stderr, flush=True)
+
+
+def _write_validation(out, runs, with_model_figures):
+    """Everything `validate` writes, into the folder `out` (its stage); the metric dicts."""
+    _stage = _stage_printer()
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    if with_model_figures:
+        from rheo_model.figures.pouliquen_forterre_2009 import make_all
+
+        _stage("the paper's model figures")
+        make_all(out / "model", SelfActivated(), resolution=8.0, progress=sys.stderr)
+    _stage("reading the DEM cases")
+    cases = load_cases(runs)
+    _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
+    laws, selection = prepare(cases)
+    metrics, data = score(selection, laws.paper, laws.density)
+    metrics = verdict.mark(metrics, "paper", laws.held_out)
+    if laws.calibrated:
+        _stage(f"scoring with the calibrated parameters of {', '.join(laws.calibrated)}")
+        calibrated, data = score(selection, laws.calibrated, laws.density)
+        metrics += verdict.mark(calibrated, "calibrated", laws.held_out)
+    summary = verdict.summarize(metrics)
+    data.update(_context(cases, laws, selection))
+    (out / "calibration.json").write_text(json.dumps(to_jsonable(_calibration_record(laws)), indent=1))
+    (out / "results.json").write_text(json.dumps({"metrics": metrics, "summary": summary}, indent=1))
+    (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))
+    (out / "leaderboard.md").write_text("\n".join(["# Leaderboard", ""] + verdict.leaderboard_lines(summary)) + "\n")
+    (out / "leaderboard.json").write_text(json.dumps(summary, indent=1))
+    _stage("drawing the figures and writing the report")
+    report.write_report(out, metrics, json.loads((out / "leaderboard.json").read_text()),
+                        json.loads((out / "comparison.json").read_text()))  # drawn from the data files
+    return metrics
+
+
+def _calibration_record(laws):
+    """calibration.json: the law records, the note, the held-out metrics and the
+    calibration's points and flags."""
+    calibration = laws.calibration
+    return {"laws": laws.records, "note": laws.note, "held_out": laws.held_out,
+            **({k: v for k, v in calibration.to_dict().items() if k != "laws"} if calibration else {})}
+
+
+def _context(cases, laws, selection):
+    """comparison.json's entries beside the families': the calibration, the chutes' bulk
+    against it, the convergence study, the figures' parameter set and laws, the cases."""
+    return {"calibration": _calibration_record(laws) if laws.calibration else None,
+            "chute_bulks": chute_bulks_against_homogeneous(laws.calibration, selection.series) if laws.calibrated else [],
+            "convergence": convergence_table(cases),
+            "figure_parameters": "calibrated" if laws.calibrated else "paper",
+            "rheologies": {law: r.parameters() for law, r in (laws.calibrated or laws.paper).items()},
+            "cases": [{"name": case.name, "deck": case.deck, "status": case.status, "steady": case.steady,
+                       "geometry": case.geometry} for case in cases],
+            "scored": [case.name for case in selection.series],
+            "notes": [laws.note]}
