@@ -16,7 +16,9 @@ from rheo_model.thresholds import stopping_height
 from validation.scoring.calibration import check_matching, fit_law
 from validation.post.chute_data import bulk_point, dem_shape
 from validation.campaigns.dem_case import DemCase
-from validation.scoring.comparison import concave_profile_test, hstop_test, shear_band_test
+from validation.scoring.families.concave import concave_profile_test
+from validation.scoring.families.hstop import hstop_test
+from validation.scoring.families.shear_band import shear_band_test
 from support.synthetic import CONTACT, model_chute_profile, model_provenance, model_shear_case
 
 NONLOCAL = SelfActivated()

@@ -9,7 +9,8 @@ import pytest
 
 from validation.campaigns import convergence, dataset
 from validation.campaigns.dem_case import DemCase
-from validation.scoring.report import calibration_sources, convergence_table, load_cases
+from validation.scoring.law_sets import calibration_sources
+from validation.scoring.pipeline import convergence_table, load_cases
 from support.synthetic import model_provenance
 
 
@@ -30,7 +31,7 @@ def write(tmp_path, cases):
         (tmp_path / case.name).mkdir()
         (tmp_path / case.name / "provenance.json").write_text(json.dumps(case.provenance))
         (tmp_path / case.name / "bulk.json").write_text(json.dumps(values))
-    return [case for case, _ in cases]
+    return [replace(case, folder=tmp_path / case.name, bulk=values) for case, values in cases]
 
 
 def test_each_varied_knob_is_a_row_against_the_reference_at_its_own_I():
@@ -68,7 +69,7 @@ def test_only_the_ladder_at_its_p0_calibrates(tmp_path):
                              case("c10", 0.2, {"deform_every": 10}, mu=0.348, phi=0.58),
                              case("box", 0.2, {"n_grains": 5200, "seed": 7}, mu=0.389, phi=0.581),
                              case("loose", 0.1, mu=0.2, phi=0.4, pressure=0.02, reached=False)])
-    assert [p.name for p in calibration_sources(cases, tmp_path)] == ["a", "b", "c"]
+    assert [p.name for p in calibration_sources(cases)] == ["a", "b", "c"]
 
 
 def committed_bulk(folder):

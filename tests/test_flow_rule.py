@@ -1,5 +1,5 @@
-"""The flow-rule test (validation/scoring/flow_rule.py) and the hstop brackets it divides by
-(comparison.arrest_brackets), on synthetic 'DEM' data made by a known law: the law that
+"""The flow-rule test (validation/scoring/families/flow_rule.py) and the hstop brackets it divides by
+(families.hstop.arrest_brackets), on synthetic 'DEM' data made by a known law: the law that
 made the data passes every metric, the local law (no finite hstop) has no flow-rule line,
 a line through exact points has no scatter, and the Monte Carlo errors are reproducible."""
 import numpy as np
@@ -8,8 +8,8 @@ import pytest
 from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.thresholds import stopping_height
 from validation.campaigns.dem_case import DemCase
-from validation.scoring import flow_rule
-from validation.scoring.comparison import arrest_brackets, hstop_test
+from validation.scoring.families import flow_rule
+from validation.scoring.families.hstop import arrest_brackets, hstop_test
 from support.synthetic import model_chute_profile, model_provenance
 
 NONLOCAL = SelfActivated()
@@ -124,21 +124,21 @@ def test_a_law_beyond_its_validity_is_a_missing_value_not_an_error():
 
 
 def test_the_report_captions_the_brackets_and_the_lines_with_the_numbers():
-    from validation.scoring.report import figure_captions
+    from validation.scoring.families import FAMILIES
 
     cases = synthetic_series()
     _, hstop = hstop_test(cases, {"nonlocal": NONLOCAL}, curve_angles=[22.0])
     _, rule = flow_rule.flow_rule_test(cases, {"nonlocal": NONLOCAL}, hstop["angles"], lambda mu: 1.0)
-    captions = figure_captions({"hstop": hstop, "flowrule": rule})
+    captions = {**FAMILIES["hstop"].captions(hstop), **FAMILIES["flowrule"].captions(rule)}
     low = hstop["angles"][0]
     assert f"- 23 deg: [{low['arrested_h']:g}, {low['flowing_h']:g}] (bisection, 2 runs)" in captions["Stopping height"]
     assert f"DEM beta = {rule['lines']['dem']['beta']:.3g}" in captions["Flow rule"][0]
     assert "nonlocal beta" in captions["Flow rule"][0]
-    assert figure_captions({"hstop": {"angles": []}}) == {}
+    assert FAMILIES["hstop"].captions({"angles": []}) == {}
 
 
 def test_hstart_trials_bound_hstart_and_never_the_hstop_bracket():
-    from validation.scoring.comparison import start_brackets
+    from validation.scoring.families.hstop import start_brackets
 
     def rest(h, status):
         provenance = model_provenance("chute", status, {"theta": 22.0, "h": h})
@@ -154,8 +154,8 @@ def test_hstart_trials_bound_hstart_and_never_the_hstop_bracket():
 
 
 def test_a_box_check_is_its_own_bracket_and_the_caption_says_whether_it_moved():
-    from validation.scoring.comparison import box_checks
-    from validation.scoring.report import box_check_line
+    from validation.scoring.families.hstop import box_checks
+    from validation.scoring.families.hstop import box_check_line
 
     reference = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75)]
     row = {"theta": 22.0, "arrested_h": 3.5, "flowing_h": 3.75}

@@ -11,7 +11,7 @@ from rheo_model.results import nan_array
 from validation.campaigns import dataset
 from validation.scoring.calibration import Calibration, against_homogeneous
 from validation.post.chute_data import dem_shape
-from validation.scoring.report import calibration_sources
+from validation.scoring.law_sets import calibration_sources
 from validation.post.shear_data import shear_band
 
 CASES = dataset.processed_cases()

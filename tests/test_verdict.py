@@ -10,7 +10,7 @@ from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.ngf import NGF
 from rheo_model.thresholds import stopping_height
 from validation.campaigns.dem_case import DemCase
-from validation.scoring import verdict
+from validation.scoring import law_sets, verdict
 from validation.scoring.calibration import Calibration, chute_bulks_against_homogeneous, fit_law
 
 PAPER = SelfActivated(mu2=0.62, i0=0.26, alpha=3.3)
@@ -49,7 +49,7 @@ def test_alpha_left_loose_by_mu_of_I_is_fitted_on_the_held_out_hstop():
                   fixed={"alpha": 1.0})
     calibration = Calibration(calibration_points, {"nonlocal": replace(fit, at_bound=["alpha"], fixed=())},
                               ["runs"], {}, ())
-    used, records = verdict.laws_used(calibration, bracket(24.0, PAPER))
+    used, records = law_sets.laws_used(calibration, bracket(24.0, PAPER))
     record = records["nonlocal"]
     assert record["used"] and record["length_from_mu_I"] is False
     assert record["held_out"] == ["hstop/theta24"]
@@ -64,7 +64,7 @@ def test_ngf_length_is_fitted_on_the_held_out_hstop_and_alpha_kept_when_mu_of_I_
             "nonlocal": fit_law("nonlocal", I_BRANCH, 0.01 * I_BRANCH, PAPER.friction(I_BRANCH),
                                 np.full(7, 0.003))}
     calibration = Calibration(points(mu), fits, ["runs"], {}, ())
-    used, records = verdict.laws_used(calibration, bracket(24.0, truth))
+    used, records = law_sets.laws_used(calibration, bracket(24.0, truth))
     # NGF's hstop = (pi/2) A / sqrt(tan theta - mu_s) is linear in A: A to 1e-3
     assert used["ngf"].a == pytest.approx(0.5, abs=1e-3)
     assert records["ngf"]["held_out"] == ["hstop/theta24"]
@@ -125,7 +125,7 @@ def test_a_held_out_metric_is_not_counted():
 
 
 def test_ondem_outcomes_set_each_case_against_both_expectations():
-    from validation.scoring.ondem import ondem_outcomes, outcome_lines
+    from validation.scoring.families.ondem import ondem_outcomes, outcome_lines
 
     def case(H, status, t_end, ke_end):
         provenance = {"deck": "chute", "status": status, "geometry": {"theta": 21.0},
@@ -169,12 +169,12 @@ def test_a_log_axis_over_one_decade_gets_plain_ticks_at_the_data():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from validation.scoring.figures import _plain_log_ticks
+    from validation.scoring.figures import plain_log_ticks
 
     fig, ax = plt.subplots()
     ax.plot([0.3, 1, 3], [1, 2, 3])
     ax.set_xscale("log")
-    _plain_log_ticks(ax.xaxis, [0.3, 1.0, 3.0])
+    plain_log_ticks(ax.xaxis, [0.3, 1.0, 3.0])
     fig.canvas.draw()
     assert [t.get_text() for t in ax.get_xticklabels()] == ["0.3", "1", "3"]
     assert not ax.xaxis.get_minor_ticks() or not any(t.label1.get_text() for t in ax.xaxis.get_minor_ticks())

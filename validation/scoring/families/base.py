@@ -88,11 +88,8 @@ class Family:
     needs : tuple of str
         The families whose DEM evidence (:meth:`evidence`) its :meth:`score` reads.
 
-    Raises
-    ------
-    ValueError
-        When a subclass is defined with a ``name`` that a class of another module or
-        qualified name already holds.
+    A second class of another module or qualified name taking a registered ``name`` is a
+    ValueError when it is defined.
     """
 
     name = None

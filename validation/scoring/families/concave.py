@@ -141,15 +141,21 @@ def _per_angle(test, family, cases, rheologies, scoring):
     return metrics, data
 
 
-class ConcaveProfile(Family):
-    """The concave-profile test (fig. 7), one per angle with steady layers."""
+class ChuteLayers(Family):
+    """A test on the steady chute layers, one per angle (its ``test``: concave_profile_test
+    or surface_speed_test); no name, so not a family itself."""
 
-    name = "concave"
-    title = "concave profiles (fig. 7)"
-    headline = ("shape_ratio", "u(h/2)/u_s")
+    test = None
 
     def score(self, cases, rheologies, scoring):
-        return _per_angle(concave_profile_test, self.name, cases, rheologies, scoring)
+        return _per_angle(type(self).test, self.name, cases, rheologies, scoring)
+
+
+class ConcaveProfile(ChuteLayers):
+    """The concave-profile test (fig. 7)."""
+
+    name, title, headline = "concave", "concave profiles (fig. 7)", ("shape_ratio", "u(h/2)/u_s")
+    test = concave_profile_test
 
     def figure(self, data, folder, drawing):
         made = {}
@@ -161,34 +167,18 @@ class ConcaveProfile(Family):
         return made
 
 
-class SurfaceSpeed(Family):
+class SurfaceSpeed(ChuteLayers):
     """The surface speed of the steady layers (the flow rule's raw number)."""
 
-    name = "flow"
-    title = "surface speeds"
-    headline = ("u_surface", "u_s")
-
-    def score(self, cases, rheologies, scoring):
-        return _per_angle(surface_speed_test, self.name, cases, rheologies, scoring)
+    name, title, headline = "flow", "surface speeds", ("u_surface", "u_s")
+    test = surface_speed_test
 
 
 def concave_figure(test, laws, parameters):
     """Normalised DEM and model profiles inside the layer (z ≤ h), and the shape ratio
-    u(h/2)/u_surface against thickness, at one angle.
-
-    Parameters
-    ----------
-    test : dict
-        One of comparison.json's "concave" entries (its theta, cases).
-    laws : list of str
-        The laws whose curves are drawn.
-    parameters : str
-        Their parameter set's label, "calibrated" or "paper".
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    u(h/2)/u_surface against thickness, at one angle: the matplotlib Figure of ``test``
+    (one of comparison.json's "concave" entries, its theta and cases) for the ``laws``
+    drawn, with their parameter set's label ``parameters`` ("calibrated" or "paper")."""
     plt = pyplot()
     concave = test["cases"]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.6))

@@ -299,21 +299,9 @@ class FlowRule(Family):
 
 def flow_rule_figure(flowrule, laws, parameters):
     """Fig. 6: Fr = ū/√(gh cosθ) against h/hstop(θ), the DEM's (error bars: 2σ of Fr, the
-    bracket's spread in x) and each law's (its own hstop), with each one's line.
-
-    Parameters
-    ----------
-    flowrule : dict
-        comparison.json's "flowrule" (points, lines).
-    laws : list of str
-        The laws whose curves are drawn.
-    parameters : str
-        Their parameter set's label, "calibrated" or "paper".
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    bracket's spread in x) and each law's (its own hstop), with each one's line: the
+    matplotlib Figure of ``flowrule`` (comparison.json's "flowrule": points, lines) for the
+    ``laws`` drawn, with their set's label ``parameters``."""
     plt = pyplot()
     points, lines = flowrule["points"], flowrule["lines"]
     angles = sorted({pt["theta"] for pt in points})

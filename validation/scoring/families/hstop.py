@@ -188,20 +188,10 @@ def start_brackets(cases):
 
 
 def box_checks(cases):
-    """[{theta, box, arrested_h, flowing_h}] of the hstop bisections in a box other than the
-    reference one: the thickest trial that arrested and the thinnest that flowed (d; None
-    for a side without a trial yet), by angle and box side (d).
-
-    Parameters
-    ----------
-    cases : list of DemCase
-        Processed runs.
-
-    Returns
-    -------
-    list of dict
-        θ in degrees, ascending.
-    """
+    """The hstop bisections of the processed runs `cases` in a box other than the reference
+    one: [{theta (deg, ascending), box (its side, d), arrested_h, flowing_h}], the thickest
+    trial that arrested and the thinnest that flowed (d; None for a side without a trial
+    yet)."""
     sides = _trial_sides(cases, lambda trial: trial.get("start", "flowing") == "flowing"
                          and trial["box"] != REFERENCE_BOX)
     return [{"theta": theta, "box": box, "arrested_h": max(stopped, default=None),
@@ -304,20 +294,9 @@ def hstop_figure(hstop, laws, parameters, held_out):
     """Fig. 5b: the DEM arrest brackets (stopped and flowing thicknesses; bisection or
     ladder) and each law's hstop(θ) curve; the angle whose bracket fitted a free length is
     marked. A law with hstop = 0 wherever it flows (the local law) is said in the legend.
-
-    Parameters
-    ----------
-    hstop : dict
-        comparison.json's "hstop" (angles, curves, hstart, box_checks; h in d).
-    laws : list of str
-        The laws whose curves are drawn.
-    parameters : str
-        Their parameter set's label, "calibrated" or "paper".
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    The matplotlib Figure of ``hstop`` (comparison.json's "hstop": angles, curves, hstart,
+    box_checks; h in d) for the ``laws`` drawn, their set's label ``parameters`` and the
+    ``held_out`` metric names."""
     plt = pyplot()
     angles, curves = hstop["angles"], hstop.get("curves", {})
     fig, ax = plt.subplots(figsize=(6, 4.5))

@@ -109,17 +109,8 @@ def ondem_outcomes(cases):
 
 
 def outcome_lines(rows):
-    """Markdown table of OndemOutcome rows (h to 0.1 d, times in √(d/g)).
-
-    Parameters
-    ----------
-    rows : list of OndemOutcome
-
-    Returns
-    -------
-    list of str
-        Empty without rows.
-    """
+    """The lines of a Markdown table of the OndemOutcome `rows` (h to 0.1 d, times in
+    √(d/g)); none without rows."""
     if not rows:
         return []
     lines = ["| case | h (d) | outcome | t_end | KE/grain at end | arrest t (KE / E_kin/E_el) | README says | "
