@@ -27,11 +27,12 @@ def test_toml_table_keeps_every_case_of_the_python_table(path, key):
     # same deck variables (json.dumps: of the same types, 24 is not 24.0), steady window,
     # arrest and initial file, so that its run directory resumes and its committed data
     # is found. Only `steps` may change, and only upwards (a case extended), and the
-    # purpose (its reason) may be rewritten; new cases may be added. The simple-shear cases
-    # are the exception: they ran with the box updated every 10 steps (mu 0.04 low) and were
-    # replaced by the converged ladder (session 7); git history keeps their data.
+    # purpose (its reason) may be rewritten; new cases may be added. Two exceptions, whose
+    # data git history keeps: the simple-shear cases ran with the box updated every 10 steps
+    # (mu 0.04 low) and were replaced by the converged ladder (session 7); the sparse-base
+    # series, which nothing scored, is retired (issue #30).
     table = {c["name"]: c for c in frozen(cases.load(path))}
-    for old in (c for c in SESSION3[key] if c["deck"] != "simple_shear"):
+    for old in (c for c in SESSION3[key] if c["deck"] != "simple_shear" and c["overrides"].get("base") != "sparse"):
         new = table[old["name"]]
         assert new["overrides"]["steps"] >= old["overrides"]["steps"], old["name"]
         assert new.pop("cases_file") == str(path)  # added since, not a deck variable
@@ -117,7 +118,7 @@ def test_selection_by_queue_and_name():
     table = cases.project_cases()
     chutes = cases.select(table, "chute")
     assert chutes and all(c["deck"] == "chute" for c in chutes)
-    assert [c["name"] for c in cases.select(table, names=["shear_p20_u1"])] == ["shear_p20_u1"]
+    assert [c["name"] for c in cases.select(table, names=["shear_std_p20_u1"])] == ["shear_std_p20_u1"]
     with pytest.raises(ValueError, match="unknown case"):
         cases.select(table, names=["nope"])
 

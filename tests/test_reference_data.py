@@ -180,8 +180,7 @@ def test_simple_shear_mu_matches_thick_chute_bulk(case):
     """One material: at each thick steady chute's bulk I (h >= 14 d, the simple-shear
     material), the simple-shear mu(I), interpolated in log I, equals the chute's tan theta
     (the force balance's bulk mu) within 2 sigma + MU_TOLERANCE; sigma holds the ladder's
-    error there and the chute's I error through dmu/dI. (The sparse-base chutes are a
-    monodisperse material and are not compared.)"""
+    error there and the chute's I error through dmu/dI."""
     row = _against_simple_shear(case)
     tan_theta = np.tan(np.radians(case.theta))
     sigma = np.hypot(row["mu_hom_err"], _mu_slope(row["I"]) * row["I_err"])

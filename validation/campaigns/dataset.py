@@ -177,7 +177,10 @@ def _index_header():
             "the same for the KE (plane shear: recorded, not judged).",
             f"`{UNDEFINED_DRIFT}`: no drift could be fitted (the window held fewer than "
             f"{STEADY_BLOCKS} thermo rows, one per block, or a value that is not finite);",
-            f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.", "",
+            f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.",
+            "`purpose`: what the case serves, from the case table (the test family it feeds, the",
+            "calibration, a convergence pair, a bisection trial, a benchmark); a case that serves",
+            "none is retired from the table and the dataset (the git history keeps it).", "",
             "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
             "max u_err / u_max | CPU s |",
             "|---|---|---|---|---|---|---|---|---|---|"]
