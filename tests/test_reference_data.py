@@ -11,7 +11,7 @@ from rheo_model.results import nan_array
 from validation.campaigns import dataset
 from validation.scoring.calibration import Calibration, against_homogeneous
 from validation.post.chute_data import dem_shape
-from validation.scoring.report import calibration_sources
+from validation.scoring.law_sets import calibration_sources
 from validation.post.shear_data import shear_band
 
 CASES = dataset.processed_cases()
@@ -180,8 +180,7 @@ def test_simple_shear_mu_matches_thick_chute_bulk(case):
     """One material: at each thick steady chute's bulk I (h >= 14 d, the simple-shear
     material), the simple-shear mu(I), interpolated in log I, equals the chute's tan theta
     (the force balance's bulk mu) within 2 sigma + MU_TOLERANCE; sigma holds the ladder's
-    error there and the chute's I error through dmu/dI. (The sparse-base chutes are a
-    monodisperse material and are not compared.)"""
+    error there and the chute's I error through dmu/dI."""
     row = _against_simple_shear(case)
     tan_theta = np.tan(np.radians(case.theta))
     sigma = np.hypot(row["mu_hom_err"], _mu_slope(row["I"]) * row["I_err"])

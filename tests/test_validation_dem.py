@@ -12,8 +12,10 @@ pytest.importorskip("MDAnalysis")  # needs the [dem] extra
 
 from rheo_model import LocalMuI, SelfActivated
 from validation.post.chute_data import BULK_MARGIN, bulk_point, flowing_thickness
-from validation.scoring.comparison import concave_profile_test, hstop_test, shear_band_test, steady_chute_angles
-from validation.scoring.report import load_cases
+from validation.scoring.families.concave import concave_profile_test, steady_chute_angles
+from validation.scoring.families.hstop import hstop_test
+from validation.scoring.families.shear_band import shear_band_test
+from validation.scoring.pipeline import load_cases
 
 CASES = load_cases()
 STEADY_CHUTES = [case for case in CASES if case.deck == "chute" and case.profile is not None]
@@ -103,7 +105,7 @@ def test_dem_flow_rule_rises_with_thickness_and_has_a_resolved_slope():
     """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) grows with h beyond 2 sigma, and
     the line through Fr against h/hstop has a slope beta resolved beyond 2 sigma of the
     Monte Carlo over the hstop brackets."""
-    from validation.scoring.flow_rule import flow_rule_test
+    from validation.scoring.families.flow_rule import flow_rule_test
 
     _, hstop = hstop_test(CASES, {})
     _, data = flow_rule_test(CASES, {}, hstop["angles"], lambda mu: 1.0)

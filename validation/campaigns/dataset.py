@@ -47,8 +47,9 @@ def load_case(name, data_dir=DATA_DIR):
     DemCase
         Its profile is profile.json, None without one (arrested, unsteady or simple-shear
         runs); its thermo thermo.csv by column (every THERMO_STRIDE steps and the last row),
-        empty for a file without rows; its field field.json (split-bottom cases), None
-        without one.
+        empty for a file without rows; its bulk bulk.json (a simple-shear case's) and
+        its field field.json (a split-bottom case's), None without one; its folder
+        ``data_dir/name``.
 
     Raises
     ------
@@ -61,12 +62,25 @@ def load_case(name, data_dir=DATA_DIR):
     record = provenance.read(folder / "provenance.json")
     if record is None:
         raise FileNotFoundError(2, "no processed case here (no provenance.json)", str(folder))
-    profile, field = (json.loads((folder / f).read_text()) if (folder / f).exists() else None
-                      for f in ("profile.json", "field.json"))
+    profile, bulk, field = (read_json(folder / f) for f in ("profile.json", "bulk.json", "field.json"))
     with open(folder / "thermo.csv") as f:
         rows = list(csv.DictReader(f))
     thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
-    return DemCase(name, record, profile, thermo, field)
+    return DemCase(name, record, profile, thermo, folder, bulk, field)
+
+
+def read_json(path):
+    """The JSON file at `path` as read, or None where there is none.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+
+    Returns
+    -------
+    object or None
+    """
+    return json.loads(path.read_text()) if path.exists() else None
 
 
 def processed_cases(data_dir=DATA_DIR, cases=None):
@@ -203,7 +217,10 @@ def _index_header():
             "the same for the KE (plane shear: recorded, not judged).",
             f"`{UNDEFINED_DRIFT}`: no drift could be fitted (the window held fewer than "
             f"{STEADY_BLOCKS} thermo rows, one per block, or a value that is not finite);",
-            f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.", "",
+            f"`{ZERO_MEAN_DRIFT}`: the series' mean over the window is 0, so it has no relative change.",
+            "`purpose`: what the case serves, from the case table (the test family it feeds, the",
+            "calibration, a convergence pair, a bisection trial, a benchmark); a case that serves",
+            "none is retired from the table and the dataset (the git history keeps it).", "",
             "| case | purpose | status | steady from t | window | drift | KE drift | frames | "
             "max u_err / u_max | CPU s |",
             "|---|---|---|---|---|---|---|---|---|---|"]
