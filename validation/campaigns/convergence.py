@@ -167,7 +167,9 @@ def chute_rows(cases, chute_dt=1e-4):
     TIMING_KEYS and BUILD_KEYS equal, and the same nominal h to 0.5 d): each run at a dt other
     than ``chute_dt`` (√(d/g)) against each at ``chute_dt`` (knob "chute dt" on the same base,
     "chute dt, another base" otherwise), and two runs at ``chute_dt`` on different bases
-    ("chute base": the realization of the base and packing). A base is the same when its
+    ("chute base": a base from another file, e.g. the dt run's settled state; cases that
+    differ only in their seed are realizations, validation.scoring.realizations, and make no
+    row). A base is the same when its
     grains per area and probe-height spread are (the provenance's "base"). Bulk μ, φ and I
     (validation.post.chute_data.bulk_point) of both; converged when |ΔI| ≤
     CHUTE_I_CONVERGED + 2σ and |Δφ| ≤ PHI_CONVERGED + 2σ. ``cases``: DemCase of processed
@@ -199,6 +201,9 @@ def chute_rows(cases, chute_dt=1e-4):
             knob = ("chute base" if same_dt else "chute dt" if same_base else "chute dt, another base")
             if same_dt and same_base:
                 continue  # a replica, not a knob
+            if same_dt and varied.parameters.get("initial") == reference.parameters.get("initial") \
+                    and varied.parameters.get("seed") != reference.parameters.get("seed"):
+                continue  # realizations of one case: validation.scoring.realizations, not a knob
             rows.append(_chute_row(varied, reference, knob, dt))
     return rows
 
