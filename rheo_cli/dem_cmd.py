@@ -16,7 +16,7 @@ from dem_inputs import decks
 from dem_inputs.engine import monitor
 from dem_inputs.geometries import by_cli_name, geometry_of
 from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_TRANSIENT
-from rheo_cli.output import Unavailable, check_folder, check_number, emit
+from rheo_cli.output import BadInput, Unavailable, check_folder, check_number, emit
 from rheo_model.units import PHI_UNITS, from_lammps_stress, shear_rate
 
 PROFILE_BLOCKS = 5
@@ -45,27 +45,34 @@ def register(commands):
                     "deck. Lengths in d, velocities in sqrt(g d), stresses in rho g d "
                     f"(rho = {PHI_UNITS:g} rho_p).")
     run.add_argument("deck", choices=sorted(by_cli_name()))
-    run.add_argument("--theta", type=float, help="chute tilt, degrees (0 < theta < 90)")
-    run.add_argument("--h", type=float, help="layer thickness / bed depth, d")
+    run.add_argument("--theta", type=float,
+                     help=f"chute tilt, degrees (0 < theta < 90; {_deck_defaults('theta')})")
+    run.add_argument("--h", type=float, help=f"layer thickness / bed depth, d ({_deck_defaults('h')})")
     run.add_argument("--p0", type=float,
-                     help="plate pressure (shear-gravity) or sigma_yy (simple-shear), rho g d")
+                     help="plate pressure (shear-gravity) or sigma_yy (simple-shear), rho g d "
+                          f"({_deck_defaults('p0')})")
     run.add_argument("--inertial-number", type=float,
-                     help="simple-shear: requested I = gammadot d / sqrt(p0/rho_p), 0 < I <= 1")
+                     help="simple-shear: requested I = gammadot d / sqrt(p0/rho_p), 0 < I <= 1 "
+                          f"({_deck_defaults('inertial_number')})")
     run.add_argument("--contact", choices=sorted(decks.CONTACT_SETS),
                      help="named contact set (default project; see dem_inputs/README.md)")
     drive = run.add_mutually_exclusive_group()
-    drive.add_argument("--us", type=float, help="plate speed, sqrt(g d): velocity drive")
+    drive.add_argument("--us", type=float,
+                       help=f"plate speed, sqrt(g d): velocity drive ({_deck_defaults('us')}, the default drive)")
     drive.add_argument("--mu0", type=float, help="tau0/p0 < 1: stress drive")
     run.add_argument("--initial", metavar="PATH",
                      help="chute: start from this configuration (MercuryDPM .data, e.g. "
                           "dem_inputs/ondem/H14.data.0, or a LAMMPS data file with the base "
                           "as atom type 2); sets the box and h, and --settle-steps defaults to 0")
-    run.add_argument("--box", type=float, nargs=2, metavar=("LX", "LY"), help="box size, d")
-    run.add_argument("--seed", type=int)
-    run.add_argument("--settle-steps", type=int, help="settling before tilting/shearing")
+    run.add_argument("--box", type=float, nargs=2, metavar=("LX", "LY"),
+                     help=f"box size, d (lx {_deck_defaults('lx')})")
+    run.add_argument("--seed", type=int, help=f"random seed ({_deck_defaults('seed')})")
+    run.add_argument("--settle-steps", type=int,
+                     help=f"settling before tilting/shearing ({_deck_defaults('settle_steps')})")
     _add_length_options(run)
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="any other deck variable (e.g. poly=0.2, dump_every=5000)")
+                     help="any other deck variable (e.g. poly=0.2, dump_every=5000); one that "
+                          "an option above sets (theta, h, steps, lx, ...) is refused")
     run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: a bare lmp process; more: mpiexec, or srun inside a SLURM job)")
     run.add_argument("--out", required=True, help="run directory")
     again = run.add_mutually_exclusive_group()
@@ -79,13 +86,14 @@ def register(commands):
 def _add_length_options(run):
     """How long the run's stage is, and the steady-state and arrest tests that may end it."""
     length = run.add_mutually_exclusive_group()
-    length.add_argument("--steps", type=int, help="steps of the tilted/sheared stage")
+    length.add_argument("--steps", type=int,
+                        help=f"steps of the tilted/sheared stage ({_deck_defaults('steps')})")
     length.add_argument("--strain", type=float,
                         help="simple-shear: shear strain of the sheared stage (sets --steps)")
     length.add_argument("--until-steady", action="store_true",
                         help="stop at steady state (--max-steps caps the stage)")
-    run.add_argument("--max-steps", type=int, default=2_000_000,
-                     help="cap with --until-steady (default 2e6)")
+    run.add_argument("--max-steps", type=int,
+                     help=f"cap of the stage with --until-steady (only with it; default {MAX_STEPS})")
     run.add_argument("--steady-window", type=float, default=monitor.STEADY_WINDOW,
                      help="steady-state window, sqrt(d/g) (default 60: a chute's KE needs 60 "
                           "to bound a drift to +-1-2.5 %%, dem_inputs.engine.monitor.STEADY_WINDOW)")
@@ -94,6 +102,67 @@ def _add_length_options(run):
     run.add_argument("--arrest", choices=("ke", "elastic"), default="ke",
                      help="arrest test after t = 10: ke (KE per grain < 1e-5 m g d, default) or "
                           "elastic (E_kin/E_elastic < 1e-5, MercuryDPM's; chute only)")
+
+
+MAX_STEPS = 2_000_000
+"""--until-steady's default cap on the stage's steps (--max-steps)."""
+
+NAMED = {"theta": "--theta", "h": "--h", "p0": "--p0", "us": "--us", "mu0": "--mu0",
+         "drive": "--us or --mu0", "inertial_number": "--inertial-number", "seed": "--seed",
+         "settle_steps": "--settle-steps", "steps": "--steps (or --strain, or --until-steady --max-steps)",
+         "lx": "--box LX LY", "ly": "--box LX LY", "initial": "--initial"}
+"""The deck variables a named option sets: `--set` may not set them (the option would be
+recorded in the command line and silently lose)."""
+
+DEFAULTED = {"theta": "--theta", "h": "--h", "p0": "--p0", "us": "--us",
+             "inertial_number": "--inertial-number", "lx": "--box", "seed": "--seed",
+             "settle_steps": "--settle-steps", "steps": "--steps"}
+"""The named options whose deck default a run records when they are not given."""
+
+
+def _deck_defaults(name):
+    """'default: chute 24, ...': a deck variable's default in each deck that has it."""
+    from dem_inputs.geometries import by_cli_name as geometries
+
+    found = [f"{cli} {decks.defaults(g.deck)[name]}" for cli, g in geometries().items()
+             if decks.defaults(g.deck).get(name) is not None]
+    return "default: " + ", ".join(found) if found else "no default"
+
+
+def defaults_used(deck, overrides):
+    """The named options left at their deck defaults, as options ('--h 10 --box 10 10'),
+    for the recorded command line: what the run used that the user did not type.
+
+    Parameters
+    ----------
+    deck : str
+        The deck's name.
+    overrides : dict
+        The deck variables given (None: the deck's default).
+
+    Returns
+    -------
+    str
+    """
+    defaults = decks.defaults(deck)
+    words = []
+    for name, option in DEFAULTED.items():
+        if defaults.get(name) is None or overrides.get(name) is not None:
+            continue
+        if name == "us" and (overrides.get("drive") or defaults.get("drive")) != "velocity":
+            continue
+        words += [option, str(defaults[name])] + ([str(defaults["ly"])] if name == "lx" else [])
+    return shlex.join(words)
+
+
+def _shadowing(item, name, args):
+    """Why `--set item` (name=value) is refused, or None: a named option sets `name`."""
+    if name in NAMED:
+        return f"--set {item}: {name} has its own option: use {NAMED[name]} instead"
+    if args.contact and name in decks.contact_set(args.contact):
+        return (f"--set {item}: --contact {args.contact} sets {name} too: drop --contact "
+                f"{args.contact} to set it with --set")
+    return None
 
 
 def _those(fact):
@@ -105,7 +174,7 @@ def _overrides(args):
     values = {"theta": args.theta, "h": args.h, "p0": args.p0, "us": args.us,
               "mu0": args.mu0, "inertial_number": args.inertial_number, "seed": args.seed,
               "settle_steps": args.settle_steps,
-              "steps": args.max_steps if args.until_steady else args.steps}
+              "steps": (args.max_steps or MAX_STEPS) if args.until_steady else args.steps}
     if args.contact:
         values.update(decks.contact_set(args.contact))
     if args.box:
@@ -118,6 +187,9 @@ def _overrides(args):
         name, sep, value = item.partition("=")
         if not sep:
             raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
+        shadowed = _shadowing(item, name, args)
+        if shadowed is not None:
+            raise BadInput(shadowed)
         values[name] = value
     return values
 
@@ -206,8 +278,10 @@ def check_options(args):
     """
     check_number("--steady-window", args.steady_window, 0.0, unit="sqrt(d/g)")
     check_number("--steady-tol", args.steady_tol, 0.0, 1.0, unit="(a relative drift)")
-    if args.until_steady:
-        check_number("--max-steps", args.max_steps, 1, low_closed=True, integer=True)
+    if args.max_steps is not None and not args.until_steady:
+        raise BadInput("--max-steps caps --until-steady and does nothing without it: add "
+                       "--until-steady, or give the stage's length with --steps")
+    check_number("--max-steps", args.max_steps, 1, low_closed=True, integer=True)
     check_number("--steps", args.steps, 1, low_closed=True, integer=True)
     check_number("--cores", args.cores, 1, low_closed=True, integer=True)
     check_folder("--out", args.out)
@@ -258,13 +332,34 @@ def run_command(args):
                          tol=args.steady_tol, arrest=args.arrest)
     record = runner.run(deck, args.out, overrides, cores=args.cores, watch=watch,
                         resume=args.resume, overwrite=args.overwrite, progress=sys.stderr,
-                        command_line=shlex.join(["rheo"] + sys.argv[1:]))
+                        command_line=recorded_command_line(deck, overrides, args.resume))
     emit(record, args.json, summary=_summary)
     for line in run_warnings(record):
         print(f"rheo: warning: {line}", file=sys.stderr)
     if record["status"] not in ("finished", "arrested"):
         return 3
     return write_bulk(record, args.steady_tol) if geometry_of(deck).measurement == "bulk" else 0
+
+
+def recorded_command_line(deck, overrides, resume):
+    """The command line a run records: as typed, then (a shell comment) the named options
+    it left at their deck defaults, so that the record says every value the run used.
+
+    Parameters
+    ----------
+    deck : str
+    overrides : dict
+        The deck variables given.
+    resume : bool
+        A resumed run takes its values from its folder: nothing is added.
+
+    Returns
+    -------
+    str
+    """
+    typed = shlex.join(["rheo"] + sys.argv[1:])
+    used = "" if resume else defaults_used(deck, overrides)
+    return f"{typed}  # deck defaults: {used}" if used else typed
 
 
 def write_bulk(record, tol):

@@ -10,13 +10,16 @@ range), and an exit status (README.md, "Exit status"):
     2  bad input: a parameter out of range, a file or folder that is missing, of the
        wrong kind or not writable, a file that cannot be read as what it should be
     3  a run or computation failed (a DEM run failed, a solver did not converge) or was
-       interrupted (Ctrl-C, SIGTERM: `rheo dem run --resume` continues it)
+       interrupted (Ctrl-C, SIGTERM or SIGUSR2, a SLURM job's time-limit warning: every
+       command stops as on Ctrl-C, keeping the previous output; `rheo dem run --resume`
+       continues a run)
     4  the environment: a missing optional dependency (LAMMPS, MDAnalysis: the [dem]
        extra), not enough memory, a disk error
 """
 import argparse
 import errno
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -154,7 +157,7 @@ def classify(err, parser=None, args=None):
     message : str
     """
     if isinstance(err, KeyboardInterrupt):
-        return EXIT_FAILED, "interrupted"
+        return EXIT_FAILED, f"interrupted ({err or 'SIGINT'})"
     if isinstance(err, Unavailable):
         return EXIT_ENVIRONMENT, str(err)
     if isinstance(err, ImportError):
@@ -195,6 +198,20 @@ def one_line(text):
     return " ".join(str(text).split())
 
 
+STOPPING_SIGNALS = (signal.SIGTERM, signal.SIGUSR2)
+"""Signals every command stops on as on Ctrl-C (a KeyboardInterrupt that names them):
+SIGTERM (`kill`, a session ending; background jobs ignore SIGINT) and SIGUSR2 (a SLURM
+job's time-limit warning). The DEM runner installs its own while it watches LAMMPS."""
+
+
+def _interrupt(signum, frame):
+    """The first stopping signal raises KeyboardInterrupt; later ones wait (ignored) so
+    that the clean-up it starts (a stage removed, jobs stopped) is not cut short."""
+    for other in STOPPING_SIGNALS:
+        signal.signal(other, signal.SIG_IGN)
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 def main(argv=None):
     """Run the `rheo` command line: parse, run the sub-command, turn any error into one line
     on stderr and an exit status.
@@ -215,6 +232,8 @@ def main(argv=None):
         args = parser.parse_args(argv)
     except SystemExit as done:  # --help (0) or a usage error (2, printed by Parser.error)
         return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
+    for signum in STOPPING_SIGNALS:
+        signal.signal(signum, _interrupt)
     try:
         status = args.func(args)
     except BaseException as err:  # the boundary: everything, Ctrl-C included

@@ -40,8 +40,7 @@ def jsonable(obj):
 
 
 def emit(result, as_json, summary=None):
-    """Print `result` (a dict) as JSON, or `summary(result)` (default: one line per field,
-    an array, list or tuple of more than 6 values as its length).
+    """Print `result` (a dict) as JSON, or `summary(result)` (default: :func:`readable`).
 
     Parameters
     ----------
@@ -54,14 +53,53 @@ def emit(result, as_json, summary=None):
     if as_json:
         print(json.dumps(jsonable(result), allow_nan=False))
         return
-    if summary is not None:
-        print(summary(result))
-        return
+    print((summary or readable)(result))
+
+
+TABLE_ROWS = 11
+"""Rows :func:`readable` shows of a long profile (evenly spaced, both ends included)."""
+
+
+def _cell(value):
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"{float(value):.4g}"
+    return str(value)
+
+
+def readable(result):
+    """A result as text: one line per scalar (4 significant digits), a dict as 'k = v'
+    pairs, and the lists of one length as the columns of a table (a long one thinned to
+    TABLE_ROWS evenly spaced rows, and said so; --json gives every value).
+
+    Parameters
+    ----------
+    result : dict
+
+    Returns
+    -------
+    str
+    """
+    columns = {k: list(v) for k, v in result.items() if isinstance(v, (list, tuple, np.ndarray))}
+    lengths = {len(v) for v in columns.values()}
+    lines = []
     for key, value in result.items():
-        if isinstance(value, (list, tuple, np.ndarray)) and len(value) > 6:
-            print(f"{key}: array of {len(value)} values")
-        else:
-            print(f"{key}: {value}")
+        if key in columns and len(lengths) > 1:
+            lines.append(f"{key}: " + ", ".join(_cell(v) for v in value))
+        elif isinstance(value, dict):
+            lines.append(f"{key}: " + ", ".join(f"{k} = {_cell(v)}" for k, v in value.items()))
+        elif key not in columns:
+            lines.append(f"{key}: {_cell(value)}")
+    if len(lengths) == 1:
+        (n,) = lengths
+        rows = sorted({round(k * (n - 1) / (TABLE_ROWS - 1)) for k in range(TABLE_ROWS)}) if n > TABLE_ROWS else range(n)
+        table = [list(columns)] + [[_cell(columns[k][i]) for k in columns] for i in rows]
+        widths = [max(len(row[j]) for row in table) for j in range(len(columns))]
+        lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in table]
+        if n > TABLE_ROWS:
+            lines.append(f"({len(rows)} of {n} rows, evenly spaced; --json for all)")
+    return "\n".join(lines)
 
 
 def check_number(flag, value, low=-math.inf, high=math.inf, low_closed=False,

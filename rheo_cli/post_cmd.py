@@ -3,7 +3,7 @@ of any LAMMPS dump with its geometry given (--geometry); `rheo dem convergence`:
 simple shear's numerical-convergence table (validation.campaigns.convergence); `rheo dem
 hstop`: the hstop(theta) bisections' brackets and trials (validation.campaigns.bisection).
 """
-from rheo_cli.output import check_number, emit
+from rheo_cli.output import BadInput, check_number, emit
 from rheo_model.units import PHI_UNITS
 
 
@@ -255,11 +255,52 @@ def convergence_table(args):
         raise ValueError(f"--runs {args.runs}: no such folder" if not Path(args.runs).exists()
                          else f"--runs {args.runs}: not a folder")
     rows = table(load_cases(args.runs), args.runs)
+    if not rows:
+        raise BadInput(f"--runs {args.runs}: no convergence row: it holds no processed simple-shear "
+                       "case that varies one numerical knob against a ladder case at its I (bulk.json), "
+                       "and no pair of steady chutes at two dt or on two bases" if args.runs else
+                       "the committed dataset holds no convergence case (validation/data/dem)")
     if args.write:
         target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
         write_atomic(target, convergence.to_csv(rows))
-    emit({"rows": rows}, args.json, summary=lambda r: convergence.to_csv(r["rows"]).rstrip())
+    emit({"rows": rows}, args.json, summary=lambda r: "\n".join(convergence_lines(r["rows"])))
     return 0
+
+
+def _difference(row, key):
+    """'+0.0031 +- 0.0029' for a row's d_<key> and its 1 sigma, '' when the row has none."""
+    value, error = row.get(f"d_{key}"), row.get(f"d_{key}_err")
+    if not isinstance(value, (int, float)) or value != value:
+        return ""
+    return f"{value:+.4f}" + (f" +- {error:.4f}" if isinstance(error, (int, float)) else "")
+
+
+def convergence_lines(rows):
+    """The convergence table as aligned text: per row the case, the knob and its value
+    against the reference, I, the differences of mu, phi and (chutes) the surface speed
+    u_s (sqrt(g d)) from the reference with their 1 sigma, core-hours and the verdict.
+
+    Parameters
+    ----------
+    rows : list of dict
+        validation.scoring.report.convergence_table rows (validation.campaigns.convergence.COLUMNS).
+
+    Returns
+    -------
+    list of str
+    """
+    header = ("case", "knob", "value (reference)", "I", "d_mu", "d_phi", "d_u_s", "core-h", "converged")
+    table = [header] + [(
+        str(r["name"]), str(r["knob"]), f"{r['value']} ({r['reference']})",
+        f"{r['I']:.3g}" if isinstance(r.get("I"), (int, float)) else "",
+        _difference(r, "mu"), _difference(r, "phi"), _difference(r, "u_surface"),
+        f"{r['core_h']:.3g}" if isinstance(r.get("core_h"), (int, float)) else "",
+        "yes" if r.get("converged") else "no") for r in rows]
+    widths = [max(len(line[k]) for line in table) for k in range(len(header))]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip() for line in table]
+    return ([lines[0], "  ".join("-" * w for w in widths)] + lines[1:]
+            + ["d_x = x - x of the reference, +- 1 sigma; mu, phi dimensionless, u_s in sqrt(g d); "
+               "--json or --write (CSV) for every column"])
 
 
 def hstop_table(args):

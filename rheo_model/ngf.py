@@ -96,7 +96,9 @@ class NGF(Law):
 
     name = "ngf"
     PARAMETERS = (
-        Parameter("mu_s", "static friction mu_s of mu(I) = mu_s + b I", low=0.0, search=(0.05, 1.0)),
+        Parameter("mu_s", "static friction mu_s of mu(I) = mu_s + b I, the tangent of the angle "
+                          "of repose: at most 1 (45 degrees; glass beads 0.38, rough grains ~0.6)",
+                  low=0.0, high=1.0, high_closed=True, search=(0.05, 1.0)),
         Parameter("b", "slope b of the homogeneous law mu(I) = mu_s + b I", low=0.0, search=(1e-3, 10.0)),
         Parameter("a", "nonlocal amplitude A: cooperativity length A d/sqrt|mu - mu_s|", low=0.0,
                   search=(0.01, 5.0)),

@@ -138,7 +138,7 @@ DEM_RUN = [
     (["--steps", "0"], "--steps = 0 is outside the allowed range: an integer >= 1"),
     (["--cores", "0"], "--cores = 0 is outside the allowed range: an integer >= 1"),
     (["--cores", "64"], "cores = 64 cannot split a 10 x 10 d box"),
-    (["--set", "h=nan"], "h = nan is outside the allowed range: a finite number"),
+    (["--h", "nan"], "h = nan is outside the allowed range: a finite number"),
     (["--set", "foo"], "--set expects NAME=VALUE, got 'foo'"),
     (["--set", "nosuch=1"], "chute has no variable nosuch"),
     (["--box", "inf", "10"], "lx = inf is outside the allowed range"),

@@ -241,7 +241,7 @@ def test_finished_run_is_extended_not_overwritten(chute, tmp_path):
 def test_sigterm_stops_cleanly_for_resume(tmp_path):
     """A background job ignores Ctrl-C; SIGTERM must leave a resumable run behind."""
     args = [sys.executable, "-m", "rheo_cli.main", "dem", "run", "chute", "--out", str(tmp_path),
-            "--set", "h=3", "--set", "settle_steps=5000", "--set", "steps=200000",
+            "--h", "3", "--settle-steps", "5000", "--steps", "200000",
             "--set", "thermo_every=50", "--set", "restart_every=1000"]
     log = open(tmp_path / "cli.err", "w")
     job = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=log)
