@@ -171,21 +171,6 @@ def data_folder(args, table_file):
     return runs.parent / f"{runs.name}_data"
 
 
-def _stopping_on_sigterm(function, *args):
-    """function(*args) with SIGTERM (kill, a session or a SLURM allocation ending) raised as
-    KeyboardInterrupt, so that the campaign stops its local jobs cleanly as on Ctrl-C."""
-    import signal
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        return function(*args)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def campaign(args):
     """`rheo dem campaign` (args: the parsed options): exit status 0, or 3 when a case failed
     (its run or its processing), was interrupted or changed since its run."""
@@ -228,8 +213,8 @@ def campaign(args):
                              progress_s=300.0 if args.executor == "slurm" else 60.0)
         outcomes = {}
         while selected:  # rounds: each workflow's next cases once the last round's are processed
-            outcomes.update(_stopping_on_sigterm(jobs.run_campaign, selected, args.runs, data,
-                                                 engine, table(), say))
+            # SIGTERM and SIGUSR2 stop it as Ctrl-C does (rheo_cli.main): its local jobs stop cleanly
+            outcomes.update(jobs.run_campaign(selected, args.runs, data, engine, table(), say))
             if any(_unfinished(o) for o in outcomes.values()):
                 break
             selected = [c for c in select(table(), args.queue, args.case) if c["name"] not in outcomes]

@@ -23,11 +23,10 @@ import signal
 import sys
 from pathlib import Path
 
-from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
-from dem_inputs.engine.errors import BadInput, RunFailed, Unavailable, deliberate
-from rheo_model.law import load_installed_laws
-from rheo_cli.output import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL
-from rheo_model.errors import ConvergenceError, ModelValidityError
+from rheo_cli.status import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL
+
+# Only the standard library above: main() holds the stopping signals before the parts
+# (numpy, scipy, matplotlib: seconds on a loaded machine) are imported.
 
 
 class Parser(argparse.ArgumentParser):
@@ -56,6 +55,8 @@ def build_parser():
     -------
     Parser
     """
+    from rheo_cli import campaign_cmd, dem_cmd, model_cmd, post_cmd, validate_cmd
+
     parser = Parser(
         prog="rheo",
         description="Non-local rheology of dense granular flows: model, DEM runs, validation. "
@@ -156,8 +157,11 @@ def classify(err, parser=None, args=None):
         One of the exit statuses of the module doc.
     message : str
     """
-    if isinstance(err, KeyboardInterrupt):
+    if isinstance(err, KeyboardInterrupt):  # before the parts' imports, which it may have cut short
         return EXIT_FAILED, f"interrupted ({err or 'SIGINT'})"
+    from dem_inputs.engine.errors import BadInput, RunFailed, Unavailable, deliberate
+    from rheo_model.errors import ConvergenceError, ModelValidityError
+
     if isinstance(err, Unavailable):
         return EXIT_ENVIRONMENT, str(err)
     if isinstance(err, ImportError):
@@ -203,12 +207,36 @@ STOPPING_SIGNALS = (signal.SIGTERM, signal.SIGUSR2)
 SIGTERM (`kill`, a session ending; background jobs ignore SIGINT) and SIGUSR2 (a SLURM
 job's time-limit warning). The DEM runner installs its own while it watches LAMMPS."""
 
+RETRY_S = 0.05
+"""How soon a signal that came during an import is delivered again (s)."""
+
+
+def _importing(frame):
+    """Whether `frame` or a caller is the import machinery: a module (numpy's or scipy's C
+    extensions included) is half-initialised, and an exception raised there can leave the
+    interpreter unable to report it, or to exit with its status."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
 
 def _interrupt(signum, frame):
-    """The first stopping signal raises KeyboardInterrupt; later ones wait (ignored) so
-    that the clean-up it starts (a stage removed, jobs stopped) is not cut short."""
-    for other in STOPPING_SIGNALS:
-        signal.signal(other, signal.SIG_IGN)
+    """A stopping signal (or Ctrl-C) raises KeyboardInterrupt naming it, once no import
+    is under way (else it comes again RETRY_S later); after the first, the stopping signals
+    are ignored so that the clean-up it starts (a stage removed, jobs stopped) is not cut
+    short (a second Ctrl-C still raises)."""
+    import threading
+
+    if _importing(frame):
+        later = threading.Timer(RETRY_S, os.kill, (os.getpid(), signum))
+        later.daemon = True
+        later.start()
+        return
+    if signum != signal.SIGINT:
+        for other in STOPPING_SIGNALS:
+            signal.signal(other, signal.SIG_IGN)
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
@@ -226,16 +254,31 @@ def main(argv=None):
     int
         The exit status (module doc): the sub-command's, 0 when it returns None.
     """
-    load_installed_laws(warn=lambda line: print(f"rheo: warning: {line}", file=sys.stderr))
-    parser = build_parser()
+    import threading
+
+    held = threading.current_thread() is threading.main_thread()  # signal handlers: main thread only
+    previous = ({signum: signal.signal(signum, _interrupt) for signum in (signal.SIGINT, *STOPPING_SIGNALS)}
+                if held else {})
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as done:  # --help (0) or a usage error (2, printed by Parser.error)
-        return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
-    for signum in STOPPING_SIGNALS:
-        signal.signal(signum, _interrupt)
+        return _run(argv)
+    finally:  # main() called in-process (tests, a notebook) leaves the caller's handlers
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _run(argv):
+    """main() inside its signal handlers: parse, run, and the error boundary."""
+    parser, args = None, None
     try:
-        status = args.func(args)
+        from rheo_model.law import load_installed_laws
+
+        load_installed_laws(warn=lambda line: print(f"rheo: warning: {line}", file=sys.stderr))
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as done:  # --help (0) or a usage error (2, printed by Parser.error)
+            return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
+        return args.func(args) or 0
     except BaseException as err:  # the boundary: everything, Ctrl-C included
         if isinstance(err, SystemExit):
             raise
@@ -249,7 +292,6 @@ def main(argv=None):
         code, message = classify(err, parser, args)
         print(f"rheo: error: {one_line(message)}", file=sys.stderr)
         return code
-    return status or 0
 
 
 if __name__ == "__main__":

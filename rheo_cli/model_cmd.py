@@ -12,6 +12,7 @@ LAPACK before any check.
 import sys
 import math
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 
@@ -321,7 +322,9 @@ def _emit_profile(flow, kind, as_json):
 
 
 def cmd_figures(args):
-    """`rheo figures`: the paper's figures 4-8 drawn from the model into --out.
+    """`rheo figures`: the paper's figures 4-8 drawn from the model into --out, through a
+    stage swapped in whole (validation.campaigns.staging): an interrupted run keeps the
+    previous figures, and a user's files in --out stay.
     """
     from rheo_model.figures.pouliquen_forterre_2009 import make_all  # matplotlib only when drawing
 
@@ -332,8 +335,12 @@ def cmd_figures(args):
     if not isinstance(rheology, SelfActivated):
         raise ValueError("figures compare the non-local model with the local law: "
                          "give non-local parameters (--rheology nonlocal)")
-    written = make_all(args.out, rheology, resolution=args.resolution, progress=sys.stderr)
-    emit({"out": str(args.out), "files": [str(p) for p in written]}, args.json,
+    from validation.campaigns.staging import StagedFolder  # replaced whole, or kept whole
+
+    with StagedFolder(args.out) as stage:
+        written = make_all(stage, rheology, resolution=args.resolution, progress=sys.stderr)
+    files = [str(Path(args.out) / p.relative_to(stage)) for p in written]
+    emit({"out": str(args.out), "files": files}, args.json,
          summary=lambda r: "\n".join(["wrote:"] + r["files"]))
 
 

@@ -16,11 +16,7 @@ import numpy as np
 from dem_inputs.engine.errors import BadInput, Unavailable  # noqa: F401  (Unavailable: the sub-commands' exit status 4)
 from rheo_model.results import to_jsonable
 
-EXIT_OK = 0
-EXIT_INTERNAL = 1      # a bug: an exception the boundary does not expect
-EXIT_BAD_INPUT = 2     # a parameter, file or folder given is wrong (argparse's own status)
-EXIT_FAILED = 3        # a run or computation failed, or was interrupted
-EXIT_ENVIRONMENT = 4   # a missing dependency (LAMMPS, MDAnalysis), memory, disk
+from rheo_cli.status import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK  # noqa: F401
 
 
 def jsonable(obj):

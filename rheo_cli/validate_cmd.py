@@ -2,6 +2,14 @@
 from rheo_cli.output import emit
 
 
+REPORT_FOLDERS = ("figures",)
+MODEL_FOLDERS = ("model",)
+"""The folders the report makes in --out (validation.scoring.report: its figures, and the
+paper's model figures unless --no-model-figures): a user's file of that name refuses the
+run before it starts, as the stage's swap would refuse it at its end (with what the last
+report wrote, the MANIFEST's files)."""
+
+
 def cmd_validate(args):
     """`rheo validate`: the model, the calibration and the model-vs-DEM report in --out.
 
@@ -15,10 +23,13 @@ def cmd_validate(args):
     from pathlib import Path
 
     from rheo_cli.output import check_folder
+    from validation.campaigns.staging import check_destinations, written_before
     from validation.scoring.report import load_cases, validate
     from validation.scoring.verdict import leaderboard_lines
 
     check_folder("--out", args.out)
+    check_destinations(args.out, written_before(args.out),
+                       folders=REPORT_FOLDERS + (() if args.no_model_figures else MODEL_FOLDERS), flag="--out")
     load_laws(args.law)
     if args.runs is not None and not Path(args.runs).exists():
         raise FileNotFoundError(f"--runs {args.runs}: no such file or folder")
