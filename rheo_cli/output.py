@@ -171,7 +171,8 @@ def check_folder(flag, path):
     """`path` is, or can be made, a writable folder: BadInput naming `flag` if it is empty
     (or only blanks: Path("") would silently be the current folder), NotADirectoryError if
     it is a file or a file stands where one of its parent folders should be,
-    PermissionError if it (or its nearest existing parent) is not writable.
+    PermissionError if it (or its nearest existing parent) is not writable, or takes no
+    new folder (a read-only or pseudo file system, e.g. /proc).
 
     Parameters
     ----------
@@ -197,4 +198,18 @@ def check_folder(flag, path):
             raise NotADirectoryError(f"{flag} {path}: {where}, not a folder")
         if not os.access(folder, os.W_OK | os.X_OK):
             raise PermissionError(f"{flag} {path}: {folder} is not writable (permission denied)")
+        _probe(flag, path, folder)
         return
+
+
+def _probe(flag, path, folder):
+    """Make and remove an empty folder in `folder`: what os.access cannot tell (a read-only
+    or pseudo file system such as /proc, where even root makes nothing)."""
+    import os
+    import tempfile
+
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".rheo-probe-", dir=folder))
+    except OSError as err:
+        raise PermissionError(f"{flag} {path}: no folder can be created in {folder} "
+                              f"({os.strerror(err.errno) if err.errno else err})") from None

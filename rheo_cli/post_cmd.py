@@ -184,6 +184,7 @@ def profile(args):
                   n_blocks=args.blocks, phi_units=args.phi, z_max=args.z_max,
                   allow_truncated=args.allow_truncated)
     if args.geometry is None:
+        _check_run_dir(args.path)
         result = profile_run(args.path, allow_unsteady=args.allow_unsteady, stress=args.stress,
                              **common).to_dict()
     else:
@@ -211,6 +212,20 @@ def profile(args):
             allow_truncated=args.allow_truncated).to_dict()
     emit(result, args.json, summary=_summary)
     return 0
+
+
+def _check_run_dir(path):
+    """A run directory's record is a file: FileNotFoundError for a path that is missing,
+    IsADirectoryError for a provenance.json that is a folder (before the profile reads it)."""
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"RUN_DIR_OR_DUMP {path}: no such file or folder")
+    record = path / "provenance.json"
+    if path.is_dir() and record.exists() and not record.is_file():
+        raise IsADirectoryError(f"RUN_DIR_OR_DUMP {path}: its provenance.json is a folder, not the "
+                                "run's record (a JSON file written by `rheo dem run`)")
 
 
 def _summary(r):

@@ -56,8 +56,14 @@ def cmd_validate(args):
 def cmd_calibrate(args):
     """`rheo calibrate`: every law's homogeneous μ(I) fitted to the DEM points of RUN_DIR.
     """
+    from pathlib import Path
+
     from validation.scoring.calibration import calibrate
 
+    for run in args.runs:
+        if not Path(run).exists():
+            raise FileNotFoundError(f"RUN_DIR {run}: no such folder (give run directories or "
+                                    "processed cases, e.g. validation/data/dem/simple_p17.45_I0.098)")
     load_laws(args.law)
     emit(calibrate(args.runs).to_dict(), args.json, summary=calibration_text)
 

@@ -97,7 +97,7 @@ def test_validate_stops_on_a_signal_and_keeps_the_previous_report(validated, mod
     parent, took = validated
     before = snapshot(parent / "out")
     proc = start(["validate", "--runs", str(model_made_runs), "--out", "out", "--no-model-figures"], parent)
-    status, err, running = signalled(proc, signum, after(random.Random(k).uniform(0.2, 1.1 * took)))
+    status, err, running = signalled(proc, signum, after(random.Random(k).uniform(0.2, min(1.1 * took, 30.0))))
     after_ = snapshot(parent / "out")
     if running and status == 3:
         assert_stopped(status, err, signum)

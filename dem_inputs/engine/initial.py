@@ -225,9 +225,12 @@ def read_initial(path):
     Raises
     ------
     BadInput
-        No such file, or the reader's reason (read_mercury, read_lammps).
+        No such file, a folder, or the reader's reason (read_mercury, read_lammps).
     """
     path = Path(path)
+    if path.is_dir():
+        _fail(path, "a folder, not a file (give a configuration file in it, e.g. "
+                    "dem_inputs/ondem/H14.data.0)")
     if not path.is_file():
         _fail(path, "no such file")
     first = _text(path).split("\n", 1)[0].split()
