@@ -1,0 +1,183 @@
+"""What a new user tripped on (issue 32): an option silently shadowed or ignored, a partial
+write, messages that named the wrong thing, output that was not readable. Each test
+failed before its fix: the message or status it asserts is not what the command said then
+(quoted in each test)."""
+import json
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from rheo_cli.main import main
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_bad_input import check_one_line  # noqa: E402  (one line, nothing on stdout, the status)
+
+
+@pytest.fixture
+def here(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+# --- options that were shadowed or ignored (the run went ahead: exit 0 after hours) --------
+
+SILENT = [
+    # was: ran at 30 degrees, the command line recording --theta 24
+    (["dem", "run", "chute", "--theta", "24", "--set", "theta=30", "--out", "r"],
+     "--set theta=30: theta has its own option: use --theta instead"),
+    (["dem", "run", "chute", "--set", "h=3", "--out", "r"], "use --h instead"),
+    (["dem", "run", "chute", "--set", "lx=20", "--out", "r"], "use --box LX LY instead"),
+    (["dem", "run", "split-bottom", "--h", "3", "--set", "ly=24", "--out", "r"], "use --box LX LY instead"),
+    (["dem", "run", "chute", "--set", "steps=10", "--out", "r"], "use --steps"),
+    (["dem", "run", "shear-gravity", "--set", "drive=stress", "--out", "r"], "use --us or --mu0 instead"),
+    (["dem", "run", "chute", "--contact", "ondem", "--set", "gammat_gamman=0.2", "--out", "r"],
+     "--contact ondem sets gammat_gamman too"),
+    # was: ignored, the stage ran its default 100000 steps
+    (["dem", "run", "chute", "--max-steps", "5000", "--out", "r"],
+     "--max-steps caps --until-steady and does nothing without it"),
+    # was: accepted (mu_s = 2: a repose angle of 63 degrees)
+    (["model", "incline", "--rheology", "ngf", "--mu-s", "2", "--theta", "70", "--h", "10"],
+     "--mu-s = 2 is outside the allowed range: a finite number in (0, 1]"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", SILENT)
+def test_a_shadowed_or_idle_option_is_refused_before_anything_is_written(capfd, here, argv, fragment):
+    check_one_line(capfd, main(argv), argv, fragment, 2)
+    assert not Path("r").exists()
+
+
+def test_an_unshadowed_set_and_max_steps_with_until_steady_still_pass_the_checks(capfd, here, monkeypatch):
+    """The refusals above are not of every --set or --max-steps: these reach the launch
+    (stopped there: LAMMPS "not installed")."""
+    monkeypatch.setattr("importlib.util.find_spec", lambda name, *a: None)
+    argv = ["dem", "run", "chute", "--set", "poly=0.1", "--until-steady", "--max-steps", "5000", "--out", "r"]
+    check_one_line(capfd, main(argv), argv, "LAMMPS is not installed", 4)
+
+
+def test_the_defaults_a_run_used_are_in_help_and_in_its_recorded_command_line(capsys, monkeypatch):
+    """Was: `--h H  layer thickness / bed depth, d` and the command line as typed only."""
+    from rheo_cli.dem_cmd import recorded_command_line
+
+    assert main(["dem", "run", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "layer thickness / bed depth, d (default: chute 10, shear-gravity 20" in text
+    assert "chute tilt, degrees (0 < theta < 90; default: chute 24)" in text
+    monkeypatch.setattr(sys, "argv", ["rheo", "dem", "run", "chute", "--theta", "24", "--out", "x"])
+    line = recorded_command_line("chute", {"theta": 24.0}, resume=False)
+    assert line.startswith("rheo dem run chute --theta 24 --out x  # deck defaults: --h 10 --box 10 10")
+    assert "--theta" not in line.split("#")[1]            # given: not a default
+    assert recorded_command_line("chute", {"theta": 24.0}, resume=True).find("#") < 0
+
+
+# --- every destination checked before the first byte --------------------------------------
+
+def test_a_users_file_named_figures_refuses_validate_before_anything_is_written(capfd, here):
+    """Was: exit 2, after calibration.json and comparison.json were written into --out."""
+    Path("out").mkdir()
+    Path("out/figures").write_text("my notes")
+    argv = ["validate", "--out", "out", "--no-model-figures"]
+    check_one_line(capfd, main(argv), argv,
+                   ["--out out: figures is a file of yours where the output's folder figures/ goes",
+                    "nothing was written"], 2)
+    assert sorted(p.name for p in Path("out").iterdir()) == ["figures"]
+    assert Path("out/figures").read_text() == "my notes"
+    assert [p.name for p in here.iterdir() if ".staging-" in p.name] == []
+
+
+def test_the_swap_checks_every_destination_before_it_moves_a_file(here):
+    """The stage's own check (a name the early check cannot know): a folder of the user's
+    where the report writes a file stops the swap before calibration.json moves in."""
+    from validation.campaigns.staging import StagedFolder
+
+    Path("out/report.md").mkdir(parents=True)
+    with pytest.raises(IsADirectoryError, match="report.md is a folder where the output's file report.md goes"):
+        with StagedFolder("out") as stage:
+            for name in ("calibration.json", "comparison.json", "report.md"):
+                (stage / name).write_text(name)
+    assert sorted(p.name for p in Path("out").iterdir()) == ["report.md"]
+    assert [p.name for p in here.iterdir() if ".staging-" in p.name] == []
+
+
+# --- messages that named the wrong thing ------------------------------------------------
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc, where no folder can be made")
+@pytest.mark.parametrize("argv", [["validate", "--out", "/proc/xx", "--no-model-figures"],
+                                  ["figures", "--out", "/proc/nofolder"]])
+def test_an_out_where_no_folder_can_be_made_is_named_as_given(capfd, here, argv):
+    """Was: '/proc/.xx.staging-...: no such file or folder' (an internal path, and wrong)."""
+    check_one_line(capfd, main(argv), argv, [f"--out {argv[2]}: no folder can be created in /proc"], 2)
+
+
+def test_initial_that_is_a_folder_says_so(capfd, here):
+    """Was: 'initial configuration somedir: no such file'."""
+    Path("somedir").mkdir()
+    argv = ["dem", "run", "chute", "--initial", "somedir", "--out", "r"]
+    check_one_line(capfd, main(argv), argv, "initial configuration somedir: a folder, not a file", 2)
+
+
+def test_calibrate_on_a_missing_folder_says_it_is_missing(capfd, here):
+    """Was: 'missing_dir: no provenance.json (not a run or processed case)'."""
+    argv = ["calibrate", "missing_dir"]
+    check_one_line(capfd, main(argv), argv, "RUN_DIR missing_dir: no such folder", 2)
+
+
+def test_profile_of_a_run_whose_provenance_is_a_folder_says_so(capfd, here):
+    """Was: 'give its geometry' (then 'no dump at RUN/dump.lammpstrj')."""
+    Path("RUN/provenance.json").mkdir(parents=True)
+    argv = ["dem", "profile", "RUN"]
+    check_one_line(capfd, main(argv), argv, "RUN_DIR_OR_DUMP RUN: its provenance.json is a folder", 2)
+
+
+def test_convergence_of_an_empty_folder_is_refused(capfd, here):
+    """Was: exit 0 and a bare CSV header."""
+    Path("emptydir").mkdir()
+    argv = ["dem", "convergence", "--runs", "emptydir"]
+    check_one_line(capfd, main(argv), argv, "--runs emptydir: no convergence row", 2)
+
+
+def test_a_refused_run_with_json_ends_its_error_line(capfd, here):
+    """The error line (stderr) ends with a newline and stdout stays empty with --json: the
+    reported missing newline was stdout's empty stream shown beside stderr's line."""
+    argv = ["dem", "run", "split-bottom", "--h", "3", "--box", "8", "24", "--out", "x", "--json"]
+    assert main(argv) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and err.endswith("\n") and err.count("\n") == 1, (out, err)
+
+
+# --- plain output ----------------------------------------------------------------------
+
+def test_incline_without_json_prints_a_table_not_array_lengths(capsys):
+    """Was: 'z: array of 80 values' for every profile."""
+    assert main(["model", "incline", "--theta", "24", "--h", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "array of" not in out
+    lines = out.splitlines()
+    header = next(i for i, l in enumerate(lines) if l.split()[:2] == ["z", "u"])
+    rows = [l.split() for l in lines[header + 1:] if l and l[0] != "("]
+    z, u = (float(r[0]) for r in rows), [float(r[1]) for r in rows]
+    assert len(rows) == 11 and list(z) == sorted(float(r[0]) for r in rows)
+    assert u == sorted(u) and u[0] < 0.05 < u[-1]        # the profile rises from the base to the surface
+    data = json.loads(_json(["model", "incline", "--theta", "24", "--h", "10", "--json"], capsys))
+    assert float(rows[-1][1]) == pytest.approx(data["u"][-1], rel=1e-3)   # the top row is the surface cell
+    assert "(11 of 80 rows, evenly spaced; --json for all)" in out
+
+
+def _json(argv, capsys):
+    assert main(argv) == 0
+    return capsys.readouterr().out
+
+
+def test_convergence_prints_a_table(capsys):
+    """Was: the raw CSV (27 columns of the header line first)."""
+    assert main(["dem", "convergence"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].split()[:2] == ["case", "knob"] and set(lines[1]) <= {"-", " "}
+    assert "," not in lines[0]
+    rows = json.loads(_json(["dem", "convergence", "--json"], capsys))["rows"]
+    assert len(lines) == len(rows) + 3                     # header, rule, rows, the legend
+    first = rows[0]
+    assert f"{first['d_mu']:+.4f} +- {first['d_mu_err']:.4f}" in lines[2]
