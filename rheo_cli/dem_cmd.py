@@ -321,6 +321,10 @@ def run_command(args):
         overrides.update(initial_overrides(deck, args))
     known = [n for n in decks.defaults(deck) if n not in decks.RUNNER_VARIABLES]
     unknown = [n for n, v in overrides.items() if v is not None and n not in known]
+    options = list(dict.fromkeys(NAMED[n].split()[0] for n in unknown if n in NAMED and n != "drive"))
+    if options:  # an option of another deck (--p0 on a chute): named as typed, not as its variable
+        raise BadInput(f"{', '.join(options)} {'does' if len(options) == 1 else 'do'} not apply to "
+                       f"{args.deck} (see rheo dem run --help: each option's decks and defaults)")
     if unknown:
         raise ValueError(f"{args.deck} has no variable {', '.join(unknown)}; "
                          f"its variables: {', '.join(known)}")
