@@ -215,13 +215,11 @@ def profile(args):
 
 
 def _check_run_dir(path):
-    """A run directory's record is a file: FileNotFoundError for a path that is missing,
-    IsADirectoryError for a provenance.json that is a folder (before the profile reads it)."""
+    """A run directory's record is a file: IsADirectoryError for a provenance.json that is
+    a folder (before the profile reads it, which would ask for the dump's geometry)."""
     from pathlib import Path
 
     path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"RUN_DIR_OR_DUMP {path}: no such file or folder")
     record = path / "provenance.json"
     if path.is_dir() and record.exists() and not record.is_file():
         raise IsADirectoryError(f"RUN_DIR_OR_DUMP {path}: its provenance.json is a folder, not the "

@@ -190,7 +190,7 @@ OTHER = [
     (["dem", "campaign", "--cases", "badkey.toml", "--runs", "FILE"], "--runs FILE: is a file, not a folder"),
     (["validate", "--runs", "FILE", "--no-model-figures"], "--runs FILE: not a folder"),
     (["validate", "--runs", "nosuch", "--no-model-figures"], "--runs nosuch: no such file or folder"),
-    (["calibrate", "nosuch"], "nosuch: no provenance.json"),
+    (["calibrate", "nosuch"], "RUN_DIR nosuch: no such folder"),
     # an empty folder name is Path("") == the current folder: refused, not taken as "."
     (["validate", "--out", "", "--no-model-figures"], "--out is empty: give a folder name"),
     (["figures", "--out", ""], "--out is empty: give a folder name"),
