@@ -16,11 +16,7 @@ import numpy as np
 from dem_inputs.engine.errors import BadInput, Unavailable  # noqa: F401  (Unavailable: the sub-commands' exit status 4)
 from rheo_model.results import to_jsonable
 
-EXIT_OK = 0
-EXIT_INTERNAL = 1      # a bug: an exception the boundary does not expect
-EXIT_BAD_INPUT = 2     # a parameter, file or folder given is wrong (argparse's own status)
-EXIT_FAILED = 3        # a run or computation failed, or was interrupted
-EXIT_ENVIRONMENT = 4   # a missing dependency (LAMMPS, MDAnalysis), memory, disk
+from rheo_cli.status import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK  # noqa: F401
 
 
 def jsonable(obj):
@@ -40,8 +36,7 @@ def jsonable(obj):
 
 
 def emit(result, as_json, summary=None):
-    """Print `result` (a dict) as JSON, or `summary(result)` (default: one line per field,
-    an array, list or tuple of more than 6 values as its length).
+    """Print `result` (a dict) as JSON, or `summary(result)` (default: :func:`readable`).
 
     Parameters
     ----------
@@ -54,14 +49,53 @@ def emit(result, as_json, summary=None):
     if as_json:
         print(json.dumps(jsonable(result), allow_nan=False))
         return
-    if summary is not None:
-        print(summary(result))
-        return
+    print((summary or readable)(result))
+
+
+TABLE_ROWS = 11
+"""Rows :func:`readable` shows of a long profile (evenly spaced, both ends included)."""
+
+
+def _cell(value):
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"{float(value):.4g}"
+    return str(value)
+
+
+def readable(result):
+    """A result as text: one line per scalar (4 significant digits), a dict as 'k = v'
+    pairs, and the lists of one length as the columns of a table (a long one thinned to
+    TABLE_ROWS evenly spaced rows, and said so; --json gives every value).
+
+    Parameters
+    ----------
+    result : dict
+
+    Returns
+    -------
+    str
+    """
+    columns = {k: list(v) for k, v in result.items() if isinstance(v, (list, tuple, np.ndarray))}
+    lengths = {len(v) for v in columns.values()}
+    lines = []
     for key, value in result.items():
-        if isinstance(value, (list, tuple, np.ndarray)) and len(value) > 6:
-            print(f"{key}: array of {len(value)} values")
-        else:
-            print(f"{key}: {value}")
+        if key in columns and len(lengths) > 1:
+            lines.append(f"{key}: " + ", ".join(_cell(v) for v in value))
+        elif isinstance(value, dict):
+            lines.append(f"{key}: " + ", ".join(f"{k} = {_cell(v)}" for k, v in value.items()))
+        elif key not in columns:
+            lines.append(f"{key}: {_cell(value)}")
+    if len(lengths) == 1:
+        (n,) = lengths
+        rows = sorted({round(k * (n - 1) / (TABLE_ROWS - 1)) for k in range(TABLE_ROWS)}) if n > TABLE_ROWS else range(n)
+        table = [list(columns)] + [[_cell(columns[k][i]) for k in columns] for i in rows]
+        widths = [max(len(row[j]) for row in table) for j in range(len(columns))]
+        lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in table]
+        if n > TABLE_ROWS:
+            lines.append(f"({len(rows)} of {n} rows, evenly spaced; --json for all)")
+    return "\n".join(lines)
 
 
 def check_number(flag, value, low=-math.inf, high=math.inf, low_closed=False,
@@ -137,7 +171,8 @@ def check_folder(flag, path):
     """`path` is, or can be made, a writable folder: BadInput naming `flag` if it is empty
     (or only blanks: Path("") would silently be the current folder), NotADirectoryError if
     it is a file or a file stands where one of its parent folders should be,
-    PermissionError if it (or its nearest existing parent) is not writable.
+    PermissionError if it (or its nearest existing parent) is not writable, or takes no
+    new folder (a read-only or pseudo file system, e.g. /proc).
 
     Parameters
     ----------
@@ -163,4 +198,18 @@ def check_folder(flag, path):
             raise NotADirectoryError(f"{flag} {path}: {where}, not a folder")
         if not os.access(folder, os.W_OK | os.X_OK):
             raise PermissionError(f"{flag} {path}: {folder} is not writable (permission denied)")
+        _probe(flag, path, folder)
         return
+
+
+def _probe(flag, path, folder):
+    """Make and remove an empty folder in `folder`: what os.access cannot tell (a read-only
+    or pseudo file system such as /proc, where even root makes nothing)."""
+    import os
+    import tempfile
+
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".rheo-probe-", dir=folder))
+    except OSError as err:
+        raise PermissionError(f"{flag} {path}: no folder can be created in {folder} "
+                              f"({os.strerror(err.errno) if err.errno else err})") from None

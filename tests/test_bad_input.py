@@ -146,7 +146,7 @@ DEM_RUN = [
     (["--steps", "0"], "--steps = 0 is outside the allowed range: an integer >= 1"),
     (["--cores", "0"], "--cores = 0 is outside the allowed range: an integer >= 1"),
     (["--cores", "64"], "cores = 64 cannot split a 10 x 10 d box"),
-    (["--set", "h=nan"], "h = nan is outside the allowed range: a finite number"),
+    (["--h", "nan"], "h = nan is outside the allowed range: a finite number"),
     (["--set", "foo"], "--set expects NAME=VALUE, got 'foo'"),
     (["--set", "nosuch=1"], "chute has no variable nosuch"),
     (["--box", "inf", "10"], "lx = inf is outside the allowed range"),
@@ -198,7 +198,7 @@ OTHER = [
     (["dem", "campaign", "--cases", "badkey.toml", "--runs", "FILE"], "--runs FILE: is a file, not a folder"),
     (["validate", "--runs", "FILE", "--no-model-figures"], "--runs FILE: not a folder"),
     (["validate", "--runs", "nosuch", "--no-model-figures"], "--runs nosuch: no such file or folder"),
-    (["calibrate", "nosuch"], "nosuch: no provenance.json"),
+    (["calibrate", "nosuch"], "RUN_DIR nosuch: no such folder"),
     # an empty folder name is Path("") == the current folder: refused, not taken as "."
     (["validate", "--out", "", "--no-model-figures"], "--out is empty: give a folder name"),
     (["figures", "--out", ""], "--out is empty: give a folder name"),
