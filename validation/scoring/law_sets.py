@@ -22,15 +22,13 @@ from dem_inputs.geometries import geometry_of
 from rheo_model.law import LAWS as RHEOLOGIES
 from rheo_model.thresholds import stopping_height
 from validation.campaigns import convergence
-from validation.scoring.calibration import CONTACT_KEYS, calibrate
+from validation.scoring.calibration import CONTACT_KEYS, MISFIT_P, calibrate
 from validation.scoring.families.hstop import hstop_metric_name
 
 HELD_OUT = "hstop"
 """The observable every law's free length is fitted on: the DEM stopping height at the
 angle with the tightest arrest bracket (metric hstop/theta<angle>), the same for every law."""
-POOR_FIT = 5.0
-"""chi2/dof of a μ(I) fit above which the record says the law does not describe the
-material (the 99.9 % point of chi2/dof is below 4.7 for 3 or more dof)."""
+
 LENGTH_SCAN = 16
 """Trial lengths, evenly in log over the search range, between which held_out_fit looks
 for the roots of hstop(length) − DEM hstop."""
@@ -219,11 +217,15 @@ def laws_used(calibration, hstop_rows):
 def _record(fit, calibration):
     """calibration.json's entry for a fit (not yet used; laws_used completes it)."""
     record = {"used": False, "parameters": fit.parameters, "errors": fit.errors,
+              "scaled_errors": fit.scaled_errors, "birge_ratio": fit.birge_ratio,
               "fitted_on": calibration.fitted_on, "held_out": [], "mu_s": fit.mu_s,
-              "chi2": fit.chi2, "dof": fit.dof, "undetermined": fit.undetermined}
-    if fit.dof > 0 and fit.chi2 / fit.dof > POOR_FIT:
-        record["fit_quality"] = (f"poor: chi2/dof = {fit.chi2 / fit.dof:.3g} > {POOR_FIT:g}: the law's "
-                                 "homogeneous mu(I) misses the DEM points beyond their error bars")
+              "chi2": fit.chi2, "dof": fit.dof, "p_value": fit.p_value, "misfit": fit.misfit,
+              "undetermined": fit.undetermined}
+    if fit.misfit:
+        record["fit_quality"] = (f"misfit: p = {fit.p_value:.2g} < {MISFIT_P:g} (chi2/dof = "
+                                 f"{fit.chi2 / fit.dof:.3g} on {fit.dof} dof): the law's homogeneous mu(I) "
+                                 "misses the DEM points beyond their error bars; its parameter errors "
+                                 f"are scaled by the Birge ratio {fit.birge_ratio:.2f} (scaled_errors)")
     return record
 
 

@@ -14,6 +14,13 @@ from validation.scoring.families import FAMILIES, Drawing
 from validation.scoring.figures import calibration_figure, draw_leaderboard, save
 from validation.scoring.metrics import format_metrics
 
+
+def _fits_text(fit):
+    """The quality column of a law that is no misfit: its χ² p-value."""
+    p_value = fit.get("p_value")
+    return ("fits the DEM points" + (f" (p = {p_value:.2g} >= {law_sets.MISFIT_P:g})" if p_value is not None else ""))
+
+
 def _calibration_notes(calibration, data):
     """Report lines: the free lengths (from μ(I) or the held-out
     observable) and the layers' densities the scoring used."""
@@ -236,7 +243,7 @@ def calibration_section(data):
             status = "used, calibrated" if fit["used"] else f"not used (paper parameters scored): {fit.get('why', '')}"
             lines.append(f"| {law} | {status} | {text} | {ref} | {fit['mu_s']:.3f} | "
                          f"{fit['chi2']:.2f} / {fit['dof']} | {', '.join(fit['held_out']) or '-'} | "
-                         f"{fit.get('fit_quality') or f'fits the DEM points (chi2/dof <= {law_sets.POOR_FIT:g})'} |")
+                         f"{fit.get('fit_quality') or _fits_text(fit)} |")
         lines.append("")
         lines += _calibration_notes(calibration, data)
         for flag in calibration.get("flags", []):
