@@ -230,7 +230,7 @@ def test_insitu_field_matches_the_dump_on_a_short_lammps_run(tmp_path):
     out = tmp_path / "sb"
     done = subprocess.run(
         [sys.executable, "-m", "rheo_cli.main", "dem", "run", "split-bottom", "--h", "3",
-         "--set", "ly=26", "--set", "lx=6", "--settle-steps", "20000", "--steps", "40000",
+         "--box", "6", "26", "--settle-steps", "20000", "--steps", "40000",
          "--set", "dump_every=2000", "--set", "profile_every=2000", "--out", str(out), "--json"],
         capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-500:]

@@ -44,13 +44,17 @@ class SplitBottom(Geometry):
         check_layer(p)
 
     def watched(self, rows, params):
-        """The drag on the +v/2 half, -split_fx (m g), and the KE per grain (m g d).
+        """The mean x velocity of the grains above the +v/2 half, ``half_vx`` (√(gd)):
+        it settles as the field u_x(y, z) does. Runs of the deck before it had that column
+        are judged on the drag on that half, -split_fx (m g), and the KE per grain (m g d),
+        which in quasi-static flow fluctuate too much for the steadiness test (the pilot's
+        drag drifted -31 ± 23 % over its last 150 √(d/g)).
 
         Parameters
         ----------
         rows : dict of str to numpy.ndarray
-            Thermo columns by name: ``split_fx`` (the x force of the grains on the +v/2
-            half, m g), ``ke``.
+            Thermo columns by name: ``half_vx`` (√(gd)), or ``split_fx`` (the x force of the
+            grains on the +v/2 half, m g) and ``ke``.
         params : dict
             The run's typed deck variables (not used).
 
@@ -58,4 +62,6 @@ class SplitBottom(Geometry):
         -------
         list of numpy.ndarray
         """
+        if "half_vx" in rows:
+            return [rows["half_vx"]]
         return [-rows["split_fx"], rows["ke"]]
