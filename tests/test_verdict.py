@@ -151,14 +151,17 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
                + [metric("concave/c2/shape_ratio", "nonlocal", 0.5, 0.8, False),
                   metric("hstop/theta21", "nonlocal", 5.5, 5.5, True, held_out=True),
                   metric("hstop/theta22", "nonlocal", 3.5, 3.0, True)])
-    header, rule, row = verdict.verdict_lines(metrics)
-    assert header == ("| law, parameters | concave profiles (fig. 7) | surface speeds | "
-                      "stopping height (fig. 5) |")
+    lines = verdict.verdict_lines(metrics)
+    header = next(line for line in lines if line.startswith("| law-parameters | μ(I) fit"))
+    assert header == "| law-parameters | μ(I) fit | total | concave | flow | hstop |"
+    row = lines[lines.index(header) + 2]
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[0] == "nonlocal, calibrated"
-    assert cells[1] == "**predicts** 2/3; u(h/2)/u_s model/DEM 1.00 (1.00-1.60)"
-    assert cells[2] == "**misses** 0/3; u_s model/DEM 2.00 (2.00-2.00)"       # twice the DEM's speed
-    assert cells[3] == "**predicts** 1/1; hstop model/DEM 0.86"                # theta21 held out
+    assert cells[:3] == ["nonlocal-calibrated", "-", "3/7"]
+    assert cells[3:] == ["predicts 2/3", "misses 0/3", "predicts 1/1"]    # theta21 held out
+    ratios = lines[-1].strip("|").split("|")
+    assert [c.strip() for c in ratios] == ["nonlocal-calibrated", "u(h/2)/u_s model/DEM 1.00 (1.00-1.60)",
+                                           "u_s model/DEM 2.00 (2.00-2.00)",     # twice the DEM's speed
+                                           "hstop model/DEM 0.86"]
 
 
 def test_a_log_axis_over_one_decade_gets_plain_ticks_at_the_data():

@@ -41,7 +41,7 @@ def companions(rheology):
 
 
 def figure4_data(rheology, others, resolution):
-    """μ(I) of eq. 3.9 and of the local law for I in [1e-4, 3].
+    """μ(I) of eq. 3.9, of the local law and of NGF's homogeneous law for I in [1e-4, 3].
 
     Parameters
     ----------
@@ -55,13 +55,14 @@ def figure4_data(rheology, others, resolution):
     Returns
     -------
     dict
-        ``I`` (60 values, log-spaced), ``mu_nonlocal``, ``mu_local``, ``mu_s``, ``mu2``,
-        all dimensionless.
+        ``I`` (60 values, log-spaced), ``mu_nonlocal``, ``mu_local``, ``mu_ngf`` (NGF's
+        glass-bead μ(I)), ``mu_s``, ``mu_s_ngf``, ``mu2``, all dimensionless.
     """
     I = np.logspace(-4, np.log10(3.0), 60)
     local = others["local"]
     return {"I": I, "mu_nonlocal": rheology.friction(I), "mu_local": local.friction(I),
-            "mu_s": rheology.mu_s, "mu2": rheology.mu2}
+            "mu_ngf": others["ngf"].friction(I), "mu_s": rheology.mu_s, "mu_s_ngf": others["ngf"].mu_s,
+            "mu2": rheology.mu2}
 
 
 def figure5_data(rheology, others, resolution):
@@ -217,7 +218,7 @@ def figure8_data(rheology, others, resolution, p0_profile=20.0):
 
 
 def plot_figure4(data, ax):
-    """Fig. 4: μ(I) of eq. 3.9 and of the local law, I on a log axis.
+    """Fig. 4: μ(I) of eq. 3.9, of the local law and of NGF, I on a log axis; the μs lines named.
 
     Parameters
     ----------
@@ -229,7 +230,9 @@ def plot_figure4(data, ax):
     (ax,) = ax
     ax.semilogx(data["I"], data["mu_nonlocal"], label="non-local, eq. 3.9")
     ax.semilogx(data["I"], data["mu_local"], "--", label="local μ(I), same μs, μ2, I0")
-    ax.axhline(data["mu_s"], color="0.6", lw=0.8)
+    ax.semilogx(data["I"], data["mu_ngf"], "-.", color="C2", label="NGF (glass beads), homogeneous μ(I)")
+    ax.axhline(data["mu_s"], color="0.6", lw=0.8, label=f"μs = {data['mu_s']:.3f} (non-local, local)")
+    ax.axhline(data["mu_s_ngf"], color="C2", lw=0.6, ls=":", label=f"μs = {data['mu_s_ngf']:.3f} (NGF)")
     ax.set(xlabel="I", ylabel="μ = τ/P", title="Fig. 4: friction law in plane shear")
     ax.legend()
 
@@ -277,7 +280,14 @@ def plot_figure6(data, axes):
                        color=color, lw=0.8)
     x = np.linspace(0, 20, 2)
     ax_fr.plot(x, data["flow_rule_beta"] * x, "k:", label="Fr = 0.136 h/hstop (glass beads)")
-    ax_u.set(xlabel="h / d", ylabel="ū / √(gd)", title="Fig. 6a: depth-averaged velocity")
+    h_max = max(max(curve["h"]) for curve in data["curves"])
+    h_ngf = max((max(curve["h_ngf"]) for curve in data["curves"] if curve["h_ngf"]), default=0.0)
+    ax_u.set(xlabel="h / d" + (f" (axis cut at h = {h_max:g}, the non-local range; NGF runs to "
+                                f"{h_ngf:.0f})" if h_ngf > h_max else ""),
+             ylabel="ū / √(gd)", title="Fig. 6a: depth-averaged velocity", xlim=(0, h_max))
+    shown = [u for c in data["curves"] for h, u in [*zip(c["h"], c["u_mean"]), *zip(c["h"], c["u_mean_local"]),
+                                                    *zip(c["h_ngf"], c["u_mean_ngf"])] if h <= h_max]
+    ax_u.set_ylim(0, 1.05 * max(shown))
     ax_fr.set(xlabel="h / hstop (each law's own hstop)", ylabel="Fr = ū/√(gh cosθ)",
               title="Fig. 6b: flow rule", xlim=(0, 20))
     styles = _style_handles({"non-local": "-", "local μ(I)": "--", "NGF": "-."})
@@ -327,9 +337,10 @@ def plot_figure8(data, axes):
     for ax in (ax_u, ax_log):
         ax.invert_yaxis()
         ax.set(ylabel="depth below plate z / d")
-    ax_u.set(xlabel="u / u_plate", title=f"Fig. 8a: P0 = {data['p0_profile']:g} ρgd", ylim=(15, 0))
-    ax_log.set(xlabel="u / u_plate (log)", title="creeping tail", xlim=(1e-8, 1.5))
-    ax_u.legend(fontsize=7)
+    ax_u.set(xlabel="u / u_plate", title=f"Fig. 8a: non-local law (eq. 3.9), P0 = {data['p0_profile']:g} ρgd",
+             ylim=(15, 0))
+    ax_log.set(xlabel="u / u_plate (log)", title="creeping tail, non-local law (eq. 3.9)", xlim=(1e-8, 1.5))
+    ax_u.legend(fontsize=7, title="non-local only: the local law and NGF in 8b-d", title_fontsize=6)
     ax_c.semilogx(data["p0"], data["mu0_c"], "o-", ms=3, label="non-local")
     ax_c.semilogx(data["p0"], data["mu0_c_ngf"], "-.", color="C2", label="NGF")
     ax_c.axhline(data["mu_s"], color="C1", ls="--", label="local: μs")

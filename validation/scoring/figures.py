@@ -65,7 +65,7 @@ def draw_leaderboard(summary, path, titles):
     if not rows or not tests:
         return
     laws = sorted({law for _, law, _ in rows})
-    fig, ax = plt.subplots(figsize=(2.0 + 2.2 * len(tests), 4.0))
+    fig, ax = plt.subplots(figsize=(3.0 + 2.6 * len(tests), 5.0))
     width = 0.8 / len(rows)
     for k, (label, law, cells) in enumerate(rows):
         x = np.arange(len(tests)) + (k - (len(rows) - 1) / 2) * width
@@ -73,14 +73,13 @@ def draw_leaderboard(summary, path, titles):
         ax.bar(x, np.maximum(frac, 0.01), width, color=f"C{laws.index(law)}",
                hatch="//" if label == "paper" else None, edgecolor="k", label=f"{law} ({label})")
         for xi, t in zip(x, tests):
-            if t in cells:
-                ax.annotate(f"{cells[t]['passed']}/{cells[t]['scored']}",
-                            (xi, max(frac[tests.index(t)], 0.01)), ha="center", va="bottom", fontsize=6,
-                            rotation=90)
-    ax.set(xticks=np.arange(len(tests)), xticklabels=[titles.get(t, t) for t in tests], ylim=(0, 1.3),
-           ylabel="fraction of metrics within tolerance", title="leaderboard (hatched: paper parameters)")
-    ax.tick_params(axis="x", labelsize=7)
-    ax.legend(fontsize=6, ncol=2, loc="upper left")
+            if t in cells:   # inside the bar's foot, so that a full bar's label stays on the axes
+                ax.annotate(f"{cells[t]['passed']}/{cells[t]['scored']}", (xi, 0.02), ha="center", va="bottom",
+                            fontsize=8, rotation=90, bbox={"boxstyle": "square,pad=0.1", "fc": "w", "lw": 0})
+    ax.set(xticks=np.arange(len(tests)), xticklabels=[titles.get(t, t).replace(" (", "\n(") for t in tests],
+           ylim=(0, 1), ylabel="fraction of metrics within tolerance", title="leaderboard (hatched: paper parameters)")
+    ax.tick_params(labelsize=9)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
     save(fig, path)
 
 

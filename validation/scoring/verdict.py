@@ -98,10 +98,12 @@ PREDICTS, MISSES = 2 / 3, 1 / 3
 misses it below MISSES, and gets it in part in between."""
 
 
-def verdict_lines(metrics):
-    """The report's opening verdict, a Markdown table: one row per law and parameter set,
-    one column per test scored (by family name, as the leaderboard): predicts / in part /
-    misses, the metrics within tolerance over those scored, and the family's phrase (the
+def verdict_lines(metrics, calibration=None):
+    """The report's first screen: one sentence that ranks the laws (per law and parameter
+    set, metrics within tolerance over those scored, summed over the tests) and names the
+    best per test; the verdict table (one row per law and parameter set, its μ(I) fit, its
+    total, and per test: predicts / in part / misses with passed/scored, or "none" with the
+    reason where the law has no value); then the ratio table (the family's phrase, the
     model/DEM ratio of its headline quantity, Family.phrase). Held-out metrics are not
     counted; a family not in FAMILIES is named by its key.
 
@@ -109,6 +111,9 @@ def verdict_lines(metrics):
     ----------
     metrics : list of dict
         Marked metric dicts (`mark`).
+    calibration : dict, optional
+        calibration.json's record: its laws' ``p_value`` and ``misfit`` flag the row of
+        the calibrated parameters ("μ(I) misfit, p = ...").
 
     Returns
     -------
@@ -119,21 +124,76 @@ def verdict_lines(metrics):
     families = sorted({f for laws in summary.values() for tests in laws.values() for f in tests})
     if not families:
         return [NOTHING_SCORED]
-    lines = ["| law, parameters | " + " | ".join(FAMILIES[f].title if f in FAMILIES else f for f in families) + " |",
-             "|---|" + "---|" * len(families)]
-    for parameters, laws in summary.items():
-        for law, tests in laws.items():
-            cells = []
-            for family in families:
-                cell = tests.get(family)
-                if cell is None:
-                    cells.append("not scored")
-                    continue
+    rows = sorted(((f"{law}-{parameters}", parameters, law, tests) for parameters, laws in summary.items()
+                   for law, tests in laws.items()),
+                  key=lambda r: -sum(c["passed"] for c in r[3].values()) / max(1, sum(c["scored"] for c in r[3].values())))
+    lines = [ranking_sentence(rows, families), "",
+             "| law-parameters | μ(I) fit | total | " + " | ".join(families) + " |",
+             "|---|---|---|" + "---|" * len(families)]
+    reasons, ratio_rows = [], []
+    for label, parameters, law, tests in rows:
+        cells, ratios = [], []
+        for family in families:
+            mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
+                    and not m["held_out"] and m["family"] == family]
+            cell, why = tests.get(family), no_value_reason(law, family, mine)
+            if cell is None:
+                cells.append("not scored")
+            elif why:
+                reasons.append(f"{label}, {family}: none, {why}")
+                cells.append(f"none ({len(reasons)})")
+            else:
                 share = cell["passed"] / cell["scored"]
                 word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
-                mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
-                        and not m["held_out"] and m["family"] == family]
-                ratio = FAMILIES[family].phrase(mine) if family in FAMILIES else ""
-                cells.append(f"**{word}** {cell['passed']}/{cell['scored']}" + (f"; {ratio}" if ratio else ""))
-            lines.append(f"| {law}, {parameters} | " + " | ".join(cells) + " |")
+                cells.append(f"{word} {cell['passed']}/{cell['scored']}")
+            ratios.append("none" if why else (FAMILIES[family].phrase(mine) if family in FAMILIES and mine else "") or "-")
+        passed, scored = (sum(c[k] for c in tests.values()) for k in ("passed", "scored"))
+        lines.append(f"| {label} | {fit_flag(law, parameters, calibration)} | {passed}/{scored} | " + " | ".join(cells) + " |")
+        ratio_rows.append(f"| {label} | " + " | ".join(ratios) + " |")
+    lines += [""] + [f"({k}) {why}" for k, why in enumerate(reasons, 1)] + ([""] if reasons else [])
+    lines += ["Tests: " + "; ".join(f"{f} = {FAMILIES[f].title if f in FAMILIES else f}" for f in families) + ".", "",
+              "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", "",
+              "| law-parameters | " + " | ".join(families) + " |", "|---|" + "---|" * len(families)] + ratio_rows
     return lines
+
+
+def ranking_sentence(rows, families):
+    """'Ranked by metrics within tolerance over those scored, summed over the tests: a
+    42/81, b 28/81, ...; best per test: ...' of `verdict_lines`' rows (label, parameters,
+    law, {family: cell}), best first."""
+    totals = ", ".join(f"{label} {sum(c['passed'] for c in tests.values())}/{sum(c['scored'] for c in tests.values())}"
+                       for label, _, _, tests in rows)
+    best = []
+    for family in families:
+        scored = [(tests[family]["passed"] / tests[family]["scored"], label) for label, _, _, tests in rows
+                  if family in tests and tests[family]["scored"]]
+        top = max(share for share, _ in scored)
+        best.append(f"{family}: " + " and ".join(label for share, label in scored if share == top)
+                    + f" ({100 * top:.0f} %)")
+    return (f"**Ranked by metrics within tolerance, summed over the tests: {totals}.** "
+            f"Best per test: {'; '.join(best)}.")
+
+
+def no_value_reason(law, family, metrics):
+    """Why `law` has no value in `family` (none when one of its scored `metrics` has a
+    non-zero model value): the metrics' own reasons (Metric.missing), or, where the law
+    gives 0 for every one, that it has no such quantity (the local law's hstop: it has no
+    finite-size arrest)."""
+    if not metrics or any(m["model"] for m in metrics):
+        return None
+    missing = sorted({m.get("missing") for m in metrics if m.get("missing")})
+    if missing:
+        return "; ".join(missing)
+    label = FAMILIES[family].headline[1] if family in FAMILIES else None
+    zero = f"the {law} law gives {label or family} = 0 for every case"
+    return zero + (" (it has no finite-size arrest)" if family == "hstop" else "")
+
+
+def fit_flag(law, parameters, calibration):
+    """The μ(I) column of the verdict: 'misfit, p = ...' where the calibration's fit of
+    `law` has p < MISFIT_P (validation.scoring.calibration), 'fits, p = ...' otherwise; '-' for
+    paper parameters or without a calibration."""
+    fit = ((calibration or {}).get("laws") or {}).get(law)
+    if parameters != "calibrated" or not fit or fit.get("p_value") is None:
+        return "-"
+    return f"{'**μ(I) misfit**, ' if fit.get('misfit') else 'fits, '}p = {fit['p_value']:.2g}"

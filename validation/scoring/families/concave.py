@@ -187,13 +187,14 @@ def concave_figure(test, laws, parameters):
         z, u, u_err = nan_array(row["z"]), nan_array(row["u"]), nan_array(row["u_err"])
         inside = z <= h
         ax.errorbar(u[inside] / u_s, z[inside] / h, xerr=2 * u_err[inside] / u_s, fmt="o", ms=2.5,
-                    color=f"C{i}", label=f"DEM h = {h:.1f} d")
+                    capsize=2, elinewidth=0.8, color=f"C{i}", label=f"DEM h = {h:.1f} d (2 sigma bars)")
         for law, model in row["models"].items():
             if model:
                 ax.plot(np.array(model["u"]) / model["u_surface"], np.array(model["z"]) / h,
-                        STYLES.get(law, "-"), color=f"C{i}")
+                        STYLES.get(law, "-"), color=f"C{i}", lw=1.6 if law == "local" else 1.0, zorder=3)
     zeta = np.linspace(0, 1, 50)
-    ax.plot(1 - (1 - zeta) ** 1.5, zeta, "-", color="0.6", lw=3, alpha=0.5, label="Bagnold (local law)")
+    ax.plot(1 - (1 - zeta) ** 1.5, zeta, "-", color="0.75", lw=1.0, zorder=0,
+            label="Bagnold (the local law's shape, drawn behind)")
     missing = sorted({law for row in concave for law in laws if not row["models"].get(law)})
     ax.set(xlim=(0, 1.1), ylim=(0, 1.02), xlabel="u / u_surface (DEM bins inside the layer, z <= h)",
            ylabel="z / h", title=f"{test['theta']:g} deg, {parameters} parameters"
@@ -202,11 +203,11 @@ def concave_figure(test, laws, parameters):
     legend(ax, handles=handles + law_handles(laws), loc="upper left")
     h = [r["dem"]["h"] for r in concave]
     ax2.errorbar(h, [r["dem"]["shape_ratio"] for r in concave],
-                 yerr=[2 * r["dem"]["shape_ratio_err"] for r in concave], fmt="ko", label="DEM (2 sigma)")
+                 yerr=[2 * r["dem"]["shape_ratio_err"] for r in concave], fmt="ko", capsize=3, label="DEM (2 sigma)")
     for law in laws:
         ax2.plot(h, [r["models"][law]["shape_ratio"] if r["models"].get(law) else np.nan for r in concave],
                  STYLES.get(law, "-"), marker=MARKERS.get(law, "o"), color="k", mfc="w", label=f"{law} ({parameters})")
-    ax2.axhline(test["bagnold_shape_ratio"], color="0.6", lw=3, alpha=0.5, label="Bagnold")
+    ax2.axhline(test["bagnold_shape_ratio"], color="0.75", lw=1.0, zorder=0, label="Bagnold (behind)")
     ax2.axhline(0.5, color="0.8", label="linear profile")
     ax2.set(xlabel="h / d", ylabel="u(h/2) / u_surface",
             title="profile shape vs thickness" + (" (one steady thickness)" if len(h) == 1 else ""))

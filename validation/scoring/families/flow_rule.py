@@ -289,12 +289,22 @@ class FlowRule(Family):
         if not lines:
             return {}
         dem = lines["dem"]
+        absent = undrawn_laws(data["points"], {law for pt in data["points"] for law in pt["models"]})
         return {"Flow rule": [
             f"Lines Fr = beta h/hstop + c through each set of points ({len(data['points'])} steady "
             f"layers): DEM beta = {dem['beta']:.3g} ± {dem['beta_err']:.2g}, scatter "
             f"{100 * dem['scatter']:.1f} ± {100 * dem['scatter_err']:.1f} % of the mean Fr; "
             + "; ".join(f"{law} beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %"
-                        for law, line in lines.items() if law != "dem") + ".", ""]}
+                        for law, line in lines.items() if law != "dem") + "."
+            + "".join(f" {law}: not drawn, it has no finite hstop at these angles (the local law has no "
+                      "finite-size arrest), so no h/hstop." for law in sorted(absent)), ""]}
+
+
+def undrawn_laws(points, laws):
+    """The `laws` with no point (h/hstop and Fr) in any of the flow rule's `points`: their
+    hstop is 0 or not finite, as the local law's."""
+    return [law for law in laws if not any(pt["models"][law]["x"] is not None and pt["models"][law]["froude"]
+                                           is not None for pt in points)]
 
 
 def flow_rule_figure(flowrule, laws, parameters):
@@ -308,7 +318,7 @@ def flow_rule_figure(flowrule, laws, parameters):
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
     for pt in points:
         colour = f"C{angles.index(pt['theta'])}"
-        ax.errorbar(pt["x"], pt["froude"], xerr=pt["x_err"], yerr=2 * pt["froude_err"], fmt="o", color=colour,
+        ax.errorbar(pt["x"], pt["froude"], xerr=pt["x_err"], yerr=2 * pt["froude_err"], fmt="o", capsize=2, color=colour,
                     label=f"DEM {pt['theta']:g} deg" if pt is next(q for q in points if q["theta"] == pt["theta"]) else None)
         for law in laws:
             model = pt["models"][law]
@@ -320,9 +330,12 @@ def flow_rule_figure(flowrule, laws, parameters):
         style = "-" if name == "dem" else STYLES.get(name, "-")
         ax.plot(span, line["beta"] * span + line["offset"], style, color="k" if name != "dem" else "0.4",
                 label=f"{'DEM' if name == 'dem' else name}: beta = {line['beta']:.3g}, scatter {100 * line['scatter']:.1f} %")
-    legend(ax, handles=ax.get_legend_handles_labels()[0] + law_handles(laws, marker="own"))
+    absent = undrawn_laws(points, laws)
+    legend(ax, handles=ax.get_legend_handles_labels()[0] + law_handles([law for law in laws if law not in absent],
+                                                                        marker="own"))
     ax.set(xlabel="h / hstop(theta)", ylabel="Fr = u_mean / sqrt(g h cos theta)", xlim=(0, None), ylim=(0, None),
-           title=f"flow rule, {parameters} parameters (laws: their own hstop)")
+           title=f"flow rule, {parameters} parameters (laws: their own hstop)"
+           + (f"\n{', '.join(absent)}: no finite hstop, not drawn" if absent else ""))
     return fig
 
 

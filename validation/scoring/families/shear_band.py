@@ -14,7 +14,7 @@ from rheo_model.results import nan_array
 from rheo_model.steady_flow import solve_plate_speed
 from validation.post.shear_data import plate_speed, shear_band
 from validation.scoring.families.base import Family, scored_by
-from validation.scoring.figures import STYLES, law_handles, legend, plain_log_ticks, pyplot, save
+from validation.scoring.figures import MARKERS, STYLES, law_handles, legend, plain_log_ticks, pyplot, save
 from validation.scoring.metrics import Metric, slope_metric, steady_flow, within
 
 BAND_READING = 0.5
@@ -131,6 +131,21 @@ class ShearBand(Family):
         save(shear_figure(data["cases"], drawing.laws, drawing.parameters), folder / "shear_band.png")
         return {"Shear-band test": folder / "shear_band.png"}
 
+    def captions(self, data):
+        if not data["cases"]:
+            return {}
+        return {"Shear-band test": [
+            "DEM bars: 2 sigma. In the creeping-tail panel (log axis) a DEM bin whose 2 sigma bar reaches "
+            f"below 1/{TAIL_BAR_FLOOR:g} of its speed is drawn as a hollow marker without its bar (it "
+            "would run off the axis and swamp the tail); the dotted vertical lines are each run's DEM "
+            "noise floor. Model values are markers joined by lines (one marker: a single plate speed "
+            "with a value).", ""]}
+
+
+TAIL_BAR_FLOOR = 3.0
+"""The creeping-tail panel masks the bar of a DEM bin whose lower 2σ end is below
+u / TAIL_BAR_FLOOR (relative error above 1/3: on a log axis the bar runs decades down)."""
+
 
 def shear_figure(cases, laws, parameters):
     """Plane shear under a plate: velocity profiles (linear and log) and the band width δ
@@ -143,38 +158,45 @@ def shear_figure(cases, laws, parameters):
     fig, ((ax, ax_log), (ax_d, ax_mu)) = plt.subplots(2, 2, figsize=(11, 8.5))
     for i, row in enumerate(cases):
         u_p = row["dem"]["u_plate"]
+        u, z, u_err = nan_array(row["u"]) / u_p, nan_array(row["z"]), 2 * nan_array(row["u_err"]) / u_p
+        ax.errorbar(u, z, xerr=u_err, fmt="o", ms=2, capsize=1.5, color=f"C{i}",
+                    label=f"DEM P0 = {row['p0']:g}, u_plate = {u_p:g}")
+        resolved = u - u_err >= u / TAIL_BAR_FLOOR
+        ax_log.errorbar(u[resolved], z[resolved], xerr=u_err[resolved], fmt="o", ms=2, capsize=1.5, color=f"C{i}")
+        ax_log.plot(u[~resolved], z[~resolved], "o", ms=2.5, mfc="w", color=f"C{i}")
         for a in (ax, ax_log):
-            a.errorbar(nan_array(row["u"]) / u_p, nan_array(row["z"]), xerr=2 * nan_array(row["u_err"]) / u_p,
-                       fmt="o", ms=2, color=f"C{i}", label=f"DEM P0 = {row['p0']:g}, u_plate = {u_p:g}")
             for law, model in row["models"].items():
                 if "u" in model:
                     a.plot(np.array(model["u"]) / u_p, model["z"], STYLES.get(law, "-"), color=f"C{i}")
         if row["dem"]["noise_floor"]:
-            ax_log.axvline(row["dem"]["noise_floor"] / u_p, color=f"C{i}", lw=0.5)
+            ax_log.axvline(row["dem"]["noise_floor"] / u_p, color=f"C{i}", lw=0.6, ls=":",
+                           label=f"DEM noise floor, P0 = {row['p0']:g}, u_plate = {u_p:g}")
     ax.set(xlabel="u / u_plate", ylabel="depth below plate / d", ylim=(16, 0),
            title=f"shear band, {parameters} parameters")
-    ax_log.set(xscale="log", xlim=(1e-5, 2), xlabel="u / u_plate (thin lines: DEM noise floor)", ylim=(16, 0),
-               title="creeping tail")
+    ax_log.set(xscale="log", xlim=(1e-5, 2), xlabel="u / u_plate (dotted: DEM noise floor)", ylim=(16, 0),
+               title="creeping tail (hollow: DEM bins with bars over 1/3 of u, bars not drawn)")
     ax_log.xaxis.set_major_locator(LogLocator(numticks=7))
     ax_log.xaxis.set_minor_formatter(NullFormatter())
     handles, _ = ax.get_legend_handles_labels()
     legend(ax, handles=handles + law_handles(laws), loc="lower right")
+    legend(ax_log, loc="lower left")
     for j, p0 in enumerate(sorted({r["p0"] for r in cases})):
         group = sorted((r for r in cases if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
         u = [r["dem"]["u_plate"] for r in group]
         ax_d.errorbar(u, [r["dem"]["band_width"] for r in group], yerr=[2 * r["dem"]["band_width_err"] for r in group],
-                      fmt="o", color=f"C{j}", label=f"DEM P0 = {p0:g}")
+                      fmt="o", capsize=2, color=f"C{j}", label=f"DEM P0 = {p0:g}")
         ax_mu.errorbar(u, [r["dem"]["mu0"] for r in group], yerr=[2 * r["dem"]["mu0_err"] for r in group],
-                       fmt="o", color=f"C{j}", label=f"DEM P0 = {p0:g}")
+                       fmt="o", capsize=2, color=f"C{j}", label=f"DEM P0 = {p0:g}")
         for law in laws:
-            ax_d.plot(u, [r["models"][law].get("band_width", np.nan) for r in group], STYLES.get(law, "-"), color=f"C{j}")
-            ax_mu.plot(u, [r["models"][law].get("mu0", np.nan) for r in group], STYLES.get(law, "-"), color=f"C{j}")
+            for a, key in ((ax_d, "band_width"), (ax_mu, "mu0")):
+                a.plot(u, [r["models"][law].get(key, np.nan) for r in group], STYLES.get(law, "-"),
+                       marker=MARKERS.get(law, "o"), mfc="w", ms=5, color=f"C{j}")
     for a, label, title in ((ax_d, "band width delta / d (u = 10 % of u_plate)", "band width"),
                             (ax_mu, "plate friction tau0 / P0", "plate friction")):
         a.set(xscale="log", xlabel="u_plate / sqrt(g d)", ylabel=label, title=f"{title}, {parameters} parameters")
         plain_log_ticks(a.xaxis, sorted({r["dem"]["u_plate"] for r in cases}))
         handles, _ = a.get_legend_handles_labels()
-        legend(a, handles=handles + law_handles(laws))
+        legend(a, handles=handles + law_handles(laws, marker="own"))
     return fig
 
 
