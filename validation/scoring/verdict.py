@@ -7,6 +7,9 @@ DEM)/DEM error)² over the scored metrics with a value and an error (trend metri
 passed/scored only). Held-out metrics (they fitted a parameter) are left out."""
 import math
 
+from scipy.stats import chi2 as chi2_distribution
+
+from validation.scoring.calibration import MISFIT_P
 from validation.scoring.families import FAMILIES
 
 def summarize(metrics):
@@ -190,10 +193,16 @@ def no_value_reason(law, family, metrics):
 
 
 def fit_flag(law, parameters, calibration):
-    """The μ(I) column of the verdict: 'misfit, p = ...' where the calibration's fit of
-    `law` has p < MISFIT_P (validation.scoring.calibration), 'fits, p = ...' otherwise; '-' for
-    paper parameters or without a calibration."""
+    """The μ(I) column of the verdict: '**μ(I) misfit**, p = ...' where the calibration's
+    fit of `law` has p < MISFIT_P (validation.scoring.calibration), 'fits, p = ...'
+    otherwise; '-' for paper parameters or without a calibration. The record's p_value and
+    misfit when it has them, else the χ² p-value of its chi2 and dof (Fit.p_value's)."""
     fit = ((calibration or {}).get("laws") or {}).get(law)
-    if parameters != "calibrated" or not fit or fit.get("p_value") is None:
+    if parameters != "calibrated" or not fit:
         return "-"
-    return f"{'**μ(I) misfit**, ' if fit.get('misfit') else 'fits, '}p = {fit['p_value']:.2g}"
+    p = fit.get("p_value")
+    if p is None and fit.get("dof"):
+        p = float(chi2_distribution.sf(fit["chi2"], fit["dof"]))
+    if p is None:
+        return "-"
+    return f"{'**μ(I) misfit**, ' if fit.get('misfit', p < MISFIT_P) else 'fits, '}p = {p:.2g}"
