@@ -47,7 +47,7 @@ def test_the_verdict_rows_are_narrow_and_the_ratios_are_in_a_second_table():
     assert len(ratios) == 1                        # the ratio table's header
     verdict_rows = lines[lines.index(header) + 2:lines.index(header) + 5]
     assert not any("model/DEM" in row for row in verdict_rows)
-    assert any("u(h/2)/u_s model/DEM 1.00" in line for line in lines[lines.index(ratios[0]):])
+    assert any("u(h/2)/u_s 1.00" in line for line in lines[lines.index(ratios[0]):])
 
 
 def test_a_law_with_no_value_reads_none_with_the_reason():

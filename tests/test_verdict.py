@@ -159,9 +159,9 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
     assert cells[:3] == ["nonlocal-calibrated", "-", "3/7"]
     assert cells[3:] == ["predicts 2/3", "misses 0/3", "predicts 1/1"]    # theta21 held out
     ratios = lines[-1].strip("|").split("|")
-    assert [c.strip() for c in ratios] == ["nonlocal-calibrated", "u(h/2)/u_s model/DEM 1.00 (1.00-1.60)",
-                                           "u_s model/DEM 2.00 (2.00-2.00)",     # twice the DEM's speed
-                                           "hstop model/DEM 0.86"]
+    assert [c.strip() for c in ratios] == ["nonlocal-calibrated", "u(h/2)/u_s 1.00 (1.00-1.60)",
+                                           "u_s 2.00 (2.00-2.00)",     # twice the DEM's speed
+                                           "hstop 0.86"]
 
 
 def test_a_log_axis_over_one_decade_gets_plain_ticks_at_the_data():

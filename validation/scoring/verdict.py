@@ -149,7 +149,8 @@ def verdict_lines(metrics, calibration=None):
                 share = cell["passed"] / cell["scored"]
                 word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
                 cells.append(f"{word} {cell['passed']}/{cell['scored']}")
-            ratios.append("none" if why else (FAMILIES[family].phrase(mine) if family in FAMILIES and mine else "") or "-")
+            phrase = FAMILIES[family].phrase(mine) if family in FAMILIES and mine else ""
+            ratios.append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
         passed, scored = (sum(c[k] for c in tests.values()) for k in ("passed", "scored"))
         lines.append(f"| {label} | {fit_flag(law, parameters, calibration)} | {passed}/{scored} | " + " | ".join(cells) + " |")
         ratio_rows.append(f"| {label} | " + " | ".join(ratios) + " |")
