@@ -208,7 +208,7 @@ def concave_figure(test, laws, parameters):
         ax2.plot(h, [r["models"][law]["shape_ratio"] if r["models"].get(law) else np.nan for r in concave],
                  STYLES.get(law, "-"), marker=MARKERS.get(law, "o"), color="k", mfc="w", label=f"{law} ({parameters})")
     ax2.axhline(test["bagnold_shape_ratio"], color="0.75", lw=1.0, zorder=0, label="Bagnold (behind)")
-    ax2.axhline(0.5, color="0.8", label="linear profile")
+    ax2.axhline(0.5, color="0.6", ls=(0, (6, 3)), lw=0.8, zorder=0, label="linear profile")
     ax2.set(xlabel="h / d", ylabel="u(h/2) / u_surface",
             title="profile shape vs thickness" + (" (one steady thickness)" if len(h) == 1 else ""))
     legend(ax2)

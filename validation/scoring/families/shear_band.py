@@ -174,7 +174,7 @@ def shear_figure(cases, laws, parameters):
     ax.set(xlabel="u / u_plate", ylabel="depth below plate / d", ylim=(16, 0),
            title=f"shear band, {parameters} parameters")
     ax_log.set(xscale="log", xlim=(1e-5, 2), xlabel="u / u_plate (dotted: DEM noise floor)", ylim=(16, 0),
-               title="creeping tail (hollow: DEM bins with bars over 1/3 of u, bars not drawn)")
+               title="creeping tail (hollow: DEM bars > u/3, masked)")
     ax_log.xaxis.set_major_locator(LogLocator(numticks=7))
     ax_log.xaxis.set_minor_formatter(NullFormatter())
     handles, _ = ax.get_legend_handles_labels()
