@@ -164,3 +164,21 @@ def test_model_figure8_panels_a_and_its_tail_name_their_law():
     pf.plot_figure8(data, axes)
     assert "non-local" in axes[0].get_title() and "non-local" in axes[1].get_title()
     plt.close(fig)
+
+
+def test_the_calibration_figure_names_a_fit_hidden_under_another():
+    # the calibrated fits of the DEM material (calibration.json, dataset 2.0.0): the local
+    # and non-local mu(I) differ by 2.7e-3 at most, one line on the figure
+    fit = {"used": True, "mu_s": 0.34, "chi2": 9.0, "dof": 9}
+    calibration = {"points": [{"I": 0.01, "I_err": 0.001, "mu": 0.35, "mu_err": 0.003}],
+                   "laws": {"nonlocal": {**fit, "parameters": {"mu2": 0.50179, "i0": 0.51871, "alpha": 8.5376}},
+                            "local": {**fit, "parameters": {"mu_s": 0.34019, "mu2": 0.54583, "i0": 0.58285}},
+                            "ngf": {**fit, "parameters": {"mu_s": 0.34592, "b": 0.16227, "a": 0.72856}}}}
+    fig = figures.calibration_figure(calibration, [])
+    (ax,) = fig.axes
+    local = next(line for line in ax.get_lines() if line.get_label().startswith("local"))
+    nonlocal_ = next(line for line in ax.get_lines() if line.get_label().startswith("nonlocal"))
+    assert "the same mu(I) as nonlocal" in local.get_label()
+    assert local.get_linewidth() > nonlocal_.get_linewidth() and local.get_zorder() < nonlocal_.get_zorder()
+    ngf = next(line for line in ax.get_lines() if line.get_label().startswith("ngf"))
+    assert "the same mu(I)" not in ngf.get_label()            # NGF's curve is apart (0.05 at I = 1)

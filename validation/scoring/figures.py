@@ -14,6 +14,10 @@ STYLES = {"local": ":", "nonlocal": "--", "ngf": "-."}
 MARKERS = {"local": "v", "nonlocal": "s", "ngf": "D"}
 """One open marker per law where a law's values are points (a law missing here gets 'o')."""
 DPI = 110
+SAME_CURVE = 5e-3
+"""Two μ(I) curves closer than this everywhere (I = 3e-4 to 1) overlap on the calibration
+figure (its μ axis spans ~0.2 over ~350 px: 5e-3 is ~8 px, the calibrated local and
+non-local fits differ by 2.7e-3 at most)."""
 
 
 def pyplot():
@@ -122,13 +126,20 @@ def calibration_figure(calibration, chute_bulks):
                     xerr=[2 * r["I_err"] for r in chute_bulks], yerr=[2 * r["mu_err"] for r in chute_bulks],
                     fmt="^", color="tab:blue", ms=4, capsize=2, label="DEM steady chutes' bulk (not fitted)")
     I = np.logspace(-3.5, 0, 100)
+    drawn = {}
     for law, fit in calibration["laws"].items():
         rheology = LAWS[law](**{k: v for k, v in fit["parameters"].items() if k in LAWS[law].HOMOGENEOUS})
         status = "used" if fit["used"] else "not used: " + (fit.get("why") or "")[:40]
         if fit.get("fit_quality"):  # e.g. poor: chi2/dof = 40.6 > 5
             status += f"; {fit['fit_quality'].split(':')[0]} fit, chi2/dof {fit['chi2'] / max(fit['dof'], 1):.3g}"
-        ax.semilogx(I, rheology.friction(I), STYLES.get(law, "-"), color="k", lw=1.5 if fit["used"] else 0.7,
-                    label=f"{law} fit, mu_s = {fit['mu_s']:.3f} ({status})")
+        mu = rheology.friction(I)
+        under = [other for other, curve in drawn.items() if np.max(np.abs(curve - mu)) < SAME_CURVE]
+        drawn[law] = mu
+        # a curve that another hides is drawn wide and grey behind it, and says so
+        ax.semilogx(I, mu, STYLES.get(law, "-"), color="0.6" if under else "k", zorder=0 if under else 2,
+                    lw=(3.5 if under else 1.5) if fit["used"] else 0.7,
+                    label=f"{law} fit, mu_s = {fit['mu_s']:.3f} ({status})"
+                    + (f"; the same mu(I) as {', '.join(under)}, drawn wide behind it" if under else ""))
     mus = [p["mu"] for p in points] + [r["mu"] for r in chute_bulks]
     ax.set_ylim(min(mus) - 0.04, max(mus) + 0.06)
     ax.set(xlabel="I", ylabel="mu = tau / P",
