@@ -71,7 +71,7 @@ def test_a_misfit_of_mu_of_I_is_flagged_beside_the_law():
     lines = verdict.verdict_lines(metrics(), CALIBRATION)
     row = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines if line.startswith("| ")
            and "/5 |" in line}
-    assert row["local-calibrated"] == "**μ(I) misfit**, p = 3e-40"
+    assert row["local-calibrated"] == "μ(I) misfit, p = 3e-40"
     assert row["nonlocal-calibrated"] == "fits, p = 0.4"
     assert row["ngf-paper"] == "-"                  # paper parameters were not fitted
 
@@ -82,5 +82,5 @@ def test_a_record_without_p_value_gets_it_from_its_chi2():
     calibration = {"laws": {"local": {"chi2": 365.4, "dof": 9}, "nonlocal": {"chi2": 9.0, "dof": 9}}}
     lines = verdict.verdict_lines(metrics(), calibration)
     row = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines if "/5 |" in line}
-    assert row["local-calibrated"].startswith("**μ(I) misfit**, p = ")
+    assert row["local-calibrated"].startswith("μ(I) misfit, p = ")
     assert row["nonlocal-calibrated"] == "fits, p = 0.44"

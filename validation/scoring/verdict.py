@@ -194,7 +194,7 @@ def no_value_reason(law, family, metrics):
 
 
 def fit_flag(law, parameters, calibration):
-    """The μ(I) column of the verdict: '**μ(I) misfit**, p = ...' where the calibration's
+    """The μ(I) column of the verdict: 'μ(I) misfit, p = ...' where the calibration's
     fit of `law` has p < MISFIT_P (validation.scoring.calibration), 'fits, p = ...'
     otherwise; '-' for paper parameters or without a calibration. The record's p_value and
     misfit when it has them, else the χ² p-value of its chi2 and dof (Fit.p_value's)."""
@@ -206,4 +206,4 @@ def fit_flag(law, parameters, calibration):
         p = float(chi2_distribution.sf(fit["chi2"], fit["dof"]))
     if p is None:
         return "-"
-    return f"{'**μ(I) misfit**, ' if fit.get('misfit', p < MISFIT_P) else 'fits, '}p = {p:.2g}"
+    return f"{'μ(I) misfit, ' if fit.get('misfit', p < MISFIT_P) else 'fits, '}p = {p:.2g}"
