@@ -1,0 +1,266 @@
+"""The split-bottom test (issue #31): the linear split-bottom cell's wide shear zones, the
+flow that separates local from non-local laws. Per steady split-bottom case (deck
+"split_bottom", its field.json: validation.post.split_field.SplitField) and law, solved on
+the same cell (rheo_model SplitBottomCell of the DEM's h, ly, v and the material's density):
+
+- ``W_surface``: the zone width W at the surface (d), DEM ± the larger of the erf fit's
+  error and the spread of the per-block fits, tolerance 2σ + half a bin;
+- ``W_z_chi2``: χ²/n of W(z) over the DEM's fitted heights inside the layer (the model's
+  W(z) interpolated to them), each height's σ² = W_z_err² + (bin/2)²;
+- ``field_chi2``: χ²/n of the whole u_x(y', z) field, the model read at the DEM bin centres
+  (velocity_at, y = ly/4 + y'), each bin's σ² = u_err² + (the model's change over half a
+  bin)², over the bins with 0 < z ≤ H;
+- per speed v with 3 depths or more, ``W_exponent``: the slope of log W against log H at
+  the surface (DEM by least squares weighted by W_err/W, metrics.slope_metric).
+
+A χ²/n metric passes when χ²/n ≤ 1 + 2 sqrt(2/n) (2σ of χ²/n for n independent Gaussian
+terms): ``dem`` is its expectation 1 and ``dem_err`` sqrt(2/n). A law without a 2D form
+(rheo_model.antiplane GeometryNotDefined: the self-activated model) gets every metric with
+model None and ``missing`` "not defined for this geometry: <why>"; a law whose solve fails
+(e.g. its zone is too wide for the cell) the same with the solver's sentence.
+
+Units: lengths in d, u in √(gd).
+"""
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from rheo_model import GeometryNotDefined, SplitBottomCell, solve
+from rheo_model.errors import ConvergenceError, ModelValidityError
+from validation.scoring.families.base import Family, scored_by
+from validation.scoring.figures import MARKERS, STYLES, legend, pyplot, save
+from validation.scoring.metrics import Metric, slope_metric, within
+
+RESOLUTION = 4.0
+"""Grid points per d of the model solves: NGF's W at 4 is within 0.4 % of 8 points per d, the
+local law's within 3 % (rheo_model.antiplane.MIN_RESOLUTION), well inside the half-bin
+(0.25 d) allowance of W; it halves the cost of a solve against 8 per d."""
+CONTOURS = (0.1, 0.5, 0.9)
+"""u/(V/2) levels of the figure's contours."""
+GUIDE_EXPONENT = 2.0 / 3.0
+"""W ∝ H^(2/3): Fenistein & van Hecke's (2003) cylindrical cell, the figure's guide line."""
+
+
+def steady_field(case):
+    """Only finished split-bottom runs that reached steady state, with a field.json, are scored."""
+    return (scored_by(case, "split_bottom") and case.status == "finished" and case.steady_reached
+            and case.field is not None)
+
+
+@lru_cache(maxsize=256)
+def model_field(cell, rheology):
+    """The law's SplitBottomField on `cell`, or the sentence why it has none (str): 'not
+    defined for this geometry: ...' for a law without a 2D form."""
+    try:
+        return solve(cell, rheology, resolution=RESOLUTION)
+    except GeometryNotDefined as err:
+        return f"not defined for this geometry: {err.reason}"
+    except (ModelValidityError, ConvergenceError, ValueError) as err:
+        return str(err)
+
+
+def dem_width(field):
+    """(W, σ) at the surface, d: σ the larger of the fit's error and the block spread."""
+    errors = [e for e in (field["W_surface_err"], field["W_surface_blocks_err"]) if e is not None and np.isfinite(e)]
+    return float(field["W_surface"]), float(max(errors))
+
+
+def chi2_metric(name, quantity, law, residuals, what):
+    """χ²/n of normalised `residuals` as a Metric (module doc's pass rule); model None when
+    there are none."""
+    n = len(residuals)
+    if n == 0:
+        return Metric("split_bottom", name, quantity, law, 1.0, None, None, None, False,
+                      f"chi2/n of {what}", "no DEM point to compare")
+    spread = float(np.sqrt(2.0 / n))
+    value = float(np.mean(np.square(residuals)))
+    return Metric("split_bottom", name, quantity, law, 1.0, spread, value, 2 * spread, bool(value <= 1 + 2 * spread),
+                  f"chi2/n of {what} over {n} points: passes at <= 1 + 2 sqrt(2/n) (2 sigma of chi2/n)")
+
+
+def _height_residuals(field, model, z_top):
+    """(W_model − W_dem)/σ at the DEM's fitted heights 0 < z ≤ z_top."""
+    z, w, err = (np.array([np.nan if v is None else v for v in field[k]], float) for k in ("z", "W_z", "W_z_err"))
+    use = np.isfinite(w) & np.isfinite(err) & (z > 0) & (z <= z_top)
+    model_w = np.interp(z[use], model.profile.heights, model.profile.widths)
+    return (model_w - w[use]) / np.sqrt(err[use] ** 2 + (field["bin"] / 2) ** 2)
+
+
+def _field_residuals(field, model):
+    """(u_model − u_dem)/σ over the DEM bins with 0 < z ≤ H (model by velocity_at at the
+    bin centres, y = ly/4 + y')."""
+    ly, half = field["ly"], field["bin"] / 2
+    yy, zz = np.meshgrid(np.asarray(field["y"], float), np.asarray(field["z"], float), indexing="ij")
+    u, err = (np.array([[np.nan if v is None else v for v in row] for row in field[k]], float) for k in ("u", "u_err"))
+    use = np.isfinite(u) & np.isfinite(err) & (err > 0) & (zz > 0) & (zz <= model.z[-1])
+    y, z = yy[use] + ly / 4, zz[use]
+    at = model.velocity_at(y, z)
+    reading = 0.5 * np.abs(model.velocity_at(y + half, z) - model.velocity_at(y - half, z))
+    return (at - u[use]) / np.sqrt(err[use] ** 2 + reading ** 2)
+
+
+def case_metrics(case, law, model):
+    """W at the surface, W(z)'s χ² and the field's χ² of one case and law (`model`: a
+    SplitBottomField or the reason it has none)."""
+    field, name = case.field, case.name
+    w, w_err = dem_width(field)
+    tolerance = 2 * w_err + field["bin"] / 2
+    width_reason = "2 sigma of the DEM W (larger of fit and block errors) + half a bin (the bin width's reading)"
+    if isinstance(model, str):
+        return [Metric("split_bottom", name, "W_surface", law, w, w_err, None, tolerance, False, width_reason, model),
+                Metric("split_bottom", name, "W_z_chi2", law, 1.0, None, None, None, False,
+                       "chi2/n of W(z) at the DEM heights", model),
+                Metric("split_bottom", name, "field_chi2", law, 1.0, None, None, None, False,
+                       "chi2/n of u_x(y, z) at the DEM bins", model)]
+    return [Metric("split_bottom", name, "W_surface", law, w, w_err, model.zone_width, tolerance,
+                   within(w, model.zone_width, tolerance), width_reason),
+            chi2_metric(name, "W_z_chi2", law, _height_residuals(field, model, field["h"]),
+                        "W(z) at the DEM heights, sigma^2 = W_z_err^2 + (bin/2)^2"),
+            chi2_metric(name, "field_chi2", law, _field_residuals(field, model),
+                        "u_x(y, z), the model at the DEM bin centres, sigma^2 = u_err^2 + (model change over half a bin)^2")]
+
+
+def exponent_metrics(rows, laws):
+    """The exponent of W(H) at the surface per speed v with 3 depths or more, DEM vs each law."""
+    metrics = []
+    for v in sorted({r["v"] for r in rows}):
+        group = sorted((r for r in rows if r["v"] == v), key=lambda r: r["H"])
+        if len({r["H"] for r in group}) < 3:
+            continue
+        x = np.log([r["H"] for r in group])
+        y = np.log([r["W"] for r in group])
+        sigma = [r["W_err"] / r["W"] for r in group]
+        reading = group[0]["bin"] / 2 / float(np.median([r["W"] for r in group]))
+        for law in laws:
+            model = [r["models"][law].get("W") for r in group]
+            metric = slope_metric("split_bottom", f"v_{v:g}", "W_exponent", law, x, y, sigma,
+                                  [None if m is None else float(np.log(m)) for m in model],
+                                  "log W)/dlog H", reading)
+            reasons = {r["models"][law]["missing"] for r in group if "missing" in r["models"][law]}
+            metrics.append(replace(metric, missing="; ".join(sorted(reasons))) if reasons else metric)
+    return metrics
+
+
+def _model_record(model):
+    """The figure's record of a law's field: y' (d, from the split), z, u, W, W(z); or its reason."""
+    if isinstance(model, str):
+        return {"missing": model}
+    return {"y": (model.y - model.parameters["ly"] / 4).tolist(), "z": model.z.tolist(), "u": model.u.tolist(),
+            "W": model.zone_width, "heights": model.profile.heights.tolist(),
+            "widths": model.profile.widths.tolist()}
+
+
+def split_bottom_test(cases, rheologies, density=1.0):
+    """Every law on every steady split-bottom case (module doc).
+
+    Parameters
+    ----------
+    cases : list of DemCase
+    rheologies : dict
+        {law: rheology}.
+    density : float, optional
+        φ/φu of the layer in the model.
+
+    Returns
+    -------
+    metrics : list of Metric
+    data : dict
+        {"density", "laws", "cases": per case its name, H, v, ly, bin, the DEM field (y', z,
+        u, u_err as (n_y, n_z)), W ± W_err, W(z), and each law's record ("missing": why)}.
+    """
+    metrics, rows = [], []
+    for case in sorted((c for c in cases if steady_field(c)), key=lambda c: (c.field["v"], c.field["h"])):
+        field = case.field
+        w, w_err = dem_width(field)
+        cell = SplitBottomCell(float(field["h"]), float(field["ly"]), float(field["v"]), density)
+        row = {"case": case.name, "H": field["h"], "v": field["v"], "ly": field["ly"], "bin": field["bin"],
+               "y": field["y"], "z": field["z"], "u": field["u"], "u_err": field["u_err"], "W": w, "W_err": w_err,
+               "W_z": field["W_z"], "W_z_err": field["W_z_err"], "models": {}}
+        for law, rheology in rheologies.items():
+            model = model_field(cell, rheology)
+            row["models"][law] = _model_record(model)
+            metrics += case_metrics(case, law, model)
+        rows.append(row)
+    metrics += exponent_metrics(rows, list(rheologies))
+    return metrics, {"density": density, "laws": list(rheologies), "cases": rows}
+
+
+class SplitBottom(Family):
+    """The split-bottom shear zones (issue #31)."""
+
+    name = "split_bottom"
+    title = "split-bottom shear zones"
+    headline = ("W_surface", "W")
+
+    def cases(self, dataset):
+        return [case for case in dataset.every if steady_field(case)]
+
+    def score(self, cases, rheologies, scoring):
+        return split_bottom_test(cases, rheologies, density=scoring.density())
+
+    def figure(self, data, folder, drawing):
+        if not data["cases"]:
+            return {}
+        save(split_bottom_figure(data["cases"], drawing.laws, drawing.parameters), folder / "split_bottom.png")
+        return {"Split-bottom shear zones": folder / "split_bottom.png"}
+
+    def captions(self, data):
+        absent = sorted({(law, m["missing"]) for row in data["cases"] for law, m in row["models"].items()
+                         if "missing" in m})
+        lines = ["Fields u/(V/2) on the (y', z) plane (y' the distance from the split), contours at "
+                 + ", ".join(f"{c:g}" for c in CONTOURS) + "; left column the DEM, then each law on the "
+                 "same cell. Last panel: the surface width W against H (DEM with 2 sigma bars, the "
+                 f"laws' lines with markers), the dashed line H^({GUIDE_EXPONENT:.3g})."]
+        lines += [f"- {law}: not drawn, {why}" for law, why in absent]
+        return {"Split-bottom shear zones": lines}
+
+
+def _mirrored(record):
+    """(y', z, u) of a law's half-cell field mirrored to both sides of the split (u odd)."""
+    y, u = np.asarray(record["y"]), np.asarray(record["u"])
+    return np.concatenate([-y[:0:-1], y]), np.asarray(record["z"]), np.concatenate([-u[:, :0:-1], u], axis=1)
+
+
+def split_bottom_figure(cases, laws, parameters):
+    """Two depths (the shallowest and deepest case) as rows of fields u/(V/2), DEM then each
+    law, and W(H) on log-log axes with the H^(2/3) guide. Returns the matplotlib Figure."""
+    plt = pyplot()
+    shown = [cases[0]] + ([cases[-1]] if len(cases) > 1 else [])
+    columns = 1 + len(laws)
+    fig, axes = plt.subplots(len(shown), columns + 1, figsize=(3.2 * (columns + 1), 2.8 * len(shown)), squeeze=False)
+    for i, row in enumerate(shown):
+        half = row["v"] / 2
+        u = np.array([[np.nan if v is None else v for v in r] for r in row["u"]], float).T / half
+        panels = [("DEM", np.asarray(row["y"]), np.asarray(row["z"]), u)]
+        for law in laws:
+            record = row["models"][law]
+            panels.append((law, *(_mirrored(record)[:2]), _mirrored(record)[2] / half) if "u" in record
+                          else (law, None, None, None))
+        for ax, (label, y, z, values) in zip(axes[i, :columns], panels):
+            ax.set(title=f"{label}, H = {row['H']:g}", xlabel="y' / d", ylabel="z / d")
+            if values is None:
+                ax.text(0.5, 0.5, "not defined\n(see caption)", ha="center", va="center", transform=ax.transAxes)
+                continue
+            ax.pcolormesh(y, z, values, vmin=-1, vmax=1, cmap="RdBu_r", shading="nearest")
+            ax.contour(y, z, np.abs(values), levels=CONTOURS, colors="k", linewidths=0.7)
+        axes[i, columns].axis("off")
+    ax = axes[0, columns]
+    ax.axis("on")
+    for v in sorted({r["v"] for r in cases}):
+        group = [r for r in cases if r["v"] == v]
+        ax.errorbar([r["H"] for r in group], [r["W"] for r in group], yerr=[2 * r["W_err"] for r in group],
+                    fmt="ko", label=f"DEM v = {v:g}")
+        for law in laws:
+            w = [r["models"][law].get("W", np.nan) for r in group]
+            if np.isfinite(w).any():
+                ax.plot([r["H"] for r in group], w, STYLES.get(law, "-"), marker=MARKERS.get(law, "s"), label=law)
+    h = np.array(sorted({r["H"] for r in cases}))
+    h = np.linspace(0.8 * h.min(), 1.25 * h.max(), 20)
+    anchor = cases[0]
+    ax.plot(h, anchor["W"] * (h / anchor["H"]) ** GUIDE_EXPONENT, "k--", lw=0.7, label="H^(2/3)")
+    ax.set(xscale="log", yscale="log", xlabel="H / d", ylabel="W at the surface / d",
+           title=f"W(H), {parameters} parameters")
+    legend(ax)
+    fig.tight_layout()
+    return fig
