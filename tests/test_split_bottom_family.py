@@ -86,7 +86,7 @@ def test_ngf_passes_on_its_own_field_and_the_local_law_fails():
 
 
 def test_the_exponent_of_w_of_h_is_recovered_from_three_depths(tmp_path):
-    cases = [case_of(f"sb_h{h:g}", erf_field(h)) for h in (4.0, 6.0, 8.0)]
+    cases = [case_of(f"sb_h{h:g}", erf_field(h)) for h in (2.0, 3.0, 4.0)]
     metrics, data = split_bottom_test(cases, {"ngf": NGF(), "nonlocal": SelfActivated()})
     exponent = by_name(metrics)
     dem = exponent["v_0.04", "W_exponent", "ngf"]
