@@ -34,7 +34,7 @@ def synthetic_field(h, velocity, widths):
     return {"y": y.tolist(), "z": z.tolist(), "u": velocity(yy, zz).tolist(),
             "u_err": np.full(yy.shape, U_ERR).tolist(), "W_surface": float(widths(np.array([h]))[0]),
             "W_surface_err": W_ERR, "W_surface_blocks_err": W_ERR / 2, "W_z": w_z.tolist(),
-            "W_z_err": np.full(z.shape, W_ERR).tolist(), "h": h, "v": V, "ly": LY, "lx": 8.0, "bin": BIN}
+            "W_z_err": np.full(z.shape, W_ERR).tolist(), "h": h, "z_surface": h, "v": V, "ly": LY, "lx": 8.0, "bin": BIN}
 
 
 def case_of(name, field):

@@ -1,7 +1,10 @@
 """The split-bottom test (issue #31): the linear split-bottom cell's wide shear zones, the
 flow that separates local from non-local laws. Per steady split-bottom case (deck
 "split_bottom", its field.json: validation.post.split_field.SplitField) and law, solved on
-the same cell (rheo_model SplitBottomCell of the DEM's h, ly, v and the material's density):
+the same cell (rheo_model SplitBottomCell of the DEM's depth H, ly, v and the material's
+density; H is the measured free surface z_surface, where φ falls through half its largest
+value above the base's top layer, as the chutes are scored at their measured thickness, and
+the deck's fill height h only where z_surface is not finite):
 
 - ``W_surface``: the zone width W at the surface (d), DEM ± the larger of the erf fit's
   error and the spread of the per-block fits, tolerance 2σ + half a bin;
@@ -29,7 +32,7 @@ import numpy as np
 from rheo_model import GeometryNotDefined, SplitBottomCell, solve
 from rheo_model.errors import ConvergenceError, ModelValidityError
 from validation.scoring.families.base import Family, scored_by
-from validation.scoring.figures import MARKERS, STYLES, legend, pyplot, save
+from validation.scoring.figures import MARKERS, STYLES, legend, plain_log_ticks, pyplot, save
 from validation.scoring.metrics import Metric, slope_metric, within
 
 RESOLUTION = 4.0
@@ -64,6 +67,12 @@ def dem_width(field):
     """(W, σ) at the surface, d: σ the larger of the fit's error and the block spread."""
     errors = [e for e in (field["W_surface_err"], field["W_surface_blocks_err"]) if e is not None and np.isfinite(e)]
     return float(field["W_surface"]), float(max(errors))
+
+
+def layer_depth(field):
+    """H of the model's cell, d: the DEM's free surface z_surface, else the deck's fill h."""
+    depth = field.get("z_surface")
+    return float(depth) if depth is not None and np.isfinite(depth) else float(field["h"])
 
 
 def chi2_metric(name, quantity, law, residuals, what):
@@ -115,7 +124,7 @@ def case_metrics(case, law, model):
                        "chi2/n of u_x(y, z) at the DEM bins", model)]
     return [Metric("split_bottom", name, "W_surface", law, w, w_err, model.zone_width, tolerance,
                    within(w, model.zone_width, tolerance), width_reason),
-            chi2_metric(name, "W_z_chi2", law, _height_residuals(field, model, field["h"]),
+            chi2_metric(name, "W_z_chi2", law, _height_residuals(field, model, layer_depth(field)),
                         "W(z) at the DEM heights, sigma^2 = W_z_err^2 + (bin/2)^2"),
             chi2_metric(name, "field_chi2", law, _field_residuals(field, model),
                         "u_x(y, z), the model at the DEM bin centres, sigma^2 = u_err^2 + (model change over half a bin)^2")]
@@ -170,11 +179,11 @@ def split_bottom_test(cases, rheologies, density=1.0):
         u, u_err as (n_y, n_z)), W ± W_err, W(z), and each law's record ("missing": why)}.
     """
     metrics, rows = [], []
-    for case in sorted((c for c in cases if steady_field(c)), key=lambda c: (c.field["v"], c.field["h"])):
+    for case in sorted((c for c in cases if steady_field(c)), key=lambda c: (c.field["v"], layer_depth(c.field))):
         field = case.field
         w, w_err = dem_width(field)
-        cell = SplitBottomCell(float(field["h"]), float(field["ly"]), float(field["v"]), density)
-        row = {"case": case.name, "H": field["h"], "v": field["v"], "ly": field["ly"], "bin": field["bin"],
+        cell = SplitBottomCell(layer_depth(field), float(field["ly"]), float(field["v"]), density)
+        row = {"case": case.name, "H": cell.H, "v": field["v"], "ly": field["ly"], "bin": field["bin"],
                "y": field["y"], "z": field["z"], "u": field["u"], "u_err": field["u_err"], "W": w, "W_err": w_err,
                "W_z": field["W_z"], "W_z_err": field["W_z_err"], "models": {}}
         for law, rheology in rheologies.items():
@@ -241,9 +250,11 @@ def split_bottom_figure(cases, laws, parameters):
             ax.set(title=f"{label}, H = {row['H']:g}", xlabel="y' / d", ylabel="z / d")
             if values is None:
                 ax.text(0.5, 0.5, "not defined\n(see caption)", ha="center", va="center", transform=ax.transAxes)
+                ax.set(xticks=[], yticks=[])
                 continue
             ax.pcolormesh(y, z, values, vmin=-1, vmax=1, cmap="RdBu_r", shading="nearest")
             ax.contour(y, z, np.abs(values), levels=CONTOURS, colors="k", linewidths=0.7)
+            ax.set_ylim(0, row["H"] + row["bin"])
         axes[i, columns].axis("off")
     ax = axes[0, columns]
     ax.axis("on")
@@ -261,6 +272,8 @@ def split_bottom_figure(cases, laws, parameters):
     ax.plot(h, anchor["W"] * (h / anchor["H"]) ** GUIDE_EXPONENT, "k--", lw=0.7, label="H^(2/3)")
     ax.set(xscale="log", yscale="log", xlabel="H / d", ylabel="W at the surface / d",
            title=f"W(H), {parameters} parameters")
+    plain_log_ticks(ax.xaxis, sorted({round(r["H"], 2) for r in cases}))
+    plain_log_ticks(ax.yaxis, [0.5, 1, 2, 3, 5, 8])
     legend(ax)
     fig.tight_layout()
     return fig
