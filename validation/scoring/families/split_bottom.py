@@ -75,23 +75,40 @@ def layer_depth(field):
     return float(depth) if depth is not None and np.isfinite(depth) else float(field["h"])
 
 
-def chi2_metric(name, quantity, law, residuals, what):
-    """χ²/n of normalised `residuals` as a Metric (module doc's pass rule); model None when
-    there are none."""
-    n = len(residuals)
+def chi2_metric(name, quantity, law, n, residuals, what, missing=None):
+    """χ²/n of the n normalised `residuals` (None: the law has none, `missing` says why) as a
+    Metric (module doc's pass rule)."""
     if n == 0:
         return Metric("split_bottom", name, quantity, law, 1.0, None, None, None, False,
-                      f"chi2/n of {what}", "no DEM point to compare")
+                      f"chi2/n of {what}", missing or "no DEM point to compare")
     spread = float(np.sqrt(2.0 / n))
-    value = float(np.mean(np.square(residuals)))
-    return Metric("split_bottom", name, quantity, law, 1.0, spread, value, 2 * spread, bool(value <= 1 + 2 * spread),
-                  f"chi2/n of {what} over {n} points: passes at <= 1 + 2 sqrt(2/n) (2 sigma of chi2/n)")
+    value = None if residuals is None else float(np.mean(np.square(residuals)))
+    return Metric("split_bottom", name, quantity, law, 1.0, spread, value, 2 * spread,
+                  value is not None and bool(value <= 1 + 2 * spread),
+                  f"chi2/n of {what} over {n} points: passes at <= 1 + 2 sqrt(2/n) (2 sigma of chi2/n)", missing)
 
 
-def _height_residuals(field, model, z_top):
-    """(W_model − W_dem)/σ at the DEM's fitted heights 0 < z ≤ z_top."""
+def _grid(field, key):
+    return np.array([[np.nan if v is None else v for v in row] for row in field[key]], float)
+
+
+def _height_points(field):
+    """The DEM's fitted heights 0 < z ≤ H (a mask over field z)."""
     z, w, err = (np.array([np.nan if v is None else v for v in field[k]], float) for k in ("z", "W_z", "W_z_err"))
-    use = np.isfinite(w) & np.isfinite(err) & (z > 0) & (z <= z_top)
+    return np.isfinite(w) & np.isfinite(err) & (z > 0) & (z <= layer_depth(field))
+
+
+def _field_points(field):
+    """The DEM bins with a velocity and an error, 0 < z ≤ H (a mask over (n_y, n_z))."""
+    u, err = _grid(field, "u"), _grid(field, "u_err")
+    zz = np.broadcast_to(np.asarray(field["z"], float), u.shape)
+    return np.isfinite(u) & np.isfinite(err) & (err > 0) & (zz > 0) & (zz <= layer_depth(field))
+
+
+def _height_residuals(field, model):
+    """(W_model − W_dem)/σ at the DEM's fitted heights (_height_points)."""
+    z, w, err = (np.array([np.nan if v is None else v for v in field[k]], float) for k in ("z", "W_z", "W_z_err"))
+    use = _height_points(field)
     model_w = np.interp(z[use], model.profile.heights, model.profile.widths)
     return (model_w - w[use]) / np.sqrt(err[use] ** 2 + (field["bin"] / 2) ** 2)
 
@@ -101,8 +118,8 @@ def _field_residuals(field, model):
     bin centres, y = ly/4 + y')."""
     ly, half = field["ly"], field["bin"] / 2
     yy, zz = np.meshgrid(np.asarray(field["y"], float), np.asarray(field["z"], float), indexing="ij")
-    u, err = (np.array([[np.nan if v is None else v for v in row] for row in field[k]], float) for k in ("u", "u_err"))
-    use = np.isfinite(u) & np.isfinite(err) & (err > 0) & (zz > 0) & (zz <= model.z[-1])
+    u, err = _grid(field, "u"), _grid(field, "u_err")
+    use = _field_points(field)
     y, z = yy[use] + ly / 4, zz[use]
     at = model.velocity_at(y, z)
     reading = 0.5 * np.abs(model.velocity_at(y + half, z) - model.velocity_at(y - half, z))
@@ -116,18 +133,15 @@ def case_metrics(case, law, model):
     w, w_err = dem_width(field)
     tolerance = 2 * w_err + field["bin"] / 2
     width_reason = "2 sigma of the DEM W (larger of fit and block errors) + half a bin (the bin width's reading)"
-    if isinstance(model, str):
-        return [Metric("split_bottom", name, "W_surface", law, w, w_err, None, tolerance, False, width_reason, model),
-                Metric("split_bottom", name, "W_z_chi2", law, 1.0, None, None, None, False,
-                       "chi2/n of W(z) at the DEM heights", model),
-                Metric("split_bottom", name, "field_chi2", law, 1.0, None, None, None, False,
-                       "chi2/n of u_x(y, z) at the DEM bins", model)]
-    return [Metric("split_bottom", name, "W_surface", law, w, w_err, model.zone_width, tolerance,
-                   within(w, model.zone_width, tolerance), width_reason),
-            chi2_metric(name, "W_z_chi2", law, _height_residuals(field, model, layer_depth(field)),
-                        "W(z) at the DEM heights, sigma^2 = W_z_err^2 + (bin/2)^2"),
-            chi2_metric(name, "field_chi2", law, _field_residuals(field, model),
-                        "u_x(y, z), the model at the DEM bin centres, sigma^2 = u_err^2 + (model change over half a bin)^2")]
+    missing = model if isinstance(model, str) else None
+    solved = lambda residuals: None if missing else residuals(field, model)
+    return [Metric("split_bottom", name, "W_surface", law, w, w_err, None if missing else model.zone_width, tolerance,
+                   not missing and within(w, model.zone_width, tolerance), width_reason, missing),
+            chi2_metric(name, "W_z_chi2", law, int(_height_points(field).sum()), solved(_height_residuals),
+                        "W(z) at the DEM heights, sigma^2 = W_z_err^2 + (bin/2)^2", missing),
+            chi2_metric(name, "field_chi2", law, int(_field_points(field).sum()), solved(_field_residuals),
+                        "u_x(y, z), the model at the DEM bin centres, sigma^2 = u_err^2 + (model change over "
+                        "half a bin)^2", missing)]
 
 
 def exponent_metrics(rows, laws):
