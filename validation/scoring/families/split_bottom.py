@@ -261,7 +261,7 @@ def split_bottom_figure(cases, laws, parameters):
             panels.append((law, *(_mirrored(record)[:2]), _mirrored(record)[2] / half) if "u" in record
                           else (law, None, None, None))
         for ax, (label, y, z, values) in zip(axes[i, :columns], panels):
-            ax.set(title=f"{label}, H = {row['H']:g}", xlabel="y' / d", ylabel="z / d")
+            ax.set(title=f"{label}, H = {row['H']:.3g} d", xlabel="y' / d", ylabel="z / d")
             if values is None:
                 ax.text(0.5, 0.5, "not defined\n(see caption)", ha="center", va="center", transform=ax.transAxes)
                 ax.set(xticks=[], yticks=[])
