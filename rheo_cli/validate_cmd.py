@@ -69,11 +69,11 @@ def cmd_calibrate(args):
 
     from validation.scoring.calibration import calibrate
 
+    load_laws(args.law)   # a law file that fails to import is named first, whatever the runs
     for run in args.runs:
         if not Path(run).exists():
             raise FileNotFoundError(f"RUN_DIR {run}: no such folder (give run directories or "
                                     "processed cases, e.g. validation/data/dem/simple_p17.45_I0.098)")
-    load_laws(args.law)
     emit(calibrate(args.runs).to_dict(), args.json, summary=calibration_text)
 
 

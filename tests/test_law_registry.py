@@ -115,7 +115,7 @@ def _validate_scores_linear(runs, tmp_path, capsys, extra=()):
     metrics = json.loads((out / "results.json").read_text())["metrics"]
     mine = {m["parameters"] for m in metrics if m["law"] == "linear"}
     assert mine == {"paper", "calibrated"}
-    assert "| linear, calibrated |" in (out / "report.md").read_text()
+    assert "| linear-calibrated |" in (out / "report.md").read_text()
 
 
 def test_a_toy_law_is_calibrated_and_scored_by_rheo_validate(toy_law, tmp_path, capsys, model_made_runs):

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dem_inputs.engine.monitor import STEADY_TOL, drift
+from dem_inputs.geometries import geometry_of
 
 ARRESTED, FLOWING, UNDECIDED = "arrested", "flowing", "undecided"
 DECIDE_WINDOW = 100.0
@@ -99,6 +100,11 @@ def trial_outcome(case, t_max=None):
     return UNDECIDED if change < -STEADY_TOL and change + 2 * error < 0 else FLOWING
 
 
+def inclined(case):
+    """Whether a case is a layer on an incline (its geometry has an angle: the chute)."""
+    return geometry_of(case.deck).angle is not None
+
+
 def trials(cases, t_max=None):
     """Every arrest trial among processed cases: the chute runs started flowing (u_init > 0)
     that arrested or ran to their end, with their outcome (at ``t_max`` if given: `trial_
@@ -118,7 +124,7 @@ def trials(cases, t_max=None):
     """
     found = []
     for case in cases:
-        if case.deck != "chute" or case.status not in ("finished", "arrested") or case.thermo is None:
+        if not inclined(case) or case.status not in ("finished", "arrested") or case.thermo is None:
             continue
         parameters = case.parameters
         if not float(parameters.get("u_init", 0) or 0) > 0 or parameters.get("base") != "standard":

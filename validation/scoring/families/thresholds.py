@@ -33,7 +33,7 @@ def ensemble_rows(cases):
     list of dict
     """
     rows = []
-    for name, members in realizations.ensembles([c for c in cases if c.deck == "chute"]).items():
+    for name, members in realizations.ensembles([c for c in cases if arrest_probability.inclined(c)]).items():
         steady = [c for c in members if steady_flow(c)]
         if len(members) < 2 or not steady:
             continue  # (arrest trials and ladder runs that stopped are P(arrest | h)'s)
@@ -68,7 +68,7 @@ class Thresholds(Family):
     title = "DEM thresholds and realizations (issue #29)"
 
     def cases(self, dataset):
-        return [case for case in dataset.series if case.deck == "chute"]
+        return [case for case in dataset.series if arrest_probability.inclined(case)]
 
     def score(self, cases, rheologies, scoring):
         fits = [fit.to_dict() for fit in arrest_probability.fits(cases).values()]
