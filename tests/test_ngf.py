@@ -239,7 +239,7 @@ def test_yield_threshold_under_a_plate():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"mu_s": -0.1}, "mu_s must be > 0"), ({"b": 0.0}, "b must be > 0"), ({"a": -1.0}, "a must be > 0"),
+    ({"mu_s": -0.1}, r"mu_s must lie in \(0, 1\]"), ({"mu_s": 2.0}, r"mu_s must lie in \(0, 1\]"), ({"b": 0.0}, "b must be > 0"), ({"a": -1.0}, "a must be > 0"),
     ({"phi": 1.5}, r"phi must lie in \(0, 1\]"), ({"bc": "periodic"}, "bc must be one of dirichlet-base, zero-flux")])
 def test_bad_parameters_name_their_range(kwargs, message):
     with pytest.raises(ValueError, match=message):
