@@ -21,6 +21,8 @@ pytestmark = pytest.mark.dem
 DUMP_COLUMNS = ("id type radius x y z vx vy vz omegax omegay omegaz "
                 "c_sa[1] c_sa[2] c_sa[3] c_sa[4] c_sa[5] c_sa[6]").split()
 RHO = 0.6 * 6 / math.pi        # bulk density phi rho_p, the stress unit is RHO g d
+NAMED_OPTIONS = ("theta", "h", "settle_steps", "steps")
+"""CHUTE's variables that `rheo dem run` sets by an option of their own (--set refuses them)."""
 CHUTE = dict(theta=24, h=3, settle_steps=60000, steps=3000, thermo_every=50,
              dump_every=1000, profile_every=1000, profile_sample=50, restart_every=1000)
 SHEAR = dict(h=4, p0=10, us=1.0, settle_steps=40000, steps=4000, thermo_every=20, base="sparse", poly=0,
@@ -172,8 +174,8 @@ def test_resumed_run_continues_the_series(chute, tmp_path):
     """
     ref_dir, _ = chute
     args = [sys.executable, "-m", "rheo_cli.main", "dem", "run", "chute", "--out", str(tmp_path)]
-    for name, value in {**CHUTE, "steps": 10**6}.items():
-        args += ["--set", f"{name}={value}"]
+    for name, value in {**CHUTE, "steps": 10**6}.items():   # named options as options (#32)
+        args += ([f"--{name.replace('_', '-')}", str(value)] if name in NAMED_OPTIONS else ["--set", f"{name}={value}"])
     job = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     thermo = tmp_path / "thermo.csv"
     # generous: under a full machine the 40000 settling steps take minutes
