@@ -18,14 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 LONG = {
     "rheo dem campaign --queue simple --runs runs": "DEM runs (hours)",
-    "rheo dem run chute --theta 23 --h 14": "a DEM run (hours on one core)",
-    "rheo dem profile runs/chute_t23_h14_u10 --json": "needs the DEM run of the line before",
+    "rheo dem campaign --case chute_std_t24_h6_u2.18": "a DEM run (~10 core-minutes)",
+    "rheo dem profile runs/chute_std_t24_h6_u2.18 --json": "needs the DEM run of the line before",
     "rheo dem campaign --case 'hstop_*'": "DEM bisections (core-hours)",
     "rheo validate --runs my_runs --out my_report": "the user's own run folder (a placeholder)",
     "rheo dem campaign --cases my_cases.toml": "the user's own case file and DEM runs",
     "rheo dem campaign --cases validation/campaigns/cluster_cases.toml": "a SLURM cluster",
     "rheo validate --law path/to/my_law.py:Linear": "a placeholder path (tests/test_law_registry.py runs the law)",
     "rheo validate --law my_pkg.my_law:Linear": "a placeholder module",
+    "rheo data manifest my_runs_data": "the user's own processed campaign folder (a placeholder)",
 }
 """Examples not run here (their start, as the README writes them) and why."""
 
