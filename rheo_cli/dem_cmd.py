@@ -45,6 +45,23 @@ def register(commands):
                     "deck. Lengths in d, velocities in sqrt(g d), stresses in rho g d "
                     f"(rho = {PHI_UNITS:g} rho_p).")
     run.add_argument("deck", choices=sorted(by_cli_name()))
+    _add_deck_options(run)
+    _add_length_options(run)
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="any other deck variable (e.g. poly=0.2, dump_every=5000); one that "
+                          "an option above sets (theta, h, steps, lx, ...) is refused")
+    run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: a bare lmp process; more: mpiexec, or srun inside a SLURM job)")
+    run.add_argument("--out", required=True, help="run directory")
+    again = run.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    again.add_argument("--overwrite", action="store_true", help="replace a run in --out")
+    run.add_argument("--json", action="store_true", help="print the provenance as JSON")
+    run.set_defaults(func=run_command)
+    return subcommands
+
+
+def _add_deck_options(run):
+    """The deck variables with an option of their own (units in each help), and the drive."""
     run.add_argument("--theta", type=float,
                      help=f"chute tilt, degrees (0 < theta < 90; {_deck_defaults('theta')})")
     run.add_argument("--h", type=float, help=f"layer thickness / bed depth, d ({_deck_defaults('h')})")
@@ -69,18 +86,6 @@ def register(commands):
     run.add_argument("--seed", type=int, help=f"random seed ({_deck_defaults('seed')})")
     run.add_argument("--settle-steps", type=int,
                      help=f"settling before tilting/shearing ({_deck_defaults('settle_steps')})")
-    _add_length_options(run)
-    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="any other deck variable (e.g. poly=0.2, dump_every=5000); one that "
-                          "an option above sets (theta, h, steps, lx, ...) is refused")
-    run.add_argument("--cores", type=int, default=1, help="MPI ranks (1: a bare lmp process; more: mpiexec, or srun inside a SLURM job)")
-    run.add_argument("--out", required=True, help="run directory")
-    again = run.add_mutually_exclusive_group()
-    again.add_argument("--resume", action="store_true", help="continue an interrupted run")
-    again.add_argument("--overwrite", action="store_true", help="replace a run in --out")
-    run.add_argument("--json", action="store_true", help="print the provenance as JSON")
-    run.set_defaults(func=run_command)
-    return subcommands
 
 
 def _add_length_options(run):

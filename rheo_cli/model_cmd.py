@@ -443,7 +443,13 @@ def register(commands):
     _rheology_options(p)
     _grid_option(p)
     p.set_defaults(func=cmd_incline)
+    _register_plate_and_cell(sub)
+    _register_figures(commands)
 
+
+def _register_plate_and_cell(sub):
+    """`rheo model shear-gravity`, `split-bottom` and `critical-friction`: the flows under a
+    plate (fig. 8) and the split-bottom cell."""
     p = sub.add_parser("shear-gravity", help="plane shear under gravity below a plate")
     p.add_argument("--p0", type=float, required=True, help="plate pressure in rho g d")
     p.add_argument("--mu0", type=float, required=True, help="applied tau0/P0 at the plate")
@@ -469,6 +475,9 @@ def register(commands):
     _grid_option(p)
     p.set_defaults(func=cmd_critical_friction)
 
+
+def _register_figures(commands):
+    """`rheo figures`: the paper's figures 4-8, redrawn from the model."""
     p = commands.add_parser("figures", help="redraw the paper's figures 4-8 from the model")
     p.add_argument("--out", default="figures", help="output folder for data (JSON) and PNGs")
     _rheology_options(p)

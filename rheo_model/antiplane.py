@@ -446,18 +446,32 @@ def solve_split_bottom(cell, rheology, resolution, rtol=RTOL, regularisation=Non
     mesh = layer.mesh
     u = mesh.node_grid(solution.u)
     profile = zone_profile(mesh.y - cell.ly / 4, mesh.z, u, 0.5 * cell.V)
-    if cell.ly / 4 < ZONE_SEPARATION * profile.width:
-        need = (f"ly >= {4 * ZONE_SEPARATION * profile.width:.3g} d" if profile.width < cell.ly / 4
-                else "the zone fills the half cell: ly must be several times larger")
-        raise ModelValidityError(
-            f"ly = {cell.ly:g} d is too narrow for two separate zones with the {rheology.name} law at "
-            f"H = {cell.H:g} d: the zone is W = {profile.width:.3g} d wide at the surface (u at the midline "
-            f"y = ly/2 is {100 * profile.midline_deficit:.2g} % below V/2), and ly/4 must be >= "
-            f"{ZONE_SEPARATION:g} W: {need}")
-    centroid_z = (2.0 * mesh.base_level + mesh.apex_level) / 3.0
-    middle = np.abs(centroid_z - cell.H / 2) <= np.min(np.abs(centroid_z - cell.H / 2)) + 1e-12
+    check_zone_separation(cell, rheology, profile)
     return SplitBottomField(
         y=mesh.y, z=mesh.z, u=u, profile=profile,
-        zone_inertial_number=float(np.max(solution.inertial_number[middle])),
+        zone_inertial_number=mid_depth_inertial_number(cell, layer, solution),
         residual=solution.residual, iterations=solution.iterations, resolution=resolution,
         parameters={**rheology.parameters(), **cell.parameters(), **solution.numerics})
+
+
+def check_zone_separation(cell, rheology, profile):
+    """Raise ModelValidityError unless the two zones are apart: ly/4 ≥ ZONE_SEPARATION·W, with
+    W the surface width (d) of ``profile``."""
+    if cell.ly / 4 >= ZONE_SEPARATION * profile.width:
+        return
+    need = (f"ly >= {4 * ZONE_SEPARATION * profile.width:.3g} d" if profile.width < cell.ly / 4
+            else "the zone fills the half cell: ly must be several times larger")
+    raise ModelValidityError(
+        f"ly = {cell.ly:g} d is too narrow for two separate zones with the {rheology.name} law at "
+        f"H = {cell.H:g} d: the zone is W = {profile.width:.3g} d wide at the surface (u at the midline "
+        f"y = ly/2 is {100 * profile.midline_deficit:.2g} % below V/2), and ly/4 must be >= "
+        f"{ZONE_SEPARATION:g} W: {need}")
+
+
+def mid_depth_inertial_number(cell, layer, solution):
+    """The largest inertial number I of the triangles nearest mid-depth z = H/2: the zone's I."""
+    mesh = layer.mesh
+    centroid_z = (2.0 * mesh.base_level + mesh.apex_level) / 3.0
+    distance = np.abs(centroid_z - cell.H / 2)
+    middle = distance <= np.min(distance) + 1e-12
+    return float(np.max(solution.inertial_number[middle]))

@@ -56,12 +56,22 @@ def test_the_simple_shear_deck_converts_as_the_units_module():
     assert p["phi"] == units.PHI_UNITS
 
 
-def _unit_literals(path):
-    """(line, text) of every 0.6 literal and every 6/π product in the code of `path`
-    (docstrings and comments are text, and not searched)."""
+STYLE_KEYWORDS = {"lw", "linewidth", "alpha", "ms", "markersize", "mew", "markeredgewidth",
+                  "elinewidth", "capsize", "fontsize", "width", "height", "pad", "shrink"}
+"""Matplotlib keywords whose value is a drawing size or an opacity, not a volume fraction:
+`lw=0.6` is a line 0.6 points wide, and is not the unit's φu."""
+
+
+def _unit_literals(source):
+    """(line, text) of every 0.6 literal and every 6/π product in the code `source`
+    (docstrings and comments are text, and not searched; a 0.6 given to a matplotlib style
+    keyword, STYLE_KEYWORDS, is a size, not φu)."""
+    tree = ast.parse(source)
+    styles = {id(k.value) for k in ast.walk(tree) if isinstance(k, ast.keyword) and k.arg in STYLE_KEYWORDS}
     found = []
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Constant) and node.value == 0.6 and not isinstance(node.value, bool):
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Constant) and node.value == 0.6 and not isinstance(node.value, bool)
+                and id(node) not in styles):
             found.append((node.lineno, "0.6"))
         if (isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div)
                 and isinstance(node.left, ast.Constant) and node.left.value == 6
@@ -70,8 +80,16 @@ def _unit_literals(path):
     return found
 
 
+def test_the_unit_literal_search_finds_a_volume_fraction_and_passes_a_line_width():
+    """The search itself can fail: a bare 0.6 in arithmetic or a default, and 6/π, are found;
+    a line width of 0.6 points and the grey "0.6" are not."""
+    code = ("rho = 0.6 * rho_p\ndef f(phi=0.6): pass\nrho_p = 6 / math.pi\n"
+            "ax.plot(x, y, lw=0.6, color='0.6')\nax.axvline(0.6, lw=1)\n")
+    assert sorted(_unit_literals(code)) == [(1, "0.6"), (2, "0.6"), (3, "6 / pi"), (5, "0.6")]
+
+
 def test_no_module_but_units_carries_the_unit_constants():
     offenders = {str(path.relative_to(ROOT)): hits
                  for package in PACKAGES for path in sorted((ROOT / package).rglob("*.py"))
-                 if path.name != "units.py" and (hits := _unit_literals(path))}
+                 if path.name != "units.py" and (hits := _unit_literals(path.read_text()))}
     assert offenders == {}, f"use rheo_model.units (PHI_UNITS, RHO_P) instead: {offenders}"

@@ -465,6 +465,18 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
                                 "geometry: --geometry chute|shear-gravity)")
     prov = read_provenance(prov_path)
     geometry = prov.get("deck")
+    z_ref = measured_origin(prov, prov_path, measurement)
+    flags, from_step = steady_window_flags(prov, prov_path, from_step)
+    if flags and not allow_unsteady:
+        raise ValueError(f"{path}: " + "; ".join(flags) + " — refusing to average it "
+                         "(allow_unsteady / --allow-unsteady gives a flagged result)")
+    return Run(dump, prov, geometry, z_ref, int(from_step), tuple(flags))
+
+
+def measured_origin(prov, prov_path, measurement):
+    """The LAMMPS z (d) of the origin (`origin_key`) of a provenance whose deck makes a
+    `measurement` ("profile" or "field"); ValueError for another deck or a missing origin."""
+    geometry = prov.get("deck")
     measured = [g.deck for g in GEOMETRIES.values() if g.measurement == measurement]
     if geometry not in measured:
         found = f" (a {GEOMETRIES[geometry].measurement} measurement)" if geometry in GEOMETRIES else ""
@@ -477,7 +489,12 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
         raise ValueError(f"{prov_path}: geometry.{key} is missing: the profile has no origin")
     if not _is_number(z_ref):
         raise ValueError(f"{prov_path}: geometry.{key} should be a number, got {z_ref!r:.60}")
+    return float(z_ref)
 
+
+def steady_window_flags(prov, prov_path, from_step):
+    """The reasons a run's average would not be steady (unfinished, steady state not reached,
+    no window), and the window's first step: `from_step`, or provenance ``steady.from_step``."""
     flags = []
     status = prov.get("status")
     if status != "finished":
@@ -493,10 +510,7 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
         elif not (_is_number(from_step) and from_step >= 0):
             raise ValueError(f"{prov_path}: steady.from_step should be a step >= 0, got "
                              f"{from_step!r:.60}")
-    if flags and not allow_unsteady:
-        raise ValueError(f"{path}: " + "; ".join(flags) + " — refusing to average it "
-                         "(allow_unsteady / --allow-unsteady gives a flagged result)")
-    return Run(dump, prov, geometry, float(z_ref), int(from_step), tuple(flags))
+    return flags, from_step
 
 
 def wall_layer(z, side):

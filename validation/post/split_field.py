@@ -569,12 +569,54 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIE
     -------
     SplitField
     """
+    start = window_start(index, from_step, n_blocks, source)
+    v, ly = float(params["v"]), float(params["ly"])
+    y, sums, n_frames, profile = _accumulate(universe, index, z_ref, ly, bin, n_blocks, phi_units,
+                                             source, start)
+    z = profile.z
+    u, u_err = velocity_field(sums)
+    z_surface = free_surface(z, profile.phi)
+    layer = surface_layer(z, z_surface)
+    u_s, u_s_err, surface, W_blocks_err, y_c_blocks_err = _fit_surface(y, sums, layer, v)
+    depth = _depth_fields(y, u, u_err, v, z_surface, profile, bin, phi_units)
+    widest = np.r_[surface.W, depth["W_z"]]
+    widest = float(np.nanmax(widest)) if np.isfinite(widest).any() else np.nan
+    steps = index.steps[start:]
+    return SplitField(
+        y=y, z=z, u=u, u_err=u_err, n_grains=sums[..., 2].sum(0) / n_frames,
+        z_surface=z_surface, surface_z=(float(z[layer][0]), float(z[layer][-1])),
+        u_surface=u_s, u_surface_err=u_s_err, W_surface=surface.W, W_surface_err=surface.W_err,
+        W_surface_blocks_err=W_blocks_err, y_c_surface=surface.y_c,
+        y_c_surface_err=surface.y_c_err, y_c_surface_blocks_err=y_c_blocks_err,
+        chi2_dof_surface=surface.chi2_dof, **depth,
+        zones_separate=bool(ly / 4 >= ZONE_SEPARATION * widest), zone_width=widest,
+        half_cell=ly / 4, v=v, lx=float(params["lx"]), ly=ly, h=float(params["h"]),
+        z_ref=float(z_ref), bin=float(bin), n_blocks=int(n_blocks), n_frames=int(len(steps)),
+        steps=(int(steps[0]), int(steps[-1])), phi_units=float(phi_units), source=str(source),
+        flags=tuple(flags))
+
+
+def window_start(index, from_step, n_blocks, source):
+    """The first frame at or after LAMMPS step `from_step`; ValueError with fewer than
+    `n_blocks` frames from there."""
     start = int(np.searchsorted(index.steps, from_step))
     if index.n_frames - start < n_blocks:
         raise ValueError(f"{source}: too few frames for block averages: {index.n_frames - start} "
                          f"frame(s) from step {from_step} (last step {index.steps[-1]}) for "
                          f"{n_blocks} blocks")
-    v, ly = float(params["v"]), float(params["ly"])
+    return start
+
+
+def surface_layer(z, z_surface):
+    """The bins (centres z, d above the base) of the surface layer: within SURFACE_LAYER
+    below the free surface `z_surface`, or the highest bin below it if none is."""
+    layer = (z > z_surface - SURFACE_LAYER) & (z < z_surface)
+    return layer if layer.any() else z == z[z < z_surface][-1]
+
+
+def _accumulate(universe, index, z_ref, ly, bin, n_blocks, phi_units, source, start):
+    """Run the field and the stress-profile analyses from frame `start`: the bin centres y (d),
+    the field's per-block sums, the number of frames and the depth profile (stresses, φ)."""
     analysis = SplitFieldAnalysis(universe, index, z_ref, ly, bin=bin, n_blocks=n_blocks, source=source)
     z_edges = analysis.results.z_edges
     analysis.run(start=start)
@@ -582,14 +624,15 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIE
                                   z_max=z_edges[-1] - bin / 2, walls="type 2", phi_units=phi_units,
                                   source=source, stress_columns=STRESS_COLUMNS)
     stress.run(start=start)
-    profile, sums = stress.results.profile, analysis.results.sums
-    y, z = (analysis.results.y_edges[1:] + analysis.results.y_edges[:-1]) / 2, profile.z
-    u, u_err = velocity_field(sums)
-    z_surface = free_surface(z, profile.phi)
-    layer = (z > z_surface - SURFACE_LAYER) & (z < z_surface)
-    if not layer.any():
-        layer = z == z[z < z_surface][-1]
-    u_s, u_s_err, surface, W_blocks_err, y_c_blocks_err = _fit_surface(y, sums, layer, v)
+    y = (analysis.results.y_edges[1:] + analysis.results.y_edges[:-1]) / 2
+    return y, analysis.results.sums, analysis.n_frames, stress.results.profile
+
+
+def _depth_fields(y, u, u_err, v, z_surface, profile, bin, phi_units):
+    """The SplitField entries that are functions of depth: the erf fit at each height below
+    the surface (W_z, y_c_z in d), the zone's centre inertial number v/(√π W)/√(φ P), the
+    stresses (ρgd) and φ, and the lithostatic check against the weight above."""
+    z = profile.z
     fits = [fit_erf(y, u[:, k], u_err[:, k], v) if z[k] < z_surface else no_fit()
             for k in range(len(z))]
     W_z = np.array([f.W for f in fits])
@@ -598,27 +641,14 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIE
                               profile.kinetic_pressure, weight)
     with np.errstate(invalid="ignore", divide="ignore"):
         I_centre = v / (np.sqrt(np.pi) * W_z) / np.sqrt(phi_units * profile.pressure)
-    widest = float(np.nanmax(np.r_[surface.W, W_z])) if np.isfinite(np.r_[surface.W, W_z]).any() else np.nan
-    steps = index.steps[start:]
-    return SplitField(
-        y=y, z=z, u=u, u_err=u_err, n_grains=sums[..., 2].sum(0) / analysis.n_frames,
-        z_surface=z_surface, surface_z=(float(z[layer][0]), float(z[layer][-1])),
-        u_surface=u_s, u_surface_err=u_s_err, W_surface=surface.W, W_surface_err=surface.W_err,
-        W_surface_blocks_err=W_blocks_err, y_c_surface=surface.y_c,
-        y_c_surface_err=surface.y_c_err, y_c_surface_blocks_err=y_c_blocks_err,
-        chi2_dof_surface=surface.chi2_dof,
+    return dict(
         W_z=W_z, W_z_err=np.array([f.W_err for f in fits]), y_c_z=np.array([f.y_c for f in fits]),
         y_c_z_err=np.array([f.y_c_err for f in fits]),
         chi2_dof_z=np.array([f.chi2_dof for f in fits]), I_centre=I_centre,
         pressure=profile.pressure, pressure_err=profile.pressure_err,
         normal_stress=profile.normal_stress, normal_stress_err=profile.normal_stress_err,
         kinetic_pressure=profile.kinetic_pressure, p_lithostatic=weight, phi=profile.phi,
-        phi_err=profile.phi_err, lithostatic=asdict(litho),
-        zones_separate=bool(ly / 4 >= ZONE_SEPARATION * widest), zone_width=widest,
-        half_cell=ly / 4, v=v, lx=float(params["lx"]), ly=ly, h=float(params["h"]),
-        z_ref=float(z_ref), bin=float(bin), n_blocks=int(n_blocks), n_frames=int(len(steps)),
-        steps=(int(steps[0]), int(steps[-1])), phi_units=float(phi_units), source=str(source),
-        flags=tuple(flags))
+        phi_err=profile.phi_err, lithostatic=asdict(litho))
 
 
 def field_run(path, bin=0.5, from_step=None, n_blocks=FIELD_BLOCKS, allow_unsteady=False,

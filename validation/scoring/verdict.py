@@ -135,22 +135,7 @@ def verdict_lines(metrics, calibration=None):
              "|---|---|---|" + "---|" * len(families)]
     reasons, ratio_rows = [], []
     for label, parameters, law, tests in rows:
-        cells, ratios = [], []
-        for family in families:
-            mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
-                    and not m["held_out"] and m["family"] == family]
-            cell, why = tests.get(family), no_value_reason(law, family, mine)
-            if cell is None:
-                cells.append("not scored")
-            elif why:
-                reasons.append(f"{label}, {family}: none, {why}")
-                cells.append(f"none ({len(reasons)})")
-            else:
-                share = cell["passed"] / cell["scored"]
-                word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
-                cells.append(f"{word} {cell['passed']}/{cell['scored']}")
-            phrase = FAMILIES[family].phrase(mine) if family in FAMILIES and mine else ""
-            ratios.append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
+        cells, ratios = row_cells(label, law, parameters, tests, families, metrics, reasons)
         passed, scored = (sum(c[k] for c in tests.values()) for k in ("passed", "scored"))
         lines.append(f"| {label} | {fit_flag(law, parameters, calibration)} | {passed}/{scored} | " + " | ".join(cells) + " |")
         ratio_rows.append(f"| {label} | " + " | ".join(ratios) + " |")
@@ -159,6 +144,29 @@ def verdict_lines(metrics, calibration=None):
               "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", "",
               "| law-parameters | " + " | ".join(families) + " |", "|---|" + "---|" * len(families)] + ratio_rows
     return lines
+
+
+def row_cells(label, law, parameters, tests, families, metrics, reasons):
+    """One verdict-table row's cells ("predicts 5/6", "in part", "misses", "not scored", or
+    "none (k)", the k-th entry that this appends to `reasons`) and its ratio-table cells
+    (Family.phrase of the law's metrics), per family."""
+    cells, ratios = [], []
+    for family in families:
+        mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
+                and not m["held_out"] and m["family"] == family]
+        cell, why = tests.get(family), no_value_reason(law, family, mine)
+        if cell is None:
+            cells.append("not scored")
+        elif why:
+            reasons.append(f"{label}, {family}: none, {why}")
+            cells.append(f"none ({len(reasons)})")
+        else:
+            share = cell["passed"] / cell["scored"]
+            word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
+            cells.append(f"{word} {cell['passed']}/{cell['scored']}")
+        phrase = FAMILIES[family].phrase(mine) if family in FAMILIES and mine else ""
+        ratios.append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
+    return cells, ratios
 
 
 def ranking_sentence(rows, families):

@@ -153,9 +153,17 @@ def shear_figure(cases, laws, parameters):
     friction. ``cases``: comparison.json's shear cases; ``laws``, ``parameters`` (its
     label): as the other figures'. Returns the matplotlib Figure."""
     plt = pyplot()
+    fig, ((ax, ax_log), (ax_d, ax_mu)) = plt.subplots(2, 2, figsize=(11, 8.5))
+    _profile_panels(ax, ax_log, cases, laws, parameters)
+    _plate_speed_panels(ax_d, ax_mu, cases, laws, parameters)
+    return fig
+
+
+def _profile_panels(ax, ax_log, cases, laws, parameters):
+    """u/u_plate against depth below the plate (d), linear (`ax`) and log (`ax_log`, the
+    creeping tail, bars masked past TAIL_BAR_FLOOR), DEM bars 2σ, models as lines."""
     from matplotlib.ticker import LogLocator, NullFormatter
 
-    fig, ((ax, ax_log), (ax_d, ax_mu)) = plt.subplots(2, 2, figsize=(11, 8.5))
     for i, row in enumerate(cases):
         u_p = row["dem"]["u_plate"]
         u, z, u_err = nan_array(row["u"]) / u_p, nan_array(row["z"]), 2 * nan_array(row["u_err"]) / u_p
@@ -180,6 +188,11 @@ def shear_figure(cases, laws, parameters):
     handles, _ = ax.get_legend_handles_labels()
     legend(ax, handles=handles + law_handles(laws), loc="lower right")
     legend(ax_log, loc="lower left")
+
+
+def _plate_speed_panels(ax_d, ax_mu, cases, laws, parameters):
+    """The band width δ (d) and the plate friction τ0/P0 against u_plate (√(gd)), one colour
+    per confining pressure P0; DEM bars 2σ, models as open markers joined by lines."""
     for j, p0 in enumerate(sorted({r["p0"] for r in cases})):
         group = sorted((r for r in cases if r["p0"] == p0), key=lambda r: r["dem"]["u_plate"])
         u = [r["dem"]["u_plate"] for r in group]
@@ -197,6 +210,5 @@ def shear_figure(cases, laws, parameters):
         plain_log_ticks(a.xaxis, sorted({r["dem"]["u_plate"] for r in cases}))
         handles, _ = a.get_legend_handles_labels()
         legend(a, handles=handles + law_handles(laws, marker="own"))
-    return fig
 
 
