@@ -26,6 +26,12 @@ def test_ensembles_group_realizations_and_only_them():
     assert [c.name for c in groups["chute_std_t22_h9_u6.19"]] == [
         "chute_std_t22_h9_u6.19_s2", "chute_std_t22_h9_u6.19_s3", "chute_std_t22_h9_u6.19"]
     assert len(groups) == 3
+    # Layers whose thickness is only in the provenance's geometry (model-made cases) are
+    # other flows, while a measured geometry entry (the base's z) does not split an ensemble.
+    made = [DemCase(f"layer_h{h}_{z}", {"deck": "chute", "parameters": {"seed": 1},
+                                        "geometry": {"theta": 24.0, "h": h, "z_base": z}})
+            for h, z in ((4.0, 0.70), (4.0, 0.75), (6.0, 0.70))]
+    assert sorted(len(g) for g in rz.ensembles(made).values()) == [1, 2]
 
 
 def test_combined_error_covers_the_truth_as_a_one_sigma_does():

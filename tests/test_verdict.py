@@ -49,7 +49,7 @@ def test_alpha_left_loose_by_mu_of_I_is_fitted_on_the_held_out_hstop():
                   fixed={"alpha": 1.0})
     calibration = Calibration(calibration_points, {"nonlocal": replace(fit, at_bound=["alpha"], fixed=())},
                               ["runs"], {}, ())
-    used, records = law_sets.laws_used(calibration, bracket(24.0, PAPER))
+    used, records, _ = law_sets.laws_used(calibration, bracket(24.0, PAPER))
     record = records["nonlocal"]
     assert record["used"] and record["length_from_mu_I"] is False
     assert record["held_out"] == ["hstop/theta24"]
@@ -64,7 +64,7 @@ def test_ngf_length_is_fitted_on_the_held_out_hstop_and_alpha_kept_when_mu_of_I_
             "nonlocal": fit_law("nonlocal", I_BRANCH, 0.01 * I_BRANCH, PAPER.friction(I_BRANCH),
                                 np.full(7, 0.003))}
     calibration = Calibration(points(mu), fits, ["runs"], {}, ())
-    used, records = law_sets.laws_used(calibration, bracket(24.0, truth))
+    used, records, _ = law_sets.laws_used(calibration, bracket(24.0, truth))
     # NGF's hstop = (pi/2) A / sqrt(tan theta - mu_s) is linear in A: A to 1e-3
     assert used["ngf"].a == pytest.approx(0.5, abs=1e-3)
     assert records["ngf"]["held_out"] == ["hstop/theta24"]
@@ -182,3 +182,26 @@ def test_a_log_axis_over_one_decade_gets_plain_ticks_at_the_data():
     assert [t.get_text() for t in ax.get_xticklabels()] == ["0.3", "1", "3"]
     assert not ax.xaxis.get_minor_ticks() or not any(t.label1.get_text() for t in ax.xaxis.get_minor_ticks())
     plt.close(fig)
+
+
+def test_the_verdict_table_marks_a_verdict_the_draws_do_not_decide():
+    """Six speeds far inside their tolerance (local) and six at its edge (nonlocal, model
+    1 tolerance off with a DEM error of half of it): nominally both pass 6/6, but over the
+    draws the edge law passes each metric about half the time, so its class is undecided;
+    the table says which, and the line under it counts 1 of 2 decided."""
+    from validation.scoring import uncertainty
+
+    def metric(law, k, model):
+        return {"name": f"flow/c{k}/u_surface", "family": "flow", "subject": f"c{k}", "quantity": "u_surface",
+                "law": law, "dem": 1.0, "dem_err": 0.05, "model": model, "model_err": 0.0, "tolerance": 0.1,
+                "passed": True, "parameters": "calibrated", "held_out": False}
+    metrics = [metric("local", k, 1.0) for k in range(6)] + [metric("nonlocal", k, 1.1) for k in range(6)]
+    found = uncertainty.verdict_probabilities(metrics, {}, verdict.PREDICTS, verdict.MISSES)
+    draws = [{"law": law, "parameters": p, "family": f, **record} for (law, p, f), record in found.items()]
+    lines = verdict.verdict_lines(metrics, draws=draws)
+    table = lines[lines.index("| law-parameters | μ(I) fit | total | flow |") + 2:]
+    table = table[:table.index("")]  # the verdict table: up to its blank line
+    rows = {cells[1].strip(): cells[4].strip() for cells in (line.split("|") for line in table)}
+    assert rows["local-calibrated"].startswith("predicts 6/6 (") and rows["local-calibrated"].endswith("%)")
+    assert rows["nonlocal-calibrated"].startswith("undecided 6/6 (")
+    assert any(line.startswith("**1 of 2 verdicts are decided**") for line in lines)

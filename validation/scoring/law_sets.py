@@ -177,14 +177,16 @@ def held_out_fit(law, fit, calibration, target):
 
 
 def laws_used(calibration, hstop_rows):
-    """({law: rheology} calibrated where possible, {law: record for calibration.json}).
+    """({law: rheology} calibrated where possible, {law: record for calibration.json},
+    {law: the Fit behind each used rheology}: its sigma points carry the calibration's
+    uncertainty into the predictions).
 
     record: used, parameters, errors (1σ), fitted_on (the runs' paths), held_out (metric
     names), mu_s, chi2, dof, undetermined, why (when not used), and where they apply
     fit_quality, length_from_mu_I and free_length. ``calibration``: a Calibration or None
     (no laws, no records); ``hstop_rows``: the scored series' DEM arrest brackets
     (families.hstop.hstop_brackets)."""
-    used, records = {}, {}
+    used, records, fits = {}, {}, {}
     target = hstop_bracket(hstop_rows)
     for law, fit in (calibration.fits.items() if calibration else []):
         length = RHEOLOGIES[law].FREE_LENGTH
@@ -209,9 +211,9 @@ def laws_used(calibration, hstop_rows):
             record["why"] = (f"its length {length} needs the held-out {HELD_OUT} bracket, and the "
                              "scored series has none")
         else:
-            used[law] = rheology
+            used[law], fits[law] = rheology, fit
             record["used"] = True
-    return used, records
+    return used, records, fits
 
 
 def _record(fit, calibration):
@@ -306,6 +308,28 @@ class LawSets:
     """Which parameters are used, and on what series."""
     density: Callable
     """density(μ) = φ/φu of the material's layers at stress ratio μ (1 off its material)."""
+    sigma_points: dict
+    """{law: [(axis, sign, rheology)]} of each calibrated law: its rheology one scaled σ
+    along each principal axis of its fit's covariance (`sigma_rheologies`)."""
+
+
+def sigma_rheologies(fit, rheology):
+    """[(axis, sign, rheology)] at the fit's sigma points (calibration.Fit.sigma_points):
+    the used `rheology` with its fitted parameters shifted, everything else (a held-out
+    length, φu) as used; empty where the fit has no errors.
+
+    Parameters
+    ----------
+    fit : calibration.Fit
+    rheology : rheology
+        The law as scored with the calibrated parameters.
+
+    Returns
+    -------
+    list of tuple
+    """
+    return [(axis, sign, replace(rheology, **{name: point[name] for name in fit.fitted}))
+            for axis, sign, point in fit.sigma_points()]
 
 
 def law_sets(calibration, why, series_note, held_out_evidence):
@@ -330,9 +354,9 @@ def law_sets(calibration, why, series_note, held_out_evidence):
     paper = paper_rheologies()
     own_material = calibration is not None and series_note.startswith("the calibration's")
     if own_material:
-        calibrated, records = laws_used(calibration, held_out_evidence or [])
+        calibrated, records, fits = laws_used(calibration, held_out_evidence or [])
     else:
-        calibrated, records = {}, laws_used(calibration, [])[1] if calibration else {}
+        calibrated, fits, records = {}, {}, laws_used(calibration, [])[1] if calibration else {}
         for record in records.values():
             record.update(used=False, why=f"not applied: the scored cases are {series_note}, "
                                           "not the calibration's material")
@@ -349,4 +373,5 @@ def law_sets(calibration, why, series_note, held_out_evidence):
     held_out = sorted({name for r in records.values() if r["used"] for name in r["held_out"]})
     density = calibration.density if own_material else (lambda mu=None: 1.0)
     return LawSets(paper=paper, calibrated=calibrated, rheologies=rheologies, records=records,
-                   held_out=held_out, calibration=calibration, note=note, density=density)
+                   held_out=held_out, calibration=calibration, note=note, density=density,
+                   sigma_points={law: sigma_rheologies(fits[law], r) for law, r in calibrated.items()})

@@ -43,7 +43,14 @@ class Metric:
     ``missing``: why ``model`` is None (e.g. the speed is beyond the model's largest steady
     speed), else None. Its ``name`` is metric_name(family, subject, quantity). Fields added
     later take defaults, so that every family's metrics stay valid; to_dict writes them
-    all."""
+    all.
+
+    A metric built by `compared` also carries its DEM value's realizations
+    (``n_realizations``, ``realization_spread``: relative 1σ, ``spread_source``: measured
+    on the ensemble or the spread model, validation.scoring.realizations) and how its
+    tolerance is made, tolerance = ``sigmas`` √(dem_err² + model_err²) + ``allowance``:
+    ``model_err`` (1σ, the calibration's uncertainty propagated into the model value,
+    validation.scoring.uncertainty.with_model_errors) is None until it is known."""
 
     family: str
     subject: str
@@ -56,6 +63,12 @@ class Metric:
     passed: bool
     reason: str
     missing: str | None = None
+    n_realizations: int | None = None
+    realization_spread: float | None = None
+    spread_source: str | None = None
+    sigmas: float | None = None
+    allowance: float | None = None
+    model_err: float | None = None
 
     @property
     def name(self):
@@ -70,6 +83,43 @@ class Metric:
         dict
         """
         return {"name": self.name, **asdict(self)}
+
+
+TOLERANCE_SIGMAS = 2.0
+"""A model value passes within 2σ of the combined DEM and model error (95 % for a Gaussian
+error), plus the metric's reading allowance."""
+
+
+def compared(family, subject, quantity, law, dem, model, allowance, reason, missing=None,
+             sigmas=TOLERANCE_SIGMAS):
+    """The Metric of a model value against a DEM value with its realizations.
+
+    Parameters
+    ----------
+    family, subject, quantity, law : str
+        As Metric's.
+    dem : validation.scoring.realizations.RealizationValue
+        The DEM value: its mean, err (1σ: block and realization terms), n, spread, source.
+    model : float or None
+    allowance : float
+        Added to sigmas × the error: the reading error of the quantity or the model's change
+        over the DEM input's own uncertainty (e.g. h ± H_UNCERTAINTY), in its unit.
+    reason : str
+        The tolerance in words; the realization term is appended.
+    missing : str, optional
+        Why ``model`` is None.
+    sigmas : float, optional
+
+    Returns
+    -------
+    Metric
+    """
+    tolerance = sigmas * dem.err + allowance
+    term = (f"; DEM error over {dem.n} realizations" if dem.n > 1 else
+            "; DEM error with the realization spread" if dem.spread is not None else "; one realization")
+    return Metric(family, subject, quantity, law, dem.mean, dem.err, model, tolerance,
+                  within(dem.mean, model, tolerance), reason + term, missing, dem.n, dem.spread,
+                  dem.source, sigmas, allowance)
 
 
 def format_metrics(metrics, markdown=False):

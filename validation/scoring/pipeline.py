@@ -7,7 +7,9 @@ families' cases and DEM evidence, the law sets) is handed forward.
 
 Outputs in OUT/: ``results.json`` ({"metrics": one entry per metric: name, family,
 subject, quantity, law, parameters, dem, dem_err, model, tolerance, passed, reason,
-missing, held_out; "summary"}), ``comparison.json`` (all numbers the figures are drawn
+missing, held_out, n_realizations, realization_spread, spread_source, sigmas, allowance,
+model_err (the calibrated parameters' 1σ, None for the paper's, which are given); "summary";
+"verdicts": each verdict's class over the draws, uncertainty.verdict_probabilities}), ``comparison.json`` (all numbers the figures are drawn
 from: per family its data, then the calibration, the convergence study and the cases),
 ``calibration.json``, ``leaderboard.md``, ``leaderboard.json``, ``leaderboard.png``,
 ``report.md``, ``figures/*.png`` and ``model/`` (the paper's figures). Units as in the
@@ -25,9 +27,10 @@ from rheo_model.results import to_jsonable
 from validation.campaigns import convergence, dataset
 from validation.campaigns.dem_case import DemCase
 from validation.campaigns.staging import StagedFolder
-from validation.scoring import law_sets, report, verdict
+from validation.scoring import law_sets, report, uncertainty, verdict
 from validation.scoring.calibration import chute_bulks_against_homogeneous, load_run
 from validation.scoring.families import FAMILIES, Dataset, Scoring, load_installed_families
+from validation.scoring.realizations import Realizations
 
 
 def load_cases(runs=None):
@@ -98,6 +101,7 @@ class Selection:
     series: list
     cases: dict
     evidence: dict
+    realizations: Realizations
 
 
 def select(cases, calibration):
@@ -115,7 +119,8 @@ def select(cases, calibration):
     """
     series, note = law_sets.series(cases, calibration)
     chosen = {name: family.cases(Dataset(cases, series)) for name, family in FAMILIES.items()}
-    return Selection(series, chosen, {name: FAMILIES[name].evidence(chosen[name]) for name in FAMILIES}), note
+    return Selection(series, chosen, {name: FAMILIES[name].evidence(chosen[name]) for name in FAMILIES},
+                     Realizations.of(series)), note
 
 
 def prepare(cases):
@@ -156,10 +161,44 @@ def score(selection, rheologies, density):
     """
     metrics, data = [], {}
     for name, family in FAMILIES.items():
-        scoring = Scoring(density, {need: selection.evidence[need] for need in family.needs})
+        scoring = Scoring(density, {need: selection.evidence[need] for need in family.needs},
+                          selection.realizations)
         found, data[name] = family.score(selection.cases[name], rheologies, scoring)
         metrics += [m.to_dict() for m in found]
     return metrics, data
+
+
+def verdict_draws(metrics, realizations):
+    """[{law, parameters, family, nominal, shares, class, decided}] of every verdict over
+    uncertainty.N_DRAWS draws (uncertainty.verdict_probabilities), hstop drawn from its
+    profile likelihood (Realizations.hstop_draws).
+
+    Returns
+    -------
+    list of dict
+    """
+    draws = realizations.hstop_draws(uncertainty.N_DRAWS, uncertainty.DRAW_SEED)
+    found = uncertainty.verdict_probabilities(metrics, draws, verdict.PREDICTS, verdict.MISSES)
+    return [{"law": law, "parameters": parameters, "family": family, **record}
+            for (law, parameters, family), record in sorted(found.items())]
+
+
+def calibration_errors(selection, laws, metrics):
+    """{(law, metric name): model_err} of the calibrated laws' `metrics`: each law scored
+    again at its fit's sigma points (LawSets.sigma_points) and the model values' spread
+    propagated (uncertainty.model_errors: linearised, 1σ); None where a point has no value.
+
+    Returns
+    -------
+    dict
+    """
+    errors = {}
+    for law, points in laws.sigma_points.items():
+        at = [{m["name"]: m["model"] for m in score(selection, {law: rheology}, laws.density)[0]}
+              for _, _, rheology in points]
+        for name in {m["name"] for m in metrics if m["law"] == law}:
+            errors[(law, name)] = uncertainty.model_errors([values.get(name) for values in at], points)
+    return errors
 
 
 def validate(out, runs=None, with_model_figures=True):
@@ -217,11 +256,16 @@ def _write_validation(out, runs, with_model_figures):
     if laws.calibrated:
         _stage(f"scoring with the calibrated parameters of {', '.join(laws.calibrated)}")
         calibrated, data = score(selection, laws.calibrated, laws.density)
+        _stage(f"the calibration's errors: scoring at {sum(map(len, laws.sigma_points.values()))} sigma points")
+        calibrated = uncertainty.with_model_errors(calibrated, calibration_errors(selection, laws, calibrated))
         metrics += verdict.mark(calibrated, "calibrated", laws.held_out)
     summary = verdict.summarize(metrics)
-    data.update(_context(cases, laws, selection))
+    _stage(f"the verdicts over {uncertainty.N_DRAWS} draws of the DEM and calibration errors")
+    verdicts = verdict_draws(metrics, selection.realizations)
+    data.update(_context(cases, laws, selection), verdicts=verdicts)
     (out / "calibration.json").write_text(json.dumps(to_jsonable(_calibration_record(laws)), indent=1))
-    (out / "results.json").write_text(json.dumps({"metrics": metrics, "summary": summary}, indent=1))
+    (out / "results.json").write_text(json.dumps(to_jsonable({"metrics": metrics, "summary": summary,
+                                                              "verdicts": verdicts}), indent=1))
     (out / "comparison.json").write_text(json.dumps(to_jsonable(data)))
     (out / "leaderboard.md").write_text("\n".join(["# Leaderboard", ""] + verdict.leaderboard_lines(summary)) + "\n")
     (out / "leaderboard.json").write_text(json.dumps(summary, indent=1))

@@ -35,6 +35,9 @@ NOT_IDENTITY = ("seed", "steps", "thermo_every", "dump_every", "profile_every", 
                 "restart_every", "restart_from", "append", "thermo_file", "px", "py", "inc")
 """Deck variables that do not make a case another flow: the realization, the run's length,
 output cadences and the runner's own."""
+GEOMETRY_INPUTS = ("theta", "h", "p0", "us", "mu0", "inertial_number", "lx", "ly", "v")
+"""Provenance geometry entries that are a flow's inputs (a run's deck variables may not
+repeat them); its measured entries (z_base, z_plate) differ between realizations."""
 MIN_ENSEMBLE = 3
 """Realizations below which an ensemble's spread is not used to fit the model (with n = 3
 the sample standard deviation is known to ±50 %, 1σ)."""
@@ -46,8 +49,8 @@ _TAG = re.compile(r"_s\d+$")
 
 
 def ensemble_key(case):
-    """The ensemble a case belongs to: its deck and every deck variable but NOT_IDENTITY,
-    as a hashable tuple.
+    """The ensemble a case belongs to: its deck, every deck variable but NOT_IDENTITY and
+    the geometry's inputs (GEOMETRY_INPUTS), as a hashable tuple.
 
     Parameters
     ----------
@@ -58,7 +61,9 @@ def ensemble_key(case):
     tuple
     """
     parameters = case.parameters
-    return (case.deck,) + tuple(sorted((k, str(v)) for k, v in parameters.items() if k not in NOT_IDENTITY))
+    inputs = {f"geometry.{k}": v for k, v in (case.provenance.get("geometry") or {}).items() if k in GEOMETRY_INPUTS and v is not None}
+    return (case.deck,) + tuple(sorted((k, str(v)) for k, v in {**parameters, **inputs}.items()
+                                       if k not in NOT_IDENTITY))
 
 
 def ensemble_name(case):
@@ -131,12 +136,13 @@ def combine(values, errors):
 
 @dataclass(frozen=True)
 class SpreadPoint:
-    """One ensemble's measured spread: its name, x = h/hstop, base ``area`` (d²), ``n``
+    """One ensemble's measured spread: its name, x = h/hstop (None: hstop unresolved at its
+    angle; such a point enters a constant model only), base ``area`` (d²), ``n``
     realizations, the relative ``spread`` and its 1σ (a sample standard deviation's,
     spread/√(2(n − 1)))."""
 
     name: str
-    x: float
+    x: float | None
     area: float
     n: int
     spread: float
@@ -202,11 +208,14 @@ def fit_spread_model(quantity, points):
     usable = [p for p in points if p.n >= MIN_ENSEMBLE]
     if not usable:
         return None
+    placed = [p for p in usable if p.x is not None]
+    if len(placed) >= 3 and np.ptp(np.log([p.x for p in placed])) > 0.3:
+        usable = placed   # the slope in x is fitted on the ensembles whose hstop is resolved
     floor = 1e-3      # a spread measured as 0 (within the block noise) is below 0.1 %, not 0
     r = np.array([max(p.spread, floor) * (p.area / REFERENCE_AREA) ** 0.5 for p in usable])
     log_err = np.array([1 / np.sqrt(2 * (p.n - 1)) for p in usable])   # σ(log s) ≈ σ(s)/s
-    log_x = np.log(np.array([p.x for p in usable]) / REFERENCE_RATIO)
-    if len(usable) >= 3 and np.ptp(log_x) > 0.3:
+    if usable is placed:
+        log_x = np.log(np.array([p.x for p in usable]) / REFERENCE_RATIO)
         (slope, intercept), cov = np.polyfit(log_x, np.log(r), 1, w=1 / log_err, cov="unscaled")
         scale = max(1.0, float(np.sum(((np.log(r) - intercept - slope * log_x) / log_err) ** 2)
                                / (len(r) - 2)) ** 0.5) if len(r) > 2 else 1.0
@@ -218,3 +227,119 @@ def fit_spread_model(quantity, points):
         a, a_err = 0.0, None
         r0, r0_err = float(np.exp(log_r0)), float(np.exp(log_r0) / np.sqrt(weights.sum()))
     return SpreadModel(quantity, r0, r0_err, a, a_err, tuple(usable))
+
+
+@dataclass(frozen=True)
+class RealizationValue:
+    """A scored DEM value with its realization term: ``mean``, ``err`` (1σ), ``n``
+    realizations, ``spread`` (the relative 1σ realization spread used: measured on the
+    ensemble when n ≥ 2, else the spread model's at this case's h/hstop and base area,
+    None when neither exists), ``source`` (where ``spread`` came from, the metric's
+    spread_source), ``seeds`` and ``values`` (each realization's).
+
+    With n = 1, err = √(e² + (spread·mean)²), e the block error; with n ≥ 2, `combine`'s."""
+
+    mean: float
+    err: float
+    n: int
+    spread: float | None
+    source: str
+    seeds: tuple
+    values: tuple
+
+
+NO_SPREAD = "no ensemble of this quantity is measured: block error only (understates the DEM's uncertainty)"
+"""The spread source of a one-realization value without a spread model."""
+
+
+def base_area(case):
+    """The base's area lx · ly (d²) of a case (deck defaults 10 × 10 d)."""
+    lx = float(case.parameters.get("lx", 10.0))
+    return lx * float(case.parameters.get("ly", lx))
+
+
+@dataclass(frozen=True)
+class Realizations:
+    """The realization axis as the families score it: groups their cases into ensembles,
+    and gives each ensemble's value of a quantity with its realization term
+    (`RealizationValue`), from the ensemble itself or from a spread model fitted on the
+    family's own ensembles of n ≥ MIN_ENSEMBLE.
+
+    Attributes
+    ----------
+    hstop : dict
+        {θ (deg): hstop (d)} at the resolved angles (arrest_probability's fits in the
+        reference box): the spread model's x = h/hstop. At another angle x is unknown and
+        the model's value at its reference ratio is used (say so: it is in the source).
+    fits : dict
+        {θ: arrest_probability.HstopFit} of those angles: the verdict draws' hstop draws.
+    """
+
+    hstop: dict
+    fits: dict = None
+
+    @classmethod
+    def of(cls, cases):
+        """From the scored cases (every trial among them enters the hstop fits)."""
+        from validation.campaigns.bisection import REFERENCE_BOX
+        from validation.scoring import arrest_probability
+
+        resolved = {theta: fit for (theta, box), fit in arrest_probability.fits(cases).items()
+                    if box == REFERENCE_BOX and fit.resolved and fit.hstop is not None}
+        return cls({theta: fit.hstop for theta, fit in resolved.items()}, resolved)
+
+    def hstop_draws(self, n, seed):
+        """{hstop metric subject ("theta22"): n draws of hstop (d)} from each resolved
+        angle's profile likelihood (HstopFit.draws), seeded."""
+        rng = np.random.default_rng(seed)
+        return {f"theta{theta:g}": fit.draws(n, rng) for theta, fit in sorted((self.fits or {}).items())}
+
+    def ratio(self, case):
+        """x = h/hstop(θ) of a chute case (nominal h, d), None where hstop is not resolved
+        or the case has no angle."""
+        theta = (case.provenance.get("geometry") or {}).get("theta")
+        hstop = self.hstop.get(theta)
+        return case.h / hstop if hstop else None
+
+    def values(self, quantity, groups, measure):
+        """({ensemble: RealizationValue}, SpreadModel or None) of `quantity` over `groups`.
+
+        Parameters
+        ----------
+        quantity : str
+            Its name (the spread model's).
+        groups : dict
+            {ensemble name: [DemCase]} (`ensembles`).
+        measure : callable
+            measure(case) → (value, block error 1σ) of one realization.
+
+        Returns
+        -------
+        tuple
+        """
+        measured = {name: [measure(c) for c in members] for name, members in groups.items()}
+        points = []
+        for name, members in groups.items():
+            value = combine(*zip(*measured[name]))
+            if value.n >= MIN_ENSEMBLE and value.spread is not None:
+                points.append(SpreadPoint(name, self.ratio(members[0]),
+                                          base_area(members[0]), value.n, value.spread,
+                                          value.spread / np.sqrt(2 * (value.n - 1))))
+        model = fit_spread_model(quantity, points)
+        return {name: self._value(members, measured[name], model) for name, members in groups.items()}, model
+
+    def _value(self, members, measured, model):
+        """The RealizationValue of one ensemble (RealizationValue's rules)."""
+        values, errors = zip(*measured)
+        seeds = tuple(seed_of(c) for c in members)
+        value = combine(values, errors)
+        if value.n >= 2:
+            return RealizationValue(value.mean, value.err, value.n, value.spread,
+                                    f"measured on this ensemble ({value.n} realizations)", seeds, values)
+        if model is None:
+            return RealizationValue(value.mean, value.err, 1, None, NO_SPREAD, seeds, values)
+        x = self.ratio(members[0])
+        spread = model(x, base_area(members[0]))
+        where = f"h/hstop = {x:.2g}" if x is not None else "hstop unresolved: its value at h/hstop = 2"
+        return RealizationValue(value.mean, float(np.hypot(value.err, spread * value.mean)), 1, spread,
+                                f"{model.source} ({where}, base {base_area(members[0]):g} d^2)", seeds, values)

@@ -202,7 +202,7 @@ def verdict_section(metrics, data):
     cases, the count within tolerance and the notes on the parameters used."""
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
     scored = [m for m in metrics if not m["held_out"]]
-    lines += verdict.verdict_lines(metrics, data.get("calibration")) + [""]
+    lines += verdict.verdict_lines(metrics, data.get("calibration"), data.get("verdicts")) + [""]
     if scored:
         lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
                   "**misses** below 1/3; the metrics within tolerance over those scored, and the model/DEM "

@@ -168,3 +168,28 @@ def model_errors(values_at, sigma_points):
     for (axis, sign, _), value in zip(sigma_points, values_at):
         pairs.setdefault(axis, {})[sign] = value
     return float(np.sqrt(sum(((p[1] - p[-1]) / 2) ** 2 for p in pairs.values())))
+
+
+def with_model_errors(metrics, errors):
+    """The metric dicts with each one's ``model_err`` set from ``errors`` ({(law, name): 1σ
+    or None}) and, where it is known, its tolerance (`tolerance`) and ``passed`` judged
+    again; a metric without a decomposition (a trend, a slope: no sigmas) records it only.
+
+    Parameters
+    ----------
+    metrics : list of dict
+    errors : dict
+
+    Returns
+    -------
+    list of dict
+        New dicts; the input is not changed.
+    """
+    out = []
+    for m in metrics:
+        m = {**m, "model_err": errors.get((m["law"], m["name"]))}
+        if m["model_err"] is not None and m.get("sigmas") is not None and m["tolerance"] is not None:
+            m["tolerance"] = tolerance(m)
+            m["passed"] = m["model"] is not None and m["dem"] is not None and bool(abs(m["model"] - m["dem"]) <= m["tolerance"])
+        out.append(m)
+    return out

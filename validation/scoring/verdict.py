@@ -7,10 +7,10 @@ DEM)/DEM error)² over the scored metrics with a value and an error (trend metri
 passed/scored only). Held-out metrics (they fitted a parameter) are left out."""
 import math
 
-from scipy.stats import chi2 as chi2_distribution
 
 from validation.scoring.calibration import MISFIT_P
 from validation.scoring.families import FAMILIES
+from validation.scoring.uncertainty import DECIDED, N_DRAWS
 
 def summarize(metrics):
     """{parameters label: {law: {test: {passed, scored, chi2_dof, n_chi2}}}} of metric dicts,
@@ -101,7 +101,7 @@ PREDICTS, MISSES = 2 / 3, 1 / 3
 misses it below MISSES, and gets it in part in between."""
 
 
-def verdict_lines(metrics, calibration=None):
+def verdict_lines(metrics, calibration=None, draws=None):
     """The report's first screen: one sentence that ranks the laws (per law and parameter
     set, metrics within tolerance over those scored, summed over the tests) and names the
     best per test; the verdict table (one row per law and parameter set, its μ(I) fit, its
@@ -117,6 +117,11 @@ def verdict_lines(metrics, calibration=None):
     calibration : dict, optional
         calibration.json's record: its laws' ``p_value`` and ``misfit`` flag the row of
         the calibrated parameters ("μ(I) misfit, p = ...").
+    draws : list of dict, optional
+        results.json's "verdicts" (validation.scoring.uncertainty.verdict_probabilities
+        per law, parameters and test): a cell gives its class only where the draws decide
+        it (with the class's share), else "undecided" with the leading class's share; a
+        line under the table counts the decided verdicts.
 
     Returns
     -------
@@ -134,20 +139,37 @@ def verdict_lines(metrics, calibration=None):
              "| law-parameters | μ(I) fit | total | " + " | ".join(families) + " |",
              "|---|---|---|" + "---|" * len(families)]
     reasons, ratio_rows = [], []
+    draws = {(d["law"], d["parameters"], d["family"]): d for d in draws or []}
     for label, parameters, law, tests in rows:
-        cells, ratios = row_cells(label, law, parameters, tests, families, metrics, reasons)
+        cells, ratios = row_cells(label, law, parameters, tests, families, metrics, reasons, draws)
         passed, scored = (sum(c[k] for c in tests.values()) for k in ("passed", "scored"))
         lines.append(f"| {label} | {fit_flag(law, parameters, calibration)} | {passed}/{scored} | " + " | ".join(cells) + " |")
         ratio_rows.append(f"| {label} | " + " | ".join(ratios) + " |")
     lines += [""] + [f"({k}) {why}" for k, why in enumerate(reasons, 1)] + ([""] if reasons else [])
+    lines += decided_lines(draws)
     lines += ["Tests: " + "; ".join(f"{f} = {FAMILIES[f].title if f in FAMILIES else f}" for f in families) + ".", "",
               "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", "",
               "| law-parameters | " + " | ".join(families) + " |", "|---|" + "---|" * len(families)] + ratio_rows
     return lines
 
 
-def row_cells(label, law, parameters, tests, families, metrics, reasons):
-    """One verdict-table row's cells ("predicts 5/6", "in part", "misses", "not scored", or
+def decided_lines(draws):
+    """The line under the verdict table: how many verdicts the draws decide, how many
+    differ from the nominal one, and what a share means; none without draws."""
+    if not draws:
+        return []
+    decided = [d for d in draws.values() if d["decided"]]
+    changed = [d for d in decided if d["class"] != d["nominal"]]
+    return [f"**{len(decided)} of {len(draws)} verdicts are decided**: one class holds in at least "
+            f"{100 * DECIDED:.0f} % of {N_DRAWS} draws of the DEM errors (realizations, P(arrest | h)), "
+            f"the calibration's and the thickness convention (the share in brackets); "
+            f"undecided: {len(draws) - len(decided)}; decided otherwise than the nominal class "
+            f"(passed/scored at the nominal values): {len(changed)}.", ""]
+
+
+def row_cells(label, law, parameters, tests, families, metrics, reasons, draws=None):
+    """One verdict-table row's cells ("predicts 5/6 (97 %)", "in part", "misses",
+    "undecided 4/6 (in part 62 %)" where the `draws` do not decide, "not scored", or
     "none (k)", the k-th entry that this appends to `reasons`) and its ratio-table cells
     (Family.phrase of the law's metrics), per family."""
     cells, ratios = [], []
@@ -161,12 +183,23 @@ def row_cells(label, law, parameters, tests, families, metrics, reasons):
             reasons.append(f"{label}, {family}: none, {why}")
             cells.append(f"none ({len(reasons)})")
         else:
-            share = cell["passed"] / cell["scored"]
-            word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
-            cells.append(f"{word} {cell['passed']}/{cell['scored']}")
+            cells.append(verdict_cell(cell, (draws or {}).get((law, parameters, family))))
         phrase = FAMILIES[family].phrase(mine) if family in FAMILIES and mine else ""
         ratios.append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
     return cells, ratios
+
+
+def verdict_cell(cell, draw=None):
+    """"predicts 5/6" of a summary cell (passed/scored); with its verdict draw, the class
+    the draws give and its share ("predicts 5/6 (97 %)"), or "undecided 5/6 (predicts
+    55 %)" with the leading class."""
+    share = cell["passed"] / cell["scored"]
+    word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
+    if draw is None:
+        return f"{word} {cell['passed']}/{cell['scored']}"
+    best = max(draw["shares"], key=draw["shares"].get)
+    shown = draw["class"] if draw["decided"] else "undecided"
+    return f"{shown} {cell['passed']}/{cell['scored']} ({best + ' ' if not draw['decided'] else ''}{100 * draw['shares'][best]:.0f} %)"
 
 
 def ranking_sentence(rows, families):
@@ -204,14 +237,12 @@ def no_value_reason(law, family, metrics):
 def fit_flag(law, parameters, calibration):
     """The μ(I) column of the verdict: 'μ(I) misfit, p = ...' where the calibration's
     fit of `law` has p < MISFIT_P (validation.scoring.calibration), 'fits, p = ...'
-    otherwise; '-' for paper parameters or without a calibration. The record's p_value and
-    misfit when it has them, else the χ² p-value of its chi2 and dof (Fit.p_value's)."""
+    otherwise; '-' for paper parameters, without a calibration or without a p-value (no
+    dof). The record's p_value and misfit (calibration.Fit's)."""
     fit = ((calibration or {}).get("laws") or {}).get(law)
     if parameters != "calibrated" or not fit:
         return "-"
     p = fit.get("p_value")
-    if p is None and fit.get("dof"):
-        p = float(chi2_distribution.sf(fit["chi2"], fit["dof"]))
     if p is None:
         return "-"
     return f"{'μ(I) misfit, ' if fit.get('misfit', p < MISFIT_P) else 'fits, '}p = {p:.2g}"

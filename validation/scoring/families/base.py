@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dem_inputs.geometries import geometry_of
+from validation.scoring.realizations import Realizations
 
 FAMILIES = {}
 """Every registered family (an instance) by its name, the metric family key
@@ -54,10 +55,15 @@ class Scoring:
         argument: the material's at its own state), 1 off the calibration's material.
     evidence : dict
         {family name: its DEM evidence (Family.evidence)} for the names in its ``needs``.
+    realizations : validation.scoring.realizations.Realizations
+        The realization axis: a family groups its cases into ensembles and takes each
+        ensemble's value with its realization term there (default: no hstop known, so
+        the spread model, where fitted, is read at its reference h/hstop).
     """
 
     density: Callable
     evidence: dict = field(default_factory=dict)
+    realizations: Realizations = field(default_factory=lambda: Realizations({}))
 
 
 @dataclass(frozen=True)

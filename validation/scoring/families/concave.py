@@ -21,7 +21,8 @@ from rheo_model.results import nan_array
 from validation.post.chute_data import bin_average, dem_shape, shape_numbers
 from validation.scoring.families.base import Family, scored_by
 from validation.scoring.figures import MARKERS, STYLES, law_handles, legend, pyplot, save
-from validation.scoring.metrics import H_UNCERTAINTY, Metric, steady_flow, trend_metric, within
+from validation.scoring.metrics import H_UNCERTAINTY, compared, steady_flow, trend_metric
+from validation.scoring.realizations import Realizations, ensembles as realizations_of
 
 FALLBACK_ANGLE = 24.0
 """Degrees: the angle of the (empty) test when no steady chute case is scored."""
@@ -50,58 +51,86 @@ def _model_shape(incline, rheology, profile):
     return shape_numbers(centres, binned, incline.h), flow
 
 
-def _layer(cases, theta, family):
-    """The steady cases of a geometry the `family` scores at `theta`, thinnest first, with
-    their DEM ChuteShape."""
-    flowing = sorted((case for case in cases if scored_by(case, family) and steady_flow(case)
-                      and abs(case.theta - theta) < 1e-6),
-                     key=lambda case: case.h)
-    return [(case, dem_shape(case.profile)) for case in flowing]
+def _layers(cases, family):
+    """The steady ensembles (validation.scoring.realizations: the realizations of one
+    layer) of a geometry the `family` scores, at every angle, thinnest first: [(ensemble
+    name, its steady cases, their DEM ChuteShapes)]."""
+    flowing = [case for case in cases if scored_by(case, family) and steady_flow(case)]
+    layers = [(name, members, [dem_shape(c.profile) for c in members])
+              for name, members in realizations_of(flowing).items()]
+    return sorted(layers, key=lambda layer: layer[1][0].h)
 
 
-def _shape_metrics(family, keys, case, dem, law, shapes, theta):
-    """The metrics of `keys` (ChuteShape fields) of one case and law: the model at h
-    (shapes[0]) within 2σ of the DEM plus half its change over h ± H_UNCERTAINTY."""
-    metrics = []
-    for key in keys:
-        values = [s[0] and getattr(s[0], key) for s in shapes] if all(shapes) else [None]
-        spread = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
-        tolerance = 2 * getattr(dem, f"{key}_err") + spread
-        metrics.append(Metric(
-            family, case.name, key, law, getattr(dem, key), getattr(dem, f"{key}_err"),
-            values[0], tolerance, within(getattr(dem, key), values[0], tolerance),
-            f"2 sigma of DEM block errors + model change for h +- {H_UNCERTAINTY} d",
-            None if values[0] is not None else
-            f"the model's layer of h = {dem.h:.3g} +- {H_UNCERTAINTY} d does not flow at {theta:g} deg"))
-    return metrics
+def _at(layers, theta):
+    """The layers at `theta` (deg)."""
+    return [layer for layer in layers if abs(layer[1][0].theta - theta) < 1e-6]
 
 
-def _shapes(dem, theta, density, rheology, profile):
-    """The model's shape at h, h − H_UNCERTAINTY and h + H_UNCERTAINTY."""
-    return [_model_shape(InclinedPlane(theta, dem.h + dh, density), rheology, profile)
+def _dem_values(layers, keys, realizations):
+    """{key: {ensemble: RealizationValue}} of the ChuteShape fields `keys` over the layers'
+    realizations, one spread model per key fitted on the ensembles of every angle
+    (Realizations.values), and {key: that SpreadModel or None}."""
+    groups = {name: members for name, members, _ in layers}
+    shapes = {c.name: shape for _, members, found in layers for c, shape in zip(members, found)}
+    found = {key: realizations.values(key, groups, lambda c, key=key: (getattr(shapes[c.name], key),
+                                                                      getattr(shapes[c.name], f"{key}_err")))
+             for key in keys}
+    return {key: values for key, (values, _) in found.items()}, {key: model for key, (_, model) in found.items()}
+
+
+def _shape_metrics(family, key, name, dem, h, law, shapes, theta):
+    """The metric of `key` (a ChuteShape field) of one ensemble and law: the model at the
+    ensemble's mean flowing thickness h (shapes[0]) within 2σ of the DEM value (its
+    realizations, `compared`) plus half the model's change over h ± H_UNCERTAINTY."""
+    values = [s[0] and getattr(s[0], key) for s in shapes] if all(shapes) else [None]
+    change = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
+    return compared(family, name, key, law, dem, values[0], change,
+                    f"2 sigma of the DEM error + model change for h +- {H_UNCERTAINTY} d",
+                    None if values[0] is not None else
+                    f"the model's layer of h = {h:.3g} +- {H_UNCERTAINTY} d does not flow at {theta:g} deg")
+
+
+def _shapes(h, theta, density, rheology, profile):
+    """The model's shape at h, h − H_UNCERTAINTY and h + H_UNCERTAINTY (d)."""
+    return [_model_shape(InclinedPlane(theta, h + dh, density), rheology, profile)
             for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
 
 
-def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
+def _mean_h(found):
+    """The mean flowing thickness (d) of an ensemble's realizations' ChuteShapes."""
+    return float(np.mean([shape.h for shape in found]))
+
+
+CONCAVE_KEYS = ("shape_ratio", "surface_shear_ratio")
+
+
+def concave_profile_test(cases, rheologies, theta=24.0, density=1.0, realizations=None):
     """Metrics and figure data for the flowing chute cases at ``theta`` (deg).
 
     cases: list of DemCase of processed runs; rheologies: {law: rheology};
-    density: the layer's φ/φu in the model (InclinedPlane), the DEM material's at θ.
-    Shape ratio u(h/2)/u_surface and surface shear ratio (see ChuteShape), DEM vs model at
-    the DEM thickness, the model averaged over the DEM bins, and at 3 thicknesses or more
-    the trend of the shape ratio with h.
+    density: the layer's φ/φu in the model (InclinedPlane), the DEM material's at θ;
+    realizations: validation.scoring.realizations.Realizations (default: no hstop known).
+    Shape ratio u(h/2)/u_surface and surface shear ratio (see ChuteShape) per ensemble of
+    realizations, DEM (their mean) vs model at the mean DEM thickness, the model averaged
+    over the first realization's DEM bins, and at 3 thicknesses or more the trend of the
+    shape ratio with h.
     """
+    realizations = realizations or Realizations({})
+    layers = _layers(cases, "concave")
+    dem, _ = _dem_values(layers, CONCAVE_KEYS, realizations)
     metrics, rows = [], []
-    for case, dem in _layer(cases, theta, "concave"):
-        profile = case.profile
-        row = {"case": case.name, "dem": asdict(dem), "z": profile["z"], "u": profile["u"],
-               "u_err": profile["u_err"], "models": {}}
+    for name, members, found in _at(layers, theta):
+        profile, h = members[0].profile, _mean_h(found)
+        row = {"case": name, "cases": [c.name for c in members],
+               "dem": {**asdict(found[0]), "h": h, **{k: dem[k][name].mean for k in CONCAVE_KEYS},
+                       **{f"{k}_err": dem[k][name].err for k in CONCAVE_KEYS}},
+               "z": profile["z"], "u": profile["u"], "u_err": profile["u_err"], "models": {}}
         for law, rheology in rheologies.items():
-            shapes = _shapes(dem, theta, density, rheology, profile)
+            shapes = _shapes(h, theta, density, rheology, profile)
             row["models"][law] = shapes[0] and asdict(shapes[0][0])
             if shapes[0]:
                 row["models"][law]["z"], row["models"][law]["u"] = shapes[0][1].z.tolist(), shapes[0][1].u.tolist()
-            metrics += _shape_metrics("concave", ("shape_ratio", "surface_shear_ratio"), case, dem, law, shapes, theta)
+            metrics += [_shape_metrics("concave", k, name, dem[k][name], h, law, shapes, theta) for k in CONCAVE_KEYS]
         rows.append(row)
     if len(rows) >= 3:
         h = [r["dem"]["h"] for r in rows]
@@ -113,20 +142,28 @@ def concave_profile_test(cases, rheologies, theta=24.0, density=1.0):
     return metrics, {"theta": theta, "density": density, "bagnold_shape_ratio": 1 - 0.5 ** 1.5, "cases": rows}
 
 
-def surface_speed_test(cases, rheologies, theta=24.0, density=1.0):
-    """The surface speed u_surface (√(gd)) of the flowing chute cases at ``theta`` (deg),
-    DEM against each law (as concave_profile_test); data {theta, cases: [{case, h (d),
-    u_surface, u_surface_err, models: {law: u_surface or None}}]}."""
+def surface_speed_test(cases, rheologies, theta=24.0, density=1.0, realizations=None):
+    """The surface speed u_surface (√(gd)) of the flowing chute ensembles at ``theta``
+    (deg), DEM (the mean over realizations, with the realization term) against each law
+    (as concave_profile_test); data {theta, cases: [{case (the ensemble), cases, h (d),
+    u_surface, u_surface_err, n_realizations, realization_spread, spread_source, models:
+    {law: u_surface or None}}], spread_model}."""
+    realizations = realizations or Realizations({})
+    layers = _layers(cases, "flow")
+    dem, model = _dem_values(layers, ("u_surface",), realizations)
+    dem, model = dem["u_surface"], model["u_surface"]
     metrics, rows = [], []
-    for case, dem in _layer(cases, theta, "flow"):
-        row = {"case": case.name, "h": dem.h, "u_surface": dem.u_surface, "u_surface_err": dem.u_surface_err,
-               "models": {}}
+    for name, members, found in _at(layers, theta):
+        value, h = dem[name], _mean_h(found)
+        row = {"case": name, "cases": [c.name for c in members], "h": h, "u_surface": value.mean,
+               "u_surface_err": value.err, "n_realizations": value.n, "realization_spread": value.spread,
+               "spread_source": value.source, "models": {}}
         for law, rheology in rheologies.items():
-            shapes = _shapes(dem, theta, density, rheology, case.profile)
-            row["models"][law] = shapes[0] and shapes[0][0].u_surface
-            metrics += _shape_metrics("flow", ("u_surface",), case, dem, law, shapes, theta)
+            found_shapes = _shapes(h, theta, density, rheology, members[0].profile)
+            row["models"][law] = found_shapes[0] and found_shapes[0][0].u_surface
+            metrics.append(_shape_metrics("flow", "u_surface", name, value, h, law, found_shapes, theta))
         rows.append(row)
-    return metrics, {"theta": theta, "cases": rows}
+    return metrics, {"theta": theta, "cases": rows, "spread_model": model and model.to_dict()}
 
 
 def _per_angle(test, family, cases, rheologies, scoring):
@@ -135,7 +172,8 @@ def _per_angle(test, family, cases, rheologies, scoring):
     metrics, data = [], []
     for theta in steady_chute_angles(cases, family) or [FALLBACK_ANGLE]:
         found, figure_data = test(cases, rheologies, theta=theta,
-                                  density=scoring.density(math.tan(math.radians(theta))))
+                                  density=scoring.density(math.tan(math.radians(theta))),
+                                  realizations=scoring.realizations)
         metrics += found
         data.append(figure_data)
     return metrics, data

@@ -15,46 +15,64 @@ from rheo_model.steady_flow import solve_plate_speed
 from validation.post.shear_data import plate_speed, shear_band
 from validation.scoring.families.base import Family, scored_by
 from validation.scoring.figures import MARKERS, STYLES, law_handles, legend, plain_log_ticks, pyplot, save
-from validation.scoring.metrics import Metric, slope_metric, steady_flow, within
+from validation.scoring.metrics import Metric, compared, slope_metric, steady_flow, within
+from validation.scoring.realizations import Realizations, ensembles as realizations_of
 
 BAND_READING = 0.5
 """d: the reading error of a band width δ taken on 0.5 d bins, a quarter bin at each end of
 the speed range (0.25 d + 0.25 d) on top of the DEM u errors at δ."""
 
 
-def shear_band_test(cases, rheologies, density=1.0):
+def shear_band_test(cases, rheologies, density=1.0, realizations=None):
     """Plane shear under gravity: band width δ at the DEM plate speed, creeping-tail length,
-    and the plate friction μ0 the model needs for that speed, per case and law; the slope
-    dδ/dlog10 u_plate at each P0 with 3 or more speeds (a band that stays finite as
-    u_plate → 0 has a small slope; the local law's, which collapses, a large one).
-    ``cases``: DemCase of processed runs (the plate's speed is read off their thermo
-    series); ``density`` the bed's φ/φu in the model (PlaneShearGravity).
+    and the plate friction μ0 the model needs for that speed, per ensemble of realizations
+    (validation.scoring.realizations) and law; the slope dδ/dlog10 u_plate at each P0 with
+    3 or more speeds (a band that stays finite as u_plate → 0 has a small slope; the local
+    law's, which collapses, a large one). ``cases``: DemCase of processed runs (the plate's
+    speed is read off their thermo series); ``density`` the bed's φ/φu in the model
+    (PlaneShearGravity); ``realizations``: Realizations (default: none known).
+
+    With a velocity drive the plate speed is the input, so μ0, the friction that speed
+    needs, is the speed-like quantity: δ and μ0 carry the realization term (measured on an
+    ensemble, else the spread model fitted on the family's ensembles).
 
     Returns
     -------
     metrics : list of Metric
         δ and the tail length in d, μ0 dimensionless.
     data : dict
-        {"density", "cases": per case its p0 (ρgd), DEM ShearBand, profile and each law's
-        model band}.
+        {"density", "cases": per ensemble its p0 (ρgd), the first realization's DEM
+        ShearBand and profile with the ensemble's δ and μ0, each law's model band}.
     """
+    realizations = realizations or Realizations({})
+    steady = [case for case in cases if scored_by(case, "shear") and steady_flow(case)]
+    groups = realizations_of(steady)
+    bands = {case.name: _dem_band(case) for case in steady}
+    dem = {key: realizations.values(key, groups, lambda c, key=key: (getattr(bands[c.name][1], key),
+                                                                    getattr(bands[c.name][1], f"{key}_err")))[0]
+           for key in ("band_width", "mu0")}
     metrics, rows = [], []
-    for case in cases:
-        if not scored_by(case, "shear") or not steady_flow(case):
-            continue
-        name, profile = case.name, case.profile
-        p0, start = case.geometry["p0"], case.steady["from_step"] or 0
-        # a stress-driven plate (geometry us None, mu0 set) is scored at its measured speed
-        us = case.geometry["us"] or plate_speed(case.thermo, start)[0]
-        band = shear_band(profile, case.thermo, us, p0, from_step=start)
-        row = {"case": name, "p0": p0, "dem": asdict(band), "z": profile["z"], "u": profile["u"],
-               "u_err": profile["u_err"], "models": {}}
+    for name, members in groups.items():
+        us, band = bands[members[0].name]
+        profile, p0 = members[0].profile, members[0].geometry["p0"]
+        row = {"case": name, "cases": [c.name for c in members], "p0": p0,
+               "dem": {**asdict(band), **{k: dem[k][name].mean for k in dem},
+                       **{f"{k}_err": dem[k][name].err for k in dem}},
+               "z": profile["z"], "u": profile["u"], "u_err": profile["u_err"], "models": {}}
         for law, rheology in rheologies.items():
             row["models"][law] = _model_band(p0, us, rheology, density, band)
-            metrics += _band_metrics(name, law, band, row["models"][law])
+            metrics += _band_metrics(name, law, band, {k: dem[k][name] for k in dem}, row["models"][law])
         rows.append(row)
     metrics += _band_width_slopes(rows, rheologies)
     return metrics, {"density": density, "cases": rows}
+
+
+def _dem_band(case):
+    """(plate speed √(gd), ShearBand) of one steady realization; a stress-driven plate
+    (geometry us None, mu0 set) is scored at its measured speed."""
+    p0, start = case.geometry["p0"], case.steady["from_step"] or 0
+    us = case.geometry["us"] or plate_speed(case.thermo, start)[0]
+    return us, shear_band(case.profile, case.thermo, us, p0, from_step=start)
 
 
 def _model_band(p0, us, rheology, density, band):
@@ -69,20 +87,17 @@ def _model_band(p0, us, rheology, density, band):
             "tail_length": tail, "z": flow.z.tolist(), "u": flow.u.tolist()}
 
 
-def _band_metrics(name, law, band, model):
-    """Band width, plate friction and (where the DEM resolves it) tail length of one case."""
+def _band_metrics(name, law, band, dem, model):
+    """Band width and plate friction of one ensemble (``dem``: their RealizationValues) and,
+    where the first realization's DEM resolves it, its tail length."""
     why = lambda key, text=None: None if model.get(key) is not None else model.get("error", text)
     metrics = [
-        Metric("shear", name, "band_width", law, band.band_width, band.band_width_err,
-               model.get("band_width"), 2 * band.band_width_err + 0.5,
-               within(band.band_width, model.get("band_width"), 2 * band.band_width_err + 0.5),
-               "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
-               why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
-        Metric("shear", name, "plate_friction", law, band.mu0, band.mu0_err, model.get("mu0"),
-               2 * band.mu0_err + 0.005,
-               within(band.mu0, model.get("mu0"), 2 * band.mu0_err + 0.005),
-               "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
-               why("mu0")),
+        compared("shear", name, "band_width", law, dem["band_width"], model.get("band_width"), 0.5,
+                 "2 sigma of the DEM delta (u errors at delta) + half a bin (0.25 d) each side",
+                 why("band_width", "the model's u never falls to 0.1 u_plate in the bed")),
+        compared("shear", name, "plate_friction", law, dem["mu0"], model.get("mu0"), 0.005,
+                 "2 sigma of the DEM plate friction + 0.005 (the model's mu0 for 1 % in u_plate)",
+                 why("mu0")),
     ]
     if band.tail_length is not None and band.tail_length_err is not None:
         tolerance = 2 * band.tail_length_err
@@ -91,10 +106,11 @@ def _band_metrics(name, law, band, model):
             model.get("tail_length"), tolerance,
             within(band.tail_length, model.get("tail_length"), tolerance),
             "2 x the DEM decay length's sensitivity to the fit window (upper vs lower half); "
-            "the model fitted on the same u window",
+            "the model fitted on the same u window; the first realization's",
             why("tail_length", f"the model's u has fewer than 3 points in the DEM's fit window "
                                f"{band.tail_lower:.2g}-{band.tail_upper:.2g} (a local law's "
-                               "flow stops at a finite depth: no creeping tail)")))
+                               "flow stops at a finite depth: no creeping tail)"),
+            1, None, "the first realization's (a decay length's realization spread is not measured)"))
     return metrics
 
 
@@ -123,7 +139,7 @@ class ShearBand(Family):
     headline = ("band_width", "band width")
 
     def score(self, cases, rheologies, scoring):
-        return shear_band_test(cases, rheologies, density=scoring.density())
+        return shear_band_test(cases, rheologies, density=scoring.density(), realizations=scoring.realizations)
 
     def figure(self, data, folder, drawing):
         if not data["cases"]:

@@ -1,0 +1,70 @@
+"""The realization term in the scored metrics (issue #29): a speed metric is judged on the
+ensemble of a layer's realizations, and its error bar is honest.
+
+The stand-in DEM is the non-local model's own steady layer, each realization's speed
+scaled by 1 + r·N(0, 1) (a realization spread r = 5 %, with block errors of 0.1 %: the
+regime of the project's chutes, where one seed's block error is 0.2-2 % and seeds differ
+by 5-7 %). A law equal to the truth must then pass about as often as a 2σ test should,
+and the same comparison on block errors alone must fail most of the time: that is the
+bug the realization axis fixes.
+"""
+import numpy as np
+
+from rheo_model import SelfActivated
+from validation.campaigns.dem_case import DemCase
+from validation.scoring.families.concave import surface_speed_test
+from validation.scoring.realizations import Realizations
+from support.synthetic import model_chute_profile, model_provenance
+
+NONLOCAL = SelfActivated()
+THETA, H, SPREAD = 24.0, 6.0, 0.05
+PROFILE = model_chute_profile(THETA, H, NONLOCAL)
+
+
+def realization(seed, factor, h=H, theta=THETA):
+    """One stand-in realization: the model's profile with u scaled by `factor`."""
+    provenance = model_provenance("chute", "finished", {"theta": theta, "h": h})
+    provenance["parameters"]["seed"] = seed
+    profile = PROFILE if h == H and theta == THETA else model_chute_profile(theta, h, NONLOCAL)
+    profile = {**profile, "u": [factor * u for u in profile["u"]], "u_err": [factor * e for e in profile["u_err"]]}
+    return DemCase(f"chute_t{theta:g}_h{h:g}_s{seed}", provenance, profile)
+
+
+def test_the_speed_error_bar_covers_the_truth_over_realizations():
+    """200 ensembles of 4 realizations: the truth (the law that made the data, at the DEM
+    thickness) must lie within 2 dem_err of the metric's DEM value in at least 90 % (an
+    honest 2σ bar covers 95 %; with n = 4 the t-factor makes it conservative; 200 trials
+    know a rate to ±1.5 %), while the block error alone (what was scored before) covers
+    it in fewer than 30 % (|mean − truth| is ~2.5 % of u against a 0.1 % error). The
+    tolerance itself adds the model's change over h ± 0.5 d, which at h = 6 is larger still,
+    so the law passes every time."""
+    rng = np.random.default_rng(29)
+    covered, covered_blocks, passed = 0, 0, 0
+    for _ in range(200):
+        cases = [realization(seed, 1 + SPREAD * rng.standard_normal()) for seed in (1, 2, 3, 4)]
+        (metric,), data = surface_speed_test(cases, {"nonlocal": NONLOCAL}, theta=THETA)
+        assert metric.n_realizations == 4 and "measured on this ensemble" in metric.spread_source
+        covered += abs(metric.model - metric.dem) <= 2 * metric.dem_err
+        covered_blocks += abs(metric.model - metric.dem) <= 2 * 1e-3 * metric.dem
+        passed += metric.passed
+    assert covered >= 180, covered
+    assert covered_blocks < 60, covered_blocks
+    assert passed == 200
+
+
+def test_a_single_realization_takes_the_spread_model_of_the_measured_ensembles():
+    """A thicker layer run on one seed, beside a measured ensemble of 4: its error is its
+    block error and the spread model's term in quadrature, the source names the model, and
+    the term is the ensemble's spread (the model's slope in h/hstop is not fitted from
+    one ensemble, a = 0) within the spread's own sampling error at n = 4 (±40 %, 1σ, so
+    the 5 % truth must come back within 0.5-2 x)."""
+    rng = np.random.default_rng(3)
+    ensemble = [realization(seed, 1 + SPREAD * rng.standard_normal()) for seed in (1, 2, 3, 4)]
+    single = realization(1, 1.0, h=10.0)
+    metrics, data = surface_speed_test(ensemble + [single], {"nonlocal": NONLOCAL}, theta=THETA,
+                                       realizations=Realizations({THETA: 2.2}))
+    one = next(m for m in metrics if m.n_realizations == 1)
+    assert one.subject == "chute_t24_h10" and "spread model" in one.spread_source
+    assert 0.5 * SPREAD <= one.realization_spread <= 2 * SPREAD
+    assert one.dem_err > 10 * 1e-3 * one.dem   # the realization term dominates the 0.1 % block error
+    assert data["spread_model"]["points"][0]["n"] == 4
