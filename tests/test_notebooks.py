@@ -21,7 +21,7 @@ nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "validation" / "notebooks"
-NAMES = ("calibration", "concave_profile", "shear_band", "split_bottom")
+NAMES = ("calibration", "concave_profile", "shear_band", "split_bottom", "uncertainty")
 CELL_TIMEOUT = 300  # s per cell; the whole notebook takes seconds on the current data
 
 def _kernel_available():
@@ -101,8 +101,10 @@ def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):
     text = text_of(nb)
     assert "17 DEM case(s)" in text  # 9 chute and plate cases, 8 simple-shear points
     assert "calibrated on the DEM material (" in text
-    if name not in ("calibration", "split_bottom"):
+    if name not in ("calibration", "split_bottom", "uncertainty"):
         assert "within tolerance" in text  # the metrics table was printed
+    if name == "uncertainty":  # the draws ran on the model-made metrics (RUNS given: computed here)
+        assert "computed here over 2000 draws" in text and "verdicts are decided" in text
     if name == "split_bottom":  # the model-made runs hold no split-bottom case
         assert "The split-bottom DEM is missing" in text
     assert figures_in(nb) >= 1

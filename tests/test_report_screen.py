@@ -76,11 +76,11 @@ def test_a_misfit_of_mu_of_I_is_flagged_beside_the_law():
     assert row["ngf-paper"] == "-"                  # paper parameters were not fitted
 
 
-def test_a_record_without_p_value_gets_it_from_its_chi2():
-    # law_sets' records carry chi2 and dof; chi2 = 40.6 x 9 on 9 dof (issue #32's NGF) is
-    # p ~ 1e-70, a misfit; chi2 = 9 on 9 dof is p = 0.44, a fit
-    calibration = {"laws": {"local": {"chi2": 365.4, "dof": 9}, "nonlocal": {"chi2": 9.0, "dof": 9}}}
+def test_the_fit_column_reads_the_calibration_s_p_value_and_misfit_flag():
+    # law_sets' records carry the fit's p_value and misfit (calibration.Fit's): p = 1e-70
+    # (chi2/dof 40.6 on 9 dof, issue #32's NGF) is a misfit, p = 0.44 a fit
+    calibration = {"laws": {"local": {"p_value": 1e-70, "misfit": True}, "nonlocal": {"p_value": 0.44, "misfit": False}}}
     lines = verdict.verdict_lines(metrics(), calibration)
     row = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines if "/5 |" in line}
-    assert row["local-calibrated"].startswith("μ(I) misfit, p = ")
+    assert row["local-calibrated"] == "μ(I) misfit, p = 1e-70"
     assert row["nonlocal-calibrated"] == "fits, p = 0.44"

@@ -45,6 +45,13 @@ def test_validate_writes_report_results_and_figures(tmp_path, capsys, model_made
     for figure in figures + ["hstop.png", "shear_band.png", "calibration.png"]:
         assert (out / "figures" / figure).stat().st_size > 10_000
         assert f"figures/{figure}" in report
+    # The tests' range of I: the model-made chutes' bulks (I ~ 0.1-0.4) hold 3 of the 8
+    # simple-shear points, too few for a 3-parameter law: the range is named with why, in
+    # the data and in the report, and no second calibration is made up.
+    ranges = json.loads((out / "comparison.json").read_text())["calibration_ranges"]
+    assert [r["range"] for r in ranges] == ["whole ladder", "tests' range"]
+    assert ranges[0]["points"] == 8 and ranges[1]["why"].startswith("3 point(s) to fit: at least 4 are needed")
+    assert "tests' range (I = 0.072-0.4): not calibrated, 3 point(s) to fit" in report
 
 
 def test_validate_on_a_folder_with_nothing_usable_says_so(tmp_path, capfd):

@@ -231,46 +231,6 @@ def _base_label(provenance):
     return f"base {base.get('grains_per_area')} grains/d^2, roughness {base.get('probe_height_std', 0):.3f} d"
 
 
-def thermo_cadence_rows(cases, stride):
-    """The thermo-cadence check of each reference case: μ and φ from its committed thermo
-    series (every `stride` steps) over the same steady window, against bulk.json's (every
-    thermo_every steps). A series without the stress columns has no such check. Both are
-    one series: their errors, added in quadrature, overstate the error of the difference,
-    which is the number to read.
-
-    Parameters
-    ----------
-    cases : list of (DemCase, dict or None)
-        Processed simple-shear cases, with their committed thermo series ({column:
-        sequence}), and their bulk dicts; only reference runs (no knob varied) with a bulk
-        are checked.
-    stride : int
-        LAMMPS timesteps between the committed rows (dataset.THERMO_STRIDE).
-
-    Returns
-    -------
-    list of dict
-        Rows of COLUMNS, knob "thermo cadence", core_h 0 (no run of its own).
-    """
-    from validation.post.bulk import bulk_values
-
-    rows = []
-    for case, bulk in cases:
-        if not geometry_of(case.deck).homogeneous or bulk is None or varied_knobs(case.parameters):
-            continue
-        series = {k: np.asarray(v, float) for k, v in case.thermo.items()}
-        if "pxy" not in series:
-            continue
-        try:
-            thin = bulk_values(series, case.parameters, bulk["steps"][0])
-        except ValueError:  # too few thinned rows in the window for the blocks
-            continue
-        every = case.parameters["thermo_every"]
-        rows.append(_row(case.name, "thermo cadence", f"{stride} steps", f"{every} steps", thin, bulk,
-                         0.0))
-    return rows
-
-
 def to_csv(rows):
     """The rows as CSV text (COLUMNS; floats to 6 significant digits).
 

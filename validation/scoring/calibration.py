@@ -12,7 +12,8 @@ fit, iterated twice):
     NGF (Kamrin & Koval 2012) homogeneous:  μ = μs + b I                  (μs, b)
 NGF's length A, like the self-activated α where μ(I) does not pin it, only shows in
 inhomogeneous flows. With no more points than parameters the errors are undefined.
-Every point is fitted unless a range of I is asked for (`calibrate`'s ``I_range``).
+Every point is fitted unless a range of I is asked for (`Calibration.within`: the
+verdict's dependence on the calibration's range, validation.scoring.calibration_range).
 
 How far to trust a fit (issue #29): its χ² has a p-value (scipy.stats.chi2.sf); a fit with
 p < MISFIT_P is a *misfit*: the functional form misses the points beyond their errors.
@@ -22,7 +23,7 @@ even that error is a lower bound. The covariance, so scaled, is what the model
 predictions' calibration errors propagate (`Fit.sigma_points`).
 Units: I, μ and φ dimensionless; pressures in ρgd."""
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -157,13 +158,38 @@ class Calibration:
     """The fits of every registered law (``fits``: law -> Fit) on the same ``points`` (dicts
     with I, I_err, mu, mu_err, phi, phi_err, and the case ``run``) from ``runs`` (paths);
     ``contact``: the runs' shared contact parameters (the material, CONTACT_KEYS);
-    ``flags``: caveats (tuple of str)."""
+    ``flags``: caveats (tuple of str); ``i_range``: (low, high) of the inertial numbers the
+    fits are made on (`within`), None for every point. The material's density φ(I) is
+    interpolated over every point whatever the range: it is measured, not fitted."""
 
     points: list
     fits: dict
     runs: list
     contact: dict
     flags: tuple
+    i_range: tuple | None = None
+
+    @property
+    def fitted_points(self):
+        """The points the fits are made on: I within ``i_range`` (every point without one)."""
+        if self.i_range is None:
+            return list(self.points)
+        low, high = self.i_range
+        return [p for p in self.points if low <= p["I"] <= high]
+
+    def within(self, i_range):
+        """The calibration refitted on the points with low ≤ I ≤ high, ``i_range`` = (low,
+        high) (dimensionless): every law's fit and the flags, on the same runs and density.
+
+        Raises
+        ------
+        ValueError
+            No more points in the range than the most parameters a law fits (one line
+            naming the range and the count).
+        """
+        chosen = replace(self, i_range=tuple(float(v) for v in i_range))
+        fits, flags = fit_every_law(chosen.fitted_points)
+        return replace(chosen, fits=fits, flags=flags)
 
     def refit(self, law, fixed):
         """The fit of ``law`` on the same points with the parameters ``fixed`` ({name:
@@ -173,7 +199,7 @@ class Calibration:
         -------
         Fit
         """
-        return fit_law(law, *_columns(self.points), fixed=fixed)
+        return fit_law(law, *_columns(self.fitted_points), fixed=fixed)
 
     def density(self, mu=None):
         """φ/φu (φu = PHI_UNITS, the stress unit's) of the material: flowing steadily at stress
@@ -227,7 +253,7 @@ class Calibration:
     @property
     def fitted_on(self):
         """The runs whose points entered the fits."""
-        return [p["run"] for p in self.points]
+        return [p["run"] for p in self.fitted_points]
 
     def to_dict(self):
         """The calibration for calibration.json: points, per law the Fit's fields with
@@ -242,7 +268,8 @@ class Calibration:
                                              "p_value": fit.p_value, "misfit": fit.misfit,
                                              "birge_ratio": fit.birge_ratio, "scaled_errors": fit.scaled_errors}
                          for law, fit in self.fits.items()},
-                "runs": self.runs, "contact": self.contact, "flags": list(self.flags)}
+                "runs": self.runs, "contact": self.contact, "flags": list(self.flags),
+                "i_range": self.i_range}
 
 
 def load_run(source):
@@ -463,10 +490,7 @@ def calibrate(sources):
         (check_matching), or a run that is not a steady flow (a simple shear without bulk).
     """
     runs = [(str(s), load_run(s)) for s in sources]
-    most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
-    if len(runs) <= most:
-        raise ValueError(f"{len(runs)} run(s) to calibrate on: at least {most + 1} are needed (the "
-                         f"laws fit up to {most} parameters, and errors need more points than that)")
+    _enough(len(runs), "run(s) to calibrate on")
     contact = check_matching(runs)
     points = []
     for path, (provenance, data) in runs:
@@ -476,13 +500,33 @@ def calibrate(sources):
             raise ValueError(f"{path}: status {provenance['status']}, steady "
                              f"{provenance['steady']['reached']}: only steady flowing runs calibrate")
         points.append({**_point(path, provenance, data), "run": path})
+    fits, flags = fit_every_law(points)
+    return Calibration(points, fits, [path for path, _ in runs], contact, flags)
+
+
+def _enough(count, what):
+    """Raise ValueError unless ``count`` points exceed the most parameters a law fits."""
+    most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
+    if count <= most:
+        raise ValueError(f"{count} {what}: at least {most + 1} are needed (the laws fit up to "
+                         f"{most} parameters, and errors need more points than that)")
+
+
+def fit_every_law(points):
+    """({law: Fit}, flags) of every registered law on ``points``; flags name the parameters
+    the points do not determine.
+
+    Raises
+    ------
+    ValueError
+        Too few points (`_enough`).
+    """
+    _enough(len(points), "point(s) to fit")
     fits = {law: fit_law(law, *_columns(points)) for law in LAWS}
-    flags = tuple(f"{law}: {len(points)} points for {len(cls.HOMOGENEOUS)} parameters: errors undefined"
-                  for law, cls in LAWS.items() if len(points) <= len(cls.HOMOGENEOUS))
-    flags += tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
+    flags = tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
                    + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
                    + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)
-    return Calibration(points, fits, [path for path, _ in runs], contact, flags)
+    return fits, flags
 
 
 def chute_bulks_against_homogeneous(calibration, cases):

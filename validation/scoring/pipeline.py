@@ -27,7 +27,7 @@ from rheo_model.results import to_jsonable
 from validation.campaigns import convergence, dataset
 from validation.campaigns.dem_case import DemCase
 from validation.campaigns.staging import StagedFolder
-from validation.scoring import law_sets, report, uncertainty, verdict
+from validation.scoring import calibration_range, law_sets, report, uncertainty, verdict
 from validation.scoring.calibration import chute_bulks_against_homogeneous, load_run
 from validation.scoring.families import FAMILIES, Dataset, Scoring, load_installed_families
 from validation.scoring.realizations import Realizations
@@ -78,8 +78,8 @@ def load_cases(runs=None):
 
 def convergence_table(cases):
     """The convergence rows (validation.campaigns.convergence): the simple shear's knobs varied
-    by the cases, the thermo cadence of its committed series, then the chutes' dt and base
-    pairs.
+    by the cases, then the chutes' dt and base pairs. (No thermo-cadence row: bulk.json is
+    computed from the committed series itself, issue #33, so the two would be one number.)
 
     Returns
     -------
@@ -87,9 +87,7 @@ def convergence_table(cases):
         Rows of convergence.COLUMNS.
     """
     bulks = [(case, case.bulk) for case in cases if case.bulk is not None and geometry_of(case.deck).homogeneous]
-    return (convergence.convergence_rows(bulks)
-            + convergence.thermo_cadence_rows(bulks, dataset.THERMO_STRIDE)
-            + convergence.chute_rows(cases))
+    return convergence.convergence_rows(bulks) + convergence.chute_rows(cases)
 
 
 @dataclass(frozen=True)
@@ -102,6 +100,8 @@ class Selection:
     cases: dict
     evidence: dict
     realizations: Realizations
+    note: str
+    """What the scored series is (law_sets.series' label)."""
 
 
 def select(cases, calibration):
@@ -120,7 +120,7 @@ def select(cases, calibration):
     series, note = law_sets.series(cases, calibration)
     chosen = {name: family.cases(Dataset(cases, series)) for name, family in FAMILIES.items()}
     return Selection(series, chosen, {name: FAMILIES[name].evidence(chosen[name]) for name in FAMILIES},
-                     Realizations.of(series)), note
+                     Realizations.of(series), note), note
 
 
 def prepare(cases):
@@ -201,6 +201,42 @@ def calibration_errors(selection, laws, metrics):
     return errors
 
 
+def calibrated_metrics(selection, laws):
+    """(marked metric dicts, {family: data}) of the calibrated laws of `laws` (LawSets),
+    each model value with its calibration error (`calibration_errors`)."""
+    calibrated, data = score(selection, laws.calibrated, laws.density)
+    calibrated = uncertainty.with_model_errors(calibrated, calibration_errors(selection, laws, calibrated))
+    return verdict.mark(calibrated, "calibrated", laws.held_out), data
+
+
+def range_study(selection, laws, verdicts):
+    """[calibration_range.range_record] of the whole ladder (this run's `verdicts`) and of
+    the tests' range of I: every law calibrated again on it (Calibration.within), scored
+    with its calibration errors and drawn as the verdicts are; the second entry holds
+    ``why`` instead where the range has too few points.
+
+    Returns
+    -------
+    list of dict
+    """
+    calibration = laws.calibration
+    records = [calibration_range.range_record(calibration_range.WHOLE, calibration, verdicts)]
+    bulks = chute_bulks_against_homogeneous(calibration, selection.series)
+    i_range = calibration_range.tests_i_range(calibration.points, bulks)
+    if i_range is None:
+        return records
+    try:
+        narrow = calibration.within(i_range)
+    except ValueError as err:
+        return records + [{"range": calibration_range.TESTS, "i_range": i_range, "why": str(err)}]
+    again = law_sets.law_sets(narrow, f"fitted on {len(narrow.fitted_points)} points with I in "
+                                      f"[{i_range[0]:.2g}, {i_range[1]:.2g}]",
+                              selection.note, selection.evidence.get(law_sets.HELD_OUT))
+    metrics = calibrated_metrics(selection, again)[0]
+    return records + [calibration_range.range_record(calibration_range.TESTS, narrow,
+                                                     verdict_draws(metrics, selection.realizations))]
+
+
 def validate(out, runs=None, with_model_figures=True):
     """Run everything; return the list of metric dicts (also written to OUT/results.json as
     {"metrics": [...], "summary": {parameters: {law: {test: ...}}}}). The report is written
@@ -254,15 +290,17 @@ def _write_validation(out, runs, with_model_figures):
     metrics, data = score(selection, laws.paper, laws.density)
     metrics = verdict.mark(metrics, "paper", laws.held_out)
     if laws.calibrated:
-        _stage(f"scoring with the calibrated parameters of {', '.join(laws.calibrated)}")
-        calibrated, data = score(selection, laws.calibrated, laws.density)
-        _stage(f"the calibration's errors: scoring at {sum(map(len, laws.sigma_points.values()))} sigma points")
-        calibrated = uncertainty.with_model_errors(calibrated, calibration_errors(selection, laws, calibrated))
-        metrics += verdict.mark(calibrated, "calibrated", laws.held_out)
+        _stage(f"scoring with the calibrated parameters of {', '.join(laws.calibrated)}, then at "
+               f"{sum(map(len, laws.sigma_points.values()))} sigma points (the calibration's errors)")
+        calibrated, data = calibrated_metrics(selection, laws)
+        metrics += calibrated
     summary = verdict.summarize(metrics)
     _stage(f"the verdicts over {uncertainty.N_DRAWS} draws of the DEM and calibration errors")
     verdicts = verdict_draws(metrics, selection.realizations)
-    data.update(_context(cases, laws, selection), verdicts=verdicts)
+    if laws.calibrated:
+        _stage("the calibration again on the tests' range of I, scored and drawn")
+    data.update(_context(cases, laws, selection), verdicts=verdicts,
+                calibration_ranges=range_study(selection, laws, verdicts) if laws.calibrated else [])
     (out / "calibration.json").write_text(json.dumps(to_jsonable(_calibration_record(laws)), indent=1))
     (out / "results.json").write_text(json.dumps(to_jsonable({"metrics": metrics, "summary": summary,
                                                               "verdicts": verdicts}), indent=1))

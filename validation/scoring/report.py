@@ -9,7 +9,7 @@ from pathlib import Path
 from dem_inputs.geometries import geometry_of
 from rheo_model.units import PHI_UNITS
 from validation.campaigns import convergence
-from validation.scoring import law_sets, verdict
+from validation.scoring import calibration_range, law_sets, verdict
 from validation.scoring.families import FAMILIES, Drawing
 from validation.scoring.figures import calibration_figure, draw_leaderboard, save
 from validation.scoring.metrics import format_metrics
@@ -185,6 +185,7 @@ def write_report(out, metrics, summary, data):
     if (out / "leaderboard.png").exists():   # drawn when a test was scored
         lines += ["![leaderboard](leaderboard.png)", ""]
     lines += calibration_section(data)
+    lines += calibration_range.range_lines(data.get("calibration_ranges", []))
     lines += convergence_lines(data.get("convergence", []))
     lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
     for name, family in FAMILIES.items():
