@@ -106,7 +106,8 @@ def check_options(args):
     ------
     BadInput
         For a number out of its range, a SLURM option without --executor slurm, --executor
-        slurm without --time, or a malformed --mem, --setup or --sbatch-arg.
+        slurm without --time, a running option with --list (which runs nothing), or a
+        malformed --mem, --setup or --sbatch-arg.
     FileNotFoundError, IsADirectoryError
         If --cases is not a file.
     NotADirectoryError, PermissionError
@@ -117,6 +118,14 @@ def check_options(args):
     for flag, value in (("--max-parallel", args.max_parallel), ("--cores", args.cores),
                         ("--time", args.time)):
         check_number(flag, value, 1, low_closed=True, integer=True)
+    if args.list:
+        ignored = [flag for flag, given in (("--executor slurm", args.executor != "local"),
+                                            ("--max-parallel", args.max_parallel != 1),
+                                            ("--cores", args.cores != 1),
+                                            ("--process-only", args.process_only)) if given]
+        if ignored:
+            raise BadInput(f"{ignored[0]}: --list only lists the cases and runs nothing, so "
+                           f"{ignored[0].split()[0]} would be ignored; drop one of the two")
     if args.executor != "slurm":
         given = [flag for flag in SLURM_ONLY if getattr(args, flag[2:]) is not None]
         given += [flag for flag in ("--exclusive", "--setup", "--sbatch-arg")
@@ -136,7 +145,7 @@ def check_options(args):
         missing = not Path(args.cases).exists()
         raise (FileNotFoundError if missing else IsADirectoryError)(
             errno.ENOENT if missing else errno.EISDIR, "not a case file", args.cases)
-    if args.executor == "slurm" and args.time is None and not (args.list or args.process_only):
+    if args.executor == "slurm" and args.time is None and not args.process_only:
         raise BadInput("--time MINUTES is needed with --executor slurm: a job asking for more "
                          "than its partition's MaxTime stays pending for ever")
     if not args.list:
