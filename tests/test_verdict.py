@@ -204,4 +204,6 @@ def test_the_verdict_table_marks_a_verdict_the_draws_do_not_decide():
     rows = {cells[1].strip(): cells[4].strip() for cells in (line.split("|") for line in table)}
     assert rows["local-calibrated"].startswith("predicts 6/6 (") and rows["local-calibrated"].endswith("%)")
     assert rows["nonlocal-calibrated"].startswith("undecided 6/6 (")
-    assert any(line.startswith("**1 of 2 verdicts are decided**") for line in lines)
+    line = next(line for line in lines if line.startswith("**1 of 2 verdicts are decided**"))
+    assert "Undecided (1): nonlocal-calibrated flow (predicts at the nominal values)." in line
+    assert "Decided otherwise than at the nominal values (0): none." in line

@@ -159,12 +159,21 @@ def decided_lines(draws):
     if not draws:
         return []
     decided = [d for d in draws.values() if d["decided"]]
-    changed = [d for d in decided if d["class"] != d["nominal"]]
+    undecided = [(key, d) for key, d in sorted(draws.items()) if not d["decided"]]
+    changed = [(key, d) for key, d in sorted(draws.items()) if d["decided"] and d["class"] != d["nominal"]]
     return [f"**{len(decided)} of {len(draws)} verdicts are decided**: one class holds in at least "
             f"{100 * DECIDED:.0f} % of {N_DRAWS} draws of the DEM errors (realizations, P(arrest | h)), "
-            f"the calibration's and the thickness convention (the share in brackets); "
-            f"undecided: {len(draws) - len(decided)}; decided otherwise than the nominal class "
-            f"(passed/scored at the nominal values): {len(changed)}.", ""]
+            f"the calibration's and the thickness convention (the share in brackets). "
+            f"Undecided ({len(undecided)}): {_named(undecided)}. Decided otherwise than at the nominal "
+            f"values ({len(changed)}): {_named(changed)}.", ""]
+
+
+def _named(keyed):
+    """'nonlocal-paper concave (predicts at the nominal values, in part over the draws)', ...
+    of [((law, parameters, family), draw record)]; 'none' without any."""
+    return ", ".join(f"{law}-{parameters} {family} ({record['nominal']} at the nominal values"
+                     + (f", {record['class']} over the draws)" if record["decided"] else ")")
+                     for (law, parameters, family), record in keyed) or "none"
 
 
 def row_cells(label, law, parameters, tests, families, metrics, reasons, draws=None):
