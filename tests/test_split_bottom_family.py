@@ -101,6 +101,34 @@ def test_the_exponent_of_w_of_h_is_recovered_from_three_depths(tmp_path):
     assert all(Path(p).stat().st_size > 10_000 for p in figures.values())
 
 
+def test_two_seeds_at_one_depth_are_one_ensemble_with_their_spread():
+    """Seeds 2 and 3 at H = 4 d whose surface widths differ by 5 % (one W_ERR): one ensemble,
+    one W metric on the mean with an error no smaller than the block errors' standard error
+    of the mean (the seeds' spread adds to it, validation.scoring.realizations.combine), one
+    point of W(H) at H = 4 beside the single-seed depths 2 and 3: the exponent still comes
+    from three depths, between the two seeds' exponents."""
+    def seeded(field, seed):
+        case = case_of(f"sb_h{field['h']:g}" + (f"_s{seed}" if seed else ""), field)
+        if seed:
+            case.provenance["parameters"]["seed"] = seed
+        return case
+
+    cases = [seeded(erf_field(2.0), None), seeded(erf_field(3.0), None),
+             seeded(erf_field(4.0, 0.8), 2), seeded(erf_field(4.0, 0.84), 3)]
+    metrics, data = split_bottom_test(cases, {"ngf": NGF()})
+    rows = {row["case"]: row for row in data["cases"]}
+    assert set(rows) == {"sb_h2", "sb_h3", "sb_h4"} and rows["sb_h4"]["cases"] == ["sb_h4_s2", "sb_h4_s3"]
+    width = by_name(metrics)["sb_h4", "W_surface", "ngf"]
+    assert width.dem == pytest.approx(0.82 * 4 ** (2 / 3)) and width.n_realizations == 2
+    assert width.dem_err >= W_ERR / np.sqrt(2) and "over 2 realizations" in width.reason
+    assert width.spread_source == "measured on this ensemble (2 realizations)"
+    assert rows["sb_h2"]["n_realizations"] == 1
+    exponent = by_name(metrics)["v_0.04", "W_exponent", "ngf"].dem
+    low, high = (np.polyfit(np.log([2, 3, 4]), np.log([0.8 * 2 ** (2 / 3), 0.8 * 3 ** (2 / 3), f * 4 ** (2 / 3)]), 1)[0]
+                 for f in (0.8, 0.84))
+    assert low < exponent < high
+
+
 def _drawing():
     from validation.scoring.families import Drawing
 

@@ -6,15 +6,22 @@ density; H is the measured free surface z_surface, where φ falls through half i
 value above the base's top layer, as the chutes are scored at their measured thickness, and
 the deck's fill height h only where z_surface is not finite):
 
-- ``W_surface``: the zone width W at the surface (d), DEM ± the larger of the erf fit's
-  error and the spread of the per-block fits, tolerance 2σ + half a bin;
+- ``W_surface``: the zone width W at the surface (d), per ensemble of realizations (seeds,
+  validation.scoring.realizations): the mean over its seeds, each seed's error the larger
+  of the erf fit's and the spread of the per-block fits, combined with the spread over
+  seeds (or, for one seed, the spread model's, where one is fitted); tolerance 2σ + half a
+  bin;
 - ``W_z_chi2``: χ²/n of W(z) over the DEM's fitted heights inside the layer (the model's
   W(z) interpolated to them), each height's σ² = W_z_err² + (bin/2)²;
 - ``field_chi2``: χ²/n of the whole u_x(y', z) field, the model read at the DEM bin centres
   (velocity_at, y = ly/4 + y'), each bin's σ² = u_err² + (the model's change over half a
   bin)², over the bins with 0 < z ≤ H;
 - per speed v with 3 depths or more, ``W_exponent``: the slope of log W against log H at
-  the surface (DEM by least squares weighted by W_err/W, metrics.slope_metric).
+  the surface (DEM by least squares weighted by W_err/W, metrics.slope_metric), one point
+  per ensemble.
+
+The two χ² metrics compare the law with the field of the ensemble's first seed (its field
+alone; the bins of two realizations need not coincide), and say so.
 
 A χ²/n metric passes when χ²/n ≤ 1 + 2 sqrt(2/n) (2σ of χ²/n for n independent Gaussian
 terms): ``dem`` is its expectation 1 and ``dem_err`` sqrt(2/n). A law without a 2D form
@@ -33,7 +40,8 @@ from rheo_model import GeometryNotDefined, SplitBottomCell, solve
 from rheo_model.errors import ConvergenceError, ModelValidityError
 from validation.scoring.families.base import Family, scored_by
 from validation.scoring.figures import MARKERS, STYLES, legend, plain_log_ticks, pyplot, save
-from validation.scoring.metrics import Metric, slope_metric, within
+from validation.scoring.metrics import Metric, compared, slope_metric
+from validation.scoring.realizations import Realizations, ensembles, seed_of
 
 RESOLUTION = 4.0
 """Grid points per d of the model solves: NGF's W at 4 is within 0.4 % of 8 points per d, the
@@ -126,22 +134,22 @@ def _field_residuals(field, model):
     return (at - u[use]) / np.sqrt(err[use] ** 2 + reading ** 2)
 
 
-def case_metrics(case, law, model):
-    """W at the surface, W(z)'s χ² and the field's χ² of one case and law (`model`: a
-    SplitBottomField or the reason it has none)."""
-    field, name = case.field, case.name
-    w, w_err = dem_width(field)
-    tolerance = 2 * w_err + field["bin"] / 2
-    width_reason = "2 sigma of the DEM W (larger of fit and block errors) + half a bin (the bin width's reading)"
+def case_metrics(name, members, width, law, model):
+    """W at the surface (the ensemble's `width`, a RealizationValue), W(z)'s χ² and the
+    field's χ² (on the first seed's field) of one ensemble `name` of cases `members` and
+    law (`model`: a SplitBottomField or the reason it has none)."""
+    field = members[0].field
+    on = f" (seed {seed_of(members[0])}'s field)" if len(members) > 1 else ""
     missing = model if isinstance(model, str) else None
     solved = lambda residuals: None if missing else residuals(field, model)
-    return [Metric("split_bottom", name, "W_surface", law, w, w_err, None if missing else model.zone_width, tolerance,
-                   not missing and within(w, model.zone_width, tolerance), width_reason, missing),
+    return [compared("split_bottom", name, "W_surface", law, width, None if missing else model.zone_width,
+                     field["bin"] / 2, "2 sigma of the DEM W (each seed's: the larger of fit and block "
+                     "errors) + half a bin (the bin width's reading)", missing),
             chi2_metric(name, "W_z_chi2", law, int(_height_points(field).sum()), solved(_height_residuals),
-                        "W(z) at the DEM heights, sigma^2 = W_z_err^2 + (bin/2)^2", missing),
+                        f"W(z) at the DEM heights{on}, sigma^2 = W_z_err^2 + (bin/2)^2", missing),
             chi2_metric(name, "field_chi2", law, int(_field_points(field).sum()), solved(_field_residuals),
-                        "u_x(y, z), the model at the DEM bin centres, sigma^2 = u_err^2 + (model change over "
-                        "half a bin)^2", missing)]
+                        f"u_x(y, z){on}, the model at the DEM bin centres, sigma^2 = u_err^2 + (model change "
+                        "over half a bin)^2", missing)]
 
 
 def exponent_metrics(rows, laws):
@@ -174,8 +182,8 @@ def _model_record(model):
             "widths": model.profile.widths.tolist()}
 
 
-def split_bottom_test(cases, rheologies, density=1.0):
-    """Every law on every steady split-bottom case (module doc).
+def split_bottom_test(cases, rheologies, density=1.0, realizations=None):
+    """Every law on every ensemble of steady split-bottom cases (module doc).
 
     Parameters
     ----------
@@ -184,26 +192,34 @@ def split_bottom_test(cases, rheologies, density=1.0):
         {law: rheology}.
     density : float, optional
         φ/φu of the layer in the model.
+    realizations : Realizations, optional
+        The scoring's (default: no spread model).
 
     Returns
     -------
     metrics : list of Metric
     data : dict
-        {"density", "laws", "cases": per case its name, H, v, ly, bin, the DEM field (y', z,
-        u, u_err as (n_y, n_z)), W ± W_err, W(z), and each law's record ("missing": why)}.
+        {"density", "laws", "cases": per ensemble its name, its cases, H (the mean over its
+        seeds), v, ly, bin, the first seed's DEM field (y', z, u, u_err as (n_y, n_z)) and
+        W(z), W ± W_err with n_realizations, realization_spread and spread_source, and each
+        law's record ("missing": why)}.
     """
+    groups = ensembles([c for c in cases if steady_field(c)])
+    widths, _ = (realizations or Realizations({})).values("W_surface", groups, lambda c: dem_width(c.field))
     metrics, rows = [], []
-    for case in sorted((c for c in cases if steady_field(c)), key=lambda c: (c.field["v"], layer_depth(c.field))):
-        field = case.field
-        w, w_err = dem_width(field)
-        cell = SplitBottomCell(layer_depth(field), float(field["ly"]), float(field["v"]), density)
-        row = {"case": case.name, "H": cell.H, "v": field["v"], "ly": field["ly"], "bin": field["bin"],
-               "y": field["y"], "z": field["z"], "u": field["u"], "u_err": field["u_err"], "W": w, "W_err": w_err,
+    for name, members in sorted(groups.items(), key=lambda g: (g[1][0].field["v"], layer_depth(g[1][0].field))):
+        field, width = members[0].field, widths[name]
+        depth = float(np.mean([layer_depth(c.field) for c in members]))
+        cell = SplitBottomCell(depth, float(field["ly"]), float(field["v"]), density)
+        row = {"case": name, "cases": [c.name for c in members], "H": cell.H, "v": field["v"], "ly": field["ly"],
+               "bin": field["bin"], "y": field["y"], "z": field["z"], "u": field["u"], "u_err": field["u_err"],
+               "W": width.mean, "W_err": width.err, "n_realizations": width.n,
+               "realization_spread": width.spread, "spread_source": width.source,
                "W_z": field["W_z"], "W_z_err": field["W_z_err"], "models": {}}
         for law, rheology in rheologies.items():
             model = model_field(cell, rheology)
             row["models"][law] = _model_record(model)
-            metrics += case_metrics(case, law, model)
+            metrics += case_metrics(name, members, width, law, model)
         rows.append(row)
     metrics += exponent_metrics(rows, list(rheologies))
     return metrics, {"density": density, "laws": list(rheologies), "cases": rows}
@@ -220,7 +236,7 @@ class SplitBottom(Family):
         return [case for case in dataset.every if steady_field(case)]
 
     def score(self, cases, rheologies, scoring):
-        return split_bottom_test(cases, rheologies, density=scoring.density())
+        return split_bottom_test(cases, rheologies, density=scoring.density(), realizations=scoring.realizations)
 
     def figure(self, data, folder, drawing):
         if not data["cases"]:
