@@ -119,13 +119,7 @@ def check_options(args):
                         ("--time", args.time)):
         check_number(flag, value, 1, low_closed=True, integer=True)
     if args.list:
-        ignored = [flag for flag, given in (("--executor slurm", args.executor != "local"),
-                                            ("--max-parallel", args.max_parallel != 1),
-                                            ("--cores", args.cores != 1),
-                                            ("--process-only", args.process_only)) if given]
-        if ignored:
-            raise BadInput(f"{ignored[0]}: --list only lists the cases and runs nothing, so "
-                           f"{ignored[0].split()[0]} would be ignored; drop one of the two")
+        refuse_running_options(args)
     if args.executor != "slurm":
         given = [flag for flag in SLURM_ONLY if getattr(args, flag[2:]) is not None]
         given += [flag for flag in ("--exclusive", "--setup", "--sbatch-arg")
@@ -152,6 +146,18 @@ def check_options(args):
         check_folder("--runs", args.runs)
         if args.data is not None:
             check_folder("--data", args.data)
+
+
+def refuse_running_options(args):
+    """BadInput naming the first option --list would ignore (it runs nothing): --executor
+    slurm, --max-parallel, --cores or --process-only."""
+    ignored = [flag for flag, given in (("--executor slurm", args.executor != "local"),
+                                        ("--max-parallel", args.max_parallel != 1),
+                                        ("--cores", args.cores != 1),
+                                        ("--process-only", args.process_only)) if given]
+    if ignored:
+        raise BadInput(f"{ignored[0]}: --list only lists the cases and runs nothing, so "
+                       f"{ignored[0].split()[0]} would be ignored; drop one of the two")
 
 
 def data_folder(args, table_file):

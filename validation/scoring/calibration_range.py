@@ -10,11 +10,27 @@ The ranges:
   the ladder happens to have points inside it. On the committed dataset the bulks span
   I = 0.12-0.62, and the enclosing ladder points I = 0.097-0.75 (5 of 12 points).
 
+The calibration stage makes both (law_sets.tests_range_sets); the scoring stage scores both
+and draws their verdicts (validation.scoring.pipeline.range_study).
+
 A law whose verdict changes between the two calibrations is predicted by the range it was
 fitted on, not by its form alone: that is what this section is for. Dimensionless (I)."""
+from dataclasses import dataclass
+
 import numpy as np
 
 WHOLE, TESTS = "whole ladder", "tests' range"
+
+
+@dataclass(frozen=True)
+class RangeCalibration:
+    """Every law calibrated on one range of I: its ``name``, ``i_range`` (low, high), the
+    ``laws`` (law_sets.LawSets, None where the range has too few points) and ``why``."""
+
+    name: str
+    i_range: tuple
+    laws: object
+    why: str | None = None
 
 
 def tests_i_range(points, bulk_rows):

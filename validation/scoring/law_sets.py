@@ -22,7 +22,8 @@ from dem_inputs.geometries import geometry_of
 from rheo_model.law import LAWS as RHEOLOGIES
 from rheo_model.thresholds import stopping_height
 from validation.campaigns import convergence
-from validation.scoring.calibration import CONTACT_KEYS, MISFIT_P, calibrate
+from validation.scoring.calibration import CONTACT_KEYS, MISFIT_P, calibrate, chute_bulks_against_homogeneous
+from validation.scoring.calibration_range import TESTS, RangeCalibration, tests_i_range
 from validation.scoring.families.hstop import hstop_metric_name
 
 HELD_OUT = "hstop"
@@ -311,6 +312,9 @@ class LawSets:
     sigma_points: dict
     """{law: [(axis, sign, rheology)]} of each calibrated law: its rheology one scaled σ
     along each principal axis of its fit's covariance (`sigma_rheologies`)."""
+    tests_range: object = None
+    """calibration_range.RangeCalibration: every law calibrated again on the tests' range
+    of I (`tests_range_sets`), or None (no calibration, or no chute bulk to set a range)."""
 
 
 def sigma_rheologies(fit, rheology):
@@ -375,3 +379,36 @@ def law_sets(calibration, why, series_note, held_out_evidence):
     return LawSets(paper=paper, calibrated=calibrated, rheologies=rheologies, records=records,
                    held_out=held_out, calibration=calibration, note=note, density=density,
                    sigma_points={law: sigma_rheologies(fits[law], r) for law, r in calibrated.items()})
+
+
+def tests_range_sets(laws, series, series_note, held_out_evidence):
+    """The RangeCalibration of the tests' range of I (calibration_range.tests_i_range of the
+    scored `series`' chute bulks): the LawSets of every law calibrated again on the points
+    in it (Calibration.within) with the same series and held-out evidence, or why there are
+    none (too few points); None without a calibration or without a bulk.
+
+    Parameters
+    ----------
+    laws : LawSets
+        The whole ladder's.
+    series : list of DemCase
+        The scored series.
+    series_note, held_out_evidence
+        As law_sets'.
+
+    Returns
+    -------
+    calibration_range.RangeCalibration or None
+    """
+    calibration = laws.calibration
+    if not laws.calibrated:
+        return None
+    i_range = tests_i_range(calibration.points, chute_bulks_against_homogeneous(calibration, series))
+    if i_range is None:
+        return None
+    try:
+        narrow = calibration.within(i_range)
+    except ValueError as err:
+        return RangeCalibration(TESTS, i_range, None, str(err))
+    note = f"fitted on {len(narrow.fitted_points)} points with I in [{i_range[0]:.2g}, {i_range[1]:.2g}]"
+    return RangeCalibration(TESTS, i_range, law_sets(narrow, note, series_note, held_out_evidence))

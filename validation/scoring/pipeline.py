@@ -18,7 +18,7 @@ data: lengths in d, velocities in √(gd), stresses in ρgd, angles in degrees, 
 import json
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from dem_inputs.geometries import geometry_of
@@ -100,8 +100,6 @@ class Selection:
     cases: dict
     evidence: dict
     realizations: Realizations
-    note: str
-    """What the scored series is (law_sets.series' label)."""
 
 
 def select(cases, calibration):
@@ -120,13 +118,14 @@ def select(cases, calibration):
     series, note = law_sets.series(cases, calibration)
     chosen = {name: family.cases(Dataset(cases, series)) for name, family in FAMILIES.items()}
     return Selection(series, chosen, {name: FAMILIES[name].evidence(chosen[name]) for name in FAMILIES},
-                     Realizations.of(series), note), note
+                     Realizations.of(series)), note
 
 
 def prepare(cases):
     """The stages before scoring, on the loaded `cases`: the material's calibration, the
     scored series with each family's cases and evidence, and the law sets (the held-out
-    fit reads the HELD_OUT family's evidence).
+    fit reads the HELD_OUT family's evidence), with those calibrated again on the tests'
+    range of I (LawSets.tests_range).
 
     Parameters
     ----------
@@ -140,7 +139,9 @@ def prepare(cases):
     """
     calibration, why = law_sets.calibrate_material(cases)
     selection, series_note = select(cases, calibration)
-    return law_sets.law_sets(calibration, why, series_note, selection.evidence.get(law_sets.HELD_OUT)), selection
+    evidence = selection.evidence.get(law_sets.HELD_OUT)
+    laws = law_sets.law_sets(calibration, why, series_note, evidence)
+    return replace(laws, tests_range=law_sets.tests_range_sets(laws, selection.series, series_note, evidence)), selection
 
 
 def score(selection, rheologies, density):
@@ -211,29 +212,22 @@ def calibrated_metrics(selection, laws):
 
 def range_study(selection, laws, verdicts):
     """[calibration_range.range_record] of the whole ladder (this run's `verdicts`) and of
-    the tests' range of I: every law calibrated again on it (Calibration.within), scored
-    with its calibration errors and drawn as the verdicts are; the second entry holds
-    ``why`` instead where the range has too few points.
+    the tests' range of I (LawSets.tests_range: its laws scored with their calibration
+    errors and drawn as the verdicts are); the second entry holds ``why`` instead where
+    that range has too few points.
 
     Returns
     -------
     list of dict
     """
-    calibration = laws.calibration
-    records = [calibration_range.range_record(calibration_range.WHOLE, calibration, verdicts)]
-    bulks = chute_bulks_against_homogeneous(calibration, selection.series)
-    i_range = calibration_range.tests_i_range(calibration.points, bulks)
-    if i_range is None:
+    records = [calibration_range.range_record(calibration_range.WHOLE, laws.calibration, verdicts)]
+    other = laws.tests_range
+    if other is None:
         return records
-    try:
-        narrow = calibration.within(i_range)
-    except ValueError as err:
-        return records + [{"range": calibration_range.TESTS, "i_range": i_range, "why": str(err)}]
-    again = law_sets.law_sets(narrow, f"fitted on {len(narrow.fitted_points)} points with I in "
-                                      f"[{i_range[0]:.2g}, {i_range[1]:.2g}]",
-                              selection.note, selection.evidence.get(law_sets.HELD_OUT))
-    metrics = calibrated_metrics(selection, again)[0]
-    return records + [calibration_range.range_record(calibration_range.TESTS, narrow,
+    if other.laws is None:
+        return records + [{"range": other.name, "i_range": other.i_range, "why": other.why}]
+    metrics = calibrated_metrics(selection, other.laws)[0]
+    return records + [calibration_range.range_record(other.name, other.laws.calibration,
                                                      verdict_draws(metrics, selection.realizations))]
 
 
@@ -298,7 +292,7 @@ def _write_validation(out, runs, with_model_figures):
     _stage(f"the verdicts over {uncertainty.N_DRAWS} draws of the DEM and calibration errors")
     verdicts = verdict_draws(metrics, selection.realizations)
     if laws.calibrated:
-        _stage("the calibration again on the tests' range of I, scored and drawn")
+        _stage("scoring and drawing the laws calibrated on the tests' range of I")
     data.update(_context(cases, laws, selection), verdicts=verdicts,
                 calibration_ranges=range_study(selection, laws, verdicts) if laws.calibrated else [])
     (out / "calibration.json").write_text(json.dumps(to_jsonable(_calibration_record(laws)), indent=1))
