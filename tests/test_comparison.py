@@ -19,7 +19,8 @@ from validation.campaigns.dem_case import DemCase
 from validation.scoring.families.concave import concave_profile_test
 from validation.scoring.families.hstop import hstop_test
 from validation.scoring.families.shear_band import shear_band_test
-from support.synthetic import CONTACT, model_chute_profile, model_provenance, model_shear_case
+from support.synthetic import CONTACT, arrest_trial, arrest_trials, model_chute_profile, model_provenance, model_shear_case
+from validation.scoring.families import FAMILIES
 
 NONLOCAL = SelfActivated()
 LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
@@ -64,28 +65,33 @@ def test_concave_test_passes_for_the_model_that_made_the_data():
     assert len(data["cases"]) == 4
 
 
-def test_hstop_bracket():
-    hstop = stopping_height(24.0, NONLOCAL).hstop[0]
-    cases = [arrested_case(24.0, hstop - 0.4), chute_case(24.0, hstop + 0.6)]  # no series: none is needed
-    metrics, _ = hstop_test(cases, {"local": LOCAL, "nonlocal": NONLOCAL})
+def test_the_hstop_score_passes_the_true_hstop_and_fails_one_three_widths_away():
+    """Arrest trials drawn from a logistic P(arrest | h) about the law's own hstop(24 deg):
+    the law passes. The same trials 3 widths of the 95 % interval thinner (a translation:
+    the fit and its interval move with it) put the law 3 such widths above the DEM's
+    hstop: it fails, as the local law (hstop = 0) does. A layer at rest that never started
+    is no trial: beside flowing trials only, it leaves the angle without a bracket and
+    without a metric."""
+    hstop = float(stopping_height(24.0, NONLOCAL).hstop[0])
+    trials = arrest_trials(24.0, hstop, np.random.default_rng(24))
+    metrics, data = hstop_test(trials, {"local": LOCAL, "nonlocal": NONLOCAL}, curve_angles=[24.0])
     by_law = {m.law: m for m in metrics}
     assert by_law["nonlocal"].passed and not by_law["local"].passed  # local hstop = 0
-    # A layer that never started (from rest) bounds hstart, not hstop: no bracket from it.
-    from_rest = [arrested_case(24.0, hstop - 0.4, u_init=0.0), chute_case(24.0, hstop + 0.6)]
+    low, high = data["angles"][0]["intervals"]["95%"]
+    shift = 3 * (high - low) / 2
+    moved = [replace(t, provenance={**t.provenance, "geometry": {**t.geometry, "h": t.h - shift}}) for t in trials]
+    assert not hstop_test(moved, {"nonlocal": NONLOCAL}, curve_angles=[24.0])[0][0].passed
+    from_rest = [arrested_case(24.0, hstop - 0.4, u_init=0.0)] + [t for t in trials if t.status == "finished"]
     assert hstop_test(from_rest, {"nonlocal": NONLOCAL})[0] == []
 
 
-@pytest.mark.parametrize("rate, flowing", [(0.0, True), (0.01, True), (-0.01, False)])
-def test_an_unsteady_run_is_the_flowing_side_of_a_bracket_unless_it_is_slowing_down(rate, flowing):
-    # KE changing by `rate` per time unit (-0.01: -45 % over the last 60 units, a layer on
-    # its way to arrest) with 2 % noise; accelerating or flat counts as flowing.
-    case = chute_case(24.0, 6.0)
-    case.provenance["steady"] = {"reached": False, "from_step": None}
-    t = np.arange(0, 100, 0.1)
-    ke = np.exp(rate * t) * (1 + 0.02 * np.random.default_rng(1).standard_normal(len(t)))
-    cases = [arrested_case(24.0, 2.0), replace(case, profile=None, thermo={"time": t, "ke": ke})]
-    _, data = hstop_test(cases, {"nonlocal": NONLOCAL})
-    assert bool(data["angles"]) == flowing
+def test_an_unresolved_angle_is_reported_and_not_scored():
+    """Arrests only (no flowing side): no decided bracket, a row saying why, no metric."""
+    only_arrests = [arrest_trial(24.0, h, 2, True) for h in (2.0, 2.5)]
+    metrics, data = hstop_test(only_arrests, {"nonlocal": NONLOCAL})
+    assert metrics == [] and "no decided bracket" in data["angles"][0]["unresolved"]
+    caption = "\n".join(FAMILIES["hstop"].captions(data)["Stopping height"])
+    assert "24 deg: no threshold" in caption and "not scored" in caption
 
 
 def test_shear_band_test_passes_for_the_model_that_made_the_data():

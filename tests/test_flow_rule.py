@@ -1,7 +1,12 @@
-"""The flow-rule test (validation/scoring/families/flow_rule.py) and the hstop brackets it divides by
-(families.hstop.arrest_brackets), on synthetic 'DEM' data made by a known law: the law that
-made the data passes every metric, the local law (no finite hstop) has no flow-rule line,
-a line through exact points has no scatter, and the Monte Carlo errors are reproducible."""
+"""The flow-rule test (validation/scoring/families/flow_rule.py) and the stopping heights it
+divides by (families.hstop: P(arrest | h) fits), on synthetic 'DEM' data made by a known
+law: steady layers of its own and arrest trials drawn from a logistic P(arrest | h) about
+its own hstop. The law that made the data passes every metric, the DEM's x = h/hstop
+recovers the law's own, the local law (no finite hstop) has no flow-rule line, a line
+through exact points has no scatter, the Monte Carlo errors are reproducible and follow
+the fits' intervals, and an angle without a resolved fit gives no point."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -9,12 +14,13 @@ from rheo_model import InclinedPlane, LocalMuI, SelfActivated, solve
 from rheo_model.thresholds import stopping_height
 from validation.campaigns.dem_case import DemCase
 from validation.scoring.families import flow_rule
-from validation.scoring.families.hstop import arrest_brackets, hstop_test
-from support.synthetic import model_chute_profile, model_provenance
+from validation.scoring.families.hstop import reference_fits
+from support.synthetic import arrest_trial, arrest_trials, model_chute_profile, model_provenance
 
 NONLOCAL = SelfActivated()
 LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
 ANGLES = (23.0, 25.0)
+UNIT = lambda mu=None: 1.0  # noqa: E731  (the paper's convention: phi = phi_u in every layer)
 
 
 def steady(theta, h):
@@ -23,51 +29,43 @@ def steady(theta, h):
     return DemCase(f"chute_t{theta:g}_h{h:g}", provenance, model_chute_profile(theta, h, NONLOCAL))
 
 
-def arrested(theta, h, bisection=None):
-    provenance = model_provenance("chute", "arrested", {"theta": theta, "h": h})
-    provenance["parameters"]["u_init"] = 1.0
-    if bisection is not None:
-        provenance["campaign"] = {"bisection": {"theta": theta, "box": bisection}}
-    return DemCase(f"arrested_t{theta:g}_h{h:g}_{bisection}", provenance)
-
-
-def flowing_trial(theta, h, box=10.0):
-    provenance = model_provenance("chute", "finished", {"theta": theta, "h": h})
-    provenance["parameters"]["u_init"] = 1.0
-    provenance["steady"] = {"reached": False, "from_step": None}  # moving at t_max, not steady
-    provenance["campaign"] = {"bisection": {"theta": theta, "box": box}}
-    return DemCase(f"trial_t{theta:g}_h{h:g}_{box}", provenance)
-
-
-def synthetic_series():
-    """Steady layers at 1.5-5 hstop at two angles, with bisection brackets of +-0.1 d about
-    the law's own hstop (so the DEM's h/hstop is the law's to 3 %); no thermo series:
-    steady, arrested and bisection runs need none."""
-    cases = []
+def synthetic_series(seed=24):
+    """Steady layers at 1.5-5 hstop at two angles and, at each, 20 arrest trials (5
+    thicknesses x 4 seeds) drawn about the law's own hstop; the layers on whole bins
+    (0.5 d), where the synthetic profile's thicknesses (phi = phi_u inside) are exact."""
+    rng, cases = np.random.default_rng(seed), []
     for theta in ANGLES:
         hstop = float(stopping_height(theta, NONLOCAL).hstop[0])
-        cases += [arrested(theta, hstop - 0.1, bisection=10.0), flowing_trial(theta, hstop + 0.1)]
-        # on whole bins (0.5 d), where the synthetic profile's flowing thickness is exact
+        cases += arrest_trials(theta, hstop, rng)
         cases += [steady(theta, round(2 * k * hstop) / 2) for k in (1.5, 2.0, 3.5, 5.0)]
     return cases
 
 
 def scored(cases, laws):
-    _, hstop = hstop_test(cases, laws, curve_angles=[22.0])
-    return flow_rule.flow_rule_test(cases, laws, hstop["angles"], lambda mu: 1.0)
+    return flow_rule.flow_rule_test(cases, laws, reference_fits(cases), UNIT)
 
 
 def test_the_law_that_made_the_data_passes_and_the_local_law_has_no_line():
     metrics, data = scored(synthetic_series(), {"nonlocal": NONLOCAL, "local": LOCAL})
     mine = [m for m in metrics if m.law == "nonlocal"]
     assert len(mine) == 2 * 4 + 2 and all(m.passed for m in mine), [m for m in mine if not m.passed]
-    collapse = {m.quantity: m for m in mine if m.subject == "collapse"}
-    # same points, x = h/hstop from brackets centred on the law's hstop: the same line
-    assert collapse["beta"].model == pytest.approx(collapse["beta"].dem, rel=1e-3)
     local = {m.quantity: m for m in metrics if m.law == "local" and m.subject == "collapse"}
     assert local["scatter"].model is None and not local["scatter"].passed
     assert "no finite stopping height" in local["scatter"].missing
-    assert set(data["lines"]) == {"dem", "nonlocal"}
+    assert set(data["lines"]) == {"dem", "nonlocal"} and data["left_out"] == []
+
+
+def test_the_dem_x_recovers_the_law_s_own_hstop_within_the_fit_s_interval():
+    """x = h/hstop of model-made data is the law's own x where the fit's hstop is the law's:
+    the ratio x_law/x_DEM = hstop_fit/hstop_law must lie within the fit's 95 % interval over
+    hstop_law (the interval is the fit's own statement of how far it may be)."""
+    cases = synthetic_series()
+    fits = reference_fits(cases)
+    _, data = scored(cases, {"nonlocal": NONLOCAL})
+    for pt in data["points"]:
+        low, high = fits[pt["theta"]].intervals["95%"]
+        law = pt["models"]["nonlocal"]
+        assert low / law["hstop"] <= law["x"] / pt["x"] <= high / law["hstop"], pt["case"]
 
 
 def test_the_dem_froude_is_the_depth_mean_speed_over_root_h_cos_theta():
@@ -85,94 +83,48 @@ def test_points_on_a_line_have_no_scatter_and_the_slope_is_recovered():
     assert line.scatter == pytest.approx(0.0, abs=1e-12)
 
 
-def test_the_monte_carlo_errors_are_reproducible_and_grow_with_the_brackets():
+def test_the_monte_carlo_errors_are_reproducible_and_grow_with_the_fits_intervals():
+    """The same seed gives the same draws; trials spread twice as wide in h (the fit's
+    interval twice as wide about the same hstop, the logistic being scale-free) give a
+    wider beta: more than 1.5 times the spread (2 expected, less the Fr errors' share)."""
     cases = synthetic_series()
-    _, hstop = hstop_test(cases, {}, curve_angles=[22.0])
-    _, data = flow_rule.flow_rule_test(cases, {}, hstop["angles"], lambda mu: 1.0)
-    brackets = {r["theta"]: r for r in hstop["angles"]}
-    first = flow_rule.dem_collapse_draws(data["points"], brackets, draws=500)
-    again = flow_rule.dem_collapse_draws(data["points"], brackets, draws=500)
+    fits = reference_fits(cases)
+    _, data = scored(cases, {})
+    first = flow_rule.dem_collapse_draws(data["points"], fits, draws=500)
+    again = flow_rule.dem_collapse_draws(data["points"], fits, draws=500)
     assert np.array_equal(first[0], again[0])
-    wide = {t: dict(r, arrested_h=r["arrested_h"] - 1.0, flowing_h=r["flowing_h"] + 1.0)
-            for t, r in brackets.items()}
-    assert np.std(flow_rule.dem_collapse_draws(data["points"], wide, draws=500)[0]) > 3 * np.std(first[0])
+    stretched = [replace(t, provenance={**t.provenance, "geometry": {**t.geometry, "h": f.hstop + 2 * (t.h - f.hstop)}})
+                 for f in fits.values() for t in cases if t.name.startswith("hstop_") and t.theta == f.theta]
+    wide = reference_fits(stretched)
+    assert np.std(flow_rule.dem_collapse_draws(data["points"], wide, draws=500)[0]) > 1.5 * np.std(first[0])
 
 
-def test_a_complete_bisection_replaces_the_ladder_at_its_angle_and_a_box_check_does_not():
-    ladder = [arrested(22.0, 3.0), steady(22.0, 4.0)]
-    trials = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75)]
-    box_check = [arrested(22.0, 3.75, bisection=20.0)]
-    brackets = arrest_brackets(ladder + trials + box_check)
-    assert brackets[22.0]["protocol"] == "bisection"
-    assert (max(brackets[22.0]["arrested"]), min(brackets[22.0]["flowing"])) == (3.5, 3.75)
-    # a bisection with one side so far leaves the angle to the ladder
-    under_way = arrest_brackets(ladder + trials[:1])
-    assert under_way[22.0]["protocol"] == "ladder"
-    assert (max(under_way[22.0]["arrested"]), min(under_way[22.0]["flowing"])) == (3.0, 4.0)
+def test_an_angle_without_a_resolved_fit_gives_no_point_and_says_why():
+    cases = [c for c in synthetic_series() if not (c.theta == 25.0 and c.name.startswith("hstop_")
+                                                    and c.status == "arrested")]
+    _, data = scored(cases, {"nonlocal": NONLOCAL})
+    assert {pt["theta"] for pt in data["points"]} == {23.0} and data["lines"] == {}
+    assert {row["theta"] for row in data["left_out"]} == {25.0}
+    assert all("no decided bracket" in row["why"] for row in data["left_out"])
+    caption = flow_rule.FlowRule().captions(data)["Flow rule"]
+    assert any("No flow-rule point at 25 deg" in line for line in caption)
 
 
-def test_a_law_beyond_its_validity_is_a_missing_value_not_an_error():
-    """The calibrated non-local law has mu2 ~ 0.49 < tan 26 deg: its hstop there is no
-    number, said in the metric, and the curve has a gap."""
-    cases = [arrested(26.0, 1.5), steady(24.0, 6.0), arrested(24.0, 2.0)]
-    cases[1].geometry["theta"] = 26.0  # a flowing side at 26 deg (profile unused)
-    low_mu2 = SelfActivated(mu2=0.48)
-    metrics, data = hstop_test(cases, {"nonlocal": low_mu2}, curve_angles=[24.0, 26.0])
-    at_26 = [m for m in metrics if m.subject == "theta26"][0]
-    assert at_26.model is None and "no steady state at 26 deg" in at_26.missing
-    assert np.isnan(data["curves"]["nonlocal"]["hstop"][1])
+def test_both_conventions_are_reported_and_agree_where_the_layer_is_at_phi_u():
+    """Model-made layers have phi = phi_u inside (measured = nominal thickness) and
+    density() = 1 (deposit = nominal hstop): the two conventions' lines must coincide."""
+    _, data = scored(synthetic_series(), {"nonlocal": NONLOCAL})
+    nominal, measured = data["lines"]["dem"], data["measured"]["lines"]["dem"]
+    assert measured["beta"] == pytest.approx(nominal["beta"], rel=0.01)
+    caption = "\n".join(flow_rule.FlowRule().captions(data)["Flow rule"])
+    assert "Pouliquen (1999)" in caption and f"DEM beta = {nominal['beta']:.3g}" in caption
 
 
-def test_the_report_captions_the_brackets_and_the_lines_with_the_numbers():
-    from validation.scoring.families import FAMILIES
-
+def test_a_denser_rest_packing_makes_the_deposit_thinner_in_the_measured_convention():
+    """phi_rest/phi_u = 1.05: the deposit is 1/1.05 of the nominal hstop, so every measured
+    x is 1.05 times the nominal one (the profiles being at phi_u)."""
     cases = synthetic_series()
-    _, hstop = hstop_test(cases, {"nonlocal": NONLOCAL}, curve_angles=[22.0])
-    _, rule = flow_rule.flow_rule_test(cases, {"nonlocal": NONLOCAL}, hstop["angles"], lambda mu: 1.0)
-    captions = {**FAMILIES["hstop"].captions(hstop), **FAMILIES["flowrule"].captions(rule)}
-    low = hstop["angles"][0]
-    assert f"- 23 deg: [{low['arrested_h']:g}, {low['flowing_h']:g}] (bisection, 2 runs)" in captions["Stopping height"]
-    assert f"DEM beta = {rule['lines']['dem']['beta']:.3g}" in captions["Flow rule"][0]
-    assert "nonlocal beta" in captions["Flow rule"][0]
-    assert FAMILIES["hstop"].captions({"angles": []}) == {}
-
-
-def test_hstart_trials_bound_hstart_and_never_the_hstop_bracket():
-    from validation.scoring.families.hstop import start_brackets
-
-    def rest(h, status):
-        provenance = model_provenance("chute", status, {"theta": 22.0, "h": h})
-        provenance["campaign"] = {"bisection": {"theta": 22.0, "box": 10.0, "start": "rest"}}
-        provenance["steady"] = {"reached": False, "from_step": None}
-        return DemCase(f"hstart_t22_h{h:g}", provenance)
-
-    cases = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75), rest(8.0, "arrested"),
-             rest(9.0, "arrested"), rest(10.0, "finished")]
-    brackets = arrest_brackets(cases)
-    assert (max(brackets[22.0]["arrested"]), min(brackets[22.0]["flowing"])) == (3.5, 3.75)
-    assert start_brackets(cases) == [{"theta": 22.0, "resting_h": 9.0, "started_h": 10.0}]
-
-
-def test_a_box_check_is_its_own_bracket_and_the_caption_says_whether_it_moved():
-    from validation.scoring.families.hstop import box_checks
-    from validation.scoring.families.hstop import box_check_line
-
-    reference = [arrested(22.0, 3.5, bisection=10.0), flowing_trial(22.0, 3.75)]
-    row = {"theta": 22.0, "arrested_h": 3.5, "flowing_h": 3.75}
-    assert box_checks(reference) == []  # the reference box's trials are no check
-    # the small box's arrested h flowed in the large one: under way, moving down
-    checks = box_checks(reference + [flowing_trial(22.0, 3.5, box=20.0)])
-    assert checks == [{"theta": 22.0, "box": 20.0, "arrested_h": None, "flowing_h": 3.5}]
-    line = box_check_line(checks[0], row)
-    assert line == ("- box check at 22 deg: hstop in [?, 3.5] d in a 20 x 20 d box, [3.5, 3.75] in 10 x 10 d: "
-                    "under way, h = 3.5 flowed where the smaller box arrested it")
-    adjacent = box_checks(reference + [flowing_trial(22.0, 3.5, box=20.0), arrested(22.0, 3.25, bisection=20.0)])
-    assert box_check_line(adjacent[0], row).endswith(
-        ": one bracket width lower (0.25 d): the trial at h = 3.5 went opposite ways, the box's effect or that "
-        "trial's chaotic arrest (one trial each), within the hstop scores' 0.5 d thickness tolerance")
-    farther = box_checks(reference + [flowing_trial(22.0, 3.0, box=20.0), arrested(22.0, 2.75, bisection=20.0)])
-    assert "lower by more than a bracket width, so the 10 d brackets" in box_check_line(farther[0], row)
-    same = box_checks(reference + [arrested(22.0, 3.5, bisection=20.0), flowing_trial(22.0, 3.75, box=20.0)])
-    assert box_check_line(same[0], row).endswith(": the same bracket (the box does not change hstop at this resolution)")
-    under_way = box_checks(reference + [arrested(22.0, 3.5, bisection=20.0)])
-    assert box_check_line(under_way[0], row).endswith(": under way")
+    density = lambda mu=None: 1.05 if mu is None else 1.0  # noqa: E731
+    _, data = flow_rule.flow_rule_test(cases, {}, reference_fits(cases), density)
+    for pt in data["points"]:
+        assert pt["measured"]["x"] == pytest.approx(1.05 * pt["x"], rel=0.01)

@@ -35,13 +35,14 @@ def test_chute_bulk_obeys_force_balance(case):
 
 def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
     # The local law has one critical angle: hstop = 0 above it (tanθ > μs at every
-    # bracketed angle). The DEM's brackets must each miss 0 by more than the metric's
-    # tolerance (half-width + H_UNCERTAINTY) at every angle. The committed dataset holds
-    # the bisections (20-26 deg): an empty result is lost data, not a skip.
-    metrics, data = hstop_test(CASES, LAWS)
-    assert len(data["angles"]) >= 2, "the committed hstop bisections are missing"
+    # angle tried). The DEM's P(arrest | h) fits must put hstop above 0 beyond their 68 %
+    # interval at two angles or more (the committed bisections and ladders, 20-26 deg:
+    # fewer is lost data); every resolved angle's local-law metric fails.
+    metrics, data = hstop_test(CASES, LAWS, curve_angles=[22.0])
+    finite = [r for r in data["angles"] if r["hstop"] is not None and r["intervals"]["68%"][0] > 0]
+    assert len(finite) >= 2, "the committed hstop trials are missing"
     local = [m for m in metrics if m.law == "local"]
-    assert len(local) == len(data["angles"]) and all(m.model == 0.0 for m in local)
+    assert len(local) == sum(r["resolved"] for r in data["angles"]) and all(m.model == 0.0 for m in local)
     assert not any(m.passed for m in local)
 
 
@@ -90,31 +91,37 @@ def test_contact_stress_holds_the_momentum_balance_next_to_the_base(case):
 
 
 def test_dem_stopping_height_falls_with_the_angle():
-    """Fig. 5: hstop(theta) decreases, resolved by the brackets: at each angle the thinnest
-    layer that kept flowing is no thicker than the thickest that stopped one degree
-    gentler (the brackets do not overlap; 22-23 deg are the closest, [3.5, 3.75] and
-    [3, 3.25] d). Overlapping brackets, or a rising hstop, fail."""
+    """Fig. 5: hstop(theta) decreases: the fits' hstop falls from each angle to the next
+    steeper one; and each fit's 68 % interval holds the midpoint of its angle's bisection
+    bracket (the thickest arrested and the thinnest flowing bisection trial, a single-trial
+    estimate the fit over every trial must not contradict; 22 deg: [3.5, 3.75] d)."""
     _, data = hstop_test(CASES, {})
-    rows = sorted(data["angles"], key=lambda r: r["theta"])
-    assert len(rows) >= 2, "the committed hstop bisections are missing"
+    rows = sorted((r for r in data["angles"] if r["hstop"] is not None), key=lambda r: r["theta"])
+    assert len(rows) >= 2, "the committed hstop trials are missing"
     for gentle, steep in zip(rows, rows[1:]):
-        assert steep["flowing_h"] <= gentle["arrested_h"], (gentle, steep)
+        assert steep["hstop"] < gentle["hstop"], (gentle, steep)
+    for row in rows:
+        trials = [c for c in CASES if c.bisection and c.theta == row["theta"] and c.bisection["box"] == 10.0
+                  and c.bisection.get("start", "flowing") == "flowing" and c.status in ("finished", "arrested")]
+        stopped = [c.h for c in trials if c.status == "arrested"]
+        flowed = [c.h for c in trials if c.status == "finished"]
+        if stopped and flowed:
+            low, high = row["intervals"]["68%"]
+            assert low <= (max(stopped) + min(flowed)) / 2 <= high, row
 
 
-def test_dem_flow_rule_rises_with_thickness_and_has_a_resolved_slope():
-    """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) grows with h beyond 2 sigma, and
-    the line through Fr against h/hstop has a slope beta resolved beyond 2 sigma of the
-    Monte Carlo over the hstop brackets."""
-    from validation.scoring.families.flow_rule import flow_rule_test
+def test_dem_flow_rule_rises_with_thickness():
+    """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) (nominal h, the scored
+    convention) grows with h beyond 2 sigma: independent of hstop, which only rescales x
+    at one angle."""
+    from validation.scoring.families.flow_rule import dem_point
+    from validation.scoring.metrics import steady_flow
 
-    _, hstop = hstop_test(CASES, {})
-    _, data = flow_rule_test(CASES, {}, hstop["angles"], lambda mu: 1.0)
-    assert data["lines"], f"{len(data['points'])} flow-rule point(s): the collapse needs 2 angles, 4 points"
-    for theta in sorted({p["theta"] for p in data["points"]}):
-        at = sorted((p for p in data["points"] if p["theta"] == theta), key=lambda p: p["h"])
+    steady = [c for c in STEADY_CHUTES if steady_flow(c)]
+    assert len(steady) >= 4, "the committed steady chutes are missing"
+    for theta in sorted({c.theta for c in steady}):
+        at = sorted((dem_point(c.profile, theta, h=c.h) for c in steady if c.theta == theta), key=lambda p: p[0])
         for thin, thick in zip(at, at[1:]):
-            if thick["h"] - thin["h"] < 1.0:  # a box-size twin at the same h
+            if thick[0] - thin[0] < 1.0:  # a box-size or realization twin at the same h
                 continue
-            assert thick["froude"] - thin["froude"] > 2 * np.hypot(thick["froude_err"], thin["froude_err"])
-    line = data["lines"]["dem"]
-    assert line["beta"] > 2 * line["beta_err"]
+            assert thick[1] - thin[1] > 2 * np.hypot(thick[2], thin[2]), (theta, thin, thick)

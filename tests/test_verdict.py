@@ -33,14 +33,20 @@ def test_a_held_parameter_is_not_fitted_and_has_no_error():
     assert fit.parameters["i0"] == pytest.approx(0.26, abs=1e-4)
 
 
-def bracket(theta, rheology, half_width=0.25):
-    h = float(stopping_height(theta, rheology).hstop[0])
-    return [{"theta": theta, "flowing_h": h + half_width, "arrested_h": h - half_width}]
+def dem_fit(theta, rheology, calibration, half_width=0.25):
+    """{theta: a resolved HstopFit} whose nominal hstop holds the grains of the law's own
+    layer at the calibration's density (the thickness convention: nominal = phi_hat x the
+    law's geometric hstop), so the held-out fit must give the law back."""
+    from validation.scoring.arrest_probability import HstopFit
+
+    h = calibration.density(np.tan(np.radians(theta))) * float(stopping_height(theta, rheology).hstop[0])
+    intervals = {"68%": (h - half_width, h + half_width), "95%": (h - 2 * half_width, h + 2 * half_width)}
+    return {theta: HstopFit(theta, 10.0, (), h, 0.1, intervals, True)}
 
 
 def test_alpha_left_loose_by_mu_of_I_is_fitted_on_the_held_out_hstop():
     # The fit's alpha marked loose (at its bound): laws_used must refit it so that the
-    # law's hstop(24 deg) is the bracket's centre, with mu2 and I0 refitted on mu(I) at
+    # law's hstop(24 deg) holds the DEM fit's nominal hstop, with mu2 and I0 refitted on mu(I) at
     # each trial alpha. On the law's own noise-free mu(I) the truth is the root with the
     # best mu(I) fit; 1e-3 on alpha is the root finder's xtol (1e-4) with the stopping
     # height's discretisation.
@@ -49,7 +55,7 @@ def test_alpha_left_loose_by_mu_of_I_is_fitted_on_the_held_out_hstop():
                   fixed={"alpha": 1.0})
     calibration = Calibration(calibration_points, {"nonlocal": replace(fit, at_bound=["alpha"], fixed=())},
                               ["runs"], {}, ())
-    used, records, _ = law_sets.laws_used(calibration, bracket(24.0, PAPER))
+    used, records, _ = law_sets.laws_used(calibration, dem_fit(24.0, PAPER, calibration))
     record = records["nonlocal"]
     assert record["used"] and record["length_from_mu_I"] is False
     assert record["held_out"] == ["hstop/theta24"]
@@ -64,7 +70,7 @@ def test_ngf_length_is_fitted_on_the_held_out_hstop_and_alpha_kept_when_mu_of_I_
             "nonlocal": fit_law("nonlocal", I_BRANCH, 0.01 * I_BRANCH, PAPER.friction(I_BRANCH),
                                 np.full(7, 0.003))}
     calibration = Calibration(points(mu), fits, ["runs"], {}, ())
-    used, records, _ = law_sets.laws_used(calibration, bracket(24.0, truth))
+    used, records, _ = law_sets.laws_used(calibration, dem_fit(24.0, truth, calibration))
     # NGF's hstop = (pi/2) A / sqrt(tan theta - mu_s) is linear in A: A to 1e-3
     assert used["ngf"].a == pytest.approx(0.5, abs=1e-3)
     assert records["ngf"]["held_out"] == ["hstop/theta24"]

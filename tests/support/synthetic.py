@@ -152,8 +152,9 @@ def write_model_case(folder, name, provenance, profile, thermo):
 
 
 def write_model_made_runs(folder, rheology):
-    """Six chute runs (24° at h = 4, 6, 10, 20; 22° at 12; 26° at 10), one arrested run half
-    a d below the model's hstop(24°), plane shear at P0 = 20 with u = 0.1 and 1, and eight
+    """Six chute runs (24° at h = 4, 6, 10, 20; 22° at 12; 26° at 10), the arrest trials of
+    `arrest_trials` about the model's hstop(24°) (so the DEM's hstop is resolved at 24°
+    only), plane shear at P0 = 20 with u = 0.1 and 1, and eight
     homogeneous simple-shear points (bulk.json) of its μ(I), all made by ``rheology``;
     returns ``folder``."""
     from rheo_model.thresholds import stopping_height
@@ -163,11 +164,9 @@ def write_model_made_runs(folder, rheology):
         write_model_case(folder, f"chute_t{theta:g}_h{h:g}",
                          model_provenance("chute", "finished", {"theta": theta, "h": h}),
                          model_chute_profile(theta, h, rheology), {"step": steps, "ke": [1.0] * len(steps)})
-    h_arrest = float(stopping_height(24.0, rheology).hstop[0]) - 0.5
-    stopped = model_provenance("chute", "arrested", {"theta": 24.0, "h": h_arrest})
-    stopped["parameters"]["u_init"] = 1.0  # started flowing, then stopped: an hstop bracket
-    write_model_case(folder, "chute_t24_h_arrested", stopped, None,
-                     {"step": steps, "ke": [0.0] * len(steps)})
+    for trial in arrest_trials(24.0, float(stopping_height(24.0, rheology).hstop[0]), np.random.default_rng(24)):
+        write_model_case(folder, trial.name, trial.provenance, None, {"step": list(range(len(trial.thermo["time"]))),
+                                                                      **trial.thermo})
     for us in (0.1, 1.0):
         profile, thermo = model_shear_case(20.0, us, rheology, steps)
         write_model_case(folder, f"shear_p20_u{us:g}",
@@ -186,3 +185,39 @@ def write_model_made_runs(folder, rheology):
 MODEL_SIMPLE_SHEAR_I = tuple(np.geomspace(1e-3, 0.4, 8))
 """Inertial numbers of the model-made homogeneous simple-shear points (as the campaign's
 simple-shear cases span), with the DEM's error bars: mu to 0.003, I to 1 %."""
+
+
+TRIAL_STEPS = (-0.6, -0.3, 0.0, 0.3, 0.6)
+"""d: the arrest trials' thicknesses about hstop, and TRIAL_SEEDS their realizations: five
+thicknesses x four seeds, the hstop ensembles' design (issue #29: >= 3 x >= 3)."""
+TRIAL_SEEDS = (2, 3, 4, 5)
+TRIAL_WIDTH = 0.15
+"""d: the logistic width of the synthetic P(arrest | h) (the DEM's near 22-24 deg, where
+one trial thickness of the bisection's 0.25 d went both ways)."""
+
+
+def arrest_trial(theta, h, seed, arrested, box=10.0, t_end=500.0):
+    """A processed arrest trial (DemCase) at θ (deg), h (d) on realization ``seed``: arrested
+    at t = 100 (KE per grain falls to 0, the elastic arrest recorded), or flowing to
+    ``t_end`` (√(d/g)) with a flat KE (neither steady nor slowing down: decided flowing)."""
+    from validation.campaigns.dem_case import DemCase
+
+    provenance = model_provenance("chute", "arrested" if arrested else "finished", {"theta": theta, "h": h})
+    provenance["parameters"].update(u_init=1.0, base="standard", seed=seed, lx=box, ly=box)
+    provenance["steady"] = {"reached": False, "from_step": None}
+    provenance["campaign"] = {"trial": {"theta": theta, "h": h, "box": box, "seed": seed}}
+    time = np.arange(0.0, t_end + 1.0)
+    if arrested:
+        provenance["arrest_times"] = {"elastic": 100.0}
+    ke = np.where(time < 100.0, 1.0, 0.0) if arrested else np.ones_like(time)
+    name = f"hstop_t{theta:g}_h{h:g}_s{seed}" + ("" if box == 10.0 else f"_L{box:g}")
+    return DemCase(name, provenance, thermo={"time": time.tolist(), "ke": ke.tolist()})
+
+
+def arrest_trials(theta, hstop, rng, width=TRIAL_WIDTH, steps=TRIAL_STEPS, seeds=TRIAL_SEEDS, box=10.0):
+    """Arrest trials at θ (deg) about ``hstop`` (d), each outcome drawn from the logistic
+    P(arrest | h) = 1/(1 + exp((h − hstop)/width)) with ``rng`` (numpy Generator): a trial
+    per (hstop + step, seed), thicknesses rounded to 0.01 d."""
+    return [arrest_trial(theta, round(hstop + step, 2), seed,
+                         bool(rng.random() < 1 / (1 + np.exp(step / width))), box)
+            for step in steps for seed in seeds]

@@ -27,7 +27,8 @@ from validation.scoring.families.hstop import hstop_metric_name
 
 HELD_OUT = "hstop"
 """The observable every law's free length is fitted on: the DEM stopping height at the
-angle with the tightest arrest bracket (metric hstop/theta<angle>), the same for every law."""
+resolved angle with the narrowest 68 % interval (metric hstop/theta<angle>), the same for
+every law."""
 
 LENGTH_SCAN = 16
 """Trial lengths, evenly in log over the search range, between which held_out_fit looks
@@ -115,23 +116,30 @@ def _scorable(group):
     return any(case.status == "finished" and case.steady_reached for case in group)
 
 
-def hstop_bracket(hstop_rows):
-    """(theta, DEM hstop) of the tightest arrest bracket (families.hstop.hstop_brackets rows), or
-    None without one; ties go to the smaller angle.
+def held_out_target(fits, density):
+    """(theta, hstop) the free length is fitted on: of the resolved DEM fits (families.hstop.
+    reference_fits; an unresolved one is not scored, so it fits nothing either), the one
+    with the narrowest 68 % interval, ties to the smaller angle; None without one. hstop is
+    the law's geometric thickness holding the fit's nominal hstop at the layer's density:
+    nominal hstop / density(tanθ) (the stopping-height family's thickness convention).
 
     Parameters
     ----------
-    hstop_rows : list of dict
+    fits : dict
+        {θ (deg): HstopFit}.
+    density : callable
+        density(tanθ) = φ/φu of the material's layers (Calibration.density).
 
     Returns
     -------
     tuple of float or None
-        θ in degrees, hstop (the bracket's midpoint) in d.
+        θ in degrees, hstop in d (geometric), and the DEM's nominal hstop in d.
     """
-    if not hstop_rows:
+    resolved = [fit for fit in fits.values() if fit.resolved]
+    if not resolved:
         return None
-    row = min(hstop_rows, key=lambda r: (abs(r["flowing_h"] - r["arrested_h"]), r["theta"]))
-    return row["theta"], 0.5 * (row["flowing_h"] + row["arrested_h"])
+    fit = min(resolved, key=lambda f: (f.error, f.theta))
+    return fit.theta, fit.hstop / density(np.tan(np.radians(fit.theta))), fit.hstop
 
 
 def held_out_fit(law, fit, calibration, target):
@@ -150,7 +158,7 @@ def held_out_fit(law, fit, calibration, target):
         The law's fit on μ(I).
     calibration : Calibration
     target : tuple of float
-        (θ in degrees, DEM hstop in d), hstop_bracket's.
+        (θ in degrees, the law's geometric hstop in d), held_out_target's first two.
 
     Returns
     -------
@@ -158,11 +166,11 @@ def held_out_fit(law, fit, calibration, target):
     """
     name = RHEOLOGIES[law].FREE_LENGTH
     low, high = RHEOLOGIES[law].search_range(name)
-    theta, hstop = target
+    theta, hstop = target[:2]
     fit_at = (lru_cache(lambda value: calibration.refit(law, {name: value})) if name in fit.parameters
               else (lambda value: fit))
     build = lambda value: replace(fit_at(value).rheology(), **{name: value})
-    # no flow at all (hstop = inf) counts as a stopping height beyond any bracket
+    # no flow at all (hstop = inf) counts as a stopping height beyond any DEM one
     gap = lambda value: min(float(stopping_height(theta, build(value)).hstop[0]), 1e3) - hstop
     grid = np.geomspace(low, high, LENGTH_SCAN)
     gaps = [gap(value) for value in grid]
@@ -176,7 +184,7 @@ def held_out_fit(law, fit, calibration, target):
     return fit_at(value), build(value)
 
 
-def laws_used(calibration, hstop_rows):
+def laws_used(calibration, hstop_fits):
     """({law: rheology} calibrated where possible, {law: record for calibration.json},
     {law: the Fit behind each used rheology}: its sigma points carry the calibration's
     uncertainty into the predictions).
@@ -184,10 +192,10 @@ def laws_used(calibration, hstop_rows):
     record: used, parameters, errors (1σ), fitted_on (the runs' paths), held_out (metric
     names), mu_s, chi2, dof, undetermined, why (when not used), and where they apply
     fit_quality, length_from_mu_I and free_length. ``calibration``: a Calibration or None
-    (no laws, no records); ``hstop_rows``: the scored series' DEM arrest brackets
-    (families.hstop.hstop_brackets)."""
+    (no laws, no records); ``hstop_fits``: the scored series' DEM P(arrest | h) fits
+    ({θ: HstopFit}, families.hstop.reference_fits)."""
     used, records, fits = {}, {}, {}
-    target = hstop_bracket(hstop_rows)
+    target = held_out_target(hstop_fits, calibration.density) if calibration else None
     for law, fit in (calibration.fits.items() if calibration else []):
         length = RHEOLOGIES[law].FREE_LENGTH
         needs_length = length is not None and (length not in fit.parameters or length in fit.undetermined)
@@ -204,12 +212,12 @@ def laws_used(calibration, hstop_rows):
             record["parameters"] = {**fit.parameters, length: getattr(rheology, length)}
             record["held_out"] = [hstop_metric_name(target[0])]
             record["free_length"] = {"parameter": length, "observable": record["held_out"][0],
-                                     "dem_hstop": target[1]}
+                                     "dem_hstop": target[2], "model_hstop": target[1]}
         if not fit.constrained:
             record["why"] = f"mu(I) does not determine {', '.join(fit.undetermined) or 'it'} (dof {fit.dof})"
         elif needs_length and not held:
-            record["why"] = (f"its length {length} needs the held-out {HELD_OUT} bracket, and the "
-                             "scored series has none")
+            record["why"] = (f"its length {length} needs the held-out {HELD_OUT}, and the "
+                             "scored series has no resolved P(arrest | h) fit")
         else:
             used[law], fits[law] = rheology, fit
             record["used"] = True
@@ -343,9 +351,9 @@ def law_sets(calibration, why, series_note, held_out_evidence):
         calibrate_material's note.
     series_note : str
         series' label of the scored series.
-    held_out_evidence : list of dict
-        The DEM evidence of the HELD_OUT family on the scored series (families.hstop
-        hstop_brackets' rows), or None.
+    held_out_evidence : dict
+        The DEM evidence of the HELD_OUT family on the scored series (families.hstop.
+        reference_fits: {θ: HstopFit}), or None.
 
     Returns
     -------
@@ -354,9 +362,9 @@ def law_sets(calibration, why, series_note, held_out_evidence):
     paper = paper_rheologies()
     own_material = calibration is not None and series_note.startswith("the calibration's")
     if own_material:
-        calibrated, records, fits = laws_used(calibration, held_out_evidence or [])
+        calibrated, records, fits = laws_used(calibration, held_out_evidence or {})
     else:
-        calibrated, fits, records = {}, {}, laws_used(calibration, [])[1] if calibration else {}
+        calibrated, fits, records = {}, {}, laws_used(calibration, {})[1] if calibration else {}
         for record in records.values():
             record.update(used=False, why=f"not applied: the scored cases are {series_note}, "
                                           "not the calibration's material")

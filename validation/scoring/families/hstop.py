@@ -1,20 +1,29 @@
-"""The stopping-height test (the paper's fig. 5): the DEM's arrest bracket at each angle
-against each law's hstop(θ); beside it, for the figure and the caption, the hstart
-brackets (a layer tilted from rest) and the box checks (bisections in another box).
+"""The stopping-height test (the paper's fig. 5): the DEM's hstop(θ), the thickness at which
+P(arrest | h) = 1/2 over every arrest trial at θ in the reference box (validation.scoring.
+arrest_probability; validation.campaigns.bisection.REFERENCE_BOX), against each law's;
+beside it, for the figure and the caption, the hstart brackets (a layer tilted from rest)
+and the fits in other boxes (the box checks).
 
-Its DEM evidence, the arrest brackets (`hstop_brackets`), is read by the flow-rule family
-(h/hstop) and by the calibration's held-out fit of a free length (law_sets.laws_used).
-h in d (nominal thickness: grain volume/(φu × base area)), θ in degrees.
+Thickness convention (one for the DEM and every law, issue #29 item 4): *equivalent
+masses*. h is the nominal thickness, grain volume / (φu × base area) (φu = units.PHI_UNITS),
+the trials' own (the grain count they are built with). A law's layer at θ has the density
+φ̂ = φ/φu of the material flowing at tanθ (Scoring.density; 1 off the calibration's
+material), so its hstop, a geometric thickness, holds the grains of a nominal thickness
+φ̂ × hstop: that is the model value scored.
+
+Its DEM evidence, {θ: HstopFit} in the reference box (`reference_fits`), is read by the
+flow-rule family (h/hstop and its draws) and by the calibration's held-out fit of a free
+length (law_sets.laws_used). h in d, θ in degrees.
 """
 import numpy as np
 
-from dem_inputs.engine.monitor import STEADY_TOL, STEADY_WINDOW, drift
 from rheo_model.errors import ModelValidityError
 from rheo_model.thresholds import stopping_height
 from validation.campaigns.bisection import REFERENCE_BOX
-from validation.scoring.families.base import Family, scored_by
+from validation.scoring import arrest_probability
+from validation.scoring.families.base import Family
 from validation.scoring.figures import MARKERS, STYLES, pyplot, save
-from validation.scoring.metrics import H_UNCERTAINTY, Metric, metric_name, within
+from validation.scoring.metrics import Metric, metric_name, within
 
 CURVE_ANGLES = np.arange(19.0, 27.01, 0.25)
 """Degrees: where each law's hstop(θ) curve is drawn."""
@@ -25,80 +34,38 @@ def hstop_metric_name(theta):
     return metric_name("hstop", f"theta{theta:g}")
 
 
-def arrest_brackets(cases):
-    """{θ: {"arrested": [h], "flowing": [h], "protocol", "trials": [[name, h, outcome]]}} of
-    the chute runs that flowed, or arrested after a flowing start (a layer at rest that does
-    not start bounds hstart, not hstop), h the nominal thickness (an arrested run has no
-    flowing profile). Where an angle has hstop-bisection trials in the reference box
-    (validation.campaigns.bisection.REFERENCE_BOX) on both sides, its bracket is theirs
-    alone, "bisection": one protocol, MercuryDPM's (elastic arrest; still moving at t_max:
-    flowing). Elsewhere, "ladder": the thickest run that arrested and the thinnest that kept
-    flowing to its end (steady, or not slowing down: the case's thermo series).
+def reference_fits(cases):
+    """{θ (deg, ascending): HstopFit} of the arrest trials among `cases` in the reference box
+    (arrest_probability.fits; the other boxes are the box checks).
 
     Parameters
     ----------
     cases : list of DemCase
-        The family's (chute runs).
 
     Returns
     -------
     dict
     """
-    ladder, bisection = {}, {}
-    for case in cases:
-        if not scored_by(case, "hstop") or case.status not in ("finished", "arrested"):
-            continue
-        if case.status == "arrested" and not float(case.parameters.get("u_init", 0) or 0) > 0:
-            continue  # a layer at rest that did not start bounds hstart, not hstop
-        trial = case.bisection
-        if trial is not None and (trial["box"] != REFERENCE_BOX or trial.get("start", "flowing") != "flowing"):
-            continue  # a box-size check, or an hstart trial: not the hstop bracket
-        if case.status == "arrested":
-            outcome = "arrested"
-        elif trial is not None or case.steady_reached or _not_slowing_down(case.thermo):
-            outcome = "flowing"
-        else:
-            continue
-        angle = (bisection if trial is not None else ladder).setdefault(
-            case.theta, {"arrested": [], "flowing": [], "trials": [],
-                         "protocol": "bisection" if trial is not None else "ladder"})
-        angle[outcome].append(case.h)
-        angle["trials"].append([case.name, case.h, outcome])
-    complete = {theta: runs for theta, runs in bisection.items() if runs["arrested"] and runs["flowing"]}
-    return {**ladder, **complete}  # a bisection under way leaves its angle to the ladder
+    return {theta: fit for (theta, box), fit in arrest_probability.fits(cases).items() if box == REFERENCE_BOX}
 
 
-def _not_slowing_down(thermo):
-    """Whether a finished chute run that did not reach steady state still shows sustained
-    flow: its KE over the last STEADY_WINDOW does not fall by more than STEADY_TOL beyond 2σ
-    of the drift (monitor.drift); a larger fall is a layer on its way to arrest."""
-    time, ke = np.asarray(thermo["time"], float), np.asarray(thermo["ke"], float)
-    change, error = drift(ke[time >= time[-1] - STEADY_WINDOW])
-    return change + 2 * error >= -STEADY_TOL
-
-
-def hstop_brackets(cases):
-    """The DEM's hstop at each angle with both sides: [{theta, arrested_h, flowing_h (the
-    thickest arrested and the thinnest flowing, d), protocol, trials}], θ ascending
-    (arrest_brackets).
-
-    Parameters
-    ----------
-    cases : list of DemCase
-
-    Returns
-    -------
-    list of dict
-    """
-    return [{"theta": theta, "arrested_h": max(runs["arrested"]), "flowing_h": min(runs["flowing"]),
-             "protocol": runs["protocol"], "trials": runs["trials"]}
-            for theta, runs in sorted(arrest_brackets(cases).items()) if runs["flowing"] and runs["arrested"]]
+def unresolved_reason(fit):
+    """Why a fit is not scored (None if it is resolved): no decided trial on one side, or a
+    95 % interval reaching the end of the searched hstop range (arrest_probability)."""
+    if fit.resolved:
+        return None
+    if fit.hstop is None:
+        sides = {t.outcome for t in fit.decided}
+        return (f"no decided bracket ({len(fit.decided)} decided trial(s), "
+                f"{' and '.join(sorted(sides)) or 'none'} only; {len(fit.undecided)} undecided)")
+    low, high = fit.intervals["95%"]
+    return f"the 95 % interval [{low:.2f}, {high:.2f}] d is open (it reaches the searched range's end)"
 
 
 def law_hstop(theta, rheology):
-    """(hstop (d), why it is not finite or None) of a law at θ (deg): inf where no layer
-    flows (tanθ ≤ μs, or hstop beyond 200 d), nan where the law has no steady state at all
-    (tanθ at or beyond its μ2: ModelValidityError)."""
+    """(hstop (d), why it is not finite or None) of a law at θ (deg), the layer's geometric
+    thickness: inf where no layer flows (tanθ ≤ μs, or hstop beyond 200 d), nan where the law
+    has no steady state at all (tanθ at or beyond its μ2: ModelValidityError)."""
     try:
         h = float(stopping_height(theta, rheology).hstop[0])
     except ModelValidityError as err:
@@ -109,68 +76,92 @@ def law_hstop(theta, rheology):
                f"{rheology.mu_s:.3g}, or hstop > 200 d)")
 
 
-def hstop_test(cases, rheologies, curve_angles=None, brackets=None):
-    """DEM arrest bracket per angle against each law's hstop. Tolerance: the bracket's
-    half-width plus H_UNCERTAINTY. The rows also hold each law's hstop(θ) on
-    ``curve_angles`` (deg; default CURVE_ANGLES) for the figure.
+def hstop_tolerance(fit, model):
+    """d: the distance from the fit's hstop to its 95 % interval's end on the side of
+    ``model`` (d, or None: the upper side, where a law that never stops lies), so that
+    |model − hstop| ≤ tolerance is model ∈ the 95 % interval (hstop_test)."""
+    low, high = fit.intervals["95%"]
+    return fit.hstop - low if model is not None and model < fit.hstop else high - fit.hstop
+
+
+def fit_row(fit):
+    """A fit for comparison.json: arrest_probability's HstopFit.to_dict without the trial
+    list (the thresholds section has it), with why it is not scored and its seeds."""
+    row = {k: v for k, v in fit.to_dict().items() if k != "trials"}
+    return {**row, "unresolved": unresolved_reason(fit), "n_seeds": len({t.seed for t in fit.decided})}
+
+
+def hstop_metrics(fit, rheologies, density):
+    """(metrics, {law: model hstop, d}) at one resolved fit's angle (hstop_test)."""
+    theta, metrics, models = fit.theta, [], {}
+    weight = density(np.tan(np.radians(theta)))
+    for law, rheology in rheologies.items():
+        h_model, why = law_hstop(theta, rheology)
+        value = weight * h_model if np.isfinite(h_model) else None
+        models[law] = weight * h_model
+        tolerance = hstop_tolerance(fit, value)
+        metrics.append(Metric(
+            "hstop", f"theta{theta:g}", None, law, fit.hstop, fit.error, value, tolerance,
+            within(fit.hstop, value, tolerance),
+            "the DEM's 95 % interval of P(arrest | h) = 1/2 on the model's side (profile likelihood; "
+            "dem_err: half the 68 % interval); nominal thicknesses on both sides (the law's hstop "
+            f"times its layer's phi/phi_u = {weight:.3g}), so no thickness widening", why))
+    return metrics, models
+
+
+def hstop_test(cases, rheologies, curve_angles=None, fits=None, density=None):
+    """The DEM's hstop per angle (reference_fits) against each law's: a metric per law at
+    each resolved angle (hstop_metrics; tolerance: the model must lie in the DEM's 95 %
+    interval, hstop_tolerance; the interval is asymmetric, so the tolerance is the
+    distance to its end on the model's side, and dem_err, half the 68 % interval's width,
+    is a symmetric summary for the tables only). No widening for thickness: the DEM's h is
+    the trials' grain count and the law's is the same count (module docstring), so neither
+    carries the measured thickness's bin uncertainty (metrics.H_UNCERTAINTY). An unresolved
+    angle is in the data, with why, and gives no metric. The rows also hold each law's
+    nominal hstop(θ) on ``curve_angles`` (deg; default CURVE_ANGLES) for the figure.
 
     Parameters
     ----------
     cases : list of DemCase
-        Processed runs (an unsteady chute's thermo series is read).
+        Processed runs (the trials' thermo series are read).
     rheologies : dict
         {law: rheology}.
     curve_angles : array_like, optional
         Degrees.
-    brackets : list of dict, optional
-        hstop_brackets(cases), when already read.
+    fits : dict, optional
+        reference_fits(cases), when already read.
+    density : callable, optional
+        density(tanθ) = φ̂ of a law's layer (Scoring.density); default 1.
 
     Returns
     -------
     metrics : list of Metric
     data : dict
-        {"angles": per angle with both sides, {theta (deg), arrested_h, flowing_h (d),
-        protocol, trials, models: {law: hstop, d}}; "curves": {law: {theta, hstop}} (none
-        without an angle); "hstart": start_brackets(cases); "box_checks": box_checks(cases)}.
+        {"angles": per angle with a fit, fit_row's fields and models: {law: hstop, d} where
+        resolved; "curves": {law: {theta, hstop}} (none without a resolved angle);
+        "hstart": start_brackets(cases); "box_checks": box_checks(cases)}.
     """
+    density = density or (lambda mu=None: 1.0)
     metrics, rows = [], []
-    for bracket in hstop_brackets(cases) if brackets is None else brackets:
-        theta, lo, hi = bracket["theta"], bracket["arrested_h"], bracket["flowing_h"]
-        row = {**bracket, "models": {}}
-        for law, rheology in rheologies.items():
-            h_model, why = law_hstop(theta, rheology)
-            row["models"][law] = h_model
-            tolerance = abs(hi - lo) / 2 + H_UNCERTAINTY
-            metrics.append(Metric(
-                "hstop", f"theta{theta:g}", None, law, (lo + hi) / 2, abs(hi - lo) / 2,
-                h_model if np.isfinite(h_model) else None, tolerance,
-                within((lo + hi) / 2, h_model if np.isfinite(h_model) else None, tolerance),
-                f"DEM bracket half-width + {H_UNCERTAINTY} d thickness uncertainty", why))
+    for fit in (reference_fits(cases) if fits is None else fits).values():
+        row = {**fit_row(fit), "models": {}}
+        if fit.resolved:
+            found, row["models"] = hstop_metrics(fit, rheologies, density)
+            metrics += found
         rows.append(row)
     grid = CURVE_ANGLES if curve_angles is None else np.asarray(curve_angles, float)
-    curves = {law: {"theta": grid.tolist(), "hstop": [law_hstop(t, rheology)[0] for t in grid]}
-              for law, rheology in rheologies.items()} if rows else {}
+    weights = [density(np.tan(np.radians(t))) for t in grid]
+    curves = ({law: {"theta": grid.tolist(), "hstop": [w * law_hstop(t, rheology)[0] for t, w in zip(grid, weights)]}
+               for law, rheology in rheologies.items()} if any(r["resolved"] for r in rows) else {})
     return metrics, {"angles": rows, "curves": curves, "hstart": start_brackets(cases),
                      "box_checks": box_checks(cases)}
 
 
-def _trial_sides(cases, keep):
-    """{(θ in deg, box in d): ([h arrested], [h still moving at t_max])} of the processed
-    bisection trials (validation.campaigns.bisection) whose record ``keep(trial)`` accepts."""
-    sides = {}
-    for case in cases:
-        trial = case.bisection
-        if trial is None or case.status not in ("finished", "arrested") or not keep(trial):
-            continue
-        stopped, moving = sides.setdefault((case.theta, trial["box"]), ([], []))
-        (stopped if case.status == "arrested" else moving).append(case.h)
-    return sides
-
-
 def start_brackets(cases):
-    """[{theta, resting_h, started_h}] of the hstart bisections' trials (a layer tilted from
-    rest: the thickest that did not start and the thinnest that did, d), by angle; an angle
-    needs both. Only trials in the reference box (bisection.REFERENCE_BOX) count.
+    """[{theta, resting_h, started_h}] of the hstart bisections' trials in the reference box
+    (a layer tilted from rest: the thickest that did not start and the thinnest that did,
+    d), by angle; an angle needs both. A threshold from rest is hysteresis's other branch,
+    shown beside hstop, not fitted.
 
     Parameters
     ----------
@@ -182,24 +173,36 @@ def start_brackets(cases):
     list of dict
         θ in degrees, ascending.
     """
-    sides = _trial_sides(cases, lambda trial: trial.get("start") == "rest" and trial["box"] == REFERENCE_BOX)
+    sides = {}
+    for case in cases:
+        trial = case.bisection
+        if (trial is None or case.status not in ("finished", "arrested") or trial.get("start") != "rest"
+                or trial["box"] != REFERENCE_BOX):
+            continue
+        resting, started = sides.setdefault(case.theta, ([], []))
+        (resting if case.status == "arrested" else started).append(case.h)
     return [{"theta": theta, "resting_h": max(resting), "started_h": min(started)}
-            for (theta, _), (resting, started) in sorted(sides.items()) if resting and started]
+            for theta, (resting, started) in sorted(sides.items()) if resting and started]
 
 
 def box_checks(cases):
-    """The hstop bisections of the processed runs `cases` in a box other than the reference
-    one: [{theta (deg, ascending), box (its side, d), arrested_h, flowing_h}], the thickest
-    trial that arrested and the thinnest that flowed (d; None for a side without a trial
-    yet)."""
-    sides = _trial_sides(cases, lambda trial: trial.get("start", "flowing") == "flowing"
-                         and trial["box"] != REFERENCE_BOX)
-    return [{"theta": theta, "box": box, "arrested_h": max(stopped, default=None),
-             "flowing_h": min(flowed, default=None)} for (theta, box), (stopped, flowed) in sorted(sides.items())]
+    """The arrest trials in a box other than the reference one, fitted at their own (θ, box)
+    (arrest_probability.fits): [fit_row], θ ascending.
+
+    Parameters
+    ----------
+    cases : list of DemCase
+
+    Returns
+    -------
+    list of dict
+    """
+    return [fit_row(fit) for (theta, box), fit in arrest_probability.fits(cases).items() if box != REFERENCE_BOX]
 
 
 class StoppingHeight(Family):
-    """The stopping height hstop(θ) (fig. 5); its evidence: the DEM's arrest brackets."""
+    """The stopping height hstop(θ) (fig. 5); its evidence: the DEM's P(arrest | h) fits in
+    the reference box (reference_fits)."""
 
     name = "hstop"
     title = "stopping height (fig. 5)"
@@ -207,13 +210,13 @@ class StoppingHeight(Family):
     needs = ("hstop",)
 
     def evidence(self, cases):
-        return hstop_brackets(cases)
+        return reference_fits(cases)
 
     def score(self, cases, rheologies, scoring):
-        return hstop_test(cases, rheologies, brackets=scoring.evidence["hstop"])
+        return hstop_test(cases, rheologies, fits=scoring.evidence["hstop"], density=scoring.density)
 
     def figure(self, data, folder, drawing):
-        if not data["angles"]:
+        if not any(r["hstop"] is not None for r in data["angles"]):
             return {}
         save(hstop_figure(data, drawing.laws, drawing.parameters, drawing.held_out), folder / "hstop.png")
         return {"Stopping height": folder / "hstop.png"}
@@ -222,8 +225,17 @@ class StoppingHeight(Family):
         return {"Stopping height": stopping_height_caption(data)} if data["angles"] else {}
 
 
+def fit_text(row):
+    """'hstop = 3.56 d, 68 % [2.79, 3.98], 95 % [2.50, 4.75]' of a fit_row, or why there is
+    no threshold."""
+    if row["hstop"] is None:
+        return "no threshold"
+    (l68, h68), (l95, h95) = row["intervals"]["68%"], row["intervals"]["95%"]
+    return f"hstop = {row['hstop']:.2f} d, 68 % [{l68:.2f}, {h68:.2f}], 95 % [{l95:.2f}, {h95:.2f}]"
+
+
 def stopping_height_caption(hstop):
-    """The lines under the stopping-height figure: the DEM brackets and their protocol, the
+    """The lines under the stopping-height figure: each angle's fit (scored or why not), the
     hstart brackets and the box checks (d).
 
     Parameters
@@ -236,10 +248,14 @@ def stopping_height_caption(hstop):
     list of str
     """
     angles = hstop["angles"]
-    lines = ["DEM hstop brackets (d; bisection: MercuryDPM's protocol, "
-             "validation/campaigns/bisection.py; ladder: the coarse runs):", ""] + [
-        f"- {r['theta']:g} deg: [{r['arrested_h']:g}, {r['flowing_h']:g}] ({r.get('protocol', 'ladder')}, "
-        f"{len(r.get('trials', []))} runs)" for r in angles] + [""]
+    lines = [f"DEM hstop: P(arrest | h) = 1/2 over every trial in the {REFERENCE_BOX:g} x {REFERENCE_BOX:g} d box "
+             "(ladder, bisection, ensemble; Firth-penalised logistic fit, profile-likelihood intervals: "
+             "validation/scoring/arrest_probability.py); h is the nominal thickness (grain volume / "
+             "(phi_u x base area)), the laws' hstop times their layer's phi/phi_u. A law passes inside the "
+             "95 % interval. Unresolved angles are shown, not scored:", ""]
+    lines += [f"- {r['theta']:g} deg: {fit_text(r)} ({r['n_trials']} decided trials, {r['n_arrested']} arrested, "
+              f"{r['n_seeds']} seed(s)" + (f", {r['n_undecided']} undecided" if r["n_undecided"] else "") + ")"
+              + ("" if r["resolved"] else f": not scored, {r['unresolved']}") for r in angles] + [""]
     lines += [f"- hstart at {r['theta']:g} deg (a layer tilted from rest that starts): [{r['resting_h']:g}, "
               f"{r['started_h']:g}] d" for r in hstop.get("hstart", [])] + ([""] if hstop.get("hstart") else [])
     checks = hstop.get("box_checks", [])
@@ -249,50 +265,50 @@ def stopping_height_caption(hstop):
 
 
 def box_check_line(check, reference):
-    """A caption line: an hstop bisection in another box (box_checks) against the
-    reference box's bracket at its angle (a hstop_test row, or None). The same (the brackets
-    overlap); moved by one bracket width (they touch: one trial thickness went opposite ways,
-    which the box or that trial's chaotic arrest may do, not told apart by one trial each);
-    moved farther (the box changes hstop); or under way.
+    """A caption line: the fit in another box (box_checks) against the reference box's at
+    its angle (a hstop_test row, or None): whether their 95 % intervals overlap (the box
+    does not move hstop beyond the DEM's uncertainty) or not (it does), or that either has
+    no threshold yet.
 
     Parameters
     ----------
-    check : dict
-        theta (deg), box (d), arrested_h and flowing_h (d, or None).
-    reference : dict or None
-        theta, arrested_h, flowing_h (d) in the reference box.
+    check, reference : dict
+        fit_row's fields (reference None: no fit at that angle in the reference box).
 
     Returns
     -------
     str
     """
-    side = lambda h: "?" if h is None else f"{h:g}"
-    low, high = check["arrested_h"], check["flowing_h"]
-    line = (f"- box check at {check['theta']:g} deg: hstop in [{side(low)}, {side(high)}] d in a "
-            f"{check['box']:g} x {check['box']:g} d box")
+    line = (f"- box check at {check['theta']:g} deg, {check['box']:g} x {check['box']:g} d box: {fit_text(check)} "
+            f"({check['n_trials']} decided trials)")
     if reference is None:
         return line
-    ref_low, ref_high = reference["arrested_h"], reference["flowing_h"]
-    line += f", [{ref_low:g}, {ref_high:g}] in {REFERENCE_BOX:g} x {REFERENCE_BOX:g} d"
-    below, above = high is not None and high <= ref_low, low is not None and low >= ref_high
-    if None in (low, high):
-        return line + (": under way" + (f", h = {high:g} flowed where the smaller box arrested it" if below else
-                                        f", h = {low:g} arrested where the smaller box let it flow" if above else ""))
-    if not (below or above):
-        return line + ": the same bracket (the box does not change hstop at this resolution)"
-    if high == ref_low or low == ref_high:
-        width, trial = high - low, high if below else low
-        return line + (f": one bracket width {'lower' if below else 'higher'} ({width:g} d): the trial at "
-                       f"h = {trial:g} went opposite ways, the box's effect or that trial's chaotic arrest "
-                       "(one trial each)" + (f", within the hstop scores' {H_UNCERTAINTY:g} d thickness tolerance"
-                                             if width <= H_UNCERTAINTY else ""))
-    return line + (f": {'lower' if below else 'higher'} by more than a bracket width, so the {REFERENCE_BOX:g} d "
-                   "brackets (and the hstop scores) depend on the box")
+    line += f"; {REFERENCE_BOX:g} x {REFERENCE_BOX:g} d: {fit_text(reference)}"
+    if check["hstop"] is None or reference["hstop"] is None:
+        return line + ": no comparison yet"
+    (low, high), (ref_low, ref_high) = check["intervals"]["95%"], reference["intervals"]["95%"]
+    if low <= ref_high and ref_low <= high:
+        return line + ": the 95 % intervals overlap (no box effect resolved)"
+    return line + f": the 95 % intervals are apart, the {REFERENCE_BOX:g} d hstop depends on the box"
+
+
+def _draw_fit(ax, row, dx, colour, label, alpha=1.0):
+    """One fit at θ + dx: hstop (filled if resolved, hollow if not) with its 95 % (thin) and
+    68 % (thick) intervals; returns the thicknesses drawn (d), for the axis' range."""
+    if row["hstop"] is None:
+        return []
+    (l68, h68), (l95, h95) = row["intervals"]["68%"], row["intervals"]["95%"]
+    theta = row["theta"] + dx
+    ax.plot([theta] * 2, [l95, h95], "-", color=colour, lw=1, alpha=alpha)
+    ax.plot([theta] * 2, [l68, h68], "-", color=colour, lw=4, alpha=0.5 * alpha)
+    ax.plot(theta, row["hstop"], "o", color=colour, mfc=colour if row["resolved"] else "w", ms=5, label=label)
+    return [row["hstop"], min(h68, 3 * row["hstop"])]
 
 
 def hstop_figure(hstop, laws, parameters, held_out):
-    """Fig. 5b: the DEM arrest brackets (stopped and flowing thicknesses; bisection or
-    ladder) and each law's hstop(θ) curve; the angle whose bracket fitted a free length is
+    """Fig. 5b: the DEM's hstop(θ) with its 68 % (thick) and 95 % (thin) intervals (filled:
+    scored; hollow: unresolved), the box checks (purple) and hstart brackets (blue) beside
+    them, and each law's nominal hstop(θ) curve; the angle that fitted a free length is
     marked. A law with hstop = 0 wherever it flows (the local law) is said in the legend.
     The matplotlib Figure of ``hstop`` (comparison.json's "hstop": angles, curves, hstart,
     box_checks; h in d) for the ``laws`` drawn, their set's label ``parameters`` and the
@@ -300,47 +316,33 @@ def hstop_figure(hstop, laws, parameters, held_out):
     plt = pyplot()
     angles, curves = hstop["angles"], hstop.get("curves", {})
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for k, row in enumerate(angles):
-        ax.plot([row["theta"]] * 2, [row["arrested_h"], row["flowing_h"]], "-", color="0.5", lw=4,
-                label="DEM bracket" if k == 0 else None)
-        ax.plot(row["theta"], row["arrested_h"], "rx", label="DEM stopped" if k == 0 else None)
-        ax.plot(row["theta"], row["flowing_h"], "go", mfc="none", label="DEM flowing" if k == 0 else None)
+    heights, first = [], {True: "DEM hstop (68/95 %)", False: "DEM, unresolved (not scored)"}
+    for row in angles:
+        heights += _draw_fit(ax, row, 0.0, "k", first.pop(row["resolved"], None))
         if hstop_metric_name(row["theta"]) in held_out:
-            ax.annotate("fitted (held out)", (row["theta"], row["flowing_h"]), textcoords="offset points",
+            ax.annotate("fitted (held out)", (row["theta"], row["hstop"]), textcoords="offset points",
                         xytext=(4, 6), fontsize=7)
-    beside = _draw_hstart_and_box_checks(ax, hstop.get("hstart", []), hstop.get("box_checks", []))
-    theta = [r["theta"] for r in angles]
-    top = 1.8 * max([r["flowing_h"] for r in angles] + beside)
+    for k, row in enumerate(hstop.get("box_checks", [])):
+        heights += _draw_fit(ax, row, 0.15, "tab:purple", f"DEM, {row['box']:g} x {row['box']:g} d box" if k == 0 else None)
+    for k, row in enumerate(hstop.get("hstart", [])):
+        ax.plot([row["theta"] - 0.15] * 2, [row["resting_h"], row["started_h"]], "-", color="tab:blue", lw=4,
+                alpha=0.5, label="DEM hstart bracket (from rest)" if k == 0 else None)
+        heights.append(row["started_h"])
+    scored = [r for r in angles if r["resolved"]]
+    theta = [r["theta"] for r in angles if r["hstop"] is not None]
+    top = 1.5 * max(heights or [1.0])
     for law in laws:
-        curve = curves.get(law) or {"theta": theta, "hstop": [r["models"][law] for r in angles]}
+        curve = curves.get(law) or {"theta": [r["theta"] for r in scored], "hstop": [r["models"][law] for r in scored]}
         values = np.array(curve["hstop"], float)
         if np.all((values == 0) | ~np.isfinite(values)):
             ax.plot([], [], STYLES.get(law, "-"), color="k", label=f"{law}: hstop = 0 (no finite-size arrest)")
             continue
         ax.plot(curve["theta"], np.where(values <= top, values, np.nan), STYLES.get(law, "-"), color="k",
                 label=f"{law} ({parameters})")
-        ax.plot(theta, [r["models"][law] for r in angles], MARKERS.get(law, "o"), color="k", mfc="w", ms=4)
-    protocols = sorted({r.get("protocol", "ladder") for r in angles})
-    ax.set(xlabel="theta (deg)", ylabel="h / d", ylim=(0, top),
-           title=f"stopping height, {parameters} parameters (DEM: {', '.join(protocols)})",
+        ax.plot([r["theta"] for r in scored], [r["models"][law] for r in scored], MARKERS.get(law, "o"),
+                color="k", mfc="w", ms=4)
+    ax.set(xlabel="theta (deg)", ylabel="h / d (nominal: grain volume / (phi_u A))", ylim=(0, top),
+           title=f"stopping height, {parameters} parameters (DEM: P(arrest | h) = 1/2)",
            xlim=(min(theta) - 1, max(theta) + 1))
     ax.legend(fontsize=7, handlelength=3)
     return fig
-
-
-def _draw_hstart_and_box_checks(ax, hstart, checks):
-    """The brackets shown beside the scored ones: hstart from rest (start_brackets,
-    blue) and the box checks (box_checks, purple; one side so far is a triangle
-    pointing to where hstop is). Returns their thicknesses (d), for the axis' range."""
-    for k, row in enumerate(hstart):
-        ax.plot([row["theta"]] * 2, [row["resting_h"], row["started_h"]], "-", color="tab:blue", lw=4,
-                alpha=0.5, label="DEM hstart bracket (from rest)" if k == 0 else None)
-    heights = [row["started_h"] for row in hstart]
-    for k, row in enumerate(checks):
-        sides = [h for h in (row["arrested_h"], row["flowing_h"]) if h is not None]
-        marker = "s" if len(sides) == 2 else "v" if row["arrested_h"] is None else "^"
-        ax.plot([row["theta"] + 0.15] * len(sides), sides, marker + "-", color="tab:purple", ms=5, mfc="none",
-                label=f"DEM, {row['box']:g} x {row['box']:g} d box" if k == 0 else None)
-        heights += sides
-    return heights
-

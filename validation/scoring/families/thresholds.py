@@ -1,9 +1,9 @@
 """The DEM's own uncertainty, shown beside the scores (issue #29): hstop(θ) as the thickness
 at which P(arrest | h) = 1/2 over every trial (validation.scoring.arrest_probability), the
 t_max check, and the spread of the surface speed over realizations (validation.scoring.
-realizations). A report section, no metric: the stopping-height and speed scores still
-read the brackets and one realization's block errors, and this section says by how much
-those understate the DEM's uncertainty.
+realizations). A report section, no metric: it shows every (θ, box) fit with its trials
+(the stopping-height and flow-rule families score the reference box's, families.hstop),
+and the speeds' spread over realizations beside the scores' block errors.
 
 h in d (nominal thickness), θ in degrees, speeds in √(gd), times in √(d/g)."""
 import numpy as np
