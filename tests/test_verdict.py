@@ -130,6 +130,24 @@ def test_a_held_out_metric_is_not_counted():
     assert cell["chi2_dof"] == pytest.approx(((9.0 - 5.0) / 0.5) ** 2)
 
 
+def test_the_nominal_verdict_counts_the_primary_thickness_convention_only():
+    """A flow-rule Fr in both conventions: the primary (nominal) passes, the alternative
+    (measured) fails. The nominal verdict is the primary's, 1/1 (the alternative counts in
+    half of the verdict draws, tests/test_realizations.py), and the metric table notes why
+    the alternative row is not counted."""
+    from validation.scoring.metrics import format_metrics
+
+    metric = {"family": "flowrule", "subject": "chute_t24_h6", "law": "nonlocal", "dem": 0.3, "dem_err": 0.01,
+              "tolerance": 0.02, "reason": "", "parameters": "calibrated", "held_out": False, "missing": None}
+    metrics = [{**metric, "name": "flowrule/chute_t24_h6/froude", "quantity": "froude", "model": 0.3,
+                "passed": True, "convention": "nominal", "alternative": False},
+               {**metric, "name": "flowrule/chute_t24_h6/froude_measured", "quantity": "froude_measured",
+                "model": 0.5, "passed": False, "convention": "measured", "alternative": True}]
+    cell = verdict.summarize(metrics)["calibrated"]["nonlocal"]["flowrule"]
+    assert (cell["passed"], cell["scored"]) == (1, 1)
+    assert "measured thickness convention: not in the nominal verdict" in format_metrics(metrics, markdown=True)
+    assert "nonlocal: 1 of 1 within tolerance" in format_metrics(metrics)
+
 def test_ondem_outcomes_set_each_case_against_both_expectations():
     from validation.scoring.families.ondem import ondem_outcomes, outcome_lines
 

@@ -50,7 +50,13 @@ class Metric:
     on the ensemble or the spread model, validation.scoring.realizations) and how its
     tolerance is made, tolerance = ``sigmas`` √(dem_err² + model_err²) + ``allowance``:
     ``model_err`` (1σ, the calibration's uncertainty propagated into the model value,
-    validation.scoring.uncertainty.with_model_errors) is None until it is known."""
+    validation.scoring.uncertainty.with_model_errors) is None until it is known.
+
+    A family that scores one quantity in two thickness conventions (the flow rule) marks
+    each metric's ``convention`` (its name, e.g. "nominal") and the second convention's
+    ``alternative`` (True): the verdict draws count each convention in half of the draws
+    (validation.scoring.uncertainty.draw_outcomes), the nominal verdict counts the primary
+    one only (verdict.summarize). None and False for every other metric."""
 
     family: str
     subject: str
@@ -69,6 +75,8 @@ class Metric:
     sigmas: float | None = None
     allowance: float | None = None
     model_err: float | None = None
+    convention: str | None = None
+    alternative: bool = False
 
     @property
     def name(self):
@@ -125,7 +133,8 @@ def compared(family, subject, quantity, law, dem, model, allowance, reason, miss
 def format_metrics(metrics, markdown=False):
     """The metrics (Metric objects or their dicts) as a table: plain text, or Markdown with
     the parameter set of each row ('paper' | 'calibrated', when marked), held-out rows
-    marked as such (they fitted a parameter and are not counted) and why a value is '-'.
+    marked as such (they fitted a parameter and are not counted), rows of an alternative
+    thickness convention noted (not counted either) and why a value is '-'.
 
     Parameters
     ----------
@@ -155,18 +164,22 @@ def format_metrics(metrics, markdown=False):
     lines = [f"{header[0]:50s} {header[1]:8s} {header[2]:10s} " + " ".join(f"{h:>9s}" for h in header[3:])]
     lines += [f"{c[0]:50s} {c[1]:8s} {c[2]:10s} " + " ".join(f"{v:>9s}" for v in c[3:]) for c in cells]
     for law in sorted({m["law"] for m in rows}):
-        mine = [m for m in rows if m["law"] == law and not m.get("held_out")]
+        mine = [m for m in rows if m["law"] == law and not m.get("held_out") and not m.get("alternative")]
         lines.append(f"{law}: {sum(m['passed'] for m in mine)} of {len(mine)} within tolerance")
     return "\n".join(lines)
 
 
 def _why_dash(m):
-    """Why a metric row shows '-' (or that it is held out), for the Markdown table."""
+    """Why a metric row shows '-' (or that it is held out, or in an alternative thickness
+    convention), for the Markdown table."""
     notes = [m["missing"]] if m.get("missing") else []
     if m["dem_err"] is None and m["dem"] is not None:
         notes.append("+-: a trend's DEM slope has no error bar of its own here")
     if m.get("held_out"):
         notes.append("held out: it fitted the law's free length, so it is not a test")
+    if m.get("alternative"):
+        notes.append(f"{m['convention']} thickness convention: not in the nominal verdict, counted in half "
+                     "of the verdict draws")
     return "; ".join(notes)
 
 

@@ -4,7 +4,9 @@ report's opening table. Which laws are scored with which parameters is law_sets'
 Summary per law and test (the metric's family, a key of FAMILIES, the registry of
 validation.scoring.families): passed over scored, and χ²/dof = mean of ((model −
 DEM)/DEM error)² over the scored metrics with a value and an error (trend metrics count in
-passed/scored only). Held-out metrics (they fitted a parameter) are left out."""
+passed/scored only). Held-out metrics (they fitted a parameter) are left out, and so are a
+family's metrics in its alternative thickness convention (Metric.alternative): they count
+in half of the verdict draws (validation.scoring.uncertainty), not in the nominal verdict."""
 import math
 
 
@@ -14,7 +16,7 @@ from validation.scoring.uncertainty import DECIDED, N_DRAWS
 
 def summarize(metrics):
     """{parameters label: {law: {test: {passed, scored, chi2_dof, n_chi2}}}} of metric dicts,
-    leaving out held-out metrics.
+    leaving out held-out metrics and those of an alternative convention.
 
     Parameters
     ----------
@@ -28,7 +30,7 @@ def summarize(metrics):
     """
     out = {}
     for m in metrics:
-        if m["held_out"]:
+        if m["held_out"] or m.get("alternative"):
             continue
         cell = out.setdefault(m["parameters"], {}).setdefault(m["law"], {}).setdefault(
             m["family"], {"passed": 0, "scored": 0, "chi2": 0.0, "n_chi2": 0})
@@ -175,7 +177,7 @@ def row_cells(label, law, parameters, tests, families, metrics, reasons, draws=N
     cells, ratios = [], []
     for family in families:
         mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
-                and not m["held_out"] and m["family"] == family]
+                and not m["held_out"] and not m.get("alternative") and m["family"] == family]
         cell, why = tests.get(family), no_value_reason(law, family, mine)
         if cell is None:
             cells.append("not scored")
