@@ -16,11 +16,12 @@ from rheo_model.thresholds import stopping_height
 from validation.scoring.calibration import check_matching, fit_law
 from validation.post.chute_data import bulk_point, dem_shape
 from validation.campaigns.dem_case import DemCase
+from validation.scoring.families import FAMILIES
 from validation.scoring.families.concave import concave_profile_test
 from validation.scoring.families.hstop import hstop_test
 from validation.scoring.families.shear_band import shear_band_test
-from support.synthetic import CONTACT, arrest_trial, arrest_trials, model_chute_profile, model_provenance, model_shear_case
-from validation.scoring.families import FAMILIES
+from support.synthetic import (CONTACT, TRIAL_SEEDS, arrest_trial, arrest_trials, model_chute_profile,
+                               model_provenance, model_shear_case)
 
 NONLOCAL = SelfActivated()
 LOCAL = LocalMuI(mu_s=NONLOCAL.mu_s)
@@ -67,17 +68,23 @@ def test_concave_test_passes_for_the_model_that_made_the_data():
 
 def test_the_hstop_score_passes_the_true_hstop_and_fails_one_three_widths_away():
     """Arrest trials drawn from a logistic P(arrest | h) about the law's own hstop(24 deg):
-    the law passes. The same trials 3 widths of the 95 % interval thinner (a translation:
-    the fit and its interval move with it) put the law 3 such widths above the DEM's
-    hstop: it fails, as the local law (hstop = 0) does. A layer at rest that never started
-    is no trial: beside flowing trials only, it leaves the angle without a bracket and
-    without a metric."""
+    the law passes. The metric is the fit's: its hstop, half its 68 % interval as the
+    error, the 4 seeds of the trials as its realizations and the fit named as the source,
+    the tolerance 2 sigma + the grid's 0.01 d (exact: they are the same numbers). The same
+    trials 3 widths of the 95 % interval thinner (a translation: the fit and its interval
+    move with it) put the law 3 such widths above the DEM's hstop: it fails, as the local
+    law (hstop = 0) does. A layer at rest that never started is no trial: beside flowing
+    trials only, it leaves the angle without a bracket and without a metric."""
     hstop = float(stopping_height(24.0, NONLOCAL).hstop[0])
     trials = arrest_trials(24.0, hstop, np.random.default_rng(24))
     metrics, data = hstop_test(trials, {"local": LOCAL, "nonlocal": NONLOCAL}, curve_angles=[24.0])
     by_law = {m.law: m for m in metrics}
     assert by_law["nonlocal"].passed and not by_law["local"].passed  # local hstop = 0
-    low, high = data["angles"][0]["intervals"]["95%"]
+    row, mine = data["angles"][0], by_law["nonlocal"]
+    (low68, high68), (low, high) = row["intervals"]["68%"], row["intervals"]["95%"]
+    assert (mine.dem, mine.dem_err) == (row["hstop"], (high68 - low68) / 2)
+    assert mine.tolerance == 2 * mine.dem_err + 0.01 and mine.n_realizations == len(TRIAL_SEEDS)
+    assert "P(arrest | h) = 1/2 of 20 decided trials on 4 seed(s)" in mine.spread_source
     shift = 3 * (high - low) / 2
     moved = [replace(t, provenance={**t.provenance, "geometry": {**t.geometry, "h": t.h - shift}}) for t in trials]
     assert not hstop_test(moved, {"nonlocal": NONLOCAL}, curve_angles=[24.0])[0][0].passed

@@ -23,7 +23,9 @@ from validation.campaigns.bisection import REFERENCE_BOX
 from validation.scoring import arrest_probability
 from validation.scoring.families.base import Family
 from validation.scoring.figures import MARKERS, STYLES, pyplot, save
-from validation.scoring.metrics import Metric, metric_name, within
+from validation.scoring.arrest_probability import GRID_MARGIN, GRID_STEP
+from validation.scoring.metrics import compared, metric_name
+from validation.scoring.realizations import RealizationValue
 
 CURVE_ANGLES = np.arange(19.0, 27.01, 0.25)
 """Degrees: where each law's hstop(θ) curve is drawn."""
@@ -76,12 +78,16 @@ def law_hstop(theta, rheology):
                f"{rheology.mu_s:.3g}, or hstop > 200 d)")
 
 
-def hstop_tolerance(fit, model):
-    """d: the distance from the fit's hstop to its 95 % interval's end on the side of
-    ``model`` (d, or None: the upper side, where a law that never stops lies), so that
-    |model − hstop| ≤ tolerance is model ∈ the 95 % interval (hstop_test)."""
-    low, high = fit.intervals["95%"]
-    return fit.hstop - low if model is not None and model < fit.hstop else high - fit.hstop
+def fit_value(fit):
+    """The DEM hstop of a resolved fit as the scores take a DEM value (realizations.
+    RealizationValue): mean = fit.hstop (d), err = half its 68 % profile-likelihood interval
+    (d), n = the seeds its decided trials ran on, spread = the relative 1σ of one trial's
+    threshold, π s/(√3 hstop) (s the logistic width, d: a logistic's standard deviation is
+    π s/√3), source naming the fit."""
+    seeds = tuple(sorted({t.seed for t in fit.decided}))
+    return RealizationValue(fit.hstop, fit.error, len(seeds), float(np.pi * fit.width / (np.sqrt(3) * fit.hstop)),
+                            f"P(arrest | h) = 1/2 of {len(fit.decided)} decided trials on {len(seeds)} seed(s) "
+                            "(Firth-penalised logistic fit, profile-likelihood 68 % interval)", seeds, ())
 
 
 def fit_row(fit):
@@ -93,32 +99,31 @@ def fit_row(fit):
 
 def hstop_metrics(fit, rheologies, density):
     """(metrics, {law: model hstop, d}) at one resolved fit's angle (hstop_test)."""
-    theta, metrics, models = fit.theta, [], {}
+    theta, metrics, models, dem = fit.theta, [], {}, fit_value(fit)
     weight = density(np.tan(np.radians(theta)))
     for law, rheology in rheologies.items():
         h_model, why = law_hstop(theta, rheology)
-        value = weight * h_model if np.isfinite(h_model) else None
         models[law] = weight * h_model
-        tolerance = hstop_tolerance(fit, value)
-        metrics.append(Metric(
-            "hstop", f"theta{theta:g}", None, law, fit.hstop, fit.error, value, tolerance,
-            within(fit.hstop, value, tolerance),
-            "the DEM's 95 % interval of P(arrest | h) = 1/2 on the model's side (profile likelihood; "
-            "dem_err: half the 68 % interval); nominal thicknesses on both sides (the law's hstop "
-            f"times its layer's phi/phi_u = {weight:.3g}), so no thickness widening", why))
+        metrics.append(compared(
+            "hstop", f"theta{theta:g}", None, law, dem, models[law] if np.isfinite(h_model) else None, GRID_STEP,
+            f"2 sigma of the DEM's P(arrest | h) = 1/2 thickness + the interval's {GRID_STEP:g} d reading; nominal "
+            f"thicknesses on both sides (the law's hstop times its layer's phi/phi_u = {weight:.3g}), so no "
+            "thickness widening", why))
     return metrics, models
 
 
 def hstop_test(cases, rheologies, curve_angles=None, fits=None, density=None):
     """The DEM's hstop per angle (reference_fits) against each law's: a metric per law at
-    each resolved angle (hstop_metrics; tolerance: the model must lie in the DEM's 95 %
-    interval, hstop_tolerance; the interval is asymmetric, so the tolerance is the
-    distance to its end on the model's side, and dem_err, half the 68 % interval's width,
-    is a symmetric summary for the tables only). No widening for thickness: the DEM's h is
-    the trials' grain count and the law's is the same count (module docstring), so neither
-    carries the measured thickness's bin uncertainty (metrics.H_UNCERTAINTY). An unresolved
-    angle is in the data, with why, and gives no metric. The rows also hold each law's
-    nominal hstop(θ) on ``curve_angles`` (deg; default CURVE_ANGLES) for the figure.
+    each resolved angle (hstop_metrics, metrics.compared: the DEM value and its error from
+    the fit, fit_value; tolerance 2σ of it plus the hstop grid's step, arrest_probability.
+    GRID_STEP, as its reading error). The profile likelihood may be asymmetric: the
+    verdict draws take the DEM hstop from it (HstopFit.draws), the 2σ tolerance is its
+    symmetric summary, and the caption quotes the 68 and 95 % intervals. No widening for
+    thickness: the DEM's h is the trials' grain count and the law's is the same count
+    (module docstring), so neither carries the measured thickness's bin uncertainty
+    (metrics.H_UNCERTAINTY). An unresolved angle is in the data, with why, and gives no
+    metric. The rows also hold each law's nominal hstop(θ) on ``curve_angles`` (deg;
+    default CURVE_ANGLES) for the figure.
 
     Parameters
     ----------
@@ -251,8 +256,11 @@ def stopping_height_caption(hstop):
     lines = [f"DEM hstop: P(arrest | h) = 1/2 over every trial in the {REFERENCE_BOX:g} x {REFERENCE_BOX:g} d box "
              "(ladder, bisection, ensemble; Firth-penalised logistic fit, profile-likelihood intervals: "
              "validation/scoring/arrest_probability.py); h is the nominal thickness (grain volume / "
-             "(phi_u x base area)), the laws' hstop times their layer's phi/phi_u. A law passes inside the "
-             "95 % interval. Unresolved angles are shown, not scored:", ""]
+             "(phi_u x base area)), the laws' hstop times their layer's phi/phi_u. A law passes within 2 sigma "
+             f"(sigma: half the 68 % interval) + {GRID_STEP:g} d; the verdict draws take hstop from the profile "
+             "likelihood itself. An angle is scored only when its 95 % interval closes within "
+             f"{GRID_MARGIN:g} d of its thickest arrested and thinnest flowing trial; unresolved angles are "
+             "shown, not scored:", ""]
     lines += [f"- {r['theta']:g} deg: {fit_text(r)} ({r['n_trials']} decided trials, {r['n_arrested']} arrested, "
               f"{r['n_seeds']} seed(s)" + (f", {r['n_undecided']} undecided" if r["n_undecided"] else "") + ")"
               + ("" if r["resolved"] else f": not scored, {r['unresolved']}") for r in angles] + [""]
