@@ -117,11 +117,12 @@ def _scorable(group):
 
 
 def held_out_target(fits, density):
-    """(theta, hstop) the free length is fitted on: of the resolved DEM fits (families.hstop.
-    reference_fits; an unresolved one is not scored, so it fits nothing either), the one
-    with the narrowest 68 % interval, ties to the smaller angle; None without one. hstop is
-    the law's geometric thickness holding the fit's nominal hstop at the layer's density:
-    nominal hstop / density(tanθ) (the stopping-height family's thickness convention).
+    """(θ, the law's hstop, the DEM's hstop) the free length is fitted on: of the resolved
+    DEM fits (families.hstop.reference_fits; an unresolved one is not scored, so it fits
+    nothing either), the one with the narrowest 68 % interval, ties to the smaller angle;
+    None without one. The law's hstop is the geometric thickness holding the fit's nominal
+    hstop at the layer's density: nominal hstop / density(tanθ) (the stopping-height
+    family's thickness convention).
 
     Parameters
     ----------
