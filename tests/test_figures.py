@@ -87,12 +87,12 @@ def test_the_flow_rule_leaves_a_law_without_hstop_out_of_the_legend_and_says_why
     fig = flow_rule.flow_rule_figure(data, LAWS, "calibrated")
     names = labels(fig.axes[0])
     assert "local" not in names and "nonlocal" in names and "ngf" in names
-    caption = flow_rule.FlowRule().captions(data)["Flow rule"][0]
+    caption = "\n".join(flow_rule.FlowRule().captions(data)["Flow rule"])
     assert "local: not drawn" in caption and "no h/hstop" in caption
     # a law that has an hstop is drawn and kept: the legend follows the data
     drawn = {"points": [flow_point(22, 3.0, local_has_hstop=True)], "lines": data["lines"]}
     assert "local" in labels(flow_rule.flow_rule_figure(drawn, LAWS, "calibrated").axes[0])
-    assert "not drawn" not in flow_rule.FlowRule().captions(drawn)["Flow rule"][0]
+    assert "not drawn" not in "\n".join(flow_rule.FlowRule().captions(drawn)["Flow rule"])
 
 
 def test_the_concave_profiles_draw_bagnold_behind_the_local_curve_and_cap_the_dem_bars():

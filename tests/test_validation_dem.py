@@ -35,11 +35,12 @@ def test_chute_bulk_obeys_force_balance(case):
 
 def test_dem_has_a_thickness_dependent_stopping_height_that_local_law_misses():
     # The local law has one critical angle: hstop = 0 above it (tanθ > μs at every
-    # angle tried). The DEM's P(arrest | h) fits must put hstop above 0 beyond their 68 %
-    # interval at two angles or more (the committed bisections and ladders, 20-26 deg:
-    # fewer is lost data); every resolved angle's local-law metric fails.
+    # angle tried). The DEM's P(arrest | h) fits must exclude hstop = 0 from their 95 %
+    # interval at two angles or more (the committed bisections, ladders and ensembles,
+    # 19-26 deg: fewer is lost data), resolved or not (an interval open on one side still
+    # bounds hstop on the other); every resolved angle's local-law metric fails.
     metrics, data = hstop_test(CASES, LAWS, curve_angles=[22.0])
-    finite = [r for r in data["angles"] if r["hstop"] is not None and r["intervals"]["68%"][0] > 0]
+    finite = [r for r in data["angles"] if r["hstop"] is not None and r["intervals"]["95%"][0] > 0]
     assert len(finite) >= 2, "the committed hstop trials are missing"
     local = [m for m in metrics if m.law == "local"]
     assert len(local) == sum(r["resolved"] for r in data["angles"]) and all(m.model == 0.0 for m in local)
@@ -111,17 +112,22 @@ def test_dem_stopping_height_falls_with_the_angle():
 
 
 def test_dem_flow_rule_rises_with_thickness():
-    """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) (nominal h, the scored
-    convention) grows with h beyond 2 sigma: independent of hstop, which only rescales x
-    at one angle."""
+    """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) (nominal h, the primary
+    convention) of the steady ensembles grows with h beyond 2 sigma of the two ensembles'
+    errors combined, each with its realization term (the seeds' spread, or the spread
+    model's for one seed: what the flow-rule metrics carry); independent of hstop, which
+    only rescales x at one angle. Ensembles less than 1 d apart (a box-size or time-step
+    twin at the same h) are not compared."""
     from validation.scoring.families.flow_rule import dem_point
     from validation.scoring.metrics import steady_flow
+    from validation.scoring.realizations import Realizations, ensembles
 
-    steady = [c for c in STEADY_CHUTES if steady_flow(c)]
-    assert len(steady) >= 4, "the committed steady chutes are missing"
-    for theta in sorted({c.theta for c in steady}):
-        at = sorted((dem_point(c.profile, theta, h=c.h) for c in steady if c.theta == theta), key=lambda p: p[0])
-        for thin, thick in zip(at, at[1:]):
-            if thick[0] - thin[0] < 1.0:  # a box-size or realization twin at the same h
-                continue
-            assert thick[1] - thin[1] > 2 * np.hypot(thick[2], thin[2]), (theta, thin, thick)
+    groups = ensembles([c for c in STEADY_CHUTES if steady_flow(c)])
+    assert len(groups) >= 4, "the committed steady chutes are missing"
+    values, _ = Realizations.of(CASES).values("froude", groups, lambda c: dem_point(c.profile, c.theta, h=c.h)[1:])
+    for theta in sorted({members[0].theta for members in groups.values()}):
+        at = sorted(((members[0].h, values[name]) for name, members in groups.items() if members[0].theta == theta),
+                    key=lambda pair: pair[0])
+        for (thin_h, thin), (thick_h, thick) in zip(at, at[1:]):
+            if thick_h - thin_h >= 1.0:
+                assert thick.mean - thin.mean > 2 * np.hypot(thick.err, thin.err), (theta, thin_h, thick_h)

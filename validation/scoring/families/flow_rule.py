@@ -7,46 +7,55 @@ onto one line Fr = β h/hstop(θ) + c. The paper notes that its self-activated m
 not collapse the points onto one line; the DEM decides on this material.
 
 Thickness conventions (issue #29 item 4), the same for the DEM and every law:
-- *nominal* (scored): equivalent masses. h is the nominal thickness, grain volume /
+- *nominal* (the primary): equivalent masses. h is the nominal thickness, grain volume /
   (φu × base area), of the flowing layer (the case's h) and of hstop (the arrest trials',
   families.hstop). A law's layer holds the same grains: its geometric thickness is h/φ̂,
   φ̂ = φ/φu of the material flowing at tanθ (Scoring.density), so its pressure at the base
   is the DEM's; its Fr is ū/√(h cosθ) with the same nominal h, and its x = h/hstop is its
   layer's thickness over its own hstop (both at the same φ̂: the ratio of its masses).
-- *measured* (shown, not scored): Pouliquen's own. h is the flowing layer's measured
+- *measured* (the alternative): Pouliquen's own. h is the flowing layer's measured
   thickness ∫φdz/φ_bulk (chute_data.flowing_thickness), hstop the deposit's thickness: the
   fit's nominal hstop × φu/φ_rest, φ_rest the material's packing at rest (Scoring.density()
   with no stress ratio: the calibration's slowest point; φu off its material). A law's
   layer is the DEM's measured thickness, its x that over its own hstop.
 At 24° the flowing layers' φ_bulk is about 0.49, so the two conventions' h differ by 20 %.
+Every metric carries its ``convention``, the measured ones ``alternative``: the nominal
+verdict counts the primary convention, the verdict draws each in half of the draws
+(validation.scoring.uncertainty).
 
-Metrics (family "flowrule", nominal convention):
-- per steady case, ``flowrule/<case>/froude``: the law's Fr at the DEM's (θ, h) against the
-  DEM's, tolerance 2σ + the model's change for its layer's thickness ± H_UNCERTAINTY (the
-  law's layer is as thick as the DEM's only through φ̂, which differs from the chute's
-  measured φ_bulk by up to a bin's worth of thickness);
+Metrics (family "flowrule"; quantity names with the suffix "_measured" in the alternative
+convention), on each steady *ensemble* (its realizations: the same layer on other seeds,
+validation.scoring.realizations), the DEM's Fr their mean with the realization term (the
+ensemble's own spread, or the spread model's for fewer than MIN_ENSEMBLE realizations):
+- per ensemble, ``flowrule/<ensemble>/froude``: the law's Fr at the DEM's (θ, h) against
+  the DEM's (metrics.compared), tolerance 2σ + half the model's change for its layer's
+  thickness ± H_UNCERTAINTY (nominal: the law's layer is as thick as the DEM's only through
+  φ̂, which differs from the chute's measured φ_bulk by up to a bin's worth of thickness;
+  measured: the bin uncertainty of ∫φdz/φ_bulk itself);
 - ``flowrule/collapse/scatter``: the relative rms scatter of the points about their own
   line, rms(Fr − βx − c)/mean(Fr), x = h/hstop(θ) (the DEM's x from its P(arrest | h) fits,
   each law's from its own hstop(θ)). A law that collapses the points better or worse than
   the DEM does misses it;
 - ``flowrule/collapse/beta``: the line's slope β.
 Only angles whose fit is resolved (families.hstop.unresolved_reason) give points; the other
-steady cases are listed with why. DEM errors on the collapse come from a Monte Carlo over
-hstop (HstopFit.draws: its profile likelihood) and the Fr errors (normal), MC_DRAWS draws
-from MC_SEED: reproducible. The fits are the stopping-height family's evidence
-(families.hstop.reference_fits), handed in by the pipeline.
+steady ensembles are listed with why. DEM errors on the collapse come from a Monte Carlo
+over hstop (HstopFit.draws: its profile likelihood) and the Fr errors (normal, with their
+realization terms), MC_DRAWS draws from MC_SEED: reproducible. The fits are the
+stopping-height family's evidence (families.hstop.reference_fits), handed in by the
+pipeline.
 """
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from rheo_model import InclinedPlane, solve
-from rheo_model.units import PHI_UNITS
+from rheo_model import InclinedPlane
 from validation.post.chute_data import bin_average, depth_mean_speed, flowing_thickness
 from validation.scoring.families.base import Family, scored_by
+from validation.scoring.families.concave import model_flow
 from validation.scoring.families.hstop import law_hstop, unresolved_reason
 from validation.scoring.figures import MARKERS, STYLES, law_handles, legend, pyplot, save
-from validation.scoring.metrics import H_UNCERTAINTY, Metric, steady_flow, within
+from validation.scoring.metrics import H_UNCERTAINTY, TOLERANCE_SIGMAS, Metric, compared, steady_flow, within
+from validation.scoring.realizations import Realizations, ensembles
 
 FAMILY = "flowrule"
 MC_DRAWS = 4000
@@ -56,10 +65,13 @@ give the same error bars)."""
 MIN_ANGLES, MIN_POINTS = 2, 4
 """A collapse needs points at two angles or more, four points or more in all (a line
 through two points has no scatter)."""
+PRIMARY = "nominal"
 CONVENTIONS = {"nominal": "equivalent masses: nominal h (grain volume / (phi_u A)) over the trials' nominal hstop",
                "measured": "Pouliquen (1999): measured h (int phi dz / phi_bulk) over the deposit's hstop "
                            "(nominal hstop x phi_u / phi_rest)"}
-"""The thickness conventions (module docstring): the first is scored, the second shown."""
+"""The thickness conventions (module docstring): PRIMARY first, then the alternative."""
+SUFFIX = {"nominal": "", "measured": "_measured"}
+"""The metric quantities' suffix per convention (froude, froude_measured, ...)."""
 
 
 @dataclass(frozen=True)
@@ -123,9 +135,10 @@ def dem_point(profile, theta, h=None):
 
 def model_froude(theta, h, rheology, density, profile, thickness=None):
     """The law's Fr in its layer of geometric thickness ``h`` (d) at θ (deg), its profile
-    averaged over the DEM bins (bin_average) and depth-averaged as the DEM's is, Fr taken
-    with ``thickness`` (d; default h: the measured convention; φ̂ h in the nominal one);
-    None where the layer does not flow in the model.
+    (concave.model_flow: one solve per layer and law for every family) averaged over the DEM
+    bins (bin_average) and depth-averaged as the DEM's is, Fr taken with ``thickness`` (d;
+    default h: the measured convention; φ̂ h in the nominal one); None where the layer does
+    not flow in the model.
 
     Parameters
     ----------
@@ -144,7 +157,7 @@ def model_froude(theta, h, rheology, density, profile, thickness=None):
     -------
     float or None
     """
-    flow = solve(InclinedPlane(theta, h, density), rheology)
+    flow = model_flow(InclinedPlane(theta, h, density), rheology)
     if not flow.flowing:
         return None
     centres = np.asarray(profile["z"], float)
@@ -152,99 +165,152 @@ def model_froude(theta, h, rheology, density, profile, thickness=None):
     return float(froude(depth_mean_speed(centres, binned, h)[0], h if thickness is None else thickness, theta))
 
 
-def flow_rule_test(cases, rheologies, fits, density):
-    """(metrics, figure data) of the steady chute cases at the angles with a resolved DEM
-    fit, for the laws ``rheologies`` (each divides by its own hstop, law_hstop);
-    ``density(tanθ)``: the layer's φ/φu in the model, ``density()`` the material's at rest.
+def flow_rule_test(cases, rheologies, fits, density, realizations=None):
+    """(metrics, figure data) of the steady chute ensembles at the angles with a resolved
+    DEM fit, for the laws ``rheologies`` (each divides by its own hstop, law_hstop), in
+    both thickness conventions (module docstring).
 
     Parameters
     ----------
     cases : list of DemCase
         Processed runs.
+    rheologies : dict
+        {law: rheology}.
     fits : dict
         {θ (deg): HstopFit} of the reference box (families.hstop.reference_fits).
     density : callable
+        density(tanθ): the layer's φ/φu in the model; density(): the material's at rest.
+    realizations : Realizations, optional
+        The realization axis (Scoring.realizations; default: no hstop known).
 
     Returns
     -------
     metrics : list of Metric
-        froude per case and law; the collapse's scatter and beta only with MIN_ANGLES
-        angles and MIN_POINTS points (nominal convention).
+        froude per ensemble and law; the collapse's scatter and beta only with MIN_ANGLES
+        angles and MIN_POINTS points; each in both conventions.
     data : dict
-        {"points": per case (nominal h in d, Fr, x = h/hstop and each law's; "measured":
-        the same in the measured convention), "lines": {"dem" or law: Collapse fields},
-        "measured": {"lines": the same in the measured convention}, "conventions":
-        CONVENTIONS, "left_out": [{case, theta, why}] (steady cases at angles without a
+        {"points": per ensemble (case: its name, cases, theta; the nominal convention's h in
+        d, froude, froude_err, n_realizations, realization_spread, spread_source, x =
+        h/hstop, x_err and models {law: froude, froude_minus, froude_plus, hstop, layer (d),
+        x}; "measured": the same in the measured convention), "lines": {"dem" or law:
+        Collapse fields} (nominal), "measured": {"lines": the same}, "conventions":
+        CONVENTIONS, "left_out": [{case, theta, why}] (ensembles at angles without a
         resolved fit)}.
     """
     resolved = {theta: fit for theta, fit in fits.items() if fit.resolved}
-    hstops = {theta: {law: law_hstop(theta, rheology)[0] for law, rheology in rheologies.items()}
-              for theta in resolved}
-    steady = sorted((case for case in cases if scored_by(case, FAMILY) and steady_flow(case)),
-                    key=lambda case: (case.theta, case.h))
-    left_out = [{"case": case.name, "theta": case.theta,
-                 "why": unresolved_reason(fits[case.theta]) if case.theta in fits else "no arrest trial at this angle"}
-                for case in steady if case.theta not in resolved]
-    points, metrics = [], []
-    for case in (case for case in steady if case.theta in resolved):
-        point = _point(case, resolved[case.theta], hstops[case.theta], rheologies, density)
-        metrics += _froude_metrics(point)
-        points.append(point)
-    lines, measured = {}, {}
+    groups = dict(sorted(ensembles([c for c in cases if scored_by(c, FAMILY) and steady_flow(c)]).items(),
+                         key=lambda item: (item[1][0].theta, item[1][0].h)))
+    left_out = [{"case": name, "theta": members[0].theta,
+                 "why": unresolved_reason(fits[members[0].theta]) if members[0].theta in fits
+                 else "no arrest trial at this angle"}
+                for name, members in groups.items() if members[0].theta not in resolved]
+    points, metrics = _points(groups, resolved, rheologies, density, realizations or Realizations({}))
+    lines = {}
     if len({pt["theta"] for pt in points}) >= MIN_ANGLES and len(points) >= MIN_POINTS:
-        found, lines = _collapse_metrics(points, resolved, rheologies)
-        metrics += found
-        measured = _lines(convention_view(points, "measured"), resolved, rheologies, 1 / density())
-    return metrics, {"points": points, "lines": lines, "measured": {"lines": measured},
+        for convention in CONVENTIONS:
+            view = convention_view(points, convention)
+            lines[convention] = _lines(view, resolved, rheologies, hstop_scale(convention, density))
+            metrics += _collapse_metrics(view, lines[convention], rheologies, convention)
+    return metrics, {"points": points, "lines": lines.get(PRIMARY, {}), "measured": {"lines": lines.get("measured", {})},
                      "conventions": CONVENTIONS, "left_out": left_out}
 
 
-def _point(case, fit, hstops, rheologies, density):
-    """One steady case in both conventions (module docstring): the DEM's (h, Fr ± err, x =
-    h/hstop ± the fit's 68 % half-width) and each law's Fr and its own x (``hstops``: {law:
-    geometric hstop at θ, d}); in the nominal one also each law's Fr for its layer ± H_UNCERTAINTY."""
-    theta, profile, weight = case.theta, case.profile, density(np.tan(np.radians(case.theta)))
-    h, fr, fr_err = dem_point(profile, theta, h=case.h)
-    measured_h, measured_fr, measured_err = dem_point(profile, theta)
-    deposit = fit.hstop / density()
-    point = {"case": case.name, "theta": theta, "h": h, "froude": fr, "froude_err": fr_err,
-             "x": h / fit.hstop, "x_err": h / fit.hstop * fit.error / fit.hstop,
-             "h_profile": float(np.nansum(np.asarray(profile["phi"], float)) * profile["bin"] / PHI_UNITS),
-             "models": {}, "measured": {"h": measured_h, "froude": measured_fr, "froude_err": measured_err,
-                                        "x": measured_h / deposit, "x_err": measured_h / deposit * fit.error / fit.hstop,
-                                        "models": {}}}
-    for law, rheology in rheologies.items():
-        hstop = hstops[law]
-        finite = hstop is not None and np.isfinite(hstop) and hstop > 0
-        layer = h / weight
-        values = [model_froude(theta, layer + dh, rheology, weight, profile, weight * (layer + dh))
-                  for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
-        point["models"][law] = {"froude": values[0], "froude_minus": values[1], "froude_plus": values[2],
-                                "hstop": hstop, "layer": layer, "x": layer / hstop if finite else None}
-        point["measured"]["models"][law] = {"froude": model_froude(theta, measured_h, rheology, weight, profile),
-                                            "hstop": hstop, "x": measured_h / hstop if finite else None}
-    return point
+def _points(groups, resolved, rheologies, density, realizations):
+    """(points, their Fr metrics in both conventions) of the ensembles ``groups`` ({name:
+    [DemCase]}) at the angles of the ``resolved`` fits ({θ: HstopFit})."""
+    dem = _dem_values(groups, realizations)
+    hstops = {theta: {law: law_hstop(theta, rheology)[0] for law, rheology in rheologies.items()}
+              for theta in resolved}
+    points, metrics = [], []
+    for name, members in ((n, m) for n, m in groups.items() if m[0].theta in resolved):
+        theta = members[0].theta
+        point = _point(name, members, resolved[theta], {c: dem[c][name] for c in CONVENTIONS}, hstops[theta],
+                       rheologies, density)
+        metrics += [m for c in CONVENTIONS
+                    for m in _froude_metrics(name, convention_view([point], c)[0], dem[c][name][1], c)]
+        points.append(point)
+    return points, metrics
+
+
+def hstop_scale(convention, density):
+    """The convention's hstop per nominal hstop of the fits: 1 (nominal), or φu/φ_rest =
+    1/density() for the deposit's thickness (measured)."""
+    return 1.0 if convention == PRIMARY else 1.0 / density()
+
+
+def _dem_values(groups, realizations):
+    """{convention: {ensemble: (its mean DEM thickness h (d), RealizationValue of Fr)}} of
+    the steady ensembles ``groups`` ({name: [DemCase]}): each realization's dem_point in the
+    convention (nominal: the case's h; measured: its profile's), Realizations.values over
+    the ensembles of every angle (one spread model per convention)."""
+    found = {c.name: {"nominal": dem_point(c.profile, c.theta, h=c.h), "measured": dem_point(c.profile, c.theta)}
+             for members in groups.values() for c in members}
+    out = {}
+    for convention in CONVENTIONS:
+        values, _ = realizations.values("froude" + SUFFIX[convention], groups,
+                                        lambda c, convention=convention: found[c.name][convention][1:])
+        out[convention] = {name: (float(np.mean([found[c.name][convention][0] for c in members])), values[name])
+                           for name, members in groups.items()}
+    return out
+
+
+def _point(name, members, fit, dem, hstops, rheologies, density):
+    """One steady ensemble in both conventions: the DEM's h and Fr (``dem``: {convention:
+    (h in d, RealizationValue of Fr)}, with its realization term) and x = h/hstop ± the
+    fit's 68 % half-width (hstop in the convention, hstop_scale), and each law's side
+    (_model_side, on the first realization's bins; ``hstops``: {law: geometric hstop at θ,
+    d})."""
+    theta, profile = members[0].theta, members[0].profile
+    weight = density(np.tan(np.radians(theta)))
+    sides = {}
+    for convention, (h, value) in dem.items():
+        hstop = fit.hstop * hstop_scale(convention, density)
+        layer, factor = (h / weight, weight) if convention == PRIMARY else (h, 1.0)
+        sides[convention] = {"h": h, "froude": value.mean, "froude_err": value.err, "n_realizations": value.n,
+                             "realization_spread": value.spread, "spread_source": value.source,
+                             "x": h / hstop, "x_err": h / hstop * fit.error / fit.hstop,
+                             "models": {law: _model_side(theta, layer, factor, rheology, weight, profile, hstops[law])
+                                        for law, rheology in rheologies.items()}}
+    return {"case": name, "cases": [c.name for c in members], "theta": theta, **sides[PRIMARY],
+            "measured": sides["measured"]}
+
+
+def _model_side(theta, layer, factor, rheology, weight, profile, hstop):
+    """A law's side of a point at θ (deg): its Fr in its layer of geometric thickness
+    ``layer`` (d) and in layer ∓ H_UNCERTAINTY (froude_minus, froude_plus), Fr taken with
+    ``factor`` × that thickness (φ̂ = ``weight``: nominal; 1: measured); its geometric
+    ``hstop`` (d) and x = layer/hstop (None where hstop is not finite)."""
+    values = [model_froude(theta, layer + dh, rheology, weight, profile, factor * (layer + dh))
+              for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
+    finite = hstop is not None and np.isfinite(hstop) and hstop > 0
+    return {"froude": values[0], "froude_minus": values[1], "froude_plus": values[2], "hstop": hstop,
+            "layer": layer, "x": layer / hstop if finite else None}
 
 
 def convention_view(points, convention):
-    """The points as one convention sees them: [{theta, h, froude, froude_err, x, models}]
-    (the top-level fields for "nominal", the "measured" ones otherwise)."""
-    return points if convention == "nominal" else [{"theta": pt["theta"], **pt["measured"]} for pt in points]
+    """The points as one convention sees them: [{theta, h, froude, froude_err, x, x_err,
+    models, ...}] (the top-level fields for PRIMARY, the "measured" ones otherwise)."""
+    return points if convention == PRIMARY else [{"theta": pt["theta"], **pt["measured"]} for pt in points]
 
 
-def _froude_metrics(point):
+def _labelled(metric, convention):
+    """The metric marked with its thickness convention (Metric.convention, alternative)."""
+    return replace(metric, convention=convention, alternative=convention != PRIMARY)
+
+
+def _froude_metrics(name, point, dem, convention):
+    """The Fr metric of each law on one ensemble ``name`` in one convention (``point``: its
+    view, convention_view; ``dem``: the DEM's Fr, a RealizationValue), metrics.compared."""
     metrics = []
     for law, model in point["models"].items():
         values = (model["froude"], model["froude_minus"], model["froude_plus"])
-        spread = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
-        tolerance = 2 * point["froude_err"] + spread
-        metrics.append(Metric(
-            FAMILY, point["case"], "froude", law, point["froude"], point["froude_err"], values[0],
-            tolerance, within(point["froude"], values[0], tolerance),
-            f"2 sigma of the DEM depth-mean speed + model change for its layer +- {H_UNCERTAINTY} d "
-            "(nominal thickness: the DEM's grains)",
+        change = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
+        metrics.append(_labelled(compared(
+            FAMILY, name, "froude" + SUFFIX[convention], law, dem, values[0], change,
+            f"2 sigma of the DEM's Fr + half the model's change for its layer +- {H_UNCERTAINTY} d "
+            f"({convention} thickness)",
             None if values[0] is not None else
-            f"the model's layer of h = {point['h']:.3g} d does not flow at {point['theta']:g} deg"))
+            f"the model's layer of h = {model['layer']:.3g} d does not flow at {point['theta']:g} deg"), convention))
     return metrics
 
 
@@ -297,30 +363,42 @@ def _lines(points, fits, rheologies, scale):
     return lines
 
 
-def _collapse_metrics(points, fits, rheologies):
-    """The collapse metrics (scatter and β) of each law against the DEM's, and the lines
-    (nominal convention)."""
-    lines, metrics = _lines(points, fits, rheologies, 1.0), []
-    dem = lines["dem"]
+MC_SOURCE = (f"Monte Carlo ({MC_DRAWS} draws) over the P(arrest | h) fits' hstop (profile likelihood) and the "
+             "points' Fr errors, each with its realization term")
+"""The collapse metrics' spread source."""
+
+
+def _shifted_lines(models):
+    """The law's collapse lines for its layers ∓ H_UNCERTAINTY (its own hstop kept), [] where
+    a layer does not flow there."""
+    return [asdict(collapse([(m["layer"] + dh) / m["hstop"] for m in models], [m[key] for m in models]))
+            for key, dh in (("froude_minus", -H_UNCERTAINTY), ("froude_plus", H_UNCERTAINTY))
+            if all(m[key] is not None for m in models)]
+
+
+def _collapse_metrics(points, lines, rheologies, convention):
+    """The collapse metrics (scatter and β) of each law against the DEM's in one convention
+    (``points``: its view; ``lines``: its _lines): tolerance 2σ of the DEM's Monte Carlo
+    error + half the law's change for its layers ± H_UNCERTAINTY."""
+    dem, metrics = lines["dem"], []
+    n = sum(pt["n_realizations"] for pt in points)
     for law in rheologies:
         models = [pt["models"][law] for pt in points]
-        line, shifted, missing = lines.get(law), [], _why_no_collapse(models)
-        if missing is None:
-            for key, dh in (("froude_minus", -H_UNCERTAINTY), ("froude_plus", H_UNCERTAINTY)):
-                if all(m[key] is not None for m in models):
-                    shifted.append(asdict(collapse([(m["layer"] + dh) / m["hstop"] for m in models],
-                                                   [m[key] for m in models])))
+        missing = _why_no_collapse(models)
+        shifted = _shifted_lines(models) if missing is None else []
         for quantity in ("scatter", "beta"):
-            value = None if line is None else line[quantity]
-            spread = 0.5 * abs(shifted[1][quantity] - shifted[0][quantity]) if len(shifted) == 2 else 0.0
+            value = lines[law][quantity] if law in lines else None
+            change = 0.5 * abs(shifted[1][quantity] - shifted[0][quantity]) if len(shifted) == 2 else 0.0
             error = dem[f"{quantity}_err"]
-            tolerance = 2 * error + spread
+            tolerance = TOLERANCE_SIGMAS * error + change
             metrics.append(Metric(
-                FAMILY, "collapse", quantity, law, dem[quantity], error, value, tolerance,
+                FAMILY, "collapse", quantity + SUFFIX[convention], law, dem[quantity], error, value, tolerance,
                 within(dem[quantity], value, tolerance),
-                f"2 sigma of the DEM's (Monte Carlo over the P(arrest | h) fits' hstop and the Fr errors) "
-                f"+ model change for its layers +- {H_UNCERTAINTY} d", missing))
-    return metrics, lines
+                f"2 sigma of the DEM's (Monte Carlo over the fits' hstop and the Fr errors) + half the model's "
+                f"change for its layers +- {H_UNCERTAINTY} d ({convention} thickness)", missing,
+                n_realizations=n, spread_source=MC_SOURCE, sigmas=TOLERANCE_SIGMAS, allowance=change,
+                convention=convention, alternative=convention != PRIMARY))
+    return metrics
 
 
 def _why_no_collapse(models):
@@ -342,7 +420,7 @@ class FlowRule(Family):
     needs = ("hstop",)
 
     def score(self, cases, rheologies, scoring):
-        return flow_rule_test(cases, rheologies, scoring.evidence["hstop"], scoring.density)
+        return flow_rule_test(cases, rheologies, scoring.evidence["hstop"], scoring.density, scoring.realizations)
 
     def figure(self, data, folder, drawing):
         if not data["points"]:
@@ -351,24 +429,29 @@ class FlowRule(Family):
         return {"Flow rule": folder / "flow_rule.png"}
 
     def captions(self, data):
-        lines, left_out = data["lines"], data.get("left_out", [])
-        if not lines and not left_out:
+        points, lines, left_out = data["points"], data["lines"], data.get("left_out", [])
+        if not points and not left_out:
             return {}
-        text = []
+        text = [f"Thickness conventions: {PRIMARY}, {CONVENTIONS[PRIMARY]} (the primary: the nominal verdict); "
+                f"measured, {CONVENTIONS['measured']} (the alternative: not in the nominal verdict, each "
+                "convention counted in half of the verdict draws). The DEM's Fr per ensemble of realizations "
+                "(mean over seeds; error with the realization spread, measured or the spread model's).", ""]
         if lines:
-            absent = undrawn_laws(data["points"], {law for pt in data["points"] for law in pt["models"]})
-            text.append(f"Lines Fr = beta h/hstop + c through each set of points ({len(data['points'])} steady "
-                        f"layers; {CONVENTIONS['nominal']}, scored): " + line_summary(lines) + "."
+            absent = undrawn_laws(points, {law for pt in points for law in pt["models"]})
+            text.append(f"Lines Fr = beta h/hstop + c through each set of points ({len(points)} steady ensembles; "
+                        f"{PRIMARY} thickness): " + line_summary(lines) + "."
                         + "".join(f" {law}: not drawn, it has no finite hstop at these angles (the local law has no "
                                   "finite-size arrest), so no h/hstop." for law in sorted(absent)))
             measured = data.get("measured", {}).get("lines")
             if measured:
-                text += ["", f"The same under {CONVENTIONS['measured']} (shown, not scored): "
-                         + line_summary(measured) + "."]
+                text += ["", "The same in the measured thickness: " + line_summary(measured) + "."]
+        elif points:
+            text.append(f"{len(points)} flow-rule point(s) at {', '.join(f'{t:g}' for t in sorted({p['theta'] for p in points}))}"
+                        f" deg: no collapse line (it needs {MIN_POINTS} points at {MIN_ANGLES} angles or more).")
         if left_out:
             angles = sorted({row["theta"] for row in left_out})
             text += ["", f"No flow-rule point at {', '.join(f'{t:g}' for t in angles)} deg "
-                     f"({len(left_out)} steady layers): its hstop is not resolved ("
+                     f"({len(left_out)} steady ensembles): its hstop is not resolved ("
                      + "; ".join(f"{t:g} deg: {next(r['why'] for r in left_out if r['theta'] == t)}" for t in angles)
                      + ")."]
         return {"Flow rule": text + [""]}
