@@ -56,7 +56,8 @@ def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
         assert not monitor.arrested(rows, "elastic")
         assert record["last_step"] * record["dt"] == pytest.approx(record["campaign"]["bisection"]["t_max"])
     elif case.deck == "chute":
-        # Kept only as the flowing side of an hstop bracket: it must really still flow.
+        # Kept only as an arrest trial of the P(arrest | h) fits (flowing, or undecided while
+        # its KE still falls): it must really still move.
         assert min(thermo["ke"][-2:]) > dataset.FLOWING_KE
 
 

@@ -119,7 +119,7 @@ def _gaps(r):
 
 def case_state_lines(cases):
     """Report lines naming the scored DEM cases that are finished but unsteady (neither a
-    steady flow nor an arrest).
+    steady flow nor an arrest): they enter the scores only as arrest trials.
 
     Parameters
     ----------
@@ -134,7 +134,8 @@ def case_state_lines(cases):
                 and not geometry_of(c["deck"]).homogeneous]
     if not unsteady:
         return []
-    return [f"Unsteady at their end ({len(unsteady)}; scored only as flowing sides of hstop brackets): "
+    return [f"Unsteady at their end ({len(unsteady)}; no steady layer, so scored only as arrest trials of the "
+            "P(arrest | h) fits: flowing, or undecided while their KE still falls): "
             + ", ".join(unsteady) + ".", ""]
 
 

@@ -477,8 +477,9 @@ def undrawn_laws(points, laws):
 def flow_rule_figure(flowrule, laws, parameters):
     """Fig. 6: Fr = ū/√(gh cosθ) against h/hstop(θ), nominal convention: the DEM's (error
     bars: 2σ of Fr, the fit's 68 % half-width in x) and each law's (its own hstop), with
-    each one's line; the DEM's points and line in the measured convention in grey crosses
-    and a dotted line (shown, not scored). The matplotlib Figure of ``flowrule``
+    each one's line; the DEM's points and line in the measured convention (the
+    alternative) in crosses of their angle's colour and a dotted line. The matplotlib
+    Figure of ``flowrule``
     (comparison.json's "flowrule": points, lines, measured) for the ``laws`` drawn, with
     their set's label ``parameters``."""
     plt = pyplot()
@@ -490,7 +491,8 @@ def flow_rule_figure(flowrule, laws, parameters):
         ax.errorbar(pt["x"], pt["froude"], xerr=pt["x_err"], yerr=2 * pt["froude_err"], fmt="o", capsize=2, color=colour,
                     label=f"DEM {pt['theta']:g} deg" if pt is next(q for q in points if q["theta"] == pt["theta"]) else None)
         if "measured" in pt:
-            ax.plot(pt["measured"]["x"], pt["measured"]["froude"], "x", color=colour, alpha=0.6, ms=4)
+            ax.plot(pt["measured"]["x"], pt["measured"]["froude"], "x", color=colour, alpha=0.6, ms=4,
+                    label="DEM, measured h (alternative)" if pt is points[0] else None)
         for law in laws:
             model = pt["models"][law]
             if model["x"] is not None and model["froude"] is not None:

@@ -260,7 +260,9 @@ def stopping_height_caption(hstop):
              f"(sigma: half the 68 % interval) + {GRID_STEP:g} d; the verdict draws take hstop from the profile "
              "likelihood itself. An angle is scored only when its 95 % interval closes within "
              f"{GRID_MARGIN:g} d of its thickest arrested and thinnest flowing trial; unresolved angles are "
-             "shown, not scored:", ""]
+             "shown, not scored. Where a law's free length is fitted on the resolved angle with the narrowest "
+             "68 % interval (the held-out observable, marked on the figure), that angle is counted for no law "
+             "and no parameter set:", ""]
     lines += [f"- {r['theta']:g} deg: {fit_text(r)} ({r['n_trials']} decided trials, {r['n_arrested']} arrested, "
               f"{r['n_seeds']} seed(s)" + (f", {r['n_undecided']} undecided" if r["n_undecided"] else "") + ")"
               + ("" if r["resolved"] else f": not scored, {r['unresolved']}") for r in angles] + [""]
@@ -301,15 +303,17 @@ def box_check_line(check, reference):
 
 
 def _draw_fit(ax, row, dx, colour, label, alpha=1.0):
-    """One fit at θ + dx: hstop (filled if resolved, hollow if not) with its 95 % (thin) and
-    68 % (thick) intervals; returns the thicknesses drawn (d), for the axis' range."""
+    """One fit at θ + dx: hstop (filled if resolved, hollow if not; above the laws' markers)
+    with its 95 % (thin) and 68 % (thick) intervals; returns the thicknesses drawn (d), for
+    the axis' range."""
     if row["hstop"] is None:
         return []
     (l68, h68), (l95, h95) = row["intervals"]["68%"], row["intervals"]["95%"]
     theta = row["theta"] + dx
     ax.plot([theta] * 2, [l95, h95], "-", color=colour, lw=1, alpha=alpha)
     ax.plot([theta] * 2, [l68, h68], "-", color=colour, lw=4, alpha=0.5 * alpha)
-    ax.plot(theta, row["hstop"], "o", color=colour, mfc=colour if row["resolved"] else "w", ms=5, label=label)
+    ax.plot(theta, row["hstop"], "o", color=colour, mfc=colour if row["resolved"] else "w", ms=5, label=label,
+            zorder=3)
     return [row["hstop"], min(h68, 3 * row["hstop"])]
 
 
@@ -326,7 +330,7 @@ def hstop_figure(hstop, laws, parameters, held_out):
     fig, ax = plt.subplots(figsize=(6, 4.5))
     heights, first = [], {True: "DEM hstop (68/95 %)", False: "DEM, unresolved (not scored)"}
     for row in angles:
-        heights += _draw_fit(ax, row, 0.0, "k", first.pop(row["resolved"], None))
+        heights += _draw_fit(ax, row, 0.0, "k", first.pop(row["resolved"], None) if row["hstop"] is not None else None)
         if hstop_metric_name(row["theta"]) in held_out:
             ax.annotate("fitted (held out)", (row["theta"], row["hstop"]), textcoords="offset points",
                         xytext=(4, 6), fontsize=7)
