@@ -6,9 +6,9 @@ import pytest
 @pytest.fixture(scope="session")
 def model_made_runs(tmp_path_factory):
     """A folder of run directories made by the paper's non-local model (support.synthetic:
-    chute profiles, hstop brackets, plate shear and simple-shear points), written once per
-    session: solving them takes tens of seconds. Read it; a test that changes run
-    directories copies them first."""
+    chute profiles, arrest trials about its hstop(24 deg), plate shear and simple-shear
+    points), written once per session: solving them takes tens of seconds. Read it; a test
+    that changes run directories copies them first."""
     from rheo_model import SelfActivated
     from support.synthetic import write_model_made_runs
 

@@ -99,7 +99,7 @@ def test_notebook_runs_without_any_data(tmp_path, name):
 def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):
     nb = execute(tmp_path, name, runs=model_made_runs)
     text = text_of(nb)
-    assert "17 DEM case(s)" in text  # 9 chute and plate cases, 8 simple-shear points
+    assert "36 DEM case(s)" in text  # 6 chutes, 20 arrest trials, 2 plate cases, 8 simple-shear points
     assert "calibrated on the DEM material (" in text
     if name not in ("calibration", "split_bottom", "uncertainty"):
         assert "within tolerance" in text  # the metrics table was printed

@@ -151,18 +151,24 @@ def write_model_case(folder, name, provenance, profile, thermo):
         writer.writerows(zip(*thermo.values()))
 
 
+def on_standard_base(provenance):
+    """The provenance with its deck's base the standard one (the campaign's scored base)."""
+    return {**provenance, "parameters": {**provenance["parameters"], "base": "standard"}}
+
+
 def write_model_made_runs(folder, rheology):
     """Six chute runs (24° at h = 4, 6, 10, 20; 22° at 12; 26° at 10), the arrest trials of
     `arrest_trials` about the model's hstop(24°) (so the DEM's hstop is resolved at 24°
     only), plane shear at P0 = 20 with u = 0.1 and 1, and eight
-    homogeneous simple-shear points (bulk.json) of its μ(I), all made by ``rheology``;
-    returns ``folder``."""
+    homogeneous simple-shear points (bulk.json) of its μ(I), all made by ``rheology``; the
+    chutes and plates on the standard base, the arrest trials' (arrest_probability counts
+    only trials on it), so that they are one scored series; returns ``folder``."""
     from rheo_model.thresholds import stopping_height
 
     steps = list(range(0, 10000, 100))
     for theta, h in ((24.0, 4.0), (24.0, 6.0), (24.0, 10.0), (24.0, 20.0), (22.0, 12.0), (26.0, 10.0)):
         write_model_case(folder, f"chute_t{theta:g}_h{h:g}",
-                         model_provenance("chute", "finished", {"theta": theta, "h": h}),
+                         on_standard_base(model_provenance("chute", "finished", {"theta": theta, "h": h})),
                          model_chute_profile(theta, h, rheology), {"step": steps, "ke": [1.0] * len(steps)})
     for trial in arrest_trials(24.0, float(stopping_height(24.0, rheology).hstop[0]), np.random.default_rng(24)):
         write_model_case(folder, trial.name, trial.provenance, None, {"step": list(range(len(trial.thermo["time"]))),
@@ -170,7 +176,8 @@ def write_model_made_runs(folder, rheology):
     for us in (0.1, 1.0):
         profile, thermo = model_shear_case(20.0, us, rheology, steps)
         write_model_case(folder, f"shear_p20_u{us:g}",
-                         model_provenance("shear_gravity", "finished", {"p0": 20.0, "us": us}), profile, thermo)
+                         on_standard_base(model_provenance("shear_gravity", "finished", {"p0": 20.0, "us": us})), profile,
+                         thermo)
     for I in MODEL_SIMPLE_SHEAR_I:
         provenance = model_provenance("simple_shear", "finished", {"p0": 17.45, "inertial_number": I})
         provenance["parameters"].update(p0=17.45, inertial_number=float(I))
