@@ -51,15 +51,17 @@ def cmd_validate(args):
     if not metrics:
         raise ValueError(f"nothing to score: the cases{f' in {args.runs}' if args.runs else ''} hold no steady "
                          f"flowing chute or plate run and no hstop bracket ({args.out}/report.md lists them)")
-    scored = [m for m in metrics if not m["held_out"]]
+    scored = [m for m in metrics if not m["held_out"] and not m.get("alternative")]
+    alternative = sum(bool(m.get("alternative")) and not m["held_out"] for m in metrics)
     results = json.loads((Path(args.out) / "results.json").read_text())
-    summary = {"out": args.out, "metrics": len(metrics), "scored": len(scored),
+    summary = {"out": args.out, "metrics": len(metrics), "scored": len(scored), "alternative": alternative,
                "passed": sum(m["passed"] for m in scored), "summary": results["summary"],
                "failed": [f"{m['name']} [{m['law']}, {m['parameters']}]" for m in scored if not m["passed"]]}
     emit(summary, args.json, summary=lambda s: "\n".join(
         [f"validation written to {s['out']}/report.md, results.json and leaderboard.md: "
          f"{s['passed']} of {s['scored']} scored metrics within tolerance "
-         f"({s['metrics'] - s['scored']} held out)"] + leaderboard_lines(s["summary"])))
+         f"({s['metrics'] - s['scored'] - s['alternative']} held out, {s['alternative']} in an alternative "
+         "thickness convention)"] + leaderboard_lines(s["summary"])))
 
 
 def cmd_calibrate(args):

@@ -203,7 +203,8 @@ def verdict_section(metrics, data):
     """The report's title and verdict: the per-law table, how to read it, the unsteady
     cases, the count within tolerance and the notes on the parameters used."""
     lines = ["# Validation report: rheologies vs DEM", "", "## Verdict", ""]
-    scored = [m for m in metrics if not m["held_out"]]
+    scored = [m for m in metrics if not m["held_out"] and not m.get("alternative")]
+    alternative = sum(bool(m.get("alternative")) and not m["held_out"] for m in metrics)
     lines += verdict.verdict_lines(metrics, data.get("calibration"), data.get("verdicts")) + [""]
     if scored:
         lines += ["Per test: **predicts** when at least 2/3 of the law's metrics are within tolerance, "
@@ -211,8 +212,9 @@ def verdict_section(metrics, data):
                   "ratio of the test's main quantity (median, range over the DEM cases).", ""]
     lines += case_state_lines([c for c in data["cases"] if c["name"] in data["scored"]])
     lines += [f"In all, {sum(m['passed'] for m in scored)} of {len(scored)} scored metrics are within "
-              f"tolerance ({len(metrics) - len(scored)} held out: they fitted a parameter), on "
-              f"{len(data['cases'])} DEM cases.", ""]
+              f"tolerance ({len(metrics) - len(scored) - alternative} held out: they fitted a parameter"
+              + (f"; {alternative} more in an alternative thickness convention, counted in half of the verdict "
+                 "draws" if alternative else "") + f"), on {len(data['cases'])} DEM cases.", ""]
     for note in data["notes"]:
         lines += [f"> {note}", ""]
     return lines
