@@ -282,7 +282,7 @@ def _write_validation(out, runs, with_model_figures):
     _stage(f"calibrating on the DEM material, then scoring {len(cases)} cases with the paper's parameters")
     laws, selection = prepare(cases)
     metrics, data = score(selection, laws.paper, laws.density)
-    metrics = verdict.mark(metrics, "paper", laws.held_out)
+    metrics = verdict.mark(metrics, "paper")   # nothing of this material was fitted with them
     if laws.calibrated:
         _stage(f"scoring with the calibrated parameters of {', '.join(laws.calibrated)}, then at "
                f"{sum(map(len, laws.sigma_points.values()))} sigma points (the calibration's errors)")
