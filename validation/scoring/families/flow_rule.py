@@ -29,9 +29,10 @@ validation.scoring.realizations), the DEM's Fr their mean with the realization t
 ensemble's own spread, or the spread model's for fewer than MIN_ENSEMBLE realizations):
 - per ensemble, ``flowrule/<ensemble>/froude``: the law's Fr at the DEM's (θ, h) against
   the DEM's (metrics.compared), tolerance 2σ + half the model's change for its layer's
-  thickness ± H_UNCERTAINTY (nominal: the law's layer is as thick as the DEM's only through
-  φ̂, which differs from the chute's measured φ_bulk by up to a bin's worth of thickness;
-  measured: the bin uncertainty of ∫φdz/φ_bulk itself);
+  thickness ± THICKNESS_UNCERTAINTY of the convention: nominal 0 (the layer's mass is
+  exact, and the law's layer holds it at the law's own density φ̂, part of what is tested;
+  φ̂'s calibration error, about 0.1 %, moves Fr by less than that, against the DEM's 2σ of
+  3 % or more), measured H_UNCERTAINTY (the bin uncertainty of ∫φdz/φ_bulk itself);
 - ``flowrule/collapse/scatter``: the relative rms scatter of the points about their own
   line, rms(Fr − βx − c)/mean(Fr), x = h/hstop(θ) (the DEM's x from its P(arrest | h) fits,
   each law's from its own hstop(θ)). A law that collapses the points better or worse than
@@ -72,6 +73,9 @@ CONVENTIONS = {"nominal": "equivalent masses: nominal h (grain volume / (phi_u A
 """The thickness conventions (module docstring): PRIMARY first, then the alternative."""
 SUFFIX = {"nominal": "", "measured": "_measured"}
 """The metric quantities' suffix per convention (froude, froude_measured, ...)."""
+THICKNESS_UNCERTAINTY = {"nominal": 0.0, "measured": H_UNCERTAINTY}
+"""d: how far the law's layer may be from the DEM's in each convention (module docstring):
+none for the nominal (the mass is exact), a bin's reading for the measured thickness."""
 
 
 @dataclass(frozen=True)
@@ -269,22 +273,25 @@ def _point(name, members, fit, dem, hstops, rheologies, density):
         sides[convention] = {"h": h, "froude": value.mean, "froude_err": value.err, "n_realizations": value.n,
                              "realization_spread": value.spread, "spread_source": value.source,
                              "x": h / hstop, "x_err": h / hstop * fit.error / fit.hstop,
-                             "models": {law: _model_side(theta, layer, factor, rheology, weight, profile, hstops[law])
+                             "models": {law: _model_side(theta, layer, factor, rheology, weight, profile, hstops[law],
+                                                         THICKNESS_UNCERTAINTY[convention])
                                         for law, rheology in rheologies.items()}}
     return {"case": name, "cases": [c.name for c in members], "theta": theta, **sides[PRIMARY],
             "measured": sides["measured"]}
 
 
-def _model_side(theta, layer, factor, rheology, weight, profile, hstop):
+def _model_side(theta, layer, factor, rheology, weight, profile, hstop, dh):
     """A law's side of a point at θ (deg): its Fr in its layer of geometric thickness
-    ``layer`` (d) and in layer ∓ H_UNCERTAINTY (froude_minus, froude_plus), Fr taken with
-    ``factor`` × that thickness (φ̂ = ``weight``: nominal; 1: measured); its geometric
-    ``hstop`` (d) and x = layer/hstop (None where hstop is not finite)."""
-    values = [model_froude(theta, layer + dh, rheology, weight, profile, factor * (layer + dh))
-              for dh in (0.0, -H_UNCERTAINTY, H_UNCERTAINTY)]
+    ``layer`` (d) and in layer ∓ ``dh`` (froude_minus, froude_plus: the convention's
+    THICKNESS_UNCERTAINTY, d; the same solve when it is 0), Fr taken with ``factor`` × that
+    thickness (φ̂ = ``weight``: nominal; 1: measured); its geometric ``hstop`` (d) and
+    x = layer/hstop (None where hstop is not finite)."""
+    froude = lambda d: model_froude(theta, layer + d, rheology, weight, profile, factor * (layer + d))
+    centre = froude(0.0)
+    values = [centre, froude(-dh), froude(dh)] if dh else [centre] * 3
     finite = hstop is not None and np.isfinite(hstop) and hstop > 0
     return {"froude": values[0], "froude_minus": values[1], "froude_plus": values[2], "hstop": hstop,
-            "layer": layer, "x": layer / hstop if finite else None}
+            "layer": layer, "dh": dh, "x": layer / hstop if finite else None}
 
 
 def convention_view(points, convention):
@@ -307,7 +314,7 @@ def _froude_metrics(name, point, dem, convention):
         change = 0.5 * abs(values[2] - values[1]) if None not in values else 0.0
         metrics.append(_labelled(compared(
             FAMILY, name, "froude" + SUFFIX[convention], law, dem, values[0], change,
-            f"2 sigma of the DEM's Fr + half the model's change for its layer +- {H_UNCERTAINTY} d "
+            f"2 sigma of the DEM's Fr + half the model's change for its layer +- {model['dh']:g} d "
             f"({convention} thickness)",
             None if values[0] is not None else
             f"the model's layer of h = {model['layer']:.3g} d does not flow at {point['theta']:g} deg"), convention))
@@ -369,17 +376,17 @@ MC_SOURCE = (f"Monte Carlo ({MC_DRAWS} draws) over the P(arrest | h) fits' hstop
 
 
 def _shifted_lines(models):
-    """The law's collapse lines for its layers ∓ H_UNCERTAINTY (its own hstop kept), [] where
-    a layer does not flow there."""
-    return [asdict(collapse([(m["layer"] + dh) / m["hstop"] for m in models], [m[key] for m in models]))
-            for key, dh in (("froude_minus", -H_UNCERTAINTY), ("froude_plus", H_UNCERTAINTY))
+    """The law's collapse lines for its layers ∓ their dh (its own hstop kept), [] where a
+    layer does not flow there."""
+    return [asdict(collapse([(m["layer"] + sign * m["dh"]) / m["hstop"] for m in models], [m[key] for m in models]))
+            for key, sign in (("froude_minus", -1), ("froude_plus", 1))
             if all(m[key] is not None for m in models)]
 
 
 def _collapse_metrics(points, lines, rheologies, convention):
     """The collapse metrics (scatter and β) of each law against the DEM's in one convention
     (``points``: its view; ``lines``: its _lines): tolerance 2σ of the DEM's Monte Carlo
-    error + half the law's change for its layers ± H_UNCERTAINTY."""
+    error + half the law's change for its layers ± the convention's THICKNESS_UNCERTAINTY."""
     dem, metrics = lines["dem"], []
     n = sum(pt["n_realizations"] for pt in points)
     for law in rheologies:
@@ -395,7 +402,7 @@ def _collapse_metrics(points, lines, rheologies, convention):
                 FAMILY, "collapse", quantity + SUFFIX[convention], law, dem[quantity], error, value, tolerance,
                 within(dem[quantity], value, tolerance),
                 f"2 sigma of the DEM's (Monte Carlo over the fits' hstop and the Fr errors) + half the model's "
-                f"change for its layers +- {H_UNCERTAINTY} d ({convention} thickness)", missing,
+                f"change for its layers +- {THICKNESS_UNCERTAINTY[convention]:g} d ({convention} thickness)", missing,
                 n_realizations=n, spread_source=MC_SOURCE, sigmas=TOLERANCE_SIGMAS, allowance=change,
                 convention=convention, alternative=convention != PRIMARY))
     return metrics
