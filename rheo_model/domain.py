@@ -82,7 +82,8 @@ def discretise(geometry, rheology, resolution):
 def on_deep_enough_bed(geometry, mu_s, evaluate):
     """``evaluate(geometry)`` → (result, mode) on a finite geometry; for a semi-infinite
     one (length None) the bed is deepened until the mode has decayed at its bottom
-    (DEPTH_TOLERANCE). Returns the result.
+    (DEPTH_TOLERANCE). Returns the result. A bed without shear stress (max |τ|/P = 0) is at
+    rest under every law whatever its depth: it is evaluated on the first depth only.
 
     Parameters
     ----------
@@ -108,6 +109,8 @@ def on_deep_enough_bed(geometry, mu_s, evaluate):
     if geometry.length is not None:
         return evaluate(geometry)[0]
     depth = geometry.initial_depth(mu_s)
+    if geometry.max_stress_ratio == 0:
+        return evaluate(geometry.with_depth(depth))[0]
     while depth <= MAX_DEPTH:
         result, mode = evaluate(geometry.with_depth(depth))
         if mode[-1] <= DEPTH_TOLERANCE * mode.max():

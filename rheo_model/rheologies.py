@@ -346,7 +346,7 @@ class SelfActivated(Law):
         Returns
         -------
         RestState
-            ``value`` ρ(K), ``threshold`` 1, ``mode`` the Perron vector (max 1).
+            ``value`` ρ(K), ``threshold`` 1, ``mode`` the Perron vector (max 1; 0 when K = 0).
         """
         K = kernel.self_activated_kernel(self, domain.grid, domain.pressure, domain.shear_stress)
         root = perron_root(K)

@@ -23,7 +23,8 @@ RTOL = 1e-10
 @dataclass(frozen=True)
 class PerronRoot:
     """Largest eigenvalue ``value`` of a non-negative matrix and its eigenvector ``vector``
-    (non-negative, max 1). For K ≥ 0 it is real and ≥ |λ| for every other eigenvalue."""
+    (non-negative, max 1). For K ≥ 0 it is real and ≥ |λ| for every other eigenvalue.
+    K = 0 has value 0 and no preferred direction: ``vector`` is then 0."""
 
     value: float
     vector: np.ndarray
@@ -31,7 +32,8 @@ class PerronRoot:
 
 def perron_root(K):
     """Perron root of K ≥ 0: dense eigensolver for small K, ARPACK (largest real part,
-    start vector of ones, so deterministic) otherwise.
+    start vector of ones, so deterministic) otherwise. K = 0 (eq. 3.8 with τ = 0
+    everywhere: nothing is activated) is answered without either: value 0, vector 0.
 
     Parameters
     ----------
@@ -43,6 +45,8 @@ def perron_root(K):
     PerronRoot
     """
     n = K.shape[0]
+    if not K.any():
+        return PerronRoot(0.0, np.zeros(n))
     if n <= 64:
         values, vectors = np.linalg.eig(K)
         i = np.argmax(values.real)

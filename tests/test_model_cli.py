@@ -54,6 +54,16 @@ def test_shear_gravity(capsys):
     assert data["u"][0] < data["u_plate"] and data["band_width"] > 0
 
 
+@pytest.mark.parametrize("rheology", ["nonlocal", "ngf", "local"])
+def test_shear_gravity_without_stress_is_at_rest(capsys, rheology):
+    # --mu0 0 is in the documented range (>= 0): every law answers "at rest", none crashes
+    # (nonlocal: ARPACK on the zero kernel) or asks for a bed deeper than 400 d (ngf)
+    for depth in ([], ["--depth", "20"]):
+        data = run_json(capsys, "model", "shear-gravity", "--p0", "20", "--mu0", "0", "--rheology",
+                        rheology, *depth, "--json")
+        assert data["flowing"] is False and data["u_plate"] == 0.0 and set(data["gamma_dot"]) == {0.0}
+
+
 def test_parameters_reach_the_model(capsys):
     base = run_json(capsys, "model", "incline", "--theta", "24", "--h", "10", "--json")
     other = run_json(capsys, "model", "incline", "--theta", "24", "--h", "10", "--alpha", "2.5",

@@ -94,3 +94,23 @@ def test_bad_input(p0, mu0, match):
 def test_mu0_at_or_beyond_mu2_is_outside_the_model():
     with pytest.raises(ModelValidityError, match="mu2"):
         solve(PlaneShearGravity(P0, 0.62))
+
+
+@pytest.mark.parametrize("rheology", ["nonlocal", "ngf", "local"])
+def test_no_stress_at_the_plate_leaves_the_bed_at_rest(rheology):
+    # mu0 = 0: the plate applies no shear stress, so tau = 0 everywhere; eq. 3.8 reads
+    # gamma_dot (1 + gamma_dot/c) = 0 (K = 0), NGF's fluidity has no source: at rest at any
+    # depth, as the local law says, on the first bed tried (no deepening to MAX_DEPTH)
+    from rheo_model.law import LAWS
+
+    flow = solve(PlaneShearGravity(P0, 0.0), LAWS[rheology]())
+    assert not flow.flowing and flow.u_plate == 0.0 and np.all(flow.gamma_dot == 0)
+    assert flow.band_width is None and flow.depth == 10.0  # the first bed tried
+
+
+def test_perron_root_of_a_zero_kernel():
+    from rheo_model.solvers import perron_root
+
+    for n in (8, 200):  # the dense and the ARPACK path
+        root = perron_root(np.zeros((n, n)))
+        assert root.value == 0.0 and np.all(root.vector == 0)
