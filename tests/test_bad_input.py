@@ -263,6 +263,24 @@ def test_dem_profile(capfd, files, options, fragment):
     check_one_line(capfd, main(argv), argv, fragment, 2)
 
 
+@needs_mda
+@pytest.mark.parametrize("column", [2, 3])
+def test_dem_profile_of_a_non_finite_grain(capfd, files, column):
+    # a flowing grain at z = inf (column 2) or with vx = nan (3) in the first frame: the
+    # failed run's status 3, before the bins are sized from that frame's top (was: exit 1,
+    # OverflowError, for z = inf)
+    from support.synthetic import simple_cubic, write_frame
+
+    pos, vel = simple_cubic(4, 4, 4, z0=0.5), np.zeros((64, 3))
+    (pos if column == 2 else vel)[-1, column % 3] = np.inf if column == 2 else np.nan
+    with open("broken.dump", "w") as f:
+        for step in range(0, 60, 10):
+            write_frame(f, step, np.array([[0, 4], [0, 4], [0, 5.0]]), pos, vel, np.zeros((64, 6)),
+                        types=np.where(pos[:, 2] < 1, 2, 1))
+    argv = ["dem", "profile", "broken.dump", "--geometry", "chute"]
+    check_one_line(capfd, main(argv), argv, "broken.dump: non-finite position or velocity at step 0", 3)
+
+
 def test_the_battery_covers_every_sub_command():
     # the issue asks for at least 40 bad inputs across every sub-command
     assert len(MODEL) + len(DEM_RUN) + len(OTHER) + len(PROFILE) >= 40

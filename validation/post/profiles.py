@@ -299,7 +299,9 @@ class DepthProfileAnalysis(AnalysisBase):
         self._phi_units, self._rho_p = phi_units, rho_p
         self._source, self._flags = str(source), tuple(flags)
         if z_max is None:
-            z, r = self._coordinate(universe.trajectory.ts)
+            ts = universe.trajectory.ts
+            z, r = self._coordinate(ts)
+            self._check_finite(ts, z, self._atoms.velocities)  # before z_max sizes the bins
             z_max = np.max(z + r) + 1.0
             if not z_max > 0:
                 raise ValueError(f"no selected grain lies on the flow side of the origin z_ref = "
@@ -342,6 +344,12 @@ class DepthProfileAnalysis(AnalysisBase):
         z_lammps = atoms.positions[:, 2] + self._index.box_lo[ts.frame, 2]
         return self._direction * (z_lammps - self._z_ref), ts.data["radius"][atoms.ix]
 
+    def _check_finite(self, ts, z, v):
+        """RuntimeError for a non-finite height z (d) or velocity v (sqrt(g d)) in frame ts."""
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
+            raise RuntimeError(f"{self._source}: non-finite position or velocity at "
+                               f"step {ts.data['step']}: a failed run?")
+
     def _prepare(self):
         if self.n_frames < self._n_blocks:
             raise ValueError(f"too few frames for block averages: {self.n_frames} frame(s) "
@@ -354,9 +362,7 @@ class DepthProfileAnalysis(AnalysisBase):
         ts = self._ts
         z, r = self._coordinate(ts)
         v = self._atoms.velocities.astype(float)
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
-            raise RuntimeError(f"{self._source}: non-finite position or velocity at "
-                               f"step {ts.data['step']}: a failed run?")
+        self._check_finite(ts, z, v)
         volume = 4 / 3 * np.pi * r**3
         m = self._rho_p * volume
         mv = m[:, None] * v
