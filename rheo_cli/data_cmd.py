@@ -55,14 +55,13 @@ def cmd_manifest(args):
 
 
 def cmd_export(args):
-    """`rheo data export DIR --to OUT`: the tidy long table (CSV) and its Table Schema."""
-    from pathlib import Path
-
-    from rheo_cli.output import check_folder
-    from validation.dataset.export import export
+    """`rheo data export DIR --to OUT`: the tidy long table (CSV) and its Table Schema, both
+    destinations checked before either is written."""
+    from rheo_cli.output import check_file
+    from validation.dataset.export import export, schema_path
 
     _check_folder(args.dir)
-    check_folder("--to", str(Path(args.to).parent))
+    check_file("--to", args.to, beside=[("its Table Schema", schema_path(args.to))])
     result = export(args.dir, args.to)
     emit(result, args.json, summary=lambda r: f"{r['out']}: {r['rows']} rows of {r['cases']} cases "
                                               f"(schema {r['schema']})")

@@ -213,3 +213,61 @@ def _probe(flag, path, folder):
     except OSError as err:
         raise PermissionError(f"{flag} {path}: no folder can be created in {folder} "
                               f"({os.strerror(err.errno) if err.errno else err})") from None
+
+
+def check_file(flag, path, beside=()):
+    """`path` can be written as a file through a rename (and so can each of the files
+    `beside` it that the command writes with it, e.g. a table's schema), checked before
+    anything is written: BadInput if it is empty, or stands for something else than a
+    regular file that it would replace (a device such as /dev/null); IsADirectoryError if
+    it or one beside it is a folder; FileNotFoundError if its folder does not exist (it is
+    not created); NotADirectoryError if a file stands where that folder should be;
+    PermissionError if no file can be created there.
+
+    Parameters
+    ----------
+    flag : str
+        The option, for the message.
+    path : str or os.PathLike
+    beside : iterable of (str, str or os.PathLike), optional
+        (what, path) of the other files, for the message ("its Table Schema").
+
+    Raises
+    ------
+    BadInput, IsADirectoryError, FileNotFoundError, NotADirectoryError, PermissionError
+        As above.
+    """
+    import os
+
+    if not str(os.fspath(path)).strip():
+        raise BadInput(f"{flag} is empty: give a file name")
+    path = Path(path)
+    for what, target in (("", path), *((f"{what} ", Path(p)) for what, p in beside)):
+        where = f"{flag} {path}: " + (f"{what}{target} is " if what else "")
+        if target.is_dir():
+            raise IsADirectoryError(f"{where}a folder, not a file")
+        if target.exists() and not target.is_file():
+            raise BadInput(f"{where}not a regular file (a device, a pipe?): it would be replaced")
+    _check_file_folder(flag, path)
+
+
+def _check_file_folder(flag, path):
+    """The folder of the file `path` exists, is a folder, and takes a new file."""
+    import os
+    import tempfile
+
+    folder = path.parent
+    if not folder.is_dir():
+        blocker = next((p for p in (folder, *folder.absolute().parents) if p.exists()), None)
+        if blocker is not None and not blocker.is_dir():
+            raise NotADirectoryError(f"{flag} {path}: {blocker} is a file, not a folder")
+        raise FileNotFoundError(f"{flag} {path}: the folder {folder} does not exist (create it first)")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(f"{flag} {path}: {folder} is not writable (permission denied)")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".rheo-probe-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise PermissionError(f"{flag} {path}: no file can be created in {folder} "
+                              f"({os.strerror(err.errno) if err.errno else err})") from None

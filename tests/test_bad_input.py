@@ -281,6 +281,30 @@ def test_dem_profile_of_a_non_finite_grain(capfd, files, column):
     check_one_line(capfd, main(argv), argv, "broken.dump: non-finite position or velocity at step 0", 3)
 
 
+EXPORT = [
+    ("case", "--to case: a folder, not a file"),
+    ("t2.csv", "--to t2.csv: its Table Schema t2.csv.schema.json is a folder, not a file"),
+    ("nosuch/t.csv", "--to nosuch/t.csv: the folder nosuch does not exist"),
+    ("FILE/t.csv", "--to FILE/t.csv: FILE is a file, not a folder"),
+    # a FIFO stands for /dev/null, which the rename would replace (as root): never test on it
+    ("fifo", "--to fifo: not a regular file"),
+    ("", "--to is empty: give a file name"),
+]
+
+
+@pytest.mark.parametrize("to, fragment", EXPORT)
+def test_data_export_destinations(capfd, files, to, fragment):
+    # both destinations are checked before either is written: no <out>.tmp left, no half
+    # pair (t2.csv was replaced before its schema failed)
+    Path("t2.csv").write_text("old")
+    Path("t2.csv.schema.json").mkdir()
+    os.mkfifo("fifo")
+    before = sorted(p.name for p in files.rglob("*"))
+    argv = ["data", "export", "case", "--to", to]
+    check_one_line(capfd, main(argv), argv, fragment, 2)
+    assert sorted(p.name for p in files.rglob("*")) == before and Path("t2.csv").read_text() == "old"
+
+
 def test_the_battery_covers_every_sub_command():
     # the issue asks for at least 40 bad inputs across every sub-command
     assert len(MODEL) + len(DEM_RUN) + len(OTHER) + len(PROFILE) >= 40

@@ -82,6 +82,35 @@ def test_data_folder_writes_are_flushed_before_they_replace(tmp_path, monkeypatc
     assert str(data.resolve()) in flushed
 
 
+def test_a_failed_atomic_write_leaves_no_tmp_and_the_old_file(tmp_path, monkeypatch):
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(IsADirectoryError):  # the rename onto a folder fails
+        rundir.write_atomic(tmp_path / "folder", "new")
+    old = tmp_path / "old.txt"
+    old.write_text("old")
+
+    def full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        rundir.write_atomic(old, "new")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "old.txt"]
+    assert old.read_text() == "old" and list((tmp_path / "folder").iterdir()) == []
+
+
+def test_export_checks_both_destinations_before_writing(tmp_path):
+    from validation.dataset.export import export
+
+    (tmp_path / "t.csv").write_text("old")
+    (tmp_path / "t.csv.schema.json").mkdir()
+    for out in (tmp_path, tmp_path / "t.csv"):
+        with pytest.raises(IsADirectoryError):
+            export(tmp_path / "no data", out)  # refused before the dataset is even read
+    assert (tmp_path / "t.csv").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.csv.schema.json"]
+
+
 def test_the_index_creates_its_folder(tmp_path):
     dataset.write_index(tmp_path / "new" / "data", [CASE])
     assert "synthetic" in (tmp_path / "new" / "data" / "README.md").read_text()

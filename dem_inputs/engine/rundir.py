@@ -44,7 +44,9 @@ def fsync_folder(folder):
 
 def write_atomic(path, text):
     """Write `text` to `path` through a temporary file, flushed to the disk, and a rename:
-    a reader, or a crash, sees the old file or the new one, never a part.
+    a reader, or a crash, sees the old file or the new one, never a part. When the write or
+    the rename fails (a disk full, `path` a folder), the temporary file is removed and the
+    old file, if any, stays.
 
     Parameters
     ----------
@@ -54,11 +56,16 @@ def write_atomic(path, text):
     """
     path = Path(path)
     tmp = path.with_name(f"{path.name}.tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    f = open(tmp, "w")  # should this fail, there is no .tmp of ours to remove
+    try:
+        with f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # a full disk, `path` a folder, Ctrl-C: no .tmp left behind
+        tmp.unlink(missing_ok=True)
+        raise
     fsync_folder(path.parent)
 
 

@@ -12,8 +12,10 @@ at the surface and per height (field.json). Every case row carries the case's pa
 (theta, h, p0, plate speed, I asked, seed).
 """
 import csv
+import errno
 import io
 import json
+import os
 from pathlib import Path
 
 from dem_inputs.engine import rundir
@@ -167,6 +169,20 @@ def _cell(value):
     return repr(value) if isinstance(value, float) else str(value)
 
 
+def schema_path(out):
+    """The Table Schema written beside the CSV `out`: ``<out>.schema.json``.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return Path(os.fspath(out) + ".schema.json")
+
+
 def export(data_dir, out):
     """Write the tidy table of a processed dataset to `out` (CSV) and its Table Schema to
     ``<out>.schema.json``.
@@ -182,7 +198,16 @@ def export(data_dir, out):
     -------
     dict
         ``out``, ``schema`` (paths), ``rows``, ``cases`` (cases with rows).
+
+    Raises
+    ------
+    IsADirectoryError
+        If `out` or its schema's path is a folder: checked before either file is written.
     """
+    out, schema = Path(out), schema_path(out)
+    for path in (out, schema):
+        if path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
     rows, cases = [], 0
     for name in processed_cases(data_dir):
         found = case_rows(data_dir, name)
@@ -192,8 +217,6 @@ def export(data_dir, out):
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow([n for n, _, _ in COLUMNS])
     writer.writerows([_cell(row.get(n)) for n, _, _ in COLUMNS] for row in rows)
-    out = Path(out)
-    schema = out.with_name(out.name + ".schema.json")
     rundir.write_atomic(out, text.getvalue())
     rundir.write_atomic(schema, json.dumps(table_schema(), indent=1) + "\n")
     return {"out": str(out), "schema": str(schema), "rows": len(rows), "cases": cases}
