@@ -292,6 +292,14 @@ def check_options(args):
     check_folder("--out", args.out)
 
 
+def _check_arrest(args):
+    """--arrest names a test the deck's thermo output can decide (Geometry.arrest_criteria)."""
+    if args.arrest not in by_cli_name()[args.deck].arrest_criteria:
+        those = " and ".join(n for n, g in by_cli_name().items() if args.arrest in g.arrest_criteria)
+        raise BadInput(f"--arrest {args.arrest} applies to {those} only (the {args.deck} deck prints "
+                       "no elastic energy): drop it, or use --arrest ke")
+
+
 def check_lammps():
     """The [dem] extra is installed (exit status 4 otherwise).
 
@@ -333,6 +341,7 @@ def run_command(args):
     if unknown:
         raise ValueError(f"{args.deck} has no variable {', '.join(unknown)}; "
                          f"its variables: {', '.join(known)}")
+    _check_arrest(args)
     if not args.resume:  # bad input first, whatever the environment (the runner checks again)
         check(deck, {**decks.defaults(deck), **{k: v for k, v in overrides.items() if v is not None}},
               args.cores)

@@ -175,6 +175,10 @@ OTHER = [
     (["dem", "run", "shear-gravity", "--us", "1", "--mu0", "0.3", "--out", "r"], "argument --mu0: not allowed with argument --us"),
     (["dem", "run", "simple-shear", "--strain", "inf", "--out", "r"], "--strain = inf is outside the allowed range: a finite strain > 0"),
     (["dem", "run", "simple-shear", "--inertial-number", "5", "--out", "r"], "inertial_number = 5.0 is outside the allowed range: 0 < I <= 1"),
+    (["dem", "run", "shear-gravity", "--arrest", "elastic", "--out", "r"], "--arrest elastic applies to chute only"),
+    (["dem", "run", "shear-gravity", "--mu0", "0.3", "--arrest", "elastic", "--out", "r"],
+     "--arrest elastic applies to chute only (the shear-gravity deck prints no elastic energy)"),
+    (["dem", "run", "simple-shear", "--arrest", "elastic", "--out", "r"], "--arrest elastic applies to chute only"),
     (["dem", "run", "chute", "--initial", "nosuchfile", "--out", "r"], "nosuchfile: no such file"),
     (["dem", "run", "chute", "--out", "FILE"], "--out FILE: is a file, not a folder"),
     (["dem", "run", "chute", "--out", "FILE/sub"], ["--out FILE/sub: ", "FILE is a file, not a folder"]),
@@ -213,6 +217,16 @@ OTHER = [
 @pytest.mark.parametrize("argv, fragment", OTHER)
 def test_other_commands(capfd, files, argv, fragment):
     check_one_line(capfd, main(argv), argv, fragment, 2)
+    assert not Path("r").exists()
+
+
+def test_the_runner_refuses_an_arrest_test_its_deck_cannot_decide(files):
+    # the library's own check, before the folder or LAMMPS (was: after ~21 s of building)
+    from dem_inputs.engine import runner
+    from dem_inputs.engine.errors import BadInput
+
+    with pytest.raises(BadInput, match="arrest = 'elastic' needs a thermo column that the shear_gravity"):
+        runner.run("shear_gravity", "r", {"drive": "stress", "mu0": 0.3}, watch=runner.Watch(arrest="elastic"))
     assert not Path("r").exists()
 
 

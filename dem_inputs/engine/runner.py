@@ -362,7 +362,8 @@ def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwri
     Raises
     ------
     BadInput
-        An unknown arrest criterion, or a provenance.json that cannot be read.
+        An unknown arrest criterion or one the deck cannot decide (Geometry.arrest_criteria),
+        or a provenance.json that cannot be read.
     ValueError
         A deck variable out of its range, or a resume that changes more than `steps`.
     FileExistsError, FileNotFoundError
@@ -371,10 +372,19 @@ def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwri
         The directory is in use; the run failed or cannot be resumed; srun, mpiexec or
         lammps is missing.
     """
-    if watch.arrest not in monitor.ARREST_CRITERIA:
-        raise BadInput(f"arrest = {watch.arrest!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
+    _check_arrest(deck, watch.arrest)
     return Run(deck, out, cores, watch, launcher, progress).execute(overrides, resume, overwrite,
                                                                     command_line)
+
+
+def _check_arrest(deck, criterion):
+    """BadInput for an unknown arrest criterion, or one that `deck`'s thermo output cannot
+    decide (Geometry.arrest_criteria): before the launch, not at the first look."""
+    if criterion not in monitor.ARREST_CRITERIA:
+        raise BadInput(f"arrest = {criterion!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
+    if criterion not in geometry_of(deck).arrest_criteria:
+        raise BadInput(f"arrest = {criterion!r} needs a thermo column that the {deck} deck does not "
+                       f"print: its criteria are {', '.join(geometry_of(deck).arrest_criteria)}")
 
 
 class Run:

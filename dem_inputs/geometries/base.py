@@ -45,6 +45,9 @@ class Geometry:
         A homogeneous shear whose length is given as a strain (``--strain``).
     reads_initial : bool
         It can start from a configuration file (``--initial``).
+    arrest_criteria : tuple of str
+        The arrest tests (engine.monitor.ARREST_CRITERIA, ``--arrest``) its thermo output
+        can decide: "ke" (every deck), "elastic" (a deck that prints the elastic energy).
     measurement : str
         What a finished run is processed into (validation.post.MEASUREMENTS): "profile"
         (depth profiles: ``profile`` is set), "bulk" (a homogeneous run's bulk values) or
@@ -67,6 +70,7 @@ class Geometry:
     angle = None
     homogeneous = False
     reads_initial = False
+    arrest_criteria = ("ke",)
     measurement = "profile"
     model = None
     tests = ()

@@ -15,6 +15,7 @@ class Chute(Geometry):
     profile = ("z_base", 1)
     angle = "theta"
     reads_initial = True
+    arrest_criteria = ("ke", "elastic")  # in.chute's thermo prints the elastic energy
     model = InclinedPlane
     tests = ("concave", "flow", "flowrule", "hstop")
 
