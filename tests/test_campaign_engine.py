@@ -372,6 +372,29 @@ class ScriptedJob:
     poll = wait
 
 
+def test_a_run_folder_with_a_space_reaches_lammps_by_relative_names(tmp_path):
+    """--out "runs/my run ü": LAMMPS's include and read_data split a path at a space, so the
+    runner gives lmp (whose working directory is the run folder) its files by their names
+    there, not by absolute paths (an `include /.../my run ü/decks/in.build` failed)."""
+    from dem_inputs.engine.initial import chute_overrides
+
+    seen = {}
+
+    class Recording(ScriptedChute):
+        def start(self, deck, variables, run_dir, log):
+            seen.update(variables=dict(variables), run_dir=Path(run_dir))
+            return super().start(deck, variables, run_dir, log)
+
+    initial = chute_overrides(Path(__file__).resolve().parents[1] / "dem_inputs" / "ondem" / "H14.data.0")
+    record = runner.run("chute", tmp_path / "my run ü", {"steps": 1000, "settle_steps": 0, **initial},
+                        progress=None, launcher=Recording())
+    variables, run_dir = seen["variables"], seen["run_dir"]
+    assert record["status"] == "finished" and run_dir == tmp_path / "my run ü"
+    assert variables["inc"] == rundir.DECKS and (run_dir / variables["inc"] / "in.chute").is_file()
+    assert variables["initial"] == "initial.data" and (run_dir / variables["initial"]).is_file()
+    assert not [name for name, value in variables.items() if " " in str(value)]
+
+
 def test_injected_launcher_is_watched_and_stopped_once_steady(tmp_path):
     """The runner drives whatever job its launcher starts: with until_steady it stops the
     scripted chute (constant KE) once the last 60 sqrt(d/g) are steady, well before its

@@ -32,7 +32,7 @@ from dem_inputs import decks
 from dem_inputs.engine import launch, monitor, provenance, rundir
 from dem_inputs.engine.checks import check, processor_grid
 from dem_inputs.engine.errors import BadInput, RunFailed
-from dem_inputs.engine.initial import place_initial
+from dem_inputs.engine.initial import INITIAL_DATA, place_initial
 from dem_inputs.geometries import geometry_of
 
 DONE = ("finished", "arrested")  # ended runs: not resumed, bar extending a finished one
@@ -485,7 +485,16 @@ class Run:
         self.deck_file = decks.snapshot(self.deck, self.run_dir / rundir.DECKS)
         self.previous_provenance = rundir.read_bytes(self.run_dir / rundir.PROVENANCE)
         rundir.write_json(self.run_dir / rundir.PROVENANCE, self.record)
-        return {**self.params, "inc": self.deck_file.parent, "px": grid[0], "py": grid[1],
+        return self._launch_variables(grid)
+
+    def _launch_variables(self, grid):
+        """The deck variables with the runner's own. lmp runs in the run directory, so its
+        files go by their names there: LAMMPS's include and read_data split a path at a
+        space (an --out "runs/my run" would fail inside LAMMPS)."""
+        relative = {"inc": rundir.DECKS}
+        if self.params.get("initial", "none") != "none":
+            relative["initial"] = INITIAL_DATA  # place_initial's copy (the record keeps its path)
+        return {**self.params, **relative, "px": grid[0], "py": grid[1],
                 "restart_from": self.restart or "none", "append": "yes" if self.resumed else "no",
                 "thermo_file": rundir.THERMO_RESUMED if self.resumed else rundir.THERMO}
 
