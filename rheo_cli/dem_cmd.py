@@ -15,7 +15,7 @@ from pathlib import Path
 from dem_inputs import decks
 from dem_inputs.engine import monitor
 from dem_inputs.geometries import by_cli_name, geometry_of
-from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_TRANSIENT
+from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_MIN_TIME, SIMPLE_SHEAR_TRANSIENT
 from rheo_cli.output import BadInput, Unavailable, check_folder, check_number, emit
 from rheo_model.units import PHI_UNITS, from_lammps_stress, shear_rate
 
@@ -94,7 +94,8 @@ def _add_length_options(run):
     length.add_argument("--steps", type=int,
                         help=f"steps of the tilted/sheared stage ({_deck_defaults('steps')})")
     length.add_argument("--strain", type=float,
-                        help="simple-shear: shear strain of the sheared stage (sets --steps)")
+                        help="simple-shear: shear strain of the sheared stage (sets --steps; at least "
+                             "40 sqrt(d/g) of shear and beyond the start-up transient, strain 2)")
     length.add_argument("--until-steady", action="store_true",
                         help="stop at steady state (--max-steps caps the stage)")
     run.add_argument("--max-steps", type=int,
@@ -259,6 +260,10 @@ def steps_for_strain(deck, values, strain):
     ValueError
         For a deck that is not a homogeneous shear, a strain that is not finite and > 0, or
         deck variables out of range (dem_inputs.engine.checks.check).
+    BadInput
+        For a strain shorter than the case files' shortest simple shear
+        (SIMPLE_SHEAR_MIN_TIME, sqrt(d/g), at gammadot) or within the start-up transient
+        (SIMPLE_SHEAR_TRANSIENT): no bulk value could come out of it.
     """
     if not geometry_of(deck).homogeneous:
         raise ValueError(f"--strain applies to {_those('homogeneous')} only; use --steps")
@@ -268,7 +273,21 @@ def steps_for_strain(deck, values, strain):
     from dem_inputs.engine.checks import check
     p = check(deck, {**p, "steps": 1})
     rate = shear_rate(p["inertial_number"], p["p0"], p["phi"])
+    _check_strain(strain, rate)
     return math.ceil(strain / (rate * p["dt"]))
+
+
+def _check_strain(strain, rate):
+    """BadInput for a strain (dimensionless) sheared at `rate` (sqrt(g/d)) in less than
+    SIMPLE_SHEAR_MIN_TIME (the floor the case files put on a simple shear) or not beyond the
+    start-up transient; the least strain is said to 3 digits, and that is the bound."""
+    least = float(f"{SIMPLE_SHEAR_MIN_TIME * rate:.3g}")
+    if strain < least or strain <= SIMPLE_SHEAR_TRANSIENT:
+        bound = f">= {least:g}" if least > SIMPLE_SHEAR_TRANSIENT else f"> {SIMPLE_SHEAR_TRANSIENT:g}"
+        raise BadInput(f"--strain = {strain:g} is outside the allowed range: a strain {bound} here "
+                       f"({SIMPLE_SHEAR_MIN_TIME:g} sqrt(d/g) of shear at gammadot = {rate:.3g} sqrt(g/d), "
+                       "the case files' shortest simple shear, and beyond the start-up transient of "
+                       f"strain {SIMPLE_SHEAR_TRANSIENT:g}, which no steady window holds)")
 
 
 def check_options(args):

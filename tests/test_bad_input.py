@@ -174,6 +174,12 @@ OTHER = [
     (["dem", "run", "shear-gravity", "--p0", "-1", "--out", "r"], "p0 = -1.0 is outside the allowed range: p0 > 0"),
     (["dem", "run", "shear-gravity", "--us", "1", "--mu0", "0.3", "--out", "r"], "argument --mu0: not allowed with argument --us"),
     (["dem", "run", "simple-shear", "--strain", "inf", "--out", "r"], "--strain = inf is outside the allowed range: a finite strain > 0"),
+    # shorter than the case files' floor of 40 sqrt(d/g) (here gammadot = 0.346 sqrt(g/d)), or
+    # within the start-up transient: no bulk value could come out (was: LAMMPS started)
+    (["dem", "run", "simple-shear", "--strain", "1e-9", "--out", "r"],
+     "--strain = 1e-09 is outside the allowed range: a strain >= 13.9 here (40 sqrt(d/g) of shear"),
+    (["dem", "run", "simple-shear", "--strain", "2", "--inertial-number", "0.001", "--out", "r"],
+     "--strain = 2 is outside the allowed range: a strain > 2 here"),
     (["dem", "run", "simple-shear", "--inertial-number", "5", "--out", "r"], "inertial_number = 5.0 is outside the allowed range: 0 < I <= 1"),
     (["dem", "run", "shear-gravity", "--arrest", "elastic", "--out", "r"], "--arrest elastic applies to chute only"),
     (["dem", "run", "shear-gravity", "--mu0", "0.3", "--arrest", "elastic", "--out", "r"],

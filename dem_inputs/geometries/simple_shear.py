@@ -18,6 +18,10 @@ SIMPLE_SHEAR_TRANSIENT = 2.0
 isotropically compacted box first shows a friction peak (dense-packing overshoot) that
 softens over ~1 strain unit (a window from strain 0.38 gave mu = 0.326 at I = 0.014, above
 mu(I = 0.08))."""
+SIMPLE_SHEAR_MIN_TIME = 40.0
+"""√(d/g): shortest simple-shear run. The box holds σyy with a response time 1/gain = 2
+√(d/g); from the compacted state it needs ~20 of them at I >= 0.2 (seen: σyy = 4 p0 at
+t = 3 for I = 0.5, 1.45 p0 at t = 7 for I = 0.21)."""
 
 
 def friction_series(rows):

@@ -25,6 +25,7 @@ import numpy as np
 
 from dem_inputs import decks
 from dem_inputs.geometries import GEOMETRIES, geometry_of
+from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_MIN_TIME  # noqa: F401  (its floor of time)
 from dem_inputs.engine.errors import BadInput, deliberate
 from dem_inputs.engine.monitor import ARREST_CRITERIA, STEADY_WINDOW
 from dem_inputs.engine.checks import check
@@ -285,10 +286,6 @@ steady window is at least the last SIMPLE_SHEAR_WINDOW of strain (and half the r
 and starts after its start-up transient (geometries.simple_shear.SIMPLE_SHEAR_TRANSIENT). Over a window of 3 strain units the drift of mu
 in the 1238-grain box had a 1-sigma error of 2.4-4.2 %, at the 2.5 % the test requires."""
 SIMPLE_SHEAR_WINDOW = 3.0
-SIMPLE_SHEAR_MIN_TIME = 40.0
-"""√(d/g): shortest simple-shear run. The box holds σyy with a response time 1/gain = 2
-√(d/g); from the compacted state it needs ~20 of them at I >= 0.2 (seen: σyy = 4 p0 at
-t = 3 for I = 0.5, 1.45 p0 at t = 7 for I = 0.21)."""
 
 
 def simple_shear(inertial_number, purpose, p0=SIMPLE_SHEAR_P0, strain=SIMPLE_SHEAR_STRAIN,
