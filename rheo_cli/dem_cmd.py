@@ -189,6 +189,7 @@ def _overrides(args):
         values["drive"] = "stress"
     elif args.us is not None:
         values["drive"] = "velocity"
+    given = {}
     for item in args.set:
         name, sep, value = item.partition("=")
         if not sep:
@@ -196,7 +197,9 @@ def _overrides(args):
         shadowed = _shadowing(item, name, args)
         if shadowed is not None:
             raise BadInput(shadowed)
-        values[name] = value
+        if name in given:
+            raise BadInput(f"--set {name} given twice (--set {given[name]}, then --set {item}): give it once")
+        given[name], values[name] = item, value
     return values
 
 

@@ -29,8 +29,46 @@ from rheo_cli.status import EXIT_BAD_INPUT, EXIT_ENVIRONMENT, EXIT_FAILED, EXIT_
 # (numpy, scipy, matplotlib: seconds on a loaded machine) are imported.
 
 
+class _StoreOnce(argparse._StoreAction):
+    """argparse's "store" for an option that may be given once: a second ``--h 5`` after
+    ``--h 10`` is a usage error, not the last one silently kept."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        given = parser.__dict__.setdefault("_given", set())
+        if self.option_strings and self.dest in given:
+            def shown(value):
+                return " ".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value)
+            old, new = shown(getattr(namespace, self.dest)), shown(values)
+            several = f", with every value after it ({option_string} {old} {new})" if self.nargs in ("+", "*") else ""
+            raise argparse.ArgumentError(self, f"given twice ({old}, then {new}): give it once{several}")
+        given.add(self.dest)
+        super().__call__(parser, namespace, values, option_string)
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with usage errors on one line (exit status 2, as argparse's own)."""
+    """argparse with usage errors on one line (exit status 2, as argparse's own), and an
+    option that takes a value refused when it is given twice (_StoreOnce: every "store"
+    option of every sub-command, whose parsers are Parsers too)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.register("action", None, _StoreOnce)
+        self.register("action", "store", _StoreOnce)
+
+    def parse_known_args(self, args=None, namespace=None):
+        """argparse's, each parse starting with no option given (see _StoreOnce).
+
+        Parameters
+        ----------
+        args : list of str, optional
+        namespace : argparse.Namespace, optional
+
+        Returns
+        -------
+        (argparse.Namespace, list of str)
+        """
+        self._given = set()
+        return super().parse_known_args(args, namespace)
 
     def error(self, message):
         """Print the usage error as one line and exit with status 2.

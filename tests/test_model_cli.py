@@ -48,6 +48,11 @@ def test_incline_profiles(capsys):
     assert stopped["flowing"] is False and stopped["u_surface"] == 0.0
 
 
+def test_a_flag_twice_is_harmless(capsys):
+    # only an option that takes a value is refused when repeated (tests/test_bad_input.py)
+    assert run_json(capsys, "model", "mu-s", "--json", "--json")["mu_s"] == pytest.approx(0.337, abs=1e-3)
+
+
 def test_shear_gravity(capsys):
     data = run_json(capsys, "model", "shear-gravity", "--p0", "20", "--mu0", "0.45", "--json")
     assert set(data) >= {"z", "u", "u_plate", "band_width", "tail_length", "flowing"}
