@@ -25,6 +25,11 @@ NULL 0.5 0`, LAMMPS bench/in.chute, Silbert et al. 2001: the final 0 switches ta
 damping off), `ondem` 1 (MercuryDPM's SilbertPeriodic driver: tangential dissipation equal
 to the normal one)."""
 
+CONTACT_LAW = ("contact", "kn", "kt_kn", "gamman", "gammat_gamman", "mu", "damping")
+"""The deck variables of the contact law (in.contact's pair_coeff): a run's contact set is
+named only when every one of them is the set's, its own variables as CONTACT_SETS says and
+the others at the decks' defaults (the shared law); any other value is "custom"."""
+
 _VARIABLE = re.compile(r"^variable\s+(\w+)\s+index\s+(\S+)", re.MULTILINE)
 
 
@@ -95,25 +100,38 @@ def contact_set(name):
     return dict(CONTACT_SETS[name])
 
 
-def contact_set_of(params):
+def contact_set_of(params, deck):
     """The name of the contact set that `params` match, or 'custom'.
 
     Parameters
     ----------
     params : dict
-        Deck variables (typed, or strings that float() reads); a variable of the set that
-        is missing matches nothing.
+        Deck variables (typed, or strings as the deck writes them); a variable of the
+        contact law (CONTACT_LAW) that is missing matches nothing.
+    deck : str
+        A geometry's deck name, whose defaults are the shared law.
 
     Returns
     -------
     str
-        The first set in CONTACT_SETS whose every variable equals its value in `params`,
-        else "custom".
+        The first set in CONTACT_SETS whose every contact-law variable (its own, and the
+        deck's defaults for the others: kn, gamman, mu, ...) equals its value in `params`,
+        else "custom" (e.g. ``--contact ondem --set kn=1000``).
     """
+    shared = defaults(deck)
     for name, values in CONTACT_SETS.items():
-        if all(float(params.get(k, "nan")) == v for k, v in values.items()):
+        law = {k: values.get(k, shared.get(k)) for k in CONTACT_LAW}
+        if all(k in params and _same(params[k], v) for k, v in law.items()):
             return name
     return "custom"
+
+
+def _same(value, other):
+    """Whether two deck values are equal: as numbers when both read as one, else as text."""
+    try:
+        return float(value) == float(other)
+    except (TypeError, ValueError):
+        return str(value) == str(other)
 
 
 def snapshot(deck, folder):

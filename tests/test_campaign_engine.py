@@ -395,6 +395,17 @@ def test_a_run_folder_with_a_space_reaches_lammps_by_relative_names(tmp_path):
     assert not [name for name, value in variables.items() if " " in str(value)]
 
 
+def test_the_record_names_the_contact_law_run(tmp_path):
+    # --contact ondem --set kn=1000: the named set's gammat_gamman on another kn is "custom"
+    from dem_inputs import decks
+
+    for change, named in (({}, "ondem"), ({"kn": 1000}, "custom")):
+        record = runner.run("chute", tmp_path / f"c{len(change)}",
+                            {"steps": 1000, "settle_steps": 0, **decks.contact_set("ondem"), **change},
+                            progress=None, launcher=ScriptedChute())
+        assert record["contact_set"] == named
+
+
 def test_injected_launcher_is_watched_and_stopped_once_steady(tmp_path):
     """The runner drives whatever job its launcher starts: with until_steady it stops the
     scripted chute (constant KE) once the last 60 sqrt(d/g) are steady, well before its

@@ -120,9 +120,15 @@ def test_lammps_data_round_trip(tmp_path):
 
 def test_contact_sets_name_the_tangential_damping():
     assert decks.contact_set("silbert") == {"gammat_gamman": 0.0}
-    assert decks.contact_set_of({"gammat_gamman": 1.0}) == "ondem"
-    assert decks.contact_set_of({"gammat_gamman": 0.5}) == "project"
-    assert decks.contact_set_of({"gammat_gamman": 0.3}) == "custom"
+    chute = decks.defaults("chute")
+    assert decks.contact_set_of({**chute, "gammat_gamman": 1.0}, "chute") == "ondem"
+    assert decks.contact_set_of({**chute, "gammat_gamman": "0.5"}, "chute") == "project"
+    assert decks.contact_set_of({**chute, "gammat_gamman": 0.3}, "chute") == "custom"
+    # every variable of the contact law counts, not only the one the sets differ in:
+    # --contact ondem --set kn=1000 is no longer recorded as 'ondem'
+    for change in ({"kn": 1000.0}, {"mu": 0.3}, {"damping": "tsuji"}, {"contact": "hertz"}):
+        assert decks.contact_set_of({**chute, "gammat_gamman": 1.0, **change}, "chute") == "custom"
+    assert decks.contact_set_of({"gammat_gamman": 1.0}, "chute") == "custom"  # the law unknown
     with pytest.raises(ValueError, match="project, silbert, ondem"):
         decks.contact_set("hertz")
 

@@ -174,7 +174,7 @@ def record(deck, params, cores, lammps_version, deck_sha256, command_line):
         "status": "running",
         "message": "",
         "steady": {"reached": False, "from_step": None, "criterion": ""},
-        "contact_set": contact_set_of(params),
+        "contact_set": contact_set_of(params, deck),
         "initial_source": _initial_source(params.get("initial")),
         "geometry": {"lx": params.get("lx"), "ly": params.get("ly"), "z_base": None, "z_plate": None,
                      "theta": params.get("theta"), "h": params.get("h"), "p0": params.get("p0"),
