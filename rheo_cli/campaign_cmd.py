@@ -18,6 +18,8 @@ SET_BY_CAMPAIGN = {"job-name": None, "nodes": None, "ntasks": "--cores", "cpus-p
                    "mem": "--mem", "exclusive": "--exclusive"}
 """sbatch options the campaign sets itself (and the option of its own that sets them):
 not given again through --sbatch-arg."""
+RUNS = "runs"
+"""--runs when it is not given."""
 SLURM_ONLY = ("--partition", "--account", "--qos", "--constraint", "--mem", "--time")
 
 
@@ -40,7 +42,7 @@ def register(dem_commands):
     p.add_argument("--queue", choices=[*(g.queue for g in GEOMETRIES.values()), "all"], default="all",
                    help="the cases of one geometry (dem_inputs.geometries), or all")
     p.add_argument("--case", action="append", help="only this case, or the cases a shell pattern matches ('hstop_*'; repeatable)")
-    p.add_argument("--runs", default="runs", help="folder for the raw run directories")
+    p.add_argument("--runs", help=f"folder for the raw run directories (default {RUNS})")
     p.add_argument("--data", help="folder for processed data (default: validation/data/dem "
                                   "for the project's table, RUNS_data beside --runs for --cases)")
     p.add_argument("--executor", choices=["local", "slurm"], default="local",
@@ -133,19 +135,70 @@ def check_options(args):
         if "\n" in line or not line.strip():
             raise BadInput(f"--setup {line!r}: one non-empty shell line per --setup")
     sbatch_args(args.sbatch_arg)
-    if args.cases is not None and not Path(args.cases).is_file():
-        import errno
-
-        missing = not Path(args.cases).exists()
-        raise (FileNotFoundError if missing else IsADirectoryError)(
-            errno.ENOENT if missing else errno.EISDIR, "not a case file", args.cases)
+    _check_case_file(args.cases)
     if args.executor == "slurm" and args.time is None and not args.process_only:
         raise BadInput("--time MINUTES is needed with --executor slurm: a job asking for more "
                          "than its partition's MaxTime stays pending for ever")
-    if not args.list:
-        check_folder("--runs", args.runs)
-        if args.data is not None:
-            check_folder("--data", args.data)
+    if args.list:
+        check_listed_folders(args)
+        return
+    check_folder("--runs", runs_folder(args))
+    if args.data is not None:
+        check_folder("--data", args.data)
+
+
+def _check_case_file(cases):
+    """--cases, if given, is a regular file: FileNotFoundError, IsADirectoryError, or
+    BadInput for something else (a device such as /dev/null, a pipe)."""
+    import errno
+
+    if cases is None or Path(cases).is_file():
+        return
+    if not Path(cases).exists():
+        raise FileNotFoundError(errno.ENOENT, "not a case file", cases)
+    if Path(cases).is_dir():
+        raise IsADirectoryError(errno.EISDIR, "not a case file", cases)
+    raise BadInput(f"--cases {cases}: not a regular file (a case file is a TOML text file)")
+
+
+def runs_folder(args):
+    """--runs, or RUNS when it is not given.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    str
+    """
+    return RUNS if args.runs is None else args.runs
+
+
+def check_listed_folders(args):
+    """The folders --list reads: --data, if given, must be an existing folder (the hstop
+    bisections' later trials follow from the outcomes in it: a mistyped one silently listed
+    fewer cases); --runs, given, is refused where --list does not read it (the project's
+    table, or --data given: it only locates a case file's default RUNS_data).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Raises
+    ------
+    BadInput
+        For --runs that --list would ignore.
+    FileNotFoundError, NotADirectoryError
+        For a --data that is not an existing folder.
+    """
+    if args.runs is not None and (args.cases is None or args.data is not None):
+        raise BadInput("--runs: --list only lists the cases and reads no run folder, so --runs "
+                       "would be ignored; drop one of the two")
+    if args.data is not None and not Path(args.data).is_dir():
+        what = "no such folder" if not Path(args.data).exists() else "not a folder"
+        raise (NotADirectoryError if Path(args.data).exists() else FileNotFoundError)(
+            f"--data {args.data}: {what} (--list reads the bisections' outcomes from it)")
 
 
 def refuse_running_options(args):
@@ -182,7 +235,7 @@ def data_folder(args, table_file):
         return Path(args.data)
     if table_file == PROJECT_CASES:
         return DATA_DIR
-    runs = Path(args.runs).resolve()
+    runs = Path(runs_folder(args)).resolve()
     return runs.parent / f"{runs.name}_data"
 
 
@@ -197,7 +250,7 @@ def campaign(args):
     from validation.campaigns.cases import PROJECT_CASES, load, select
 
     check_options(args)
-    table_file = Path(args.cases).resolve() if args.cases else PROJECT_CASES
+    runs, table_file = runs_folder(args), Path(args.cases).resolve() if args.cases else PROJECT_CASES
     data = data_folder(args, table_file)
     outcome_of = outcome_in(data)
 
@@ -216,7 +269,7 @@ def campaign(args):
     say = functools.partial(print, file=sys.stderr, flush=True)
     if args.process_only:
         whole = table()
-        outcomes = {c["name"]: jobs.process(c, args.runs, data, whole) if jobs.previous_run(c, args.runs)
+        outcomes = {c["name"]: jobs.process(c, runs, data, whole) if jobs.previous_run(c, runs)
                     else "not run yet" for c in selected}
     else:
         engine = jobs.Engine(executor=args.executor, max_parallel=args.max_parallel,
@@ -229,7 +282,7 @@ def campaign(args):
         outcomes = {}
         while selected:  # rounds: each workflow's next cases once the last round's are processed
             # SIGTERM and SIGUSR2 stop it as Ctrl-C does (rheo_cli.main): its local jobs stop cleanly
-            outcomes.update(jobs.run_campaign(selected, args.runs, data, engine, table(), say))
+            outcomes.update(jobs.run_campaign(selected, runs, data, engine, table(), say))
             if any(_unfinished(o) for o in outcomes.values()):
                 break
             selected = [c for c in select(table(), args.queue, args.case) if c["name"] not in outcomes]

@@ -202,6 +202,18 @@ OTHER = [
     (["dem", "campaign", "--executor", "slurm", "--time", "60", "--list"],
      "--executor slurm: --list only lists the cases and runs nothing, so --executor would be ignored"),
     (["dem", "campaign", "--max-parallel", "2", "--list"], "--max-parallel: --list only lists the cases"),
+    # names that match no case of the queue: refused, not an empty selection with exit 0
+    (["dem", "campaign", "--queue", "simple", "--case", "chute_std_t24_h6_u2.18", "--runs", "r"],
+     "case(s) ['chute_std_t24_h6_u2.18'] are not in the queue simple"),
+    (["dem", "campaign", "--list", "--queue", "split", "--case", "chute_std_t24_h6_u2.18"],
+     "are not in the queue split (its deck split_bottom)"),
+    # --list reads --data (the bisections' outcomes): a mistyped one listed fewer cases
+    (["dem", "campaign", "--list", "--data", "nosuch"], "--data nosuch: no such folder (--list reads"),
+    (["dem", "campaign", "--list", "--data", "FILE"], "--data FILE: not a folder"),
+    (["dem", "campaign", "--list", "--runs", "r"], "--runs: --list only lists the cases and reads no run folder"),
+    (["dem", "campaign", "--list", "--cases", "badkey.toml", "--data", "case", "--runs", "r"],
+     "--runs: --list only lists the cases"),
+    (["dem", "campaign", "--list", "--cases", "fifo"], "--cases fifo: not a regular file"),
     (["dem", "campaign", "--queue", "everything"], "argument --queue: invalid choice: 'everything'"),
     (["dem", "campaign", "--max-parallel", "0", "--runs", "r"], "--max-parallel = 0 is outside the allowed range: an integer >= 1"),
     (["dem", "campaign", "--max-parallel", "-3", "--runs", "r"], "--max-parallel = -3 is outside the allowed range: an integer >= 1"),
@@ -231,6 +243,7 @@ OTHER = [
 
 @pytest.mark.parametrize("argv, fragment", OTHER)
 def test_other_commands(capfd, files, argv, fragment):
+    os.mkfifo("fifo")  # stands for /dev/null: neither missing nor a folder
     check_one_line(capfd, main(argv), argv, fragment, 2)
     assert not Path("r").exists()
 

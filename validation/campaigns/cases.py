@@ -728,15 +728,23 @@ def select(cases, queue=None, names=None):
     Raises
     ------
     ValueError
-        A name or pattern that matches no case of ``cases``.
+        A name or pattern that matches no case of ``cases``, or none of the queue's (the
+        selection would silently be empty).
     KeyError
         A queue that is not a key of `queues`.
     """
     selected = [c for c in cases if queue in (None, "all") or c["deck"] == queues()[queue]]
     if names:
-        unknown = [n for n in names if not any(fnmatch.fnmatchcase(c["name"], n) for c in cases)]
+        def matching(among):
+            return [n for n in names if any(fnmatch.fnmatchcase(c["name"], n) for c in among)]
+        unknown = sorted(set(names) - set(matching(cases)))
         if unknown:
-            raise ValueError(f"unknown case(s) {sorted(unknown)}; see `rheo dem campaign --list`")
+            raise ValueError(f"unknown case(s) {unknown}; see `rheo dem campaign --list`")
+        elsewhere = sorted(set(names) - set(matching(selected)))
+        if elsewhere:
+            raise ValueError(f"case(s) {elsewhere} are not in the queue {queue} (its deck "
+                             f"{queues()[queue]}): drop --queue, or see `rheo dem campaign --list "
+                             f"--queue {queue}`")
         selected = [c for c in selected if any(fnmatch.fnmatchcase(c["name"], n) for n in names)]
     return selected
 
