@@ -153,6 +153,47 @@ def test_manifest_refuses_an_invalid_file(small_package, capsys):
     assert status == 2 and "simple_p17.45_I1/bulk.json" in err and "n_blocks" in err
 
 
+def _with_nan_friction(folder):
+    """bulk.json with "mu": NaN, as Python's json.dumps writes it (no JSON reader reads it)."""
+    bulk = folder / "simple_p17.45_I1" / "bulk.json"
+    bulk.write_text(json.dumps({**json.loads(bulk.read_text()), "mu": float("nan")}))
+    return bulk
+
+
+def test_manifest_refuses_nan_naming_the_file_and_key(small_package, capsys):
+    _with_nan_friction(small_package)
+    status, out, err = run(capsys, "data", "manifest", str(small_package), "--json")
+    assert status == 2 and out == "" and err.count("\n") == 1, err
+    assert "simple_p17.45_I1/bulk.json: at mu: NaN is not a JSON number" in err
+
+
+def test_verify_full_refuses_nan_in_a_manifested_file(small_package, capsys):
+    # a file manifested before NaN was refused: its hash matches, --full still reads it
+    bulk = _with_nan_friction(small_package)
+    descriptor = json.loads((small_package / package.DESCRIPTOR).read_text())
+    entry = next(r for r in descriptor["resources"] if r["path"] == "simple_p17.45_I1/bulk.json")
+    entry.update(bytes=bulk.stat().st_size, hash=f"sha256:{package.sha256(bulk)}")
+    (small_package / package.DESCRIPTOR).write_text(json.dumps(descriptor))
+    assert run(capsys, "data", "verify", str(small_package))[0] == 0  # (hashes only)
+    status, _, err = run(capsys, "data", "verify", str(small_package), "--full")
+    assert status == 2 and "simple_p17.45_I1/bulk.json: invalid (at mu: NaN is not a JSON number" in err, err
+
+
+def test_nan_is_allowed_only_where_the_dataset_writes_it():
+    # an undefined steady-state drift is NaN by design (monitor.drift, UNDEFINED_NUMBERS);
+    # any other non-finite number of provenance.json is refused, as bulk.json's mu is
+    record = json.loads((DATA_DIR / "simple_p17.45_I1" / "provenance.json").read_text())
+    record["steady"].update(drift=[float("nan")], ke_drift=float("inf"), ke_drift_err=float("nan"))
+
+    def problems(value):
+        return schemas.file_problems("provenance.json", json.dumps(value), schemas.PROJECT_SCHEMAS,
+                                     "provenance.schema.json")
+
+    assert problems(record) == []
+    assert problems({**record, "dt": float("-inf")}) == [
+        "at dt: -Infinity is not a JSON number (null is an undefined value)"]
+
+
 def test_the_campaign_refuses_to_write_a_file_its_schema_refuses():
     """jobs.process_case calls check_case_files before it swaps a case in."""
     files = {name: (DATA_DIR / "simple_p17.45_I1" / name).read_text()

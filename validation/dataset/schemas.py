@@ -9,6 +9,7 @@ schema's fields, `fieldsMatch: superset`, and hold step, time and ke) and, when 
 every cell against its field's type. Units are in each field's description.
 """
 import csv
+import fnmatch
 import io
 import json
 from functools import lru_cache
@@ -26,6 +27,12 @@ SCHEMA_OF = {"provenance.json": "provenance.schema.json", "profile.json": "profi
              "convergence.csv": "convergence.schema.json"}
 """File name -> its schema's file name (thermo.csv: thermo_schema_name)."""
 REQUIRED_COLUMNS = ("step", "time", "ke")
+UNDEFINED_NUMBERS = {"provenance.schema.json": ("steady/drift/*", "steady/drift_err/*",
+                                                "steady/ke_drift", "steady/ke_drift_err")}
+"""Where a JSON file of the dataset may hold NaN or Infinity (which Python's json writes and
+JSON lacks), by its schema: the steady-state drifts of provenance.json, NaN when they cannot
+be fitted and inf over a zero mean (dem_inputs.engine.monitor.drift; the dataset's index says
+them in words). Anywhere else, e.g. a bulk.json's mu, they are refused, the key named."""
 
 
 def thermo_schema_name(deck):
@@ -220,10 +227,43 @@ def file_problems(name, text, folder, schema, cells=True):
     if name.endswith(".csv"):
         return table_problems(text, load_schema(folder, schema), cells)
     try:
-        value = json.loads(text)  # NaN and Infinity as Python reads them (the writers' json.dumps)
+        value = json.loads(text, parse_constant=_NotJson)  # NaN, Infinity: kept to be named
     except json.JSONDecodeError as err:
         return [f"not JSON: {err}"]
-    return json_problems(value, folder, schema)
+    allowed = UNDEFINED_NUMBERS.get(schema, ())
+    constants = [(path, token) for path, token in _not_json(value)
+                 if not any(fnmatch.fnmatchcase(path, pattern) for pattern in allowed)]
+    if constants:  # Python's json writes them, JSON has none (pandas, R, jq: an error or a string)
+        return [f"at {path}: {token} is not a JSON number (null is an undefined value)" for path, token in constants]
+    return json_problems(_as_floats(value), folder, schema)
+
+
+def _as_floats(value):
+    """The document with each _NotJson as the float it stands for (the allowed ones)."""
+    if isinstance(value, _NotJson):
+        return float(value.replace("Infinity", "inf"))
+    if isinstance(value, dict):
+        return {key: _as_floats(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_as_floats(item) for item in value]
+    return value
+
+
+class _NotJson(str):
+    """NaN, Infinity or -Infinity in a JSON text (json.loads' parse_constant), kept as its
+    token so that the key holding it can be named."""
+
+
+def _not_json(value, path=()):
+    """(key path, token) of every _NotJson in a parsed document, in document order."""
+    if isinstance(value, _NotJson):
+        yield "/".join(map(str, path)) or "(top)", str(value)
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _not_json(item, path + (key,))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from _not_json(item, path + (index,))
 
 
 def check_case_files(files, deck, schema_folder=PROJECT_SCHEMAS):
