@@ -13,11 +13,17 @@ def _default(folder):
     return DATA_DIR if folder is None else folder
 
 
-def _check_folder(folder):
+def _check_folder(folder, cases=False):
+    """`folder` is a folder, and with `cases` it holds a processed case (as `rheo data
+    manifest` requires): an empty one listed or exported nothing with exit status 0."""
     from pathlib import Path
+
+    from rheo_cli.output import BadInput
 
     if not Path(folder).is_dir():
         raise NotADirectoryError(f"{folder}: not a folder (a processed dataset: one folder per case)")
+    if cases and not any(Path(folder).glob("*/provenance.json")):
+        raise BadInput(f"{folder}: no processed case in it (no <case>/provenance.json)")
 
 
 def cmd_verify(args):
@@ -60,7 +66,7 @@ def cmd_export(args):
     from rheo_cli.output import check_file
     from validation.dataset.export import export, schema_path
 
-    _check_folder(args.dir)
+    _check_folder(args.dir, cases=True)
     check_file("--to", args.to, beside=[("its Table Schema", schema_path(args.to))])
     result = export(args.dir, args.to)
     emit(result, args.json, summary=lambda r: f"{r['out']}: {r['rows']} rows of {r['cases']} cases "
@@ -72,7 +78,7 @@ def cmd_list(args):
     from validation.campaigns.catalogue import catalogue, catalogue_lines
 
     folder = _default(args.dir)
-    _check_folder(folder)
+    _check_folder(folder, cases=True)
     entries = catalogue(folder)
     emit({"dir": str(folder), "cases": entries}, args.json, summary=lambda r: catalogue_lines(r["cases"]))
 

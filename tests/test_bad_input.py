@@ -233,6 +233,10 @@ OTHER = [
     (["validate", "--runs", "FILE", "--no-model-figures"], "--runs FILE: not a folder"),
     (["validate", "--runs", "nosuch", "--no-model-figures"], "--runs nosuch: no such file or folder"),
     (["calibrate", "nosuch"], "RUN_DIR nosuch: no such folder"),
+    # a folder without a processed case: refused as verify and manifest do (list printed a
+    # blank line, export a header, exit 0)
+    (["data", "list", "case"], "case: no processed case in it (no <case>/provenance.json)"),
+    (["data", "export", "case", "--to", "t.csv"], "case: no processed case in it"),
     # an empty folder name is Path("") == the current folder: refused, not taken as "."
     (["validate", "--out", "", "--no-model-figures"], "--out is empty: give a folder name"),
     (["figures", "--out", ""], "--out is empty: give a folder name"),
@@ -341,8 +345,10 @@ def test_data_export_destinations(capfd, files, to, fragment):
     Path("t2.csv").write_text("old")
     Path("t2.csv.schema.json").mkdir()
     os.mkfifo("fifo")
+    Path("ds/c1").mkdir(parents=True)
+    Path("ds/c1/provenance.json").write_text("{}")  # a dataset of one case
     before = sorted(p.name for p in files.rglob("*"))
-    argv = ["data", "export", "case", "--to", to]
+    argv = ["data", "export", "ds", "--to", to]
     check_one_line(capfd, main(argv), argv, fragment, 2)
     assert sorted(p.name for p in files.rglob("*")) == before and Path("t2.csv").read_text() == "old"
 
