@@ -142,11 +142,11 @@ class InclinedPlane:
         -------
         dict
             ``u_surface`` and ``u_mean`` (√(gd)), ``froude`` and ``shape_ratio``
-            (dimensionless), as defined there.
+            (dimensionless; None for a layer at rest), as defined there.
         """
         u_surface = float(grid.dz * gamma_dot.sum())
         u_mean = float(grid.dz * u.sum() / self.h)
-        shape = float(np.interp(self.h / 2, grid.z, u) / u_surface) if u_surface > 0 else 0.0
+        shape = float(np.interp(self.h / 2, grid.z, u) / u_surface) if u_surface > 0 else None  # 0/0 at rest
         return {"u_surface": u_surface, "u_mean": u_mean,
                 "froude": u_mean / np.sqrt(self.h * np.cos(np.radians(self.theta))),
                 "shape_ratio": shape}

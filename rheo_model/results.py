@@ -105,13 +105,14 @@ class InclineProfile(FlowProfile):
     ``u_surface`` = u(h) and ``u_mean`` = (1/h)∫₀ʰ u dz in √(gd); ``froude`` =
     u_mean/√(h cosθ) (Fr = ū/√(gh cosθ) in dimensional form); ``shape_ratio`` =
     u(h/2)/u_surface: 1 − 2^{−3/2} ≈ 0.646 for a Bagnold profile, 1/2 for a linear one,
-    below 1/2 for a concave one (0 when not flowing).
+    below 1/2 for a concave one; None when not flowing (0/0: undefined, as ShearGravityProfile's
+    band_width).
     """
 
     u_surface: float
     u_mean: float
     froude: float
-    shape_ratio: float
+    shape_ratio: Optional[float]
 
 
 @dataclass(frozen=True)

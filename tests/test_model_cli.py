@@ -46,6 +46,8 @@ def test_incline_profiles(capsys):
     assert local["parameters"]["rheology"] == "local"
     stopped = run_json(capsys, "model", "incline", "--theta", "24", "--h", "2", "--json")
     assert stopped["flowing"] is False and stopped["u_surface"] == 0.0
+    # u(h/2)/u_surface is 0/0 at rest: null (undefined), as shear-gravity's band_width, not 0.0
+    assert stopped["shape_ratio"] is None and 0 < nonlocal_["shape_ratio"] < 1
 
 
 def test_a_flag_twice_is_harmless(capsys):
@@ -92,6 +94,7 @@ def test_ngf_commands(capsys):
     assert stop["hstop"] == pytest.approx(closed, rel=0.01)
     stopped = run_json(capsys, "model", "incline", "--rheology", "ngf", "--theta", "24", "--h", "2", "--json")
     assert stopped["flowing"] is False and stopped["u_surface"] == 0.0
+    assert stopped["shape_ratio"] is None
     zero_flux = run_json(capsys, "model", "hstop", "--rheology", "ngf", "--bc", "zero-flux", "--theta", "24", "--json")
     assert zero_flux["hstop"] == [0.0]
     other = run_json(capsys, "model", "incline", "--rheology", "ngf", "--theta", "24", "--h", "10", "--mu-s", "0.4",
