@@ -281,9 +281,10 @@ def check_bed(args, rheology, p0, mu0):
             "a finite --depth)")
 
 
-def _deep_bed(call, what):
+def _deep_bed(call, what, advice):
     """Run `call`; the library's 'bed would need to be deeper than MAX_DEPTH' (a plain
-    RuntimeError, not a ConvergenceError) said in terms of the options."""
+    RuntimeError, not a ConvergenceError) said in terms of the options, with `advice`:
+    what the command's own options can change."""
     from rheo_model.errors import ConvergenceError
 
     try:
@@ -292,8 +293,7 @@ def _deep_bed(call, what):
         if isinstance(err, ConvergenceError) or "MAX_DEPTH" not in str(err):
             raise
         raise ValueError(f"{what}: the answer would need a bed deeper than {MAX_DEPTH:g} d, the "
-                         "deepest solved; give a smaller --p0 or --mu0, a coarser --resolution, "
-                         "or a finite --depth") from None
+                         f"deepest solved; {advice}") from None
 
 
 def cmd_shear_gravity(args):
@@ -303,7 +303,8 @@ def cmd_shear_gravity(args):
     check_mu0(args.mu0, rheology)
     check_bed(args, rheology, args.p0, args.mu0)
     flow = _deep_bed(lambda: solve(PlaneShearGravity(args.p0, args.mu0, args.depth), rheology,
-                                   args.resolution), f"--p0 {args.p0:g} --mu0 {args.mu0:g}")
+                                   args.resolution), f"--p0 {args.p0:g} --mu0 {args.mu0:g}",
+                     "give a smaller --p0 or --mu0, a coarser --resolution, or a finite --depth")
     _emit_profile(flow, "shear-gravity", args.json)
 
 
@@ -313,8 +314,8 @@ def cmd_critical_friction(args):
     rheology = rheology_from(args)
     check_number("--p0", args.p0, 0.0, unit="rho g d")
     check_grid(args, MAX_DEPTH, f"a bed deepened up to {MAX_DEPTH:g} d", f"{MAX_DEPTH:g} x --resolution")
-    mu0_c = [_deep_bed(lambda: critical_friction(p, rheology, args.resolution), f"--p0 {p:g}")
-             for p in args.p0]
+    mu0_c = [_deep_bed(lambda: critical_friction(p, rheology, args.resolution), f"--p0 {p:g}",
+                       "give a smaller --p0 or a coarser --resolution") for p in args.p0]
     emit({"p0": args.p0, "mu0_c": mu0_c}, args.json)
 
 
@@ -351,11 +352,28 @@ def check_split_bottom(args):
     if args.regularisation is not None and args.rheology != "local":
         raise BadInput(f"--regularisation applies to --rheology local only (it regularises the local "
                        f"law's rigid zones), not to {args.rheology}")
-    nodes = (args.ly / 4 * args.resolution + 1) * (args.H * args.resolution + 1)
-    if nodes > MAX_NODES_2D:
-        raise BadInput(f"--H {args.H:g} --ly {args.ly:g} at --resolution {args.resolution:g} needs "
-                       f"{nodes:.3g} grid nodes, more than the {MAX_NODES_2D} this command solves on: "
-                       "lower --resolution")
+    _check_nodes(args.H, args.ly, args.resolution)
+
+
+def _check_nodes(H, ly, resolution):
+    """BadInput when the half cell's grid ((ly/4 res + 1)(H res + 1) nodes, H and ly in d)
+    exceeds MAX_NODES_2D, with the deepest --H it allows here and at the coarsest grid."""
+    def nodes(res, depth):
+        return (ly / 4 * res + 1) * (depth * res + 1)
+
+    def deepest(res):
+        return (MAX_NODES_2D / (ly / 4 * res + 1) - 1) / res
+
+    if nodes(resolution, H) <= MAX_NODES_2D:
+        return
+    coarsest = antiplane.MIN_RESOLUTION
+    lower = (f", or lower --resolution (at {coarsest:g}: --H <= {deepest(coarsest):.4g} d)"
+             if resolution > coarsest and deepest(coarsest) >= H else
+             f" (it is {deepest(coarsest):.4g} d at the coarsest --resolution {coarsest:g})"
+             if resolution > coarsest else "")
+    raise BadInput(f"--H {H:g} --ly {ly:g} at --resolution {resolution:g} needs {nodes(resolution, H):.3g} "
+                   f"grid nodes, more than the {MAX_NODES_2D} this command solves on: here --H must stay "
+                   f"<= {deepest(resolution):.4g} d{lower}")
 
 
 def cmd_split_bottom(args):

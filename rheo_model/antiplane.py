@@ -459,12 +459,15 @@ def check_zone_separation(cell, rheology, profile):
     W the surface width (d) of ``profile``."""
     if cell.ly / 4 >= ZONE_SEPARATION * profile.width:
         return
-    need = (f"ly >= {4 * ZONE_SEPARATION * profile.width:.3g} d" if profile.width < cell.ly / 4
-            else "the zone fills the half cell: ly must be several times larger")
+    # a zone that fills the half cell has no resolved width: only W >= ly/4 is known
+    need = (f"ly >= {4 * ZONE_SEPARATION * profile.width:.3g} d" if profile.width < cell.ly / 4 else
+            f"the zone fills the half cell (W >= ly/4, its width not resolved), so ly must be more than "
+            f"{ZONE_SEPARATION * cell.ly:g} d; try {2 * ZONE_SEPARATION * cell.ly:g} d, and the message "
+            "then gives the least ly if that is still too narrow")
     raise ModelValidityError(
         f"ly = {cell.ly:g} d is too narrow for two separate zones with the {rheology.name} law at "
         f"H = {cell.H:g} d: the zone is W = {profile.width:.3g} d wide at the surface (u at the midline "
-        f"y = ly/2 is {100 * profile.midline_deficit:.2g} % below V/2), and ly/4 must be >= "
+        f"y = ly/2 is {100 * profile.midline_deficit:.3g} % below V/2), and ly/4 must be >= "
         f"{ZONE_SEPARATION:g} W: {need}")
 
 

@@ -175,6 +175,12 @@ def test_cli_split_bottom(capsys):
     (["--H", "0"], "--H = 0 is outside the allowed range"),
     (["--H", "4", "--V", "0"], "--V = 0 is outside the allowed range"),
     (["--H", "4", "--ly", "12", "--resolution", "4"], "too narrow for two separate zones"),
+    # a zone that fills the half cell: the least ly it can tell, and no '1e+02 %'
+    (["--H", "4", "--ly", "6", "--resolution", "8"], "the zone fills the half cell (W >= ly/4, its width "
+                                                      "not resolved), so ly must be more than 12 d; try 24 d"),
+    # the deepest --H that fits, and a coarser grid only where it can help
+    (["--H", "1e5"], "here --H must stay <= 384.5 d (it is 5882 d at the coarsest --resolution 2)"),
+    (["--H", "500"], "here --H must stay <= 384.5 d, or lower --resolution (at 2: --H <= 5882 d)"),
     (["--H", "4", "--rheology", "nonlocal"], "not defined for the split-bottom geometry"),
     (["--H", "4", "--resolution", "1"], "--resolution = 1 is outside the allowed range"),
 ])

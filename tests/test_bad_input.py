@@ -389,6 +389,19 @@ def test_a_solver_that_does_not_converge_is_status_3(capfd, monkeypatch):
     check_one_line(capfd, main(argv), argv, "did not converge", 3)
 
 
+def test_a_too_deep_bed_advises_the_commands_own_options(capfd, monkeypatch):
+    # critical-friction has neither --mu0 nor --depth: its advice names neither
+    from rheo_cli import model_cmd
+
+    def deep(*args, **kwargs):
+        raise RuntimeError("the bed would need to be deeper than 400 d ...; raise MAX_DEPTH")
+
+    monkeypatch.setattr(model_cmd, "critical_friction", deep)
+    argv = ["model", "critical-friction", "--p0", "1e12"]
+    check_one_line(capfd, main(argv), argv, "--p0 1e+12: the answer would need a bed deeper than 400 d, "
+                   "the deepest solved; give a smaller --p0 or a coarser --resolution", 2)
+
+
 def test_ctrl_c_is_status_3(capfd, monkeypatch):
     from rheo_cli import model_cmd
 
