@@ -310,6 +310,15 @@ def test_dem_profile(capfd, files, options, fragment):
 
 
 @needs_mda
+def test_dem_field_of_a_bare_dump_advises_no_option_it_lacks(capfd, files):
+    # `rheo dem field` has no --geometry (was: "give its geometry: --geometry chute|shear-gravity")
+    argv = ["dem", "field", "bare"]
+    check_one_line(capfd, main(argv), argv, "no provenance.json beside bare/dump.lammpstrj: the geometry "
+                   "and the steady window are unknown (a field is measured in a run directory of "
+                   "`rheo dem run split-bottom` only)", 2)
+
+
+@needs_mda
 @pytest.mark.parametrize("column", [2, 3])
 def test_dem_profile_of_a_non_finite_grain(capfd, files, column):
     # a flowing grain at z = inf (column 2) or with vx = nan (3) in the first frame: the

@@ -460,9 +460,11 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     dump = find_dump(path)
     prov_path = dump.with_name(PROVENANCE_NAME)
     if not prov_path.is_file():
+        own = ("for a dump of your own, give its geometry: --geometry chute|shear-gravity"
+               if measurement == "profile" else  # `rheo dem field` has no --geometry
+               "a field is measured in a run directory of `rheo dem run split-bottom` only")
         raise FileNotFoundError(f"no {PROVENANCE_NAME} beside {dump}: the geometry and the "
-                                "steady window are unknown (for a dump of your own, give its "
-                                "geometry: --geometry chute|shear-gravity)")
+                                f"steady window are unknown ({own})")
     prov = read_provenance(prov_path)
     geometry = prov.get("deck")
     z_ref = measured_origin(prov, prov_path, measurement)
