@@ -195,6 +195,8 @@ OTHER = [
      "--arrest elastic applies to chute only (the shear-gravity deck prints no elastic energy)"),
     (["dem", "run", "simple-shear", "--arrest", "elastic", "--out", "r"], "--arrest elastic applies to chute only"),
     (["dem", "run", "chute", "--initial", "nosuchfile", "--out", "r"], "nosuchfile: no such file"),
+    (["dem", "run", "chute", "--initial", "fifo", "--out", "r"],
+     "initial configuration fifo: not a regular file (a device, a pipe?)"),
     (["dem", "run", "chute", "--out", "FILE"], "--out FILE: is a file, not a folder"),
     (["dem", "run", "chute", "--out", "FILE/sub"], ["--out FILE/sub: ", "FILE is a file, not a folder"]),
     (["dem", "run", "pendulum", "--out", "r"], "argument deck: invalid choice: 'pendulum'"),

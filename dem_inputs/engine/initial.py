@@ -225,14 +225,16 @@ def read_initial(path):
     Raises
     ------
     BadInput
-        No such file, a folder, or the reader's reason (read_mercury, read_lammps).
+        No such file, a folder or another non-regular file (/dev/null), or the reader's
+        reason (read_mercury, read_lammps).
     """
     path = Path(path)
     if path.is_dir():
         _fail(path, "a folder, not a file (give a configuration file in it, e.g. "
                     "dem_inputs/ondem/H14.data.0)")
     if not path.is_file():
-        _fail(path, "no such file")
+        _fail(path, "no such file" if not path.exists() else "not a regular file (a device, a pipe?): "
+                    "give a configuration file")
     first = _text(path).split("\n", 1)[0].split()
     if len(first) == 8 and all(_is_number(w) for w in first):
         return read_mercury(path)
