@@ -126,6 +126,12 @@ MODEL = [
     (["model", "critical-friction", "--p0", "5", "nan"], "--p0 = nan is outside the allowed range"),
     (["model", "critical-friction", "--p0", "0"], "--p0 = 0 is outside the allowed range"),
     (["model", "nonsense"], "argument QUANTITY: invalid choice: 'nonsense'"),
+    # an option given twice is refused, not the last one silently kept (Parser's _StoreOnce)
+    (["model", "incline", "--theta", "24", "--h", "10", "--h", "5"], "argument --h: given twice (10.0, then 5.0): give it once"),
+    (["model", "incline", "--the", "24", "--theta=25", "--h", "10"], "argument --theta: given twice (24.0, then 25.0)"),
+    (["model", "friction", "--I", "0.1", "--I", "0.2"],
+     "argument --I: given twice (0.1, then 0.2): give it once, with every value after it (--I 0.1 0.2)"),
+    (["model", "critical-friction", "--p0", "5", "--resolution", "4", "--resolution", "8"], "argument --resolution: given twice"),
     (["figures", "--resolution", "2"], "--resolution = 2 is outside the allowed range"),
     (["figures", "--out", "FILE/figs"], "--out FILE/figs: "),
     (["figures", "--rheology", "local"], "give non-local parameters (--rheology nonlocal)"),
@@ -149,6 +155,9 @@ DEM_RUN = [
     (["--h", "nan"], "h = nan is outside the allowed range: a finite number"),
     (["--set", "foo"], "--set expects NAME=VALUE, got 'foo'"),
     (["--set", "nosuch=1"], "chute has no variable nosuch"),
+    (["--set", "poly=0.1", "--set", "poly=0.2"], "--set poly given twice (--set poly=0.1, then --set poly=0.2): give it once"),
+    (["--box", "10", "10", "--box", "5", "5"], "argument --box: given twice (10.0 10.0, then 5.0 5.0)"),
+    (["--out", "r2"], "argument --out: given twice (r, then r2)"),
     (["--box", "inf", "10"], "lx = inf is outside the allowed range"),
     (["--box", "2", "10"], "lx = 2.0 is outside the allowed range: >= 4 d"),
     (["--strain", "3"], "--strain applies to simple-shear only"),
@@ -174,8 +183,20 @@ OTHER = [
     (["dem", "run", "shear-gravity", "--p0", "-1", "--out", "r"], "p0 = -1.0 is outside the allowed range: p0 > 0"),
     (["dem", "run", "shear-gravity", "--us", "1", "--mu0", "0.3", "--out", "r"], "argument --mu0: not allowed with argument --us"),
     (["dem", "run", "simple-shear", "--strain", "inf", "--out", "r"], "--strain = inf is outside the allowed range: a finite strain > 0"),
+    # shorter than the case files' floor of 40 sqrt(d/g) (here gammadot = 0.346 sqrt(g/d)), or
+    # within the start-up transient: no bulk value could come out (was: LAMMPS started)
+    (["dem", "run", "simple-shear", "--strain", "1e-9", "--out", "r"],
+     "--strain = 1e-09 is outside the allowed range: a strain >= 13.9 here (40 sqrt(d/g) of shear"),
+    (["dem", "run", "simple-shear", "--strain", "2", "--inertial-number", "0.001", "--out", "r"],
+     "--strain = 2 is outside the allowed range: a strain > 2 here"),
     (["dem", "run", "simple-shear", "--inertial-number", "5", "--out", "r"], "inertial_number = 5.0 is outside the allowed range: 0 < I <= 1"),
+    (["dem", "run", "shear-gravity", "--arrest", "elastic", "--out", "r"], "--arrest elastic applies to chute only"),
+    (["dem", "run", "shear-gravity", "--mu0", "0.3", "--arrest", "elastic", "--out", "r"],
+     "--arrest elastic applies to chute only (the shear-gravity deck prints no elastic energy)"),
+    (["dem", "run", "simple-shear", "--arrest", "elastic", "--out", "r"], "--arrest elastic applies to chute only"),
     (["dem", "run", "chute", "--initial", "nosuchfile", "--out", "r"], "nosuchfile: no such file"),
+    (["dem", "run", "chute", "--initial", "fifo", "--out", "r"],
+     "initial configuration fifo: not a regular file (a device, a pipe?)"),
     (["dem", "run", "chute", "--out", "FILE"], "--out FILE: is a file, not a folder"),
     (["dem", "run", "chute", "--out", "FILE/sub"], ["--out FILE/sub: ", "FILE is a file, not a folder"]),
     (["dem", "run", "pendulum", "--out", "r"], "argument deck: invalid choice: 'pendulum'"),
@@ -183,6 +204,18 @@ OTHER = [
     (["dem", "campaign", "--executor", "slurm", "--time", "60", "--list"],
      "--executor slurm: --list only lists the cases and runs nothing, so --executor would be ignored"),
     (["dem", "campaign", "--max-parallel", "2", "--list"], "--max-parallel: --list only lists the cases"),
+    # names that match no case of the queue: refused, not an empty selection with exit 0
+    (["dem", "campaign", "--queue", "simple", "--case", "chute_std_t24_h6_u2.18", "--runs", "r"],
+     "case(s) ['chute_std_t24_h6_u2.18'] are not in the queue simple"),
+    (["dem", "campaign", "--list", "--queue", "split", "--case", "chute_std_t24_h6_u2.18"],
+     "are not in the queue split (its deck split_bottom)"),
+    # --list reads --data (the bisections' outcomes): a mistyped one listed fewer cases
+    (["dem", "campaign", "--list", "--data", "nosuch"], "--data nosuch: no such folder (--list reads"),
+    (["dem", "campaign", "--list", "--data", "FILE"], "--data FILE: not a folder"),
+    (["dem", "campaign", "--list", "--runs", "r"], "--runs: --list only lists the cases and reads no run folder"),
+    (["dem", "campaign", "--list", "--cases", "badkey.toml", "--data", "case", "--runs", "r"],
+     "--runs: --list only lists the cases"),
+    (["dem", "campaign", "--list", "--cases", "fifo"], "--cases fifo: not a regular file"),
     (["dem", "campaign", "--queue", "everything"], "argument --queue: invalid choice: 'everything'"),
     (["dem", "campaign", "--max-parallel", "0", "--runs", "r"], "--max-parallel = 0 is outside the allowed range: an integer >= 1"),
     (["dem", "campaign", "--max-parallel", "-3", "--runs", "r"], "--max-parallel = -3 is outside the allowed range: an integer >= 1"),
@@ -202,6 +235,10 @@ OTHER = [
     (["validate", "--runs", "FILE", "--no-model-figures"], "--runs FILE: not a folder"),
     (["validate", "--runs", "nosuch", "--no-model-figures"], "--runs nosuch: no such file or folder"),
     (["calibrate", "nosuch"], "RUN_DIR nosuch: no such folder"),
+    # a folder without a processed case: refused as verify and manifest do (list printed a
+    # blank line, export a header, exit 0)
+    (["data", "list", "case"], "case: no processed case in it (no <case>/provenance.json)"),
+    (["data", "export", "case", "--to", "t.csv"], "case: no processed case in it"),
     # an empty folder name is Path("") == the current folder: refused, not taken as "."
     (["validate", "--out", "", "--no-model-figures"], "--out is empty: give a folder name"),
     (["figures", "--out", ""], "--out is empty: give a folder name"),
@@ -212,7 +249,18 @@ OTHER = [
 
 @pytest.mark.parametrize("argv, fragment", OTHER)
 def test_other_commands(capfd, files, argv, fragment):
+    os.mkfifo("fifo")  # stands for /dev/null: neither missing nor a folder
     check_one_line(capfd, main(argv), argv, fragment, 2)
+    assert not Path("r").exists()
+
+
+def test_the_runner_refuses_an_arrest_test_its_deck_cannot_decide(files):
+    # the library's own check, before the folder or LAMMPS (was: after ~21 s of building)
+    from dem_inputs.engine import runner
+    from dem_inputs.engine.errors import BadInput
+
+    with pytest.raises(BadInput, match="arrest = 'elastic' needs a thermo column that the shear_gravity"):
+        runner.run("shear_gravity", "r", {"drive": "stress", "mu0": 0.3}, watch=runner.Watch(arrest="elastic"))
     assert not Path("r").exists()
 
 
@@ -263,6 +311,59 @@ def test_dem_profile(capfd, files, options, fragment):
     check_one_line(capfd, main(argv), argv, fragment, 2)
 
 
+@needs_mda
+def test_dem_field_of_a_bare_dump_advises_no_option_it_lacks(capfd, files):
+    # `rheo dem field` has no --geometry (was: "give its geometry: --geometry chute|shear-gravity")
+    argv = ["dem", "field", "bare"]
+    check_one_line(capfd, main(argv), argv, "no provenance.json beside bare/dump.lammpstrj: the geometry "
+                   "and the steady window are unknown (a field is measured in a run directory of "
+                   "`rheo dem run split-bottom` only)", 2)
+
+
+@needs_mda
+@pytest.mark.parametrize("column", [2, 3])
+def test_dem_profile_of_a_non_finite_grain(capfd, files, column):
+    # a flowing grain at z = inf (column 2) or with vx = nan (3) in the first frame: the
+    # failed run's status 3, before the bins are sized from that frame's top (was: exit 1,
+    # OverflowError, for z = inf)
+    from support.synthetic import simple_cubic, write_frame
+
+    pos, vel = simple_cubic(4, 4, 4, z0=0.5), np.zeros((64, 3))
+    (pos if column == 2 else vel)[-1, column % 3] = np.inf if column == 2 else np.nan
+    with open("broken.dump", "w") as f:
+        for step in range(0, 60, 10):
+            write_frame(f, step, np.array([[0, 4], [0, 4], [0, 5.0]]), pos, vel, np.zeros((64, 6)),
+                        types=np.where(pos[:, 2] < 1, 2, 1))
+    argv = ["dem", "profile", "broken.dump", "--geometry", "chute"]
+    check_one_line(capfd, main(argv), argv, "broken.dump: non-finite position or velocity at step 0", 3)
+
+
+EXPORT = [
+    ("case", "--to case: a folder, not a file"),
+    ("t2.csv", "--to t2.csv: its Table Schema t2.csv.schema.json is a folder, not a file"),
+    ("nosuch/t.csv", "--to nosuch/t.csv: the folder nosuch does not exist"),
+    ("FILE/t.csv", "--to FILE/t.csv: FILE is a file, not a folder"),
+    # a FIFO stands for /dev/null, which the rename would replace (as root): never test on it
+    ("fifo", "--to fifo: not a regular file"),
+    ("", "--to is empty: give a file name"),
+]
+
+
+@pytest.mark.parametrize("to, fragment", EXPORT)
+def test_data_export_destinations(capfd, files, to, fragment):
+    # both destinations are checked before either is written: no <out>.tmp left, no half
+    # pair (t2.csv was replaced before its schema failed)
+    Path("t2.csv").write_text("old")
+    Path("t2.csv.schema.json").mkdir()
+    os.mkfifo("fifo")
+    Path("ds/c1").mkdir(parents=True)
+    Path("ds/c1/provenance.json").write_text("{}")  # a dataset of one case
+    before = sorted(p.name for p in files.rglob("*"))
+    argv = ["data", "export", "ds", "--to", to]
+    check_one_line(capfd, main(argv), argv, fragment, 2)
+    assert sorted(p.name for p in files.rglob("*")) == before and Path("t2.csv").read_text() == "old"
+
+
 def test_the_battery_covers_every_sub_command():
     # the issue asks for at least 40 bad inputs across every sub-command
     assert len(MODEL) + len(DEM_RUN) + len(OTHER) + len(PROFILE) >= 40
@@ -297,6 +398,19 @@ def test_a_solver_that_does_not_converge_is_status_3(capfd, monkeypatch):
     monkeypatch.setattr(model_cmd, "solve", failing)
     argv = ["model", "incline", "--theta", "24", "--h", "10"]
     check_one_line(capfd, main(argv), argv, "did not converge", 3)
+
+
+def test_a_too_deep_bed_advises_the_commands_own_options(capfd, monkeypatch):
+    # critical-friction has neither --mu0 nor --depth: its advice names neither
+    from rheo_cli import model_cmd
+
+    def deep(*args, **kwargs):
+        raise RuntimeError("the bed would need to be deeper than 400 d ...; raise MAX_DEPTH")
+
+    monkeypatch.setattr(model_cmd, "critical_friction", deep)
+    argv = ["model", "critical-friction", "--p0", "1e12"]
+    check_one_line(capfd, main(argv), argv, "--p0 1e+12: the answer would need a bed deeper than 400 d, "
+                   "the deepest solved; give a smaller --p0 or a coarser --resolution", 2)
 
 
 def test_ctrl_c_is_status_3(capfd, monkeypatch):

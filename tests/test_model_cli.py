@@ -46,12 +46,29 @@ def test_incline_profiles(capsys):
     assert local["parameters"]["rheology"] == "local"
     stopped = run_json(capsys, "model", "incline", "--theta", "24", "--h", "2", "--json")
     assert stopped["flowing"] is False and stopped["u_surface"] == 0.0
+    # u(h/2)/u_surface is 0/0 at rest: null (undefined), as shear-gravity's band_width, not 0.0
+    assert stopped["shape_ratio"] is None and 0 < nonlocal_["shape_ratio"] < 1
+
+
+def test_a_flag_twice_is_harmless(capsys):
+    # only an option that takes a value is refused when repeated (tests/test_bad_input.py)
+    assert run_json(capsys, "model", "mu-s", "--json", "--json")["mu_s"] == pytest.approx(0.337, abs=1e-3)
 
 
 def test_shear_gravity(capsys):
     data = run_json(capsys, "model", "shear-gravity", "--p0", "20", "--mu0", "0.45", "--json")
     assert set(data) >= {"z", "u", "u_plate", "band_width", "tail_length", "flowing"}
     assert data["u"][0] < data["u_plate"] and data["band_width"] > 0
+
+
+@pytest.mark.parametrize("rheology", ["nonlocal", "ngf", "local"])
+def test_shear_gravity_without_stress_is_at_rest(capsys, rheology):
+    # --mu0 0 is in the documented range (>= 0): every law answers "at rest", none crashes
+    # (nonlocal: ARPACK on the zero kernel) or asks for a bed deeper than 400 d (ngf)
+    for depth in ([], ["--depth", "20"]):
+        data = run_json(capsys, "model", "shear-gravity", "--p0", "20", "--mu0", "0", "--rheology",
+                        rheology, *depth, "--json")
+        assert data["flowing"] is False and data["u_plate"] == 0.0 and set(data["gamma_dot"]) == {0.0}
 
 
 def test_parameters_reach_the_model(capsys):
@@ -77,6 +94,7 @@ def test_ngf_commands(capsys):
     assert stop["hstop"] == pytest.approx(closed, rel=0.01)
     stopped = run_json(capsys, "model", "incline", "--rheology", "ngf", "--theta", "24", "--h", "2", "--json")
     assert stopped["flowing"] is False and stopped["u_surface"] == 0.0
+    assert stopped["shape_ratio"] is None
     zero_flux = run_json(capsys, "model", "hstop", "--rheology", "ngf", "--bc", "zero-flux", "--theta", "24", "--json")
     assert zero_flux["hstop"] == [0.0]
     other = run_json(capsys, "model", "incline", "--rheology", "ngf", "--theta", "24", "--h", "10", "--mu-s", "0.4",

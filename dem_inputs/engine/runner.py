@@ -32,7 +32,7 @@ from dem_inputs import decks
 from dem_inputs.engine import launch, monitor, provenance, rundir
 from dem_inputs.engine.checks import check, processor_grid
 from dem_inputs.engine.errors import BadInput, RunFailed
-from dem_inputs.engine.initial import place_initial
+from dem_inputs.engine.initial import INITIAL_DATA, place_initial
 from dem_inputs.geometries import geometry_of
 
 DONE = ("finished", "arrested")  # ended runs: not resumed, bar extending a finished one
@@ -362,7 +362,8 @@ def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwri
     Raises
     ------
     BadInput
-        An unknown arrest criterion, or a provenance.json that cannot be read.
+        An unknown arrest criterion or one the deck cannot decide (Geometry.arrest_criteria),
+        or a provenance.json that cannot be read.
     ValueError
         A deck variable out of its range, or a resume that changes more than `steps`.
     FileExistsError, FileNotFoundError
@@ -371,10 +372,19 @@ def run(deck, out, overrides=None, cores=1, watch=Watch(), resume=False, overwri
         The directory is in use; the run failed or cannot be resumed; srun, mpiexec or
         lammps is missing.
     """
-    if watch.arrest not in monitor.ARREST_CRITERIA:
-        raise BadInput(f"arrest = {watch.arrest!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
+    _check_arrest(deck, watch.arrest)
     return Run(deck, out, cores, watch, launcher, progress).execute(overrides, resume, overwrite,
                                                                     command_line)
+
+
+def _check_arrest(deck, criterion):
+    """BadInput for an unknown arrest criterion, or one that `deck`'s thermo output cannot
+    decide (Geometry.arrest_criteria): before the launch, not at the first look."""
+    if criterion not in monitor.ARREST_CRITERIA:
+        raise BadInput(f"arrest = {criterion!r} is not a criterion: one of {', '.join(monitor.ARREST_CRITERIA)}")
+    if criterion not in geometry_of(deck).arrest_criteria:
+        raise BadInput(f"arrest = {criterion!r} needs a thermo column that the {deck} deck does not "
+                       f"print: its criteria are {', '.join(geometry_of(deck).arrest_criteria)}")
 
 
 class Run:
@@ -475,7 +485,16 @@ class Run:
         self.deck_file = decks.snapshot(self.deck, self.run_dir / rundir.DECKS)
         self.previous_provenance = rundir.read_bytes(self.run_dir / rundir.PROVENANCE)
         rundir.write_json(self.run_dir / rundir.PROVENANCE, self.record)
-        return {**self.params, "inc": self.deck_file.parent, "px": grid[0], "py": grid[1],
+        return self._launch_variables(grid)
+
+    def _launch_variables(self, grid):
+        """The deck variables with the runner's own. lmp runs in the run directory, so its
+        files go by their names there: LAMMPS's include and read_data split a path at a
+        space (an --out "runs/my run" would fail inside LAMMPS)."""
+        relative = {"inc": rundir.DECKS}
+        if self.params.get("initial", "none") != "none":
+            relative["initial"] = INITIAL_DATA  # place_initial's copy (the record keeps its path)
+        return {**self.params, **relative, "px": grid[0], "py": grid[1],
                 "restart_from": self.restart or "none", "append": "yes" if self.resumed else "no",
                 "thermo_file": rundir.THERMO_RESUMED if self.resumed else rundir.THERMO}
 
