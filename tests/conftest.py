@@ -2,6 +2,8 @@
 code that builds their inputs)."""
 import pytest
 
+pytest_plugins = ("support.cpu_time",)   # opt-in: pytest --cpu-time=FILE (tests/support/cpu_time.py)
+
 
 @pytest.fixture(scope="session")
 def model_made_runs(tmp_path_factory):
