@@ -1,7 +1,12 @@
 """Fixtures shared by the test files (pytest finds this file; tests/support holds the
 code that builds their inputs)."""
+import json
 import os
 import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 # One BLAS thread per process, set before numpy is first imported (here, and inherited by
 # every `rheo` child and notebook kernel): the suite runs two pytest-xdist workers on CI's
@@ -12,6 +17,8 @@ import shutil
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
 
 pytest_plugins = ("support.cpu_time",)   # opt-in: pytest --cpu-time=FILE (tests/support/cpu_time.py)
 
@@ -63,3 +70,37 @@ def model_made_runs(tmp_path_factory):
     return shared_folder(tmp_path_factory, "model_made_runs",
                          lambda folder: write_model_made_runs(folder, SelfActivated()))
 
+
+class ValidatedReport:
+    """What one `rheo validate` run wrote and said: ``out`` its report folder, ``status``
+    its exit status, ``stdout`` and ``stderr`` its output (text), ``took`` its wall time (s)."""
+
+    def __init__(self, folder):
+        record = json.loads((folder / "run.json").read_text())
+        self.out = folder / "out"
+        self.status, self.stdout, self.stderr, self.took = (record[k] for k in ("status", "stdout", "stderr",
+                                                                                 "took"))
+
+
+@pytest.fixture(scope="session")
+def validated_report(tmp_path_factory, model_made_runs):
+    """One complete `python -m rheo_cli.main validate --runs MODEL_MADE_RUNS --out out
+    --no-model-figures --json` (this checkout first on the path), run once per pytest run
+    (shared by the xdist workers) into an out folder that already held a file of the
+    user's, figures/my_plot.png (b"user"): a ValidatedReport. tests/test_validate.py reads
+    the report, tests/test_staging.py that the user's file is still there, and
+    tests/test_signals.py starts from a copy of it. Read it; a test that runs again into
+    it copies the folder first (shutil.copytree keeps the hidden manifest)."""
+
+    def build(folder):
+        (folder / "out" / "figures").mkdir(parents=True)
+        (folder / "out" / "figures" / "my_plot.png").write_bytes(b"user")
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+        t0 = time.monotonic()
+        done = subprocess.run([sys.executable, "-m", "rheo_cli.main", "validate", "--runs", str(model_made_runs),
+                               "--out", "out", "--no-model-figures", "--json"], cwd=folder, env=env,
+                              capture_output=True, text=True, timeout=900)
+        (folder / "run.json").write_text(json.dumps({"status": done.returncode, "stdout": done.stdout,
+                                                     "stderr": done.stderr, "took": time.monotonic() - t0}))
+
+    return ValidatedReport(shared_folder(tmp_path_factory, "validated_report", build))

@@ -8,6 +8,7 @@ process tests is 20 passes in a row)."""
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -81,14 +82,14 @@ def after(seconds):
 
 
 @pytest.fixture(scope="module")
-def validated(tmp_path_factory, model_made_runs):
-    """A complete `rheo validate` report on the model-made runs, and how long it took (s)."""
+def validated(tmp_path_factory, validated_report):
+    """A complete `rheo validate` report on the model-made runs, and how long it took (s):
+    a copy (parent/out) of the suite's one (conftest.py: validated_report, the same command
+    as a `python -m rheo_cli.main` process, with --json), which this module's runs replace."""
+    assert validated_report.status == 0, validated_report.stderr
     parent = tmp_path_factory.mktemp("validated")
-    t0 = time.monotonic()
-    proc = start(["validate", "--runs", str(model_made_runs), "--out", "out", "--no-model-figures"], parent)
-    _, err = proc.communicate(timeout=900)
-    assert proc.returncode == 0, err
-    return parent, time.monotonic() - t0
+    shutil.copytree(validated_report.out, parent / "out")
+    return parent, validated_report.took
 
 
 @pytest.mark.parametrize("k", range(REPEAT))

@@ -1,5 +1,7 @@
 """The main job never loses the user's files: `rheo validate` swaps a complete report into
 --out, keeps what it did not write, and leaves the previous report whole when stopped."""
+import shutil
+
 import pytest
 
 from rheo_cli.main import main
@@ -47,12 +49,16 @@ def test_a_manifest_cannot_point_outside_the_folder(tmp_path):
     assert (tmp_path / "precious.txt").read_text() == "keep"
 
 
-def test_rheo_validate_keeps_a_user_file_and_survives_ctrl_c(tmp_path, monkeypatch, model_made_runs):
+def test_rheo_validate_keeps_a_user_file_and_survives_ctrl_c(tmp_path, monkeypatch, model_made_runs,
+                                                            validated_report):
     runs = model_made_runs
+    # The suite's one `rheo validate` on the model-made runs (conftest.py: validated_report)
+    # ran into an out folder holding the user's figures/my_plot.png; read-only here, so
+    # the interrupted run below goes into a copy of it.
+    assert validated_report.status == 0, validated_report.stderr
+    assert (validated_report.out / "figures" / "my_plot.png").read_bytes() == b"user"
     out = tmp_path / "out"
-    (out / "figures").mkdir(parents=True)
-    (out / "figures" / "my_plot.png").write_bytes(b"user")
-    assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures"]) == 0
+    shutil.copytree(validated_report.out, out)
     assert (out / "figures" / "my_plot.png").read_bytes() == b"user"
     before = {str(p): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert str(out / "report.md") in before and len(before) > 8

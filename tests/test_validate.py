@@ -7,16 +7,17 @@ from rheo_cli.main import main
 from support.synthetic import model_provenance, write_model_case
 
 
-def test_validate_writes_report_results_and_figures(tmp_path, capsys, model_made_runs):
-    runs = model_made_runs
-    out = tmp_path / "out"
-    assert main(["validate", "--runs", str(runs), "--out", str(out), "--no-model-figures", "--json"]) == 0
-    captured = capsys.readouterr()
-    summary = json.loads(captured.out)                 # stdout: the one JSON object
+def test_validate_writes_report_results_and_figures(validated_report):
+    # `rheo validate --runs MODEL_MADE_RUNS --out out --no-model-figures --json`, run once
+    # for the suite (conftest.py: validated_report, shared with test_staging and test_signals)
+    out = validated_report.out
+    assert validated_report.status == 0, validated_report.stderr
+    summary = json.loads(validated_report.stdout)      # stdout: the one JSON object
     # progress on stderr only (52 s on the committed data were silent to the end)
-    stages = [line for line in captured.err.splitlines() if line.startswith("validate: ")]
+    stages = [line for line in validated_report.stderr.splitlines() if line.startswith("validate: ")]
     assert len(stages) >= 4 and all(line.endswith("s so far)") for line in stages)
-    assert "calibrating on the DEM material" in captured.err and "writing the report" in captured.err
+    assert "calibrating on the DEM material" in validated_report.stderr
+    assert "writing the report" in validated_report.stderr
     results = json.loads((out / "results.json").read_text())
     metrics = results["metrics"]
     assert summary["metrics"] == len(metrics) > 10
