@@ -3,6 +3,7 @@ project's own (validation/campaigns/cases.toml, processed into validation/data/d
 (--cases FILE, processed into --data, by default a folder beside --runs), each case one
 job of an engine (validation.campaigns.jobs: submitit, local processes or SLURM)."""
 import re
+import sys
 from pathlib import Path
 
 from dem_inputs.engine.errors import BadInput
@@ -213,6 +214,13 @@ def refuse_running_options(args):
                        f"{ignored[0].split()[0]} would be ignored; drop one of the two")
 
 
+def progress_line(text):
+    """One progress line on stderr, in one write with its newline (a signal between print's
+    text and its end would glue the error line that reports it to this one)."""
+    sys.stderr.write(f"{text}\n")
+    sys.stderr.flush()
+
+
 def data_folder(args, table_file):
     """--data, or the default: the committed dataset for the project's table only.
 
@@ -242,9 +250,6 @@ def data_folder(args, table_file):
 def campaign(args):
     """`rheo dem campaign` (args: the parsed options): exit status 0, or 3 when a case failed
     (its run or its processing), was interrupted or changed since its run."""
-    import functools
-    import sys
-
     from validation.campaigns import jobs
     from validation.campaigns.bisection import outcome_in
     from validation.campaigns.cases import PROJECT_CASES, load, select
@@ -266,7 +271,7 @@ def campaign(args):
         jobs.check_cores(selected, args.cores)
         if args.executor == "slurm":
             jobs.check_slurm()
-    say = functools.partial(print, file=sys.stderr, flush=True)
+    say = progress_line
     if args.process_only:
         whole = table()
         outcomes = {c["name"]: jobs.process(c, runs, data, whole) if jobs.previous_run(c, runs)

@@ -249,6 +249,10 @@ job's time-limit warning). The DEM runner installs its own while it watches LAMM
 RETRY_S = 0.05
 """How soon a signal that came during an import is delivered again (s)."""
 
+_finished = []
+"""Non-empty once the sub-command has returned its status: a signal then is too late to
+stop anything (its output is complete) and is ignored, in the interpreter's exit too."""
+
 
 def _importing(frame):
     """Whether `frame` or a caller is the import machinery: a module (numpy's or scipy's C
@@ -268,6 +272,8 @@ def _interrupt(signum, frame):
     short (a second Ctrl-C still raises)."""
     import threading
 
+    if _finished:
+        return
     if _importing(frame):
         later = threading.Timer(RETRY_S, os.kill, (os.getpid(), signum))
         later.daemon = True
@@ -296,13 +302,18 @@ def main(argv=None):
     import threading
 
     held = threading.current_thread() is threading.main_thread()  # signal handlers: main thread only
+    _finished.clear()
     previous = ({signum: signal.signal(signum, _interrupt) for signum in (signal.SIGINT, *STOPPING_SIGNALS)}
                 if held else {})
     try:
         return _run(argv)
-    finally:  # main() called in-process (tests, a notebook) leaves the caller's handlers
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+    finally:  # main(argv) called in-process (tests, a notebook) leaves the caller's handlers;
+        if argv is not None:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
+        elif held:  # the command line's own process: its work is over, so a signal from here
+            # to its exit (when Python resets every handler to the default) stays pending
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, *STOPPING_SIGNALS})
 
 
 def _run(argv):
@@ -317,7 +328,9 @@ def _run(argv):
             args = parser.parse_args(argv)
         except SystemExit as done:  # --help (0) or a usage error (2, printed by Parser.error)
             return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
-        return args.func(args) or 0
+        status = args.func(args) or 0
+        _finished.append(status)
+        return status
     except BaseException as err:  # the boundary: everything, Ctrl-C included
         if isinstance(err, SystemExit):
             raise

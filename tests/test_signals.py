@@ -3,7 +3,7 @@ Ctrl-C) and on SIGUSR2 (a SLURM job's time-limit warning) as it does on Ctrl-C: 
 status 3, one error line naming the signal, the previous output whole, no stage left
 beside --out. The signal comes from outside, to a real `python -m rheo_cli.main` process,
 at a random moment (seeded): before the work starts, in it, or while its output is swapped
-in. These are process tests: RHEO_SIGNAL_REPEAT=20 repeats each (the project's rule for
+in; a signal once the output is in is too late to stop anything, and the command exits 0. These are process tests: RHEO_SIGNAL_REPEAT=20 repeats each (the project's rule for
 process tests is 20 passes in a row)."""
 import json
 import os
@@ -116,9 +116,13 @@ def test_figures_stop_on_a_signal_and_keep_the_previous_figures(tmp_path, signum
     (out / "figure4.png").write_bytes(b"the previous figure")
     (out / MANIFEST).write_text(json.dumps(["figure4.png"]))
     before = snapshot(out)
-    proc = start(["figures", "--out", "figs", "--resolution", "4"], tmp_path)
-    status, err, running = signalled(proc, signum, after(random.Random(k).uniform(0.2, 8.0)))
-    assert running, "figures ended before the signal"
+    proc = start(["figures", "--out", "figs", "--resolution", "8"], tmp_path)
+    status, err, running = signalled(proc, signum, after(random.Random(k).uniform(0.2, 3.0)))
+    if not running or status == 0:  # the figures were in before the signal (their work takes 2-5 s
+        # after the handlers are set): too late to stop anything, a clean exit 0 and the new figures
+        assert status == 0 and "Traceback" not in err and "rheo: error" not in err, err
+        assert len(json.loads((out / MANIFEST).read_text())) > 1 and stages(tmp_path) == []
+        return
     assert_stopped(status, err, signum)
     assert snapshot(out) == before and stages(tmp_path) == []
 
@@ -163,7 +167,9 @@ def test_campaign_stops_on_sigusr2_as_on_sigterm(tmp_path, moment, k):
     assert running and status == 3 and "Traceback" not in err, err
     if moment == "before its job":
         assert_stopped(status, err, signal.SIGUSR2)
-        assert not (tmp_path / "runs" / "e").exists()
+        # a signal during an import is delivered once none is under way (rheo_cli.main
+        # _interrupt): the campaign may have started its job by then, which is then stopped
+        assert not (tmp_path / "runs" / "e").exists() or "== e: interrupted" in err, err
     else:
         assert "== e: interrupted" in err
         record = json.loads((tmp_path / "runs" / "e" / "provenance.json").read_text())

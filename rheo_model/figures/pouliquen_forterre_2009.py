@@ -452,8 +452,10 @@ def make_all(out, rheology, resolution, names=None, progress=None):
     names = list(names or FIGURES)
     for k, name in enumerate(names, 1):
         if progress is not None:
-            print(f"figures: [{k}/{len(names)}] {name} ({time.monotonic() - start:.0f} s so far)",
-                  file=progress, flush=True)
+            # one write, its newline in it: a signal between print's text and end would glue
+            # the error line that reports it to this one
+            progress.write(f"figures: [{k}/{len(names)}] {name} ({time.monotonic() - start:.0f} s so far)\n")
+            progress.flush()
         compute = FIGURES[name][0]
         data = to_jsonable(compute(rheology, others, resolution))
         data["parameters"] = {**rheology.parameters(), "resolution": resolution}

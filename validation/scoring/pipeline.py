@@ -262,10 +262,14 @@ def validate(out, runs=None, with_model_figures=True):
 
 def _stage_printer():
     """A function printing one progress line on stderr (stdout stays clean for --json),
-    with the seconds since it was made."""
+    with the seconds since it was made: one write with its newline in it, since a signal
+    between print's text and its end would glue the error line that reports it to this one."""
     start = time.monotonic()
-    return lambda text: print(f"validate: {text} ({time.monotonic() - start:.0f} s so far)",
-                              file=sys.stderr, flush=True)
+
+    def say(text):
+        sys.stderr.write(f"validate: {text} ({time.monotonic() - start:.0f} s so far)\n")
+        sys.stderr.flush()
+    return say
 
 
 def _write_validation(out, runs, with_model_figures):
