@@ -215,7 +215,7 @@ def _probe(flag, path, folder):
                               f"({os.strerror(err.errno) if err.errno else err})") from None
 
 
-def check_file(flag, path, beside=()):
+def check_file(flag, path, beside=(), value=None):
     """`path` can be written as a file through a rename (and so can each of the files
     `beside` it that the command writes with it, e.g. a table's schema), checked before
     anything is written: BadInput if it is empty, or stands for something else than a
@@ -231,6 +231,9 @@ def check_file(flag, path, beside=()):
     path : str or os.PathLike
     beside : iterable of (str, str or os.PathLike), optional
         (what, path) of the other files, for the message ("its Table Schema").
+    value : str, optional
+        The option's value as given, when the file is one the command writes in it
+        (``--data DIR``: DIR/hstop_bisection.json); default `path`.
 
     Raises
     ------
@@ -242,17 +245,19 @@ def check_file(flag, path, beside=()):
     if not str(os.fspath(path)).strip():
         raise BadInput(f"{flag} is empty: give a file name")
     path = Path(path)
+    given = f"{flag} {path if value is None else value}: "
     for what, target in (("", path), *((f"{what} ", Path(p)) for what, p in beside)):
-        where = f"{flag} {path}: " + (f"{what}{target} is " if what else "")
+        where = given + (f"{what}{target} is " if what else "" if value is None else f"{target} is ")
         if target.is_dir():
             raise IsADirectoryError(f"{where}a folder, not a file")
         if target.exists() and not target.is_file():
             raise BadInput(f"{where}not a regular file (a device, a pipe?): it would be replaced")
-    _check_file_folder(flag, path)
+    _check_file_folder(given, path)
 
 
-def _check_file_folder(flag, path):
-    """The folder of the file `path` exists, is a folder, and takes a new file."""
+def _check_file_folder(given, path):
+    """The folder of the file `path` exists, is a folder, and takes a new file (`given`:
+    the message's start, "--to OUT: ")."""
     import os
     import tempfile
 
@@ -260,14 +265,14 @@ def _check_file_folder(flag, path):
     if not folder.is_dir():
         blocker = next((p for p in (folder, *folder.absolute().parents) if p.exists()), None)
         if blocker is not None and not blocker.is_dir():
-            raise NotADirectoryError(f"{flag} {path}: {blocker} is a file, not a folder")
-        raise FileNotFoundError(f"{flag} {path}: the folder {folder} does not exist (create it first)")
+            raise NotADirectoryError(f"{given}{blocker} is a file, not a folder")
+        raise FileNotFoundError(f"{given}the folder {folder} does not exist (create it first)")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise PermissionError(f"{flag} {path}: {folder} is not writable (permission denied)")
+        raise PermissionError(f"{given}{folder} is not writable (permission denied)")
     try:
         fd, probe = tempfile.mkstemp(prefix=".rheo-probe-", dir=folder)
         os.close(fd)
         os.unlink(probe)
     except OSError as err:
-        raise PermissionError(f"{flag} {path}: no file can be created in {folder} "
+        raise PermissionError(f"{given}no file can be created in {folder} "
                               f"({os.strerror(err.errno) if err.errno else err})") from None

@@ -4,7 +4,7 @@ cell's field u_x(y, z) and zone widths (validation.post.split_field); `rheo dem 
 simple shear's numerical-convergence table (validation.campaigns.convergence); `rheo dem
 hstop`: the hstop(theta) bisections' brackets and trials (validation.campaigns.bisection).
 """
-from rheo_cli.output import BadInput, check_number, emit
+from rheo_cli.output import BadInput, check_file, check_number, emit
 from rheo_model.units import PHI_UNITS
 
 
@@ -332,6 +332,9 @@ def convergence_table(args):
     if args.runs is not None and not Path(args.runs).is_dir():
         raise ValueError(f"--runs {args.runs}: no such folder" if not Path(args.runs).exists()
                          else f"--runs {args.runs}: not a folder")
+    target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
+    if args.write:  # before the table is computed
+        check_file("--runs", target, value=str(target.parent))
     rows = table(load_cases(args.runs))
     if not rows:
         raise BadInput(f"--runs {args.runs}: no convergence row: it holds no processed simple-shear "
@@ -339,7 +342,6 @@ def convergence_table(args):
                        "and no pair of steady chutes at two dt or on two bases" if args.runs else
                        "the committed dataset holds no convergence case (validation/data/dem)")
     if args.write:
-        target = (Path(args.runs) if args.runs else dataset.DATA_DIR) / convergence.FILE
         write_atomic(target, convergence.to_csv(rows))
     emit({"rows": rows}, args.json, summary=lambda r: "\n".join(convergence_lines(r["rows"])))
     return 0
@@ -391,6 +393,8 @@ def hstop_table(args):
     data = Path(args.data) if args.data else dataset.DATA_DIR
     if not data.is_dir():
         raise ValueError(f"--data {data}: no such folder" if not data.exists() else f"--data {data}: not a folder")
+    if args.write:  # before the table is computed
+        check_file("--data", data / bisection.FILE, value=str(data))
     found = cases.load(args.cases or cases.PROJECT_CASES, bisection.outcome_in(data))
     table = bisection.bisection_table(bisection.bisections(found), data)
     if args.write:

@@ -509,6 +509,23 @@ def without_permission_override():
     return [setpriv, "--inh-caps=-all", "--bounding-set=-dac_override,-dac_read_search"]
 
 
+def test_write_checks_its_file_before_computing(capfd, files, monkeypatch):
+    # `rheo dem hstop --data DIR --write`: said in terms of --data, before the table is made
+    # (was: "no such file or folder (at /proc/hstop_bisection.json.tmp)", after it)
+    from validation.campaigns import bisection
+
+    def computed(*args, **kwargs):
+        raise AssertionError("the table was computed before --data was checked")
+
+    monkeypatch.setattr(bisection, "bisection_table", computed)
+    Path("dd/hstop_bisection.json").mkdir(parents=True)
+    argv = ["dem", "hstop", "--data", "dd", "--write"]
+    check_one_line(capfd, main(argv), argv, "--data dd: dd/hstop_bisection.json is a folder, not a file", 2)
+    monkeypatch.setattr(os, "access", lambda path, mode: False)
+    argv = ["dem", "hstop", "--data", "case", "--write"]
+    check_one_line(capfd, main(argv), argv, "--data case: case is not writable (permission denied)", 2)
+
+
 def test_really_read_only_out(files):
     # a real 0555 folder, refused by the kernel's permission check rather than a stub
     Path("ro").mkdir(mode=0o555)
