@@ -159,7 +159,8 @@ def load_law(spec):
         If the spec is malformed, names no module or file, its import raises, or the
         name is not a :class:`Law` with a ``name`` of its own.
     ImportError
-        Left to the caller when the law's module imports a package that is not installed.
+        Left to the caller when the law's module imports a package that is not installed
+        (a file's own folder is searched too, last: a module beside it is found).
     """
     where, sep, name = spec.rpartition(":")
     if not sep or not where or not name.isidentifier():
@@ -198,6 +199,12 @@ def _import_file(path, spec):
     loader = importlib.util.spec_from_file_location(module_name, path)
     module = importlib.util.module_from_spec(loader)
     sys.modules[module_name] = module
+    # its own folder is searched last (as a script's is first): a module beside the file
+    # imports, without shadowing an installed one
+    folder = str(path.resolve().parent)
+    added = folder not in sys.path
+    if added:
+        sys.path.append(folder)
     try:
         loader.loader.exec_module(module)
     except ImportError:
@@ -206,6 +213,9 @@ def _import_file(path, spec):
     except Exception as err:
         del sys.modules[module_name]
         raise _failed(spec, path, err) from None
+    finally:
+        if added:
+            sys.path.remove(folder)
     return module
 
 

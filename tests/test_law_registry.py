@@ -200,3 +200,17 @@ def test_a_law_file_that_fails_to_import_is_one_line(tmp_path, capsys, body, sta
     assert err.startswith("rheo: error: ") and err.count("\n") == 1
     assert message.format(path=path) in err
     assert "rheo_law_broken_law" not in sys.modules
+
+
+def test_a_law_file_imports_a_module_beside_it(tmp_path, capsys):
+    # as a script would: its folder is searched (last, and only while it is imported), so a
+    # helper beside it is no "required package is not installed" (exit 4); here the class
+    # is missing: bad input (2) naming --law
+    (tmp_path / "law_helper_beside.py").write_text("SLOPE = 1.0\n")
+    path = tmp_path / "law_with_helper.py"
+    path.write_text("import law_helper_beside\n")
+    before = list(sys.path)
+    assert main(["calibrate", "--law", f"{path}:NoSuch", "x"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--law {path}:NoSuch: {path} has no class NoSuch" in err, err
+    assert sys.path == before
