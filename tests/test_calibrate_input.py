@@ -39,6 +39,16 @@ def test_a_bad_bulk_value_is_refused_with_its_file_and_field(tmp_path, capsys, b
     assert words in err and "s2/bulk.json" in err and err.count("\n") == 1
 
 
+def test_a_bulk_file_without_its_fields_says_which_are_missing(tmp_path, capsys):
+    # bulk.json = {}: "no I, I_err, ...", not "I = None is outside the allowed range"
+    runs = ladder(tmp_path)
+    (tmp_path / "s3" / "bulk.json").write_text("{}")
+    assert main(["calibrate", *runs]) == 2
+    err = capsys.readouterr().err
+    assert "s3/bulk.json: no I, I_err, mu, mu_err, phi, phi_err (a calibration point needs" in err, err
+    assert "None" not in err and err.count("\n") == 1
+
+
 def test_a_bulk_file_that_is_not_json_is_named(tmp_path, capsys):
     runs = ladder(tmp_path)
     (tmp_path / "s3" / "bulk.json").write_text("{not json")

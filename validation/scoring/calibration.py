@@ -345,6 +345,10 @@ def read_bulk_point(path):
 
     path = Path(path)
     bulk = read_json_object(path, "bulk")
+    missing = [key for key in POINT_RANGES if key not in bulk]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)} (a calibration point needs "
+                         f"{', '.join(POINT_RANGES)}): not a bulk.json of `rheo dem run simple-shear`?")
     for key, (low, closed) in POINT_RANGES.items():
         value = bulk.get(key)
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
