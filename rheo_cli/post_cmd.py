@@ -253,6 +253,7 @@ def profile(args):
         result = profile_run(args.path, allow_unsteady=args.allow_unsteady, stress=args.stress,
                              **common).to_dict()
     else:
+        _refuse_geometry_beside_provenance(args.path)
         geometry = profiled_geometries()[args.geometry]
         found, missing = profile_dump(args.path, geometry.deck, args.base_type,
                                       args.plate_type,
@@ -277,6 +278,18 @@ def profile(args):
             allow_truncated=args.allow_truncated).to_dict()
     emit(result, args.json, summary=_summary)
     return 0
+
+
+def _refuse_geometry_beside_provenance(path):
+    """ValueError for --geometry on a run's dump: its provenance.json says the geometry and
+    the steady window, which --geometry would silently set aside (and flag as missing)."""
+    from validation.post.dumps import PROVENANCE_NAME, find_dump
+
+    dump = find_dump(path)
+    if dump.with_name(PROVENANCE_NAME).is_file():
+        raise ValueError(f"--geometry is for a dump without provenance: {dump} has "
+                         f"{dump.with_name(PROVENANCE_NAME)} beside it, which gives its geometry and "
+                         f"steady window; drop --geometry (rheo dem profile {path})")
 
 
 def _check_run_dir(path):

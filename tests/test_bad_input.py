@@ -301,6 +301,10 @@ PROFILE = [
     (["bare", "--geometry", "chute", "--theta", "95"], "--theta = 95 is outside the allowed range"),
     (["bare", "--geometry", "chute", "--check-insitu"], "--check-insitu compares with a run's profile.chunk"),
     (["bare", "--geometry", "cone"], "argument --geometry: invalid choice: 'cone'"),
+    # a run's dump: its provenance.json was silently set aside (and flagged as missing)
+    (["run", "--geometry", "chute"], "--geometry is for a dump without provenance: run/dump.lammpstrj has "
+                                     "run/provenance.json beside it"),
+    (["run/dump.lammpstrj", "--geometry", "chute"], "drop --geometry (rheo dem profile run/dump.lammpstrj)"),
 ]
 
 
