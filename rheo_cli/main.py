@@ -45,15 +45,24 @@ class _StoreOnce(argparse._StoreAction):
         super().__call__(parser, namespace, values, option_string)
 
 
+def _float(text):
+    """float(text), without Python's digit separators: "--theta 2_4" is a typo (2.4?), not
+    24 ("invalid float value: '2_4'")."""
+    if "_" in text:
+        raise ValueError(text)
+    return float(text)
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with usage errors on one line (exit status 2, as argparse's own), and an
-    option that takes a value refused when it is given twice (_StoreOnce: every "store"
-    option of every sub-command, whose parsers are Parsers too)."""
+    """argparse with usage errors on one line (exit status 2, as argparse's own), an option
+    that takes a value refused when it is given twice (_StoreOnce: every "store" option of
+    every sub-command, whose parsers are Parsers too), and floats without '_' (_float)."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.register("action", None, _StoreOnce)
         self.register("action", "store", _StoreOnce)
+        self.register("type", float, _float)  # every type=float option (argparse's registry)
 
     def parse_known_args(self, args=None, namespace=None):
         """argparse's, each parse starting with no option given (see _StoreOnce).
