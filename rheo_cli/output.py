@@ -46,10 +46,13 @@ def emit(result, as_json, summary=None):
     summary : callable, optional
         result -> the text to print without --json.
     """
-    if as_json:
-        print(json.dumps(jsonable(result), allow_nan=False))
-        return
-    print((summary or readable)(result))
+    text = json.dumps(jsonable(result), allow_nan=False) if as_json else (summary or readable)(result)
+    try:
+        print(text, flush=True)  # a full disk is said here, about stdout, not at exit
+    except BrokenPipeError:
+        raise  # the reader left (`| head`): main() exits quietly
+    except OSError as err:
+        raise OSError(err.errno, err.strerror, "stdout (the command's output)") from None
 
 
 TABLE_ROWS = 11

@@ -531,6 +531,16 @@ def test_write_checks_its_file_before_computing(capfd, files, monkeypatch):
     check_one_line(capfd, main(argv), argv, "--data case: case is not writable (permission denied)", 2)
 
 
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+def test_a_full_disk_on_stdout_names_stdout(tmp_path):
+    # was: "rheo: error: [Errno 28] No space left on device" (which file?)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "rheo_cli.main", "model", "mu-s", "--json"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path, timeout=600)
+    check_output("", done.stderr, done.returncode, [], "stdout (the command's output): no space left on the device", 4)
+
+
 def test_really_read_only_out(files):
     # a real 0555 folder, refused by the kernel's permission check rather than a stub
     Path("ro").mkdir(mode=0o555)
