@@ -106,6 +106,7 @@ MODEL = [
     (["model", "friction", "--I", "1e7"], "--I = 1e+07 is outside the allowed range"),
     (["model", "friction", "--I", "nan"], "--I = nan is outside the allowed range"),
     (["model", "friction", "--I", "abc"], "argument --I: invalid float value: 'abc'"),
+    (["model", "incline", "--theta", "2_4", "--h", "10"], "argument --theta: invalid float value: '2_4'"),
     (["model", "hstop", "--theta", "24", "--h-max", "-5"], "--h-max = -5 is outside the allowed range: a finite number > 0.25 d"),
     (["model", "hstop", "--theta", "24", "--h-max", "inf"], "--h-max = inf is outside the allowed range"),
     (["model", "hstop", "--theta", "20", "40"], "--theta = 40 is outside the allowed range for --rheology nonlocal"),
@@ -301,6 +302,10 @@ PROFILE = [
     (["bare", "--geometry", "chute", "--theta", "95"], "--theta = 95 is outside the allowed range"),
     (["bare", "--geometry", "chute", "--check-insitu"], "--check-insitu compares with a run's profile.chunk"),
     (["bare", "--geometry", "cone"], "argument --geometry: invalid choice: 'cone'"),
+    # a run's dump: its provenance.json was silently set aside (and flagged as missing)
+    (["run", "--geometry", "chute"], "--geometry is for a dump without provenance: run/dump.lammpstrj has "
+                                     "run/provenance.json beside it"),
+    (["run/dump.lammpstrj", "--geometry", "chute"], "drop --geometry (rheo dem profile run/dump.lammpstrj)"),
 ]
 
 
@@ -507,6 +512,33 @@ def without_permission_override():
     setpriv = shutil.which("setpriv")
     assert setpriv, "as root this test needs setpriv (util-linux) to drop CAP_DAC_OVERRIDE"
     return [setpriv, "--inh-caps=-all", "--bounding-set=-dac_override,-dac_read_search"]
+
+
+def test_write_checks_its_file_before_computing(capfd, files, monkeypatch):
+    # `rheo dem hstop --data DIR --write`: said in terms of --data, before the table is made
+    # (was: "no such file or folder (at /proc/hstop_bisection.json.tmp)", after it)
+    from validation.campaigns import bisection
+
+    def computed(*args, **kwargs):
+        raise AssertionError("the table was computed before --data was checked")
+
+    monkeypatch.setattr(bisection, "bisection_table", computed)
+    Path("dd/hstop_bisection.json").mkdir(parents=True)
+    argv = ["dem", "hstop", "--data", "dd", "--write"]
+    check_one_line(capfd, main(argv), argv, "--data dd: dd/hstop_bisection.json is a folder, not a file", 2)
+    monkeypatch.setattr(os, "access", lambda path, mode: False)
+    argv = ["dem", "hstop", "--data", "case", "--write"]
+    check_one_line(capfd, main(argv), argv, "--data case: case is not writable (permission denied)", 2)
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+def test_a_full_disk_on_stdout_names_stdout(tmp_path):
+    # was: "rheo: error: [Errno 28] No space left on device" (which file?)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "rheo_cli.main", "model", "mu-s", "--json"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path, timeout=600)
+    check_output("", done.stderr, done.returncode, [], "stdout (the command's output): no space left on the device", 4)
 
 
 def test_really_read_only_out(files):
