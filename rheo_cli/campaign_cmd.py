@@ -291,6 +291,8 @@ def campaign(args):
             if any(_unfinished(o) for o in outcomes.values()):
                 break
             selected = [c for c in select(table(), args.queue, args.case) if c["name"] not in outcomes]
+    if outcomes:  # the campaign's outcomes together, after its progress lines
+        say(f"== the campaign's {len(outcomes)} case(s):")
     for name, outcome in outcomes.items():
         say(f"== {name}: {outcome}")
     return 3 if any(_unfinished(o) for o in outcomes.values()) else 0

@@ -547,6 +547,8 @@ def _summary(record):
               else "not steady (no window met the criterion)")
     g = {k: v for k, v in (record.get("geometry") or {}).items() if k in ("z_base", "z_plate") and v is not None}
     where = "".join(f"; {k} = {v:.4g} d" for k, v in g.items())
-    return (f"{record['deck']}: {record['status']} ({record['message']}) at step "
-            f"{record['last_step']}, {record['wall_time_s']:.0f} s on {record['cores']} core(s); "
+    step = (f"at step {record['last_step']}" if record["last_step"] is not None
+            else "before its production stage")
+    return (f"{record['deck']}: {record['status']} ({record['message']}) {step}, "
+            f"{record['wall_time_s']:.0f} s on {record['cores']} core(s); "
             f"{window}{where}; outputs in {record['run_dir']}")

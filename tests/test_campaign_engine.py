@@ -417,3 +417,72 @@ def test_injected_launcher_is_watched_and_stopped_once_steady(tmp_path):
     assert record["steady"]["reached"] and record["segments"][0]["launcher"] == ["scripted"]
     # the first look with 60 units of rows (6e5 steps) is steady: it stops there
     assert 600_000 <= record["last_step"] < 1_000_000
+
+
+class SettlingChute(ScriptedChute):
+    """A launcher whose job builds and settles (no thermo row) until it is terminated, as
+    LAMMPS does for minutes in a deep layer's settle, where the decks' STOP check (in.output)
+    is not yet active; its kill leaves a restart.settled cut short (a few bytes). Unkilled,
+    it ends by itself after SETTLE_S (a watcher that waits out the settle fails its test
+    instead of hanging it)."""
+    terminated = 0
+    SETTLE_S = 10.0
+
+    def start(self, deck, variables, run_dir, log):
+        launcher, end = self, time.monotonic() + self.SETTLE_S
+
+        class Job:
+            pid = 0
+
+            def wait(self, timeout=None):
+                if launcher.terminated:
+                    return "killed"
+                time.sleep(timeout or 0)
+                return "" if time.monotonic() > end else None
+
+            poll = wait
+
+            def terminate(self):
+                (Path(run_dir) / rundir.SETTLED).write_bytes(b"cut")
+                launcher.terminated += 1
+
+        return Job()
+
+
+def test_a_stop_asked_while_it_settles_ends_it_at_once_and_it_resumes(tmp_path):
+    """A campaign stopping a job it has just submitted (STOP made after the job's stop_since)
+    ends the run at its first look, by terminating LAMMPS: before, the watcher waited for
+    production rows, so a stop in the settle stage waited out the settle (minutes) and a
+    campaign's grace period ran out first. The run is resumable: its cut restart.settled is
+    removed, and the resume settles again and runs to its end."""
+    run_dir, since = tmp_path / "s", time.time()
+    run_dir.mkdir()
+    (run_dir / rundir.STOP).touch()  # asked after the submission: a stop for this run
+    settling, t0 = SettlingChute(), time.monotonic()
+    record = runner.run("chute", run_dir, {"steps": 100_000, "settle_steps": 0},
+                        watch=runner.Watch(poll=0.01, stop_since=since), progress=None, launcher=settling)
+    assert time.monotonic() - t0 < 5.0  # its first look (0.01 s) and a record; a settle is minutes
+    assert settling.terminated == 1 and not (run_dir / rundir.SETTLED).exists()
+    assert record["status"] == "running" and record["last_step"] is None
+    (segment,) = record["segments"]
+    assert segment["stopped_by"] == rundir.STOP and segment["from_step"] == segment["to_step"] == 0
+    resumed = runner.run("chute", run_dir, {"steps": 100_000, "settle_steps": 0}, resume=True,
+                         watch=runner.Watch(poll=0.01), progress=None, launcher=ScriptedChute())
+    assert resumed["status"] == "finished" and resumed["last_step"] == 100_000
+
+
+@pytest.mark.parametrize("stop_since", [None, "after the STOP"])
+def test_a_stale_stop_is_removed_and_the_run_goes_on(tmp_path, stop_since):
+    """A STOP older than the job's submission (a campaign stopped earlier; `rheo dem run`,
+    stop_since None: any STOP found at the start) is no stop for this run: removed, and
+    the run goes to its end. Before, a folder holding only a STOP was refused as one with
+    DEM outputs but no provenance."""
+    run_dir = tmp_path / "s"
+    run_dir.mkdir()
+    (run_dir / rundir.STOP).touch()
+    os.utime(run_dir / rundir.STOP, (time.time() - 60, time.time() - 60))
+    since = None if stop_since is None else time.time()
+    record = runner.run("chute", run_dir, {"steps": 100_000, "settle_steps": 0},
+                        watch=runner.Watch(poll=0.01, stop_since=since), progress=None, launcher=ScriptedChute())
+    assert record["status"] == "finished" and record["last_step"] == 100_000
+    assert not (run_dir / rundir.STOP).exists()

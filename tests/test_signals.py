@@ -150,26 +150,22 @@ def thermo_rows(path):
     return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
 
 
-KNOWN_EARLY_SIGNAL_DEFECT = pytest.mark.xfail(strict=False, reason=(
-    "known defect, open: a SIGUSR2 in a campaign's first seconds can be swallowed: the process "
-    "is left with SIGUSR2 ignored (/proc SigIgn) and its job runs to the end before 'interrupted' "
-    "is said; seen at this commit and at 4e16b9d^ by hand (USR2 1.5 s after the start), in make test about every other run"))
-
-
 @pytest.mark.parametrize("k", range(REPEAT))
-@pytest.mark.parametrize("moment", [pytest.param("before its job", marks=KNOWN_EARLY_SIGNAL_DEFECT),
-                                    "while its job runs"])
+@pytest.mark.parametrize("moment", ["before its job", "while its job runs"])
 def test_campaign_stops_on_sigusr2_as_on_sigterm(tmp_path, moment, k):
     """The SIGTERM case is tests/test_campaign_engine.py::test_sigterm_stops_a_local_campaign_cleanly;
     here SIGUSR2, while the campaign starts (the case table, the imports) or while its
-    case runs (then the case is interrupted, resumable)."""
+    case runs (then the case is interrupted, resumable). A signal in the first seconds
+    (before its job, or while the job has not yet made its run folder or is building and
+    settling) used to leave the job running to its end, 400000 steps, before the campaign
+    said "interrupted": the run must be stopped, not finished."""
     pytest.importorskip("lammps")
     file = tmp_path / "c.toml"
     file.write_text('[[case]]\nkind = "deck"\nname = "e"\ndeck = "chute"\npurpose = "signal test"\n'
                     'overrides = {h = 3, settle_steps = 5000, steps = 400000, thermo_every = 50}\n')
     proc = start(["dem", "campaign", "--cases", str(file), "--runs", "runs", "--executor", "local"], tmp_path)
     thermo = tmp_path / "runs" / "e" / "thermo.csv"
-    when = after(random.Random(k).uniform(0.0, 1.0)) if moment == "before its job" else lambda: thermo_rows(thermo) > 10
+    when = after(random.Random(k).uniform(0.0, 4.0)) if moment == "before its job" else lambda: thermo_rows(thermo) > 10
     status, err, running = signalled(proc, signal.SIGUSR2, when)
     assert running and status == 3 and "Traceback" not in err, err
     if moment == "before its job":
@@ -177,6 +173,8 @@ def test_campaign_stops_on_sigusr2_as_on_sigterm(tmp_path, moment, k):
         # a signal during an import is delivered once none is under way (rheo_cli.main
         # _interrupt): the campaign may have started its job by then, which is then stopped
         assert not (tmp_path / "runs" / "e").exists() or "== e: interrupted" in err, err
+        record = tmp_path / "runs" / "e" / "provenance.json"
+        assert not record.exists() or json.loads(record.read_text())["status"] == "running", err
     else:
         assert "== e: interrupted" in err
         record = json.loads((tmp_path / "runs" / "e" / "provenance.json").read_text())

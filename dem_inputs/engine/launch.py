@@ -332,6 +332,15 @@ class Process:
         errors = [l for l in self._log.read_text().splitlines() if "ERROR" in l] if self._log.exists() else []
         return errors[-1] if errors else f"lmp exited with status {code}"
 
+    def terminate(self):
+        """End lmp now with SIGTERM to its session (mpiexec and its ranks too): for a run
+        stopped before its production stage, where the decks' STOP check (in.output) is
+        not yet active and there is nothing to save; `killed_by` then says SIGTERM."""
+        try:
+            os.killpg(self.pid, signal.SIGTERM)
+        except ProcessLookupError:  # it has ended already
+            pass
+
     def wait(self, timeout=None):
         """Wait up to `timeout` s for lmp to end (for ever when None), then poll.
 

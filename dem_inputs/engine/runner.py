@@ -52,7 +52,7 @@ def _previous_run(run_dir, resume, overwrite, steps=None):
     if old is None:
         if resume:
             raise FileNotFoundError(f"nothing to resume in {run_dir}: no {rundir.PROVENANCE}")
-        leftovers = [n for n in rundir.OUTPUTS if (run_dir / n).exists()]
+        leftovers = [n for n in rundir.OUTPUTS if n != rundir.STOP and (run_dir / n).exists()]
         if leftovers:
             raise FileExistsError(f"{run_dir} holds DEM outputs ({', '.join(leftovers)}) but no "
                                   "provenance: delete the folder, or replace them (rheo dem run --overwrite)")
@@ -243,6 +243,14 @@ class Watch:
         Seconds between looks at the thermo file.
     progress_every : float
         Seconds between progress lines.
+    stop_since : float or None
+        Epoch seconds (time.time()): a STOP file in the run directory at least this new is
+        a stop asked of this run before it started (a campaign stopping a job it had just
+        submitted) and stops it at once; an older one is stale and is removed. None: every
+        STOP found at the start is stale (`rheo dem run`). "At least this new" allows
+        STOP_CLOCK_SLACK_S: a file's time is the kernel's coarse clock, which lags
+        time.time() by up to a tick, so a STOP made just after the submission can carry an
+        earlier time.
     """
     until_steady: bool = False
     window: float = monitor.STEADY_WINDOW
@@ -250,6 +258,13 @@ class Watch:
     arrest: str = "ke"
     poll: float = 0.5            # s between looks at the thermo file
     progress_every: float = 10.0  # s between progress lines
+    stop_since: float | None = None
+
+
+STOP_CLOCK_SLACK_S = 1.0
+"""s a STOP's file time may lie before the submission it follows (Watch.stop_since): the
+kernel's file times trail time.time() by a clock tick (1-10 ms), a network file system's
+by its clock skew; a stale STOP is a campaign's of minutes before."""
 
 
 class RunInUse(BadInput):
@@ -518,7 +533,7 @@ class Run:
 
     def _reset_outputs(self):
         """Cut the outputs back to the resume point (or drop the production stage's when
-        only the settled state is kept), and remove a stale STOP."""
+        only the settled state is kept), and remove a stale STOP (Watch.stop_since)."""
         run_dir = self.run_dir
         if self.resumed:
             rundir.merge_thermo(run_dir)
@@ -528,7 +543,9 @@ class Run:
             for name in (rundir.THERMO, rundir.THERMO_RESUMED, rundir.DUMP, rundir.PAIRS,
                          rundir.FORCES, rundir.PROFILE):
                 (run_dir / name).unlink(missing_ok=True)
-        (run_dir / rundir.STOP).unlink(missing_ok=True)
+        stop, since = run_dir / rundir.STOP, self.settings.stop_since
+        if stop.exists() and (since is None or stop.stat().st_mtime < since - STOP_CLOCK_SLACK_S):
+            stop.unlink(missing_ok=True)
 
     def launch(self, variables):
         """Start LAMMPS through the launcher; returns the job (poll, wait, pid).
@@ -572,11 +589,17 @@ class Run:
             for signum in STOPPING_SIGNALS:
                 held.callback(signal.signal, signum, signal.signal(signum, _interrupt))
         verdict, stop, self.stopped_by = None, self.run_dir / rundir.STOP, None
+        settling = True  # no production row yet: the decks' STOP check is not active
         try:
             series = _Series(self.run_dir, self.resumed)
             while (error := job.wait(self.settings.poll)) is None:
                 rows = series.read()
-                if rows is None or not len(rows["step"]):
+                settling = rows is None or not len(rows["step"])
+                if settling:
+                    if stop.exists():  # a stop asked while it builds and settles
+                        self.stopped_by = rundir.STOP
+                        self._end_settling(job, main)
+                        return "", verdict, True
                     self.shown.settling(self.run_dir / self.log)
                     continue
                 if verdict:
@@ -587,8 +610,11 @@ class Run:
                     stop.touch()
             _ignore_stopping_signals(main)  # LAMMPS has ended: nothing may cut the record short
         except KeyboardInterrupt as signalled:
-            stop.touch()
             self.stopped_by = TIME_LIMIT if str(signalled) == "SIGUSR2" else str(signalled) or "SIGINT"
+            if settling:
+                self._end_settling(job, main)
+                return "", verdict, True
+            stop.touch()
             _ignore_stopping_signals(main)  # a second one (SLURM's SIGTERM at the limit, after
             return job.wait(), verdict, True  # its warning) must not cut the record short
         except BaseException:  # the watcher failed: stop LAMMPS before unwinding, or it runs on
@@ -602,6 +628,22 @@ class Run:
         if verdict is None and stop.exists():  # STOP from outside (a campaign stopping): a pause
             self.stopped_by = rundir.STOP
         return error, verdict, self.stopped_by is not None
+
+    def _end_settling(self, job, main):
+        """Stop a run that has not reached its production stage: LAMMPS is ended at once
+        (its STOP check starts with production, which a settle of 1e5 steps of a deep
+        layer delays by minutes), losing at most the settling, which the next start redoes;
+        a restart.settled cut short by the kill is removed (else `_resume_point` would
+        refuse the run)."""
+        _ignore_stopping_signals(main)
+        job.terminate()
+        job.wait()
+        settled = self.run_dir / rundir.SETTLED
+        if settled.exists():
+            try:
+                launch.restart_step(settled)
+            except launch.UnreadableRestart:
+                settled.unlink()
 
     def finish(self, error, verdict, interrupted, wall):
         """Merge the segment's outputs, judge the whole series, write provenance.json;
@@ -648,8 +690,9 @@ class Run:
         if status == "failed":
             raise RunFailed(f"DEM run failed: {message} (see {run_dir / rundir.LOG})")
         if interrupted:
-            print(f"interrupted at step {self.record['last_step']}: continue with --resume",
-                  file=sys.stderr)
+            where = (f"at step {self.record['last_step']}" if self.record["last_step"] is not None
+                     else "before its production stage (its settling is redone)")
+            print(f"interrupted {where}: continue with --resume", file=sys.stderr)
         return self.record
 
     def _record_segment(self, rows, status, message, wall):
@@ -659,7 +702,8 @@ class Run:
         record.update(status=status, message=message, arrest_criterion=self.settings.arrest)
         record["wall_time_s"] = record["wall_time_s"] + wall
         record["last_step"] = int(rows["step"][-1]) if has_rows else None
-        segment = {"from_step": self.start or 0, "to_step": record["last_step"],
+        segment = {"from_step": self.start or 0,  # stopped while settling: no step advanced
+                   "to_step": record["last_step"] if has_rows else self.start or 0,
                    "restart": self.restart, "cores": self.cores, "wall_time_s": wall,
                    "started": self.started, "launcher": list(self.launcher.prefix),
                    "stopped_by": self.stopped_by, "harness": record["harness"]}

@@ -151,12 +151,14 @@ def _same(a, b):
     return abs(a - b) <= 1e-9 * max(abs(a), abs(b), 1) if numbers else str(a) == str(b)
 
 
-def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_line=None):
+def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_line=None,
+             stop_since=None):
     """Run (or resume, or extend) one case in RUNS/<name>; returns its provenance. This is
     what a job runs: it does not process the case. command_line: what its provenance
     records as the command that reruns it (default cases.rerun_command; the campaign
     passes it, so that a job does not import the case tables' modules, scipy among them:
-    seconds of a job's start on a loaded node).
+    seconds of a job's start on a loaded node). stop_since: the job's submission (epoch
+    s); a STOP made since then stops it even before its run starts (Watch.stop_since).
 
     Parameters
     ----------
@@ -191,7 +193,8 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_li
     if "initial" in case:  # ON-DEM: the file sets the box and h (placed once, kept on resume)
         overrides.update(chute_overrides(case["initial"]) if old is None else
                          {"initial": str((run_dir / INITIAL_DATA).resolve())})
-    watch = Watch(window=case["steady_window"], tol=STEADY_TOL, arrest=case.get("arrest", "ke"))
+    watch = Watch(window=case["steady_window"], tol=STEADY_TOL, arrest=case.get("arrest", "ke"),
+                  stop_since=stop_since)
     if threading.current_thread() is threading.main_thread():
         # a job's time-limit warning is the runner's to handle while LAMMPS runs (it stops it
         # at a restart); before and after that it is ignored (WARNING_IGNORED)
@@ -339,7 +342,8 @@ def submit(engine, jobs_of, todo, runs):
     runner = executor(engine, runs)
 
     def job(case):
-        return runner.submit(run_case, case, runs, engine.cores, command_line=rerun_command(case, runs))
+        return runner.submit(run_case, case, runs, engine.cores, command_line=rerun_command(case, runs),
+                             stop_since=time.time())
 
     if engine.executor == "slurm":
         with runner.batch():
@@ -565,11 +569,13 @@ STOP_GRACE_S = 120.0
 
 
 def stop(engine, jobs_of, runs, say):
-    """Stop the local jobs still running: STOP in each run directory (LAMMPS ends at its
-    next thermo row, the runner records the segment as interrupted and the case resumes
-    next time), then, after STOP_GRACE_S, cancel what is left (submitit sends SIGINT and
-    kills the job a second later: the run resumes from its last restart file, its last
-    segment unrecorded). SLURM jobs run on, and are said to.
+    """Stop the local jobs still running: STOP in each run directory, made if the job has
+    not yet made it (LAMMPS ends at its next thermo row, or at once while it settles; a
+    job whose runner has not started stops as it starts, run_case's stop_since; the runner
+    records the segment as interrupted and the case resumes next time), then, after
+    STOP_GRACE_S, cancel what is left (submitit sends SIGINT and kills the job a second
+    later: the run resumes from its last restart file, its last segment unrecorded).
+    SLURM jobs run on, and are said to.
 
     Parameters
     ----------
@@ -585,8 +591,8 @@ def stop(engine, jobs_of, runs, say):
             say(f"== {name}: job {job.job_id} still queued or running (scancel it to stop it)")
         return
     for name in jobs_of:
-        if (Path(runs) / name).is_dir():
-            (Path(runs) / name / "STOP").touch()
+        (Path(runs) / name).mkdir(parents=True, exist_ok=True)
+        (Path(runs) / name / rundir.STOP).touch()
     deadline = time.monotonic() + STOP_GRACE_S
     while time.monotonic() < deadline and not all(job.done() for _, job, _ in jobs_of.values()):
         time.sleep(0.5)
@@ -634,7 +640,9 @@ def collect(case, job, runs, data_dir, table):
         if raised.startswith(f"{RunInUse.__module__}.{RunInUse.__qualname__}: "):  # another runner holds it
             return f"skipped: {raised.split(': ', 1)[1]}"
         record = previous_run(case, runs)
-        if was_stopped(error, raised) and record is not None and record["status"] == "running":
+        if was_stopped(error, raised) and record is None:
+            return f"interrupted before its run started (runs when the campaign runs again; log {job.paths.stderr})"
+        if was_stopped(error, raised) and record["status"] == "running":
             return f"interrupted (resumes when the campaign runs again; log {job.paths.stderr})"
         return failure(case, runs, raised, job.paths.stderr)
     if job.result()["status"] not in DONE:
