@@ -38,24 +38,63 @@ def test_the_first_line_ranks_the_laws_by_their_totals_and_names_the_best_per_te
     assert "hstop: nonlocal-calibrated and ngf-paper (50 %)" in first
 
 
+def tables(lines):
+    """The first screen's tables, in order (verdict, counts, ratios): each {row label: [cells
+    after it]}, with its header line under the key None."""
+    found = []
+    for k, line in enumerate(lines):
+        if line.startswith("| law-parameters |"):
+            rows = {None: line}
+            for row in lines[k + 2:]:
+                if not row.startswith("|"):
+                    break
+                label, *cells = [c.strip() for c in row.strip("|").split("|")]
+                rows[label] = cells
+            found.append(rows)
+    return found
+
+
 def test_the_verdict_rows_are_narrow_and_the_ratios_are_in_a_second_table():
     lines = verdict.verdict_lines(metrics(), CALIBRATION)
-    tables = [line for line in lines if line.startswith("|")]
-    assert all(len(line) <= WIDTH for line in tables), max(tables, key=len)
-    header = next(line for line in lines if line.startswith("| law-parameters | μ(I) fit | total"))
-    ratios = [line for line in lines if line.startswith("| law-parameters |") and line != header]
-    assert len(ratios) == 1                        # the ratio table's header
-    verdict_rows = lines[lines.index(header) + 2:lines.index(header) + 5]
-    assert not any("model/DEM" in row for row in verdict_rows)
-    assert any("u(h/2)/u_s 1.00" in line for line in lines[lines.index(ratios[0]):])
+    first, second, ratios = tables(lines)
+    assert first[None] == "| law-parameters | μ(I) fit | concave | hstop |"
+    assert first["nonlocal-calibrated"] == ["fits, p = 0.4", "predicts", "in part"]
+    assert second["nonlocal-calibrated"] == ["3/3", "1/2"]
+    assert "nonlocal-calibrated 4/5" in lines[0]  # the totals: in the ranking sentence
+    assert not any("model/DEM" in " ".join(cells) for label, cells in first.items() if label)
+    assert ratios["nonlocal-calibrated"][0].startswith("u(h/2)/u_s 1.00")
+
+
+def test_the_verdict_and_count_tables_stay_narrow_with_every_test_and_undecided_draws():
+    """The real report's worst case, not a two-test toy: six tests (the paper's five and the
+    split-bottom), six law-parameter sets, a misfit's p-value of 1.9e-18, and verdicts the
+    draws leave undecided (the longest cell), with the draws' shares beside the counts. The
+    rows ran to 807 characters (issue #32), then to 150 once the shares were put in the cells."""
+    families = ["concave", "flow", "flowrule", "hstop", "shear", "split_bottom"]
+    sets = [(law, parameters) for law in ("nonlocal", "ngf", "local") for parameters in ("calibrated", "paper")]
+    ms = [metric(f, f"c{k}", law, parameters, 1.0, 1.0 + 0.3 * k, k < 20, "u_surface")
+          for f in families for law, parameters in sets for k in range(29)]
+    draws = [{"law": law, "parameters": parameters, "family": f, "decided": (i // len(sets) + i) % 2 == 0, "class": "in part",
+              "nominal": "predicts", "shares": {"predicts": 0.45, "in part": 0.444, "misses": 0.106}}
+             for i, (f, (law, parameters)) in enumerate((f, lp) for f in families for lp in sets)]
+    calibration = {"laws": {"ngf": {"p_value": 1.9e-18, "misfit": True}, "local": {"p_value": 0.028, "misfit": False},
+                            "nonlocal": {"p_value": 0.054, "misfit": False}}}
+    lines = verdict.verdict_lines(ms, calibration, draws)
+    first, second, _ = tables(lines)
+    for found in (first, second):
+        start = lines.index(found[None])
+        rows = lines[start:start + 2 + len(sets)]
+        assert all(len(line) <= WIDTH for line in rows), max(rows, key=len)
+    assert first["ngf-calibrated"][0] == "misfit, p = 1.9e-18"
+    assert first["ngf-calibrated"][1:3] == ["in part", "undecided"]
+    assert second["ngf-calibrated"][:2] == ["20/29 (44 %)", "20/29 (45 %)"]  # an undecided one: its leading class's  # an undecided one's leading class
 
 
 def test_a_law_with_no_value_reads_none_with_the_reason():
     lines = verdict.verdict_lines(metrics(), CALIBRATION)
-    local = next(line for line in lines if line.startswith("| local-calibrated | ") and "total" not in line
-                 and "/5" in line)
-    cells = [c.strip() for c in local.strip("|").split("|")]
-    assert cells[4] == "none (1)"                   # hstop, not 'misses 0/2' nor a ratio of 0.00
+    cells = tables(lines)[0]["local-calibrated"]
+    assert cells[2] == "none (1)"                   # hstop, not 'misses 0/2' nor a ratio of 0.00
+    assert tables(lines)[1]["local-calibrated"][1] == tables(lines)[2]["local-calibrated"][1] == "none"
     assert any(line.startswith("(1) local-calibrated, hstop: none, the local law gives hstop = 0") and "finite-size arrest" in line
                for line in lines)
     assert not any("hstop model/DEM 0.00" in line for line in lines)
@@ -69,9 +108,8 @@ def test_a_missing_model_value_gives_its_own_reason():
 
 def test_a_misfit_of_mu_of_I_is_flagged_beside_the_law():
     lines = verdict.verdict_lines(metrics(), CALIBRATION)
-    row = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines if line.startswith("| ")
-           and "/5 |" in line}
-    assert row["local-calibrated"] == "μ(I) misfit, p = 3e-40"
+    row = {label: cells[0] for label, cells in tables(lines)[0].items() if label}
+    assert row["local-calibrated"] == "misfit, p = 3e-40"
     assert row["nonlocal-calibrated"] == "fits, p = 0.4"
     assert row["ngf-paper"] == "-"                  # paper parameters were not fitted
 
@@ -81,6 +119,6 @@ def test_the_fit_column_reads_the_calibration_s_p_value_and_misfit_flag():
     # (chi2/dof 40.6 on 9 dof, issue #32's NGF) is a misfit, p = 0.44 a fit
     calibration = {"laws": {"local": {"p_value": 1e-70, "misfit": True}, "nonlocal": {"p_value": 0.44, "misfit": False}}}
     lines = verdict.verdict_lines(metrics(), calibration)
-    row = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines if "/5 |" in line}
-    assert row["local-calibrated"] == "μ(I) misfit, p = 1e-70"
+    row = {label: cells[0] for label, cells in tables(lines)[0].items() if label}
+    assert row["local-calibrated"] == "misfit, p = 1e-70"
     assert row["nonlocal-calibrated"] == "fits, p = 0.44"

@@ -177,11 +177,13 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
                   metric("hstop/theta22", "nonlocal", 3.5, 3.0, True)])
     lines = verdict.verdict_lines(metrics)
     header = next(line for line in lines if line.startswith("| law-parameters | μ(I) fit"))
-    assert header == "| law-parameters | μ(I) fit | total | concave | flow | hstop |"
+    assert header == "| law-parameters | μ(I) fit | concave | flow | hstop |"
     row = lines[lines.index(header) + 2]
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[:3] == ["nonlocal-calibrated", "-", "3/7"]
-    assert cells[3:] == ["predicts 2/3", "misses 0/3", "predicts 1/1"]    # theta21 held out
+    assert cells == ["nonlocal-calibrated", "-", "predicts", "misses", "predicts"]
+    counts = [line for line in lines if line.startswith("| nonlocal-calibrated |")][1]
+    assert [c.strip() for c in counts.strip("|").split("|")][1:] == ["2/3", "0/3", "1/1"]  # theta21 held out
+    assert "nonlocal-calibrated 3/7" in lines[0]
     ratios = lines[-1].strip("|").split("|")
     assert [c.strip() for c in ratios] == ["nonlocal-calibrated", "u(h/2)/u_s 1.00 (1.00-1.60)",
                                            "u_s 2.00 (2.00-2.00)",     # twice the DEM's speed
@@ -223,11 +225,17 @@ def test_the_verdict_table_marks_a_verdict_the_draws_do_not_decide():
     found = uncertainty.verdict_probabilities(metrics, {}, verdict.PREDICTS, verdict.MISSES)
     draws = [{"law": law, "parameters": p, "family": f, **record} for (law, p, f), record in found.items()]
     lines = verdict.verdict_lines(metrics, draws=draws)
-    table = lines[lines.index("| law-parameters | μ(I) fit | total | flow |") + 2:]
+    table = lines[lines.index("| law-parameters | μ(I) fit | flow |") + 2:]
     table = table[:table.index("")]  # the verdict table: up to its blank line
-    rows = {cells[1].strip(): cells[4].strip() for cells in (line.split("|") for line in table)}
-    assert rows["local-calibrated"].startswith("predicts 6/6 (") and rows["local-calibrated"].endswith("%)")
-    assert rows["nonlocal-calibrated"].startswith("undecided 6/6 (")
+    rows = {cells[1].strip(): cells[3].strip() for cells in (line.split("|") for line in table)}
+    assert rows == {"local-calibrated": "predicts", "nonlocal-calibrated": "undecided"}
+    share = {r["law"]: r["shares"] for r in draws}
+    counts = {cells[1].strip(): cells[2].strip() for cells in (line.split("|") for line in lines)
+              if len(cells) == 4 and cells[2].strip().startswith("6/6 (")}
+    assert counts["local-calibrated"] == f"6/6 ({100 * share['local']['predicts']:.0f} %)"
+    leading = max(share["nonlocal"], key=share["nonlocal"].get)  # of an undecided verdict: its leading class's
+    assert counts["nonlocal-calibrated"] == f"6/6 ({100 * share['nonlocal'][leading]:.0f} %)"
     line = next(line for line in lines if line.startswith("**1 of 2 verdicts are decided**"))
-    assert "Undecided (1): nonlocal-calibrated flow (predicts at the nominal values)." in line
+    assert (f"Undecided (1): nonlocal-calibrated flow (predicts at the nominal values; {leading} in "
+            f"{100 * share['nonlocal'][leading]:.0f} % of the draws).") in line
     assert "Decided otherwise than at the nominal values (0): none." in line

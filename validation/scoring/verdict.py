@@ -106,11 +106,13 @@ misses it below MISSES, and gets it in part in between."""
 def verdict_lines(metrics, calibration=None, draws=None):
     """The report's first screen: one sentence that ranks the laws (per law and parameter
     set, metrics within tolerance over those scored, summed over the tests) and names the
-    best per test; the verdict table (one row per law and parameter set, its μ(I) fit, its
-    total, and per test: predicts / in part / misses with passed/scored, or "none" with the
-    reason where the law has no value); then the ratio table (the family's phrase, the
-    model/DEM ratio of its headline quantity, Family.phrase). Held-out metrics are not
-    counted; a family not in FAMILIES is named by its key.
+    best per test; three tables, one row per law and parameter set, each narrow enough to
+    read (at most 120 characters with six tests): the verdict (its μ(I) fit, and per test
+    predicts / in part / misses, "undecided" where the draws decide no class, or "none"
+    with the reason where the law has no value); the counts behind it (metrics within
+    tolerance over those scored, and the share of the draws giving the class shown); and
+    the model/DEM ratio of each test's headline quantity (Family.phrase). Held-out metrics
+    are not counted; a family not in FAMILIES is named by its key.
 
     Parameters
     ----------
@@ -118,12 +120,12 @@ def verdict_lines(metrics, calibration=None, draws=None):
         Marked metric dicts (`mark`).
     calibration : dict, optional
         calibration.json's record: its laws' ``p_value`` and ``misfit`` flag the row of
-        the calibrated parameters ("μ(I) misfit, p = ...").
+        the calibrated parameters ("misfit, p = ...").
     draws : list of dict, optional
         results.json's "verdicts" (validation.scoring.uncertainty.verdict_probabilities
-        per law, parameters and test): a cell gives its class only where the draws decide
-        it (with the class's share), else "undecided" with the leading class's share; a
-        line under the table counts the decided verdicts.
+        per law, parameters and test): a verdict cell gives its class only where the draws
+        decide it, else "undecided"; the count cell gives the class's share of the draws
+        (an undecided one's leading class's, named under the table).
 
     Returns
     -------
@@ -137,22 +139,30 @@ def verdict_lines(metrics, calibration=None, draws=None):
     rows = sorted(((f"{law}-{parameters}", parameters, law, tests) for parameters, laws in summary.items()
                    for law, tests in laws.items()),
                   key=lambda r: -sum(c["passed"] for c in r[3].values()) / max(1, sum(c["scored"] for c in r[3].values())))
-    lines = [ranking_sentence(rows, families), "",
-             "| law-parameters | μ(I) fit | total | " + " | ".join(families) + " |",
-             "|---|---|---|" + "---|" * len(families)]
-    reasons, ratio_rows = [], []
     draws = {(d["law"], d["parameters"], d["family"]): d for d in draws or []}
+    reasons, tables = [], {"verdict": [], "counts": [], "ratios": []}
     for label, parameters, law, tests in rows:
-        cells, ratios = row_cells(label, law, parameters, tests, families, metrics, reasons, draws)
-        passed, scored = (sum(c[k] for c in tests.values()) for k in ("passed", "scored"))
-        lines.append(f"| {label} | {fit_flag(law, parameters, calibration)} | {passed}/{scored} | " + " | ".join(cells) + " |")
-        ratio_rows.append(f"| {label} | " + " | ".join(ratios) + " |")
-    lines += [""] + [f"({k}) {why}" for k, why in enumerate(reasons, 1)] + ([""] if reasons else [])
-    lines += decided_lines(draws)
-    lines += ["Tests: " + "; ".join(f"{f} = {FAMILIES[f].title if f in FAMILIES else f}" for f in families) + ".", "",
-              "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", "",
-              "| law-parameters | " + " | ".join(families) + " |", "|---|" + "---|" * len(families)] + ratio_rows
-    return lines
+        cells = row_cells(label, law, parameters, tests, families, metrics, reasons, draws)
+        tables["verdict"].append([label, fit_flag(law, parameters, calibration)] + cells["verdict"])
+        tables["counts"].append([label] + cells["counts"])
+        tables["ratios"].append([label] + cells["ratios"])
+    share = (f", and the share of the {N_DRAWS} draws that give the class of the verdict table "
+             "(an undecided verdict's most frequent class, named above)") if draws else ""
+    return ([ranking_sentence(rows, families), ""]
+            + markdown_table(["law-parameters", "μ(I) fit"] + families, tables["verdict"])
+            + [""] + [f"({k}) {why}" for k, why in enumerate(reasons, 1)] + ([""] if reasons else [])
+            + decided_lines(draws)
+            + ["Tests: " + "; ".join(f"{f} = {FAMILIES[f].title if f in FAMILIES else f}" for f in families) + ".", "",
+               f"Metrics within tolerance over those scored (their totals in the sentence above){share}:", ""]
+            + markdown_table(["law-parameters"] + families, tables["counts"])
+            + ["", "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", ""]
+            + markdown_table(["law-parameters"] + families, tables["ratios"]))
+
+
+def markdown_table(header, rows):
+    """The lines of a Markdown table: its header, the rule, one line per row of cells."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
+        "| " + " | ".join(row) + " |" for row in rows]
 
 
 def decided_lines(draws):
@@ -165,52 +175,67 @@ def decided_lines(draws):
     changed = [(key, d) for key, d in sorted(draws.items()) if d["decided"] and d["class"] != d["nominal"]]
     return [f"**{len(decided)} of {len(draws)} verdicts are decided**: one class holds in at least "
             f"{100 * DECIDED:.0f} % of {N_DRAWS} draws of the DEM errors (realizations, P(arrest | h)), "
-            f"the calibration's and the thickness convention (the share in brackets). "
+            f"the calibration's and the thickness convention. "
             f"Undecided ({len(undecided)}): {_named(undecided)}. Decided otherwise than at the nominal "
             f"values ({len(changed)}): {_named(changed)}.", ""]
 
 
 def _named(keyed):
-    """'nonlocal-paper concave (predicts at the nominal values, in part over the draws)', ...
-    of [((law, parameters, family), draw record)]; 'none' without any."""
+    """'nonlocal-paper concave (predicts at the nominal values, in part over the draws)',
+    or for an undecided one '(predicts at the nominal values; in part in 62 % of the
+    draws)', ... of [((law, parameters, family), draw record)]; 'none' without any."""
+    def over_the_draws(record):
+        if record["decided"]:
+            return f", {record['class']} over the draws"
+        best = max(record["shares"], key=record["shares"].get)
+        return f"; {best} in {100 * record['shares'][best]:.0f} % of the draws"
+
     return ", ".join(f"{law}-{parameters} {family} ({record['nominal']} at the nominal values"
-                     + (f", {record['class']} over the draws)" if record["decided"] else ")")
+                     + over_the_draws(record) + ")"
                      for (law, parameters, family), record in keyed) or "none"
 
 
 def row_cells(label, law, parameters, tests, families, metrics, reasons, draws=None):
-    """One verdict-table row's cells ("predicts 5/6 (97 %)", "in part", "misses",
-    "undecided 4/6 (in part 62 %)" where the `draws` do not decide, "not scored", or
-    "none (k)", the k-th entry that this appends to `reasons`) and its ratio-table cells
-    (Family.phrase of the law's metrics), per family."""
-    cells, ratios = [], []
+    """One law's cells per family in the three tables of `verdict_lines`: {"verdict":
+    ["predicts", "undecided", "not scored", "none (k)" (the k-th entry this appends to
+    `reasons`), ...], "counts": ["5/6 (97 %)", "none", ...], "ratios": [Family.phrase of the
+    law's metrics, "none", ...]}."""
+    cells = {"verdict": [], "counts": [], "ratios": []}
     for family in families:
         mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
                 and not m["held_out"] and not m.get("alternative") and m["family"] == family]
         cell, why = tests.get(family), no_value_reason(law, family, mine)
+        draw = (draws or {}).get((law, parameters, family))
         if cell is None:
-            cells.append("not scored")
+            cells["verdict"].append("not scored")
         elif why:
             reasons.append(f"{label}, {family}: none, {why}")
-            cells.append(f"none ({len(reasons)})")
+            cells["verdict"].append(f"none ({len(reasons)})")
         else:
-            cells.append(verdict_cell(cell, (draws or {}).get((law, parameters, family))))
+            cells["verdict"].append(verdict_cell(cell, draw))
+        cells["counts"].append("-" if cell is None else "none" if why else count_cell(cell, draw))
         phrase = FAMILIES[family].phrase(mine) if family in FAMILIES and mine else ""
-        ratios.append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
-    return cells, ratios
+        cells["ratios"].append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
+    return cells
 
 
 def verdict_cell(cell, draw=None):
-    """"predicts 5/6" of a summary cell (passed/scored); with its verdict draw, the class
-    the draws give and its share ("predicts 5/6 (97 %)"), or "undecided 5/6 (predicts
-    55 %)" with the leading class."""
+    """The class of a summary cell (passed/scored against PREDICTS and MISSES); with its
+    verdict draw, the class the draws decide, or "undecided"."""
+    if draw is not None:
+        return draw["class"] if draw["decided"] else "undecided"
     share = cell["passed"] / cell["scored"]
-    word = "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
+    return "predicts" if share >= PREDICTS else "misses" if share < MISSES else "in part"
+
+
+def count_cell(cell, draw=None):
+    """"5/6" of a summary cell (passed/scored); with its verdict draw, the share of the
+    draws giving the class shown, or an undecided verdict's leading class's ("5/6 (97 %)")."""
+    counts = f"{cell['passed']}/{cell['scored']}"
     if draw is None:
-        return f"{word} {cell['passed']}/{cell['scored']}"
-    best = max(draw["shares"], key=draw["shares"].get)
-    shown = draw["class"] if draw["decided"] else "undecided"
-    return f"{shown} {cell['passed']}/{cell['scored']} ({best + ' ' if not draw['decided'] else ''}{100 * draw['shares'][best]:.0f} %)"
+        return counts
+    shown = draw["class"] if draw["decided"] else max(draw["shares"], key=draw["shares"].get)
+    return f"{counts} ({100 * draw['shares'][shown]:.0f} %)"
 
 
 def ranking_sentence(rows, families):
@@ -246,14 +271,15 @@ def no_value_reason(law, family, metrics):
 
 
 def fit_flag(law, parameters, calibration):
-    """The μ(I) column of the verdict: 'μ(I) misfit, p = ...' where the calibration's
+    """The μ(I) column of the verdict: 'misfit, p = ...' where the calibration's
     fit of `law` has p < MISFIT_P (validation.scoring.calibration), 'fits, p = ...'
     otherwise; '-' for paper parameters, without a calibration or without a p-value (no
-    dof). The record's p_value and misfit (calibration.Fit's)."""
+    dof). The record's p_value and misfit (calibration.Fit's). The column is headed
+    "μ(I) fit", so the flag says "misfit" alone."""
     fit = ((calibration or {}).get("laws") or {}).get(law)
     if parameters != "calibrated" or not fit:
         return "-"
     p = fit.get("p_value")
     if p is None:
         return "-"
-    return f"{'μ(I) misfit, ' if fit.get('misfit', p < MISFIT_P) else 'fits, '}p = {p:.2g}"
+    return f"{'misfit, ' if fit.get('misfit', p < MISFIT_P) else 'fits, '}p = {p:.2g}"
