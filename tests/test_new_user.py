@@ -181,3 +181,81 @@ def test_convergence_prints_a_table(capsys):
     assert len(lines) == len(rows) + 3                     # header, rule, rows, the legend
     first = rows[0]
     assert f"{first['d_mu']:+.4f} +- {first['d_mu_err']:.4f}" in lines[2]
+
+
+# --- the README says what the code does (each was wrong once: issue 32) --------------------
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+VENV_BIN = Path(__file__).resolve().parents[1] / ".venv" / "bin"
+needs_the_checkouts_venv = pytest.mark.skipif(
+    Path(sys.executable).parent.resolve() != VENV_BIN.resolve(),
+    reason="the README's commands name the checkout's .venv, and this suite runs in another")
+
+
+def test_the_calibration_minimum_is_stated_once_and_as_the_code_applies_it():
+    """It was stated three ways (2, 4, 'more than the largest law's parameters'), and
+    law_sets refused below 2 while calibrate refused below 4."""
+    import re
+
+    from validation.scoring import calibration, law_sets
+
+    stated = {int(n) for n in re.findall(r"at least (\d+) calibration cases", README)}
+    assert stated == {calibration.minimum_points()}, stated
+    few = [object()] * (calibration.minimum_points() - 1)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(law_sets, "calibration_sources", lambda cases: few)
+        none, why = law_sets.calibrate_material([])
+    assert none is None and f"at least {calibration.minimum_points()} are needed" in why
+
+
+def test_the_parts_tables_entry_points_import_from_where_it_says():
+    """`stopping_height` and `critical_friction` were listed as rheo_model's, which does not
+    export them: each "`module`: `name`, `name(...)`" of the Parts table is imported."""
+    import importlib
+    import re
+
+    parts = [line for line in README.splitlines() if line.startswith("| `") and "/` |" in line]
+    pairs = []
+    for row in parts:
+        entry = row.rstrip(" |").rsplit(" | ", 1)[1]
+        for module, names in re.findall(r"`([a-z_][\w.]*)`: ((?:`[^`]+`(?:, )?)+)", entry):
+            pairs += [(module, re.match(r"\w+", n).group()) for n in re.findall(r"`([^`]+)`", names)]
+    assert ("rheo_model.thresholds", "stopping_height") in pairs and ("rheo_model", "solve") in pairs, pairs
+    for module, name in pairs:
+        assert hasattr(importlib.import_module(module), name), f"README: {module} has no {name}"
+
+
+def test_the_readme_names_the_manifest_the_report_writes():
+    from validation.campaigns.staging import MANIFEST
+
+    assert f"`{MANIFEST}` lists the files" in README
+
+
+@needs_the_checkouts_venv
+def test_the_readmes_activate_line_puts_rheo_on_path():
+    """After `make validate`, `rheo ...` was 'command not found': the README never said how
+    rheo gets on PATH. Its line, run in a shell whose PATH has no venv, finds the venv's."""
+    import subprocess
+
+    line = next(l.split("#")[0].strip() for l in README.splitlines() if l.startswith("source "))
+    path = os.pathsep.join(p for p in os.environ.get("PATH", "").split(os.pathsep)
+                           if Path(p).resolve() != VENV_BIN.resolve())
+    env = {k: v for k, v in os.environ.items() if k != "VIRTUAL_ENV"} | {"PATH": path}
+    done = subprocess.run(["bash", "-c", f"{line} && command -v rheo"], cwd=VENV_BIN.parents[1],
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and Path(done.stdout.strip()).resolve() == (VENV_BIN / "rheo").resolve(), done
+
+
+@needs_the_checkouts_venv
+def test_the_readmes_benchmark_command_runs_as_written():
+    """`python benchmarks/bench_model.py` failed with ModuleNotFoundError (a python without
+    the project); the README's command, in its quick mode (ngf: its docstring's), runs."""
+    import re
+    import shlex
+    import subprocess
+
+    command = re.search(r"`(\.venv/bin/python benchmarks/bench_model\.py)`", README).group(1)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    done = subprocess.run(shlex.split(command) + ["ngf"], cwd=VENV_BIN.parents[1], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and "NGF beside the self-activated model" in done.stdout, done.stderr[-2000:]

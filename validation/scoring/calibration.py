@@ -508,12 +508,19 @@ def calibrate(sources):
     return Calibration(points, fits, [path for path, _ in runs], contact, flags)
 
 
+def minimum_points():
+    """The fewest calibration points (cases) a calibration takes: one more than the most
+    homogeneous parameters a registered law fits (3 for the built-in laws: 4), so that
+    every fit has a degree of freedom left for its errors."""
+    return max(len(cls.HOMOGENEOUS) for cls in LAWS.values()) + 1
+
+
 def _enough(count, what):
-    """Raise ValueError unless ``count`` points exceed the most parameters a law fits."""
-    most = max(len(cls.HOMOGENEOUS) for cls in LAWS.values())
-    if count <= most:
-        raise ValueError(f"{count} {what}: at least {most + 1} are needed (the laws fit up to "
-                         f"{most} parameters, and errors need more points than that)")
+    """Raise ValueError unless ``count`` points reach `minimum_points`."""
+    least = minimum_points()
+    if count < least:
+        raise ValueError(f"{count} {what}: at least {least} are needed (the laws fit up to "
+                         f"{least - 1} parameters, and errors need more points than that)")
 
 
 def fit_every_law(points):

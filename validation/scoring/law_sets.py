@@ -22,7 +22,8 @@ from dem_inputs.geometries import geometry_of
 from rheo_model.law import LAWS as RHEOLOGIES
 from rheo_model.thresholds import stopping_height
 from validation.campaigns import convergence
-from validation.scoring.calibration import CONTACT_KEYS, MISFIT_P, calibrate, chute_bulks_against_homogeneous
+from validation.scoring.calibration import (CONTACT_KEYS, MISFIT_P, calibrate, chute_bulks_against_homogeneous,
+                                           minimum_points)
 from validation.scoring.calibration_range import TESTS, RangeCalibration, tests_i_range
 from validation.scoring.families.hstop import hstop_metric_name
 
@@ -289,8 +290,8 @@ def calibrate_material(cases):
     tuple
     """
     sources = calibration_sources(cases)
-    if len(sources) < 2:
-        return None, f"only {len(sources)} calibration case(s): at least 2 are needed"
+    if len(sources) < minimum_points():
+        return None, f"only {len(sources)} calibration case(s): at least {minimum_points()} are needed"
     try:
         calibration = calibrate(sources)
         return calibration, f"fitted on {len(calibration.points)} of {len(sources)} cases"
