@@ -68,3 +68,55 @@ def test_a_single_realization_takes_the_spread_model_of_the_measured_ensembles()
     assert 0.5 * SPREAD <= one.realization_spread <= 2 * SPREAD
     assert one.dem_err > 10 * 1e-3 * one.dem   # the realization term dominates the 0.1 % block error
     assert data["spread_model"]["points"][0]["n"] == 4
+
+
+def test_a_metric_keeps_its_reference_realization_judged_on_its_block_error_alone():
+    """The survived / flipped count (issue #29's closing numbers) needs the verdict as the
+    harness made it before the realization axis: seed 12345's value against its block error.
+    Here the ensemble mean of four realizations is the truth (the law passes), and seed
+    12345 sits 4 % off with a 0.1 % block error: on its own it fails, as the 22 deg h = 9
+    twin did. The allowance (the model's change over h +- 0.5 d) is set to 0 to see it."""
+    from validation.scoring import metrics
+    from validation.scoring.realizations import RealizationValue
+
+    dem = RealizationValue(1.0, 0.02, 4, 0.03, "measured", (2, 12345, 3, 4), (0.99, 1.04, 0.98, 0.99),
+                           (1e-3, 1e-3, 1e-3, 1e-3))
+    metric = metrics.compared("flow", "c", "u_surface", "nonlocal", dem, 1.0, 0.0, "2 sigma")
+    assert metric.passed
+    assert metric.one_realization == {"seed": 12345, "dem": 1.04, "dem_err": 1e-3, "passed": False}
+    no_reference = RealizationValue(1.0, 0.02, 2, 0.03, "measured", (2, 3), (1.0, 1.1), (1e-3, 1e-3))
+    assert metrics.compared("flow", "c", "u_surface", "nonlocal", no_reference, 1.0, 0.0, "")\
+        .one_realization["seed"] == 2      # no seed 12345: the first realization
+    hstop = RealizationValue(3.7, 0.1, 3, 0.05, "the fit", (12345, 2, 3), ())
+    assert metrics.compared("hstop", "theta22", None, "nonlocal", hstop, 3.7, 0.0, "").one_realization is None
+
+
+def test_the_verdict_counts_what_survived_flipped_and_became_undecided_against_one_realization():
+    """Three (law, test) verdicts: one whose metrics pass on one realization and on the
+    ensemble (survived), one that fails on one realization and passes now (flipped: the
+    block errors were too small), one the draws leave undecided; hstop (no reference
+    realization: its fit pools the seeds) and the alternative convention are left out."""
+    from validation.scoring import uncertainty, verdict
+
+    def metric(law, family, passed, one, alternative=False):
+        return {"name": f"{family}/{law}", "family": family, "law": law, "parameters": "calibrated",
+                "held_out": False, "passed": passed, "alternative": alternative,
+                "one_realization": None if one is None else {"passed": one}}
+
+    ms = [metric("a", "flow", True, True), metric("b", "flow", True, False), metric("b", "flow", True, False, True),
+          metric("c", "flow", True, False), metric("a", "hstop", True, None)]
+    classes = uncertainty.one_realization_classes(ms, verdict.PREDICTS, verdict.MISSES)
+    assert classes == {("a", "calibrated", "flow"): "predicts", ("b", "calibrated", "flow"): "misses",
+                       ("c", "calibrated", "flow"): "misses"}
+    draw = lambda law, family, cls: {"law": law, "parameters": "calibrated", "family": family, "nominal": "predicts",
+                                     "class": cls, "decided": cls != "undecided",
+                                     "shares": {"predicts": 0.5 if cls == "undecided" else 1.0, "in part": 0.5,
+                                                "misses": 0.0},
+                                     "one_realization": classes.get((law, "calibrated", family))}
+    draws = {(d["law"], d["parameters"], d["family"]): d for d in
+             (draw("a", "flow", "predicts"), draw("b", "flow", "predicts"), draw("c", "flow", "undecided"),
+              draw("a", "hstop", "predicts"))}
+    (line, _) = verdict.against_one_realization(draws)
+    assert "1 of 3 verdicts survived" in line
+    assert "1 flipped (b-calibrated flow (misses on one realization, predicts now))" in line
+    assert "1 became undecided (c-calibrated flow (misses on one realization, undecided now))" in line

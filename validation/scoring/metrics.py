@@ -52,6 +52,13 @@ class Metric:
     ``model_err`` (1σ, the calibration's uncertainty propagated into the model value,
     validation.scoring.uncertainty.with_model_errors) is None until it is known.
 
+    ``one_realization`` is the comparison as a harness without the realization axis made it
+    ({"seed", "dem", "dem_err", "passed"}: the reference realization's value and block
+    error, tolerance sigmas × dem_err + allowance, no calibration error;
+    RealizationValue.reference), for the verdict's "survived / flipped / undecided" count
+    (uncertainty.one_realization_classes); None where the DEM value is no mean over
+    realizations (an hstop fit) or the metric was not built by `compared`.
+
     A family that scores one quantity in two thickness conventions (the flow rule) marks
     each metric's ``convention`` (its name, e.g. "nominal") and the second convention's
     ``alternative`` (True): the verdict draws count each convention in half of the draws
@@ -77,6 +84,7 @@ class Metric:
     model_err: float | None = None
     convention: str | None = None
     alternative: bool = False
+    one_realization: dict | None = None
 
     @property
     def name(self):
@@ -125,9 +133,13 @@ def compared(family, subject, quantity, law, dem, model, allowance, reason, miss
     tolerance = sigmas * dem.err + allowance
     term = (f"; DEM error over {dem.n} realizations" if dem.n > 1 else
             "; DEM error with the realization spread" if dem.spread is not None else "; one realization")
+    reference = dem.reference()
+    one = None if reference is None else {
+        "seed": reference[0], "dem": reference[1], "dem_err": reference[2],
+        "passed": within(reference[1], model, sigmas * (reference[2] or 0.0) + allowance)}
     return Metric(family, subject, quantity, law, dem.mean, dem.err, model, tolerance,
                   within(dem.mean, model, tolerance), reason + term, missing, dem.n, dem.spread,
-                  dem.source, sigmas, allowance)
+                  dem.source, sigmas, allowance, one_realization=one)
 
 
 def format_metrics(metrics, markdown=False):

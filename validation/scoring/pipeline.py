@@ -8,8 +8,10 @@ families' cases and DEM evidence, the law sets) is handed forward.
 Outputs in OUT/: ``results.json`` ({"metrics": one entry per metric: name, family,
 subject, quantity, law, parameters, dem, dem_err, model, tolerance, passed, reason,
 missing, held_out, n_realizations, realization_spread, spread_source, sigmas, allowance,
-model_err (the calibrated parameters' 1σ, None for the paper's, which are given); "summary";
-"verdicts": each verdict's class over the draws, uncertainty.verdict_probabilities}), ``comparison.json`` (all numbers the figures are drawn
+model_err (the calibrated parameters' 1σ, None for the paper's, which are given), one_realization
+(Metric's); "summary";
+"verdicts": each verdict's class over the draws, uncertainty.verdict_probabilities, and on
+one realization, one_realization}), ``comparison.json`` (all numbers the figures are drawn
 from: per family its data, then the calibration, the convergence study and the cases),
 ``calibration.json``, ``leaderboard.md``, ``leaderboard.json``, ``leaderboard.png``,
 ``report.md``, ``figures/*.png`` and ``model/`` (the paper's figures). Units as in the
@@ -170,9 +172,10 @@ def score(selection, rheologies, density):
 
 
 def verdict_draws(metrics, realizations):
-    """[{law, parameters, family, nominal, shares, class, decided}] of every verdict over
-    uncertainty.N_DRAWS draws (uncertainty.verdict_probabilities), hstop drawn from its
-    profile likelihood (Realizations.hstop_draws).
+    """[{law, parameters, family, nominal, shares, class, decided, one_realization}] of
+    every verdict over uncertainty.N_DRAWS draws (uncertainty.verdict_probabilities), hstop
+    drawn from its profile likelihood (Realizations.hstop_draws); one_realization: its class
+    on one realization's values and block errors (uncertainty.one_realization_classes).
 
     Returns
     -------
@@ -180,7 +183,9 @@ def verdict_draws(metrics, realizations):
     """
     draws = realizations.hstop_draws(uncertainty.N_DRAWS, uncertainty.DRAW_SEED)
     found = uncertainty.verdict_probabilities(metrics, draws, verdict.PREDICTS, verdict.MISSES)
-    return [{"law": law, "parameters": parameters, "family": family, **record}
+    one = uncertainty.one_realization_classes(metrics, verdict.PREDICTS, verdict.MISSES)
+    return [{"law": law, "parameters": parameters, "family": family, **record,
+             "one_realization": one.get((law, parameters, family))}
             for (law, parameters, family), record in sorted(found.items())]
 
 

@@ -235,7 +235,8 @@ class RealizationValue:
     realizations, ``spread`` (the relative 1σ realization spread used: measured on the
     ensemble when n ≥ 2, else the spread model's at this case's h/hstop and base area,
     None when neither exists), ``source`` (where ``spread`` came from, the metric's
-    spread_source), ``seeds`` and ``values`` (each realization's).
+    spread_source), ``seeds``, ``values`` and ``errors`` (each realization's, the last its
+    block error, 1σ; empty where the value is not a mean over realizations, as an hstop fit).
 
     With n = 1, err = √(e² + (spread·mean)²), e the block error; with n ≥ 2, `combine`'s."""
 
@@ -246,6 +247,16 @@ class RealizationValue:
     source: str
     seeds: tuple
     values: tuple
+    errors: tuple = ()
+
+    def reference(self):
+        """(seed, value, block error) of the one realization a harness without the
+        realization axis scored: the reference seed's (cases.DEFAULT_SEED) where it is
+        among the seeds, else the first; None without per-realization errors."""
+        if not self.errors:
+            return None
+        k = self.seeds.index(DEFAULT_SEED) if DEFAULT_SEED in self.seeds else 0
+        return self.seeds[k], self.values[k], self.errors[k]
 
 
 NO_SPREAD = "no ensemble of this quantity is measured: block error only (understates the DEM's uncertainty)"
@@ -335,11 +346,12 @@ class Realizations:
         value = combine(values, errors)
         if value.n >= 2:
             return RealizationValue(value.mean, value.err, value.n, value.spread,
-                                    f"measured on this ensemble ({value.n} realizations)", seeds, values)
+                                    f"measured on this ensemble ({value.n} realizations)", seeds, values, errors)
         if model is None:
-            return RealizationValue(value.mean, value.err, 1, None, NO_SPREAD, seeds, values)
+            return RealizationValue(value.mean, value.err, 1, None, NO_SPREAD, seeds, values, errors)
         x = self.ratio(members[0])
         spread = model(x, base_area(members[0]))
         where = f"h/hstop = {x:.2g}" if x is not None else "hstop unresolved: its value at h/hstop = 2"
         return RealizationValue(value.mean, float(np.hypot(value.err, spread * value.mean)), 1, spread,
-                                f"{model.source} ({where}, base {base_area(members[0]):g} d^2)", seeds, values)
+                                f"{model.source} ({where}, base {base_area(members[0]):g} d^2)", seeds, values,
+                                errors)

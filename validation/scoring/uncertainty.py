@@ -145,6 +145,35 @@ def verdict_probabilities(metrics, hstop_draws, predicts, misses, n_draws=N_DRAW
     return out
 
 
+def one_realization_classes(metrics, predicts, misses):
+    """{(law, parameters, family): class} of the nominal verdict as a harness without the
+    realization axis gave it: each metric judged on its reference realization's value and
+    block error, without the calibration's error (Metric.one_realization); a metric without
+    one (a trend) counts as it passed, and a verdict with none (the stopping height: its
+    fits pool every seed's trials) is left out. The primary convention only, as the nominal
+    verdict. The verdict's "survived / flipped / undecided" count compares these with the
+    draws' classes (verdict.against_one_realization).
+
+    Parameters
+    ----------
+    metrics : list of dict
+        Marked metric dicts.
+    predicts, misses : float
+        verdict.PREDICTS and MISSES.
+
+    Returns
+    -------
+    dict
+    """
+    out = {}
+    for key, group in _groups(metrics).items():
+        nominal = [m for m in group if not m.get("alternative")]
+        if any(m.get("one_realization") for m in nominal):
+            passed = [(m.get("one_realization") or m)["passed"] for m in nominal]
+            out[key] = classify(sum(map(bool, passed)) / len(passed), predicts, misses)
+    return out
+
+
 def model_errors(values_at, sigma_points):
     """A prediction's 1σ calibration error from its values at a fit's sigma points
     (calibration.Fit.sigma_points: two per principal axis of the scaled covariance): the

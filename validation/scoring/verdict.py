@@ -177,7 +177,26 @@ def decided_lines(draws):
             f"{100 * DECIDED:.0f} % of {N_DRAWS} draws of the DEM errors (realizations, P(arrest | h)), "
             f"the calibration's and the thickness convention. "
             f"Undecided ({len(undecided)}): {_named(undecided)}. Decided otherwise than at the nominal "
-            f"values ({len(changed)}): {_named(changed)}.", ""]
+            f"values ({len(changed)}): {_named(changed)}.", ""] + against_one_realization(draws)
+
+
+def against_one_realization(draws):
+    """The line that says what the realization axis changed: each verdict's class over
+    the draws against its class on one realization's values and block errors, without
+    the calibration's error (the draw record's one_realization): survived (decided, the
+    same class), flipped (decided, another class), became undecided; none without it."""
+    keyed = [(key, d) for key, d in sorted(draws.items()) if d.get("one_realization")]
+    if not keyed:
+        return []
+    survived = [(key, d) for key, d in keyed if d["decided"] and d["class"] == d["one_realization"]]
+    flipped = [(key, d) for key, d in keyed if d["decided"] and d["class"] != d["one_realization"]]
+    undecided = [(key, d) for key, d in keyed if not d["decided"]]
+    name = lambda found: ", ".join(f"{law}-{parameters} {family} ({d['one_realization']} on one "
+                                   f"realization, {d['class']} now)" for (law, parameters, family), d in found) or "none"
+    return [f"**Against one realization** (each DEM value the reference seed's with its block error "
+            f"alone, no calibration error: how the verdict was made before the realization axis): "
+            f"{len(survived)} of {len(keyed)} verdicts survived, {len(flipped)} flipped ({name(flipped)}), "
+            f"{len(undecided)} became undecided ({name(undecided)}).", ""]
 
 
 def _named(keyed):
