@@ -216,6 +216,8 @@ def classify(err, parser=None, args=None):
         name = getattr(err, "name", None) or str(err)
         extra = " (pip install -e '.[dem]')" if name and name.split(".")[0] in (
             "MDAnalysis", "lammps", "mpich") else ""
+        if getattr(err, "needed_by", None):  # a plug-in's own import (rheo_model.law)
+            return EXIT_ENVIRONMENT, f"{err.needed_by} a package that is not installed: {name}{extra}"
         return EXIT_ENVIRONMENT, f"a required package is not installed: {name}{extra}"
     if isinstance(err, MemoryError):
         return EXIT_ENVIRONMENT, (f"not enough memory for this input ({err or 'MemoryError'}): "

@@ -203,10 +203,30 @@ def _grid_option(parser):
                         help=f"grid points per grain diameter (default {DEFAULT_RESOLUTION:g})")
 
 
+def homogeneous_rheology_from(args, what):
+    """`rheology_from`, refusing the given options that do not enter the law's homogeneous
+    μ(I) (Law.HOMOGENEOUS: NGF's --bc and every law's --phi act on flows in space only), so
+    that `what` (mu-s, friction) never silently ignores one.
+
+    Raises
+    ------
+    BadInput
+    """
+    rheology = rheology_from(args)  # another law's option, or a value out of range, first
+    law = LAWS[args.rheology]
+    idle = [p.flag for p in law.PARAMETERS if p.name not in law.HOMOGENEOUS and getattr(args, p.name) is not None]
+    if idle:
+        uses = " ".join(p.flag for p in law.PARAMETERS if p.name in law.HOMOGENEOUS)
+        raise BadInput(f"{', '.join(idle)} {'does' if len(idle) == 1 else 'do'} not change {what} (of "
+                       f"--rheology {law.name}'s homogeneous mu(I), set by {uses}): drop "
+                       f"{'it' if len(idle) == 1 else 'them'}")
+    return rheology
+
+
 def cmd_mu_s(args):
     """`rheo model mu-s`: the law's static friction.
     """
-    emit({"mu_s": rheology_from(args).mu_s}, args.json)
+    emit({"mu_s": homogeneous_rheology_from(args, "mu_s").mu_s}, args.json)
 
 
 def cmd_friction(args):
@@ -214,7 +234,7 @@ def cmd_friction(args):
     """
     check_number("--I", args.I, 0.0, MAX_INERTIAL_NUMBER, low_closed=True, high_closed=True,
                  unit="(inertial number)")
-    rheology = rheology_from(args)
+    rheology = homogeneous_rheology_from(args, "mu(I)")
     emit({"I": args.I, "mu": np.atleast_1d(rheology.friction(args.I)).tolist()}, args.json)
 
 
@@ -224,10 +244,14 @@ def cmd_hstop(args):
     rheology = rheology_from(args)
     check_theta("--theta", args.theta, rheology)
     check_number("--h-max", args.h_max, H_MIN, unit=f"d (the thinnest layer tried is {H_MIN:g} d)")
-    # the search doubles the layer until it flows: it may try up to 2 h_max
-    check_grid(args, 2 * args.h_max, f"--h-max {args.h_max:g} (layers up to 2 h_max are tried)",
-               "2 x --h-max x --resolution")
+    check_grid(args, args.h_max, f"--h-max {args.h_max:g} (layers up to h_max are tried)",
+               "--h-max x --resolution")
     result = stopping_height(args.theta, rheology, args.resolution, args.h_max)
+    if result.above_h_max.any():  # an inf that would read as "never flows"
+        angles = ", ".join(f"{t:g}" for t in result.theta[result.above_h_max])
+        raise BadInput(f"--h-max {args.h_max:g}: hstop at {angles} deg lies above it (no layer up to "
+                       f"{args.h_max:g} d flows there, though tan(theta) > mu_s = {rheology.mu_s:.4g}): "
+                       f"raise --h-max")
     emit(result.to_dict(), args.json)
 
 
@@ -327,6 +351,14 @@ SPLIT_KEYS = ["zone_width", "zone_heights", "zone_widths", "y", "u_surface", "fi
               "zone_inertial_number", "residual", "iterations", "resolution", "parameters"]
 
 
+MAX_SPLIT_SPEED = 1.0
+"""sqrt(g d): the fastest --V of `rheo model split-bottom`. The test is the slow
+split-bottom flow (DEM at V = 0.02-0.04, where the zone's I at mid-depth is about 0.004 at
+H = 10 d); I there grows about as V, so at V = 1 it is about 0.1, the end of the
+quasi-static range, and beyond it the widening zone is another flow (at V = 1e300 the
+solve overflowed)."""
+
+
 def check_split_bottom(args):
     """--H, --V, --ly, --resolution and --regularisation of `rheo model split-bottom`.
 
@@ -343,7 +375,9 @@ def check_split_bottom(args):
         --regularisation with a law other than local.
     """
     check_number("--H", args.H, 0.0, unit="d (the layer depth)")
-    check_number("--V", args.V, 0.0, unit="sqrt(g d) (the halves' relative speed)")
+    check_number("--V", args.V, 0.0, MAX_SPLIT_SPEED, high_closed=True,
+                 unit=f"sqrt(g d) (the halves' relative speed; at most {MAX_SPLIT_SPEED:g}: the cell's slow, "
+                      "quasi-static range)")
     check_number("--ly", args.ly, 0.0, unit="d (the period across the splits)")
     check_number("--density", args.density, 0.0, unit="(phi/phi_u)")
     check_number("--resolution", args.resolution, antiplane.MIN_RESOLUTION, low_closed=True,
@@ -414,18 +448,18 @@ def cmd_figures(args):
     stage swapped in whole (validation.campaigns.staging): an interrupted run keeps the
     previous figures, and a user's files in --out stay.
     """
-    from rheo_model.figures.pouliquen_forterre_2009 import make_all  # matplotlib only when drawing
+    from rheo_model.figures.pouliquen_forterre_2009 import figure_files, make_all  # matplotlib only when drawing
+    from validation.campaigns.staging import StagedFolder, check_destinations, written_before
 
     check_folder("--out", args.out)
+    check_destinations(args.out, written_before(args.out) | set(figure_files()), flag="--out")
     rheology = rheology_from(args)
     check_grid(args, MAX_DEPTH, f"the figures' beds (deepened up to {MAX_DEPTH:g} d)",
                f"{MAX_DEPTH:g} x --resolution")
     if not isinstance(rheology, SelfActivated):
         raise ValueError("figures compare the non-local model with the local law: "
                          "give non-local parameters (--rheology nonlocal)")
-    from validation.campaigns.staging import StagedFolder  # replaced whole, or kept whole
-
-    with StagedFolder(args.out) as stage:
+    with StagedFolder(args.out) as stage:  # replaced whole, or kept whole
         written = make_all(stage, rheology, resolution=args.resolution, progress=sys.stderr)
     files = [str(Path(args.out) / p.relative_to(stage)) for p in written]
     emit({"out": str(args.out), "files": files}, args.json,

@@ -26,11 +26,11 @@ def cmd_validate(args):
 
     from rheo_cli.output import check_folder
     from validation.campaigns.staging import check_destinations, written_before
-    from validation.scoring.pipeline import load_cases, validate
+    from validation.scoring.pipeline import RESULT_FILES, load_cases, validate
     from validation.scoring.verdict import leaderboard_lines
 
     check_folder("--out", args.out)
-    check_destinations(args.out, written_before(args.out),
+    check_destinations(args.out, written_before(args.out) | set(RESULT_FILES),
                        folders=REPORT_FOLDERS + (() if args.no_model_figures else MODEL_FOLDERS), flag="--out")
     load_laws(args.law)
     if args.runs is not None and not Path(args.runs).exists():

@@ -179,9 +179,19 @@ def _import_module(name, spec):
     except ModuleNotFoundError as err:
         if err.name and name.startswith(err.name):
             raise ValueError(f"--law {spec}: no module named {err.name}") from None
-        raise   # a package the law's module needs: the CLI says which is not installed
+        raise _needs(spec, name, err) from None
+    except ImportError as err:
+        raise _needs(spec, name, err) from None
     except Exception as err:
         raise _failed(spec, name, err) from None
+
+
+def _needs(spec, where, err):
+    """The ImportError of a law module that needs a package not installed, saying whose
+    (``needed_by``: the CLI's environment message, exit 4, names it before the package)."""
+    missing = ImportError(str(err), name=err.name)
+    missing.needed_by = f"--law {spec}: {where} imports"
+    return missing
 
 
 def _failed(spec, where, err):
@@ -207,9 +217,9 @@ def _import_file(path, spec):
         sys.path.append(folder)
     try:
         loader.loader.exec_module(module)
-    except ImportError:
+    except ImportError as err:  # a package the law's module needs: the CLI says which is not installed
         del sys.modules[module_name]
-        raise   # a package the law's module needs: the CLI says which is not installed
+        raise _needs(spec, path, err) from None
     except Exception as err:
         del sys.modules[module_name]
         raise _failed(spec, path, err) from None

@@ -168,16 +168,20 @@ class StoppingHeight:
     where the law's state at rest (for the self-activated model the zero-flow state of
     eq. 3.8) loses stability, ``hstop_minus_layer`` = max(hstop − 1, 0), the paper's
     fig. 5b convention (the glued layer not counted).
-    ``inf`` means no flow at any thickness up to ``h_max`` (in particular tanθ ≤ μs).
+    ``inf`` means no flow at any thickness up to ``h_max``: either tanθ ≤ μs (no layer
+    ever flows) or ``above_h_max`` (tanθ > μs, and hstop lies beyond the search).
 
     Attributes
     ----------
     resolution : float
         Grid points per d.
     h_max : float
-        The bound of the search, in d: hstop is inf when no layer up to h_max flows.
+        The bound of the search, in d: hstop is inf when no layer up to h_max flows, and
+        never above h_max otherwise.
     parameters : dict
         The rheology's parameters.
+    above_h_max : numpy.ndarray of bool
+        Per angle: hstop is inf only because the search stopped at h_max (tanθ > μs).
     """
 
     theta: np.ndarray
@@ -186,6 +190,7 @@ class StoppingHeight:
     resolution: float
     h_max: float
     parameters: dict
+    above_h_max: np.ndarray = None
 
     def to_dict(self):
         """Every field by name (arrays as lists), for JSON output.
@@ -196,4 +201,5 @@ class StoppingHeight:
         """
         return {"theta": self.theta.tolist(), "hstop": self.hstop.tolist(),
                 "hstop_minus_layer": self.hstop_minus_layer.tolist(),
-                "resolution": self.resolution, "h_max": self.h_max, "parameters": self.parameters}
+                "resolution": self.resolution, "h_max": self.h_max, "parameters": self.parameters,
+                "above_h_max": None if self.above_h_max is None else self.above_h_max.tolist()}

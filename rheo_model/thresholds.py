@@ -103,7 +103,8 @@ def stopping_height(theta, rheology=None, resolution=DEFAULT_RESOLUTION, h_max=2
     resolution : float, optional
         Grid points per d.
     h_max : float, optional
-        The bound of the search, in d: hstop = inf when no layer up to h_max flows.
+        The bound of the search, in d: hstop = inf when no layer up to h_max flows (then
+        ``above_h_max`` says whether that is because tanθ > μs and hstop lies beyond it).
 
     Returns
     -------
@@ -119,13 +120,16 @@ def stopping_height(theta, rheology=None, resolution=DEFAULT_RESOLUTION, h_max=2
     rheology = SelfActivated() if rheology is None else rheology
     theta = np.atleast_1d(np.asarray(theta, dtype=float))
     hstop = np.array([_stopping_height(t, rheology, resolution, h_max) for t in theta])
+    above = np.isinf(hstop) & (np.tan(np.radians(theta)) > rheology.mu_s)
     return StoppingHeight(theta=theta, hstop=hstop, hstop_minus_layer=np.clip(hstop - 1.0, 0.0, None),
-                          resolution=resolution, h_max=h_max, parameters=rheology.parameters())
+                          resolution=resolution, h_max=h_max, parameters=rheology.parameters(),
+                          above_h_max=above)
 
 
 def _stopping_height(theta, rheology, resolution, h_max):
     """The root in h of the rest-state margin: inf for tanθ ≤ μs (no layer flows there),
-    0 if even H_MIN flows, inf if no layer up to h_max does."""
+    0 if even H_MIN flows, inf if no layer up to h_max does (the thickness doubles from 2 d,
+    the last step cut to h_max: a root is never above it)."""
     InclinedPlane(theta, 1.0)  # validates θ
     tan_theta = np.tan(np.radians(theta))
     check_stress_ratio(rheology, tan_theta)
@@ -137,11 +141,11 @@ def _stopping_height(theta, rheology, resolution, h_max):
 
     if excess(H_MIN) > 0:
         return 0.0
-    lo, hi = H_MIN, 2.0
+    lo, hi = H_MIN, min(2.0, h_max)
     while excess(hi) <= 0:
-        lo, hi = hi, 2.0 * hi
-        if lo >= h_max:
+        if hi >= h_max:
             return np.inf
+        lo, hi = hi, min(2.0 * hi, h_max)
     return brentq(excess, lo, hi, xtol=1e-3)
 
 

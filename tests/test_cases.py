@@ -61,7 +61,7 @@ kind = "simple_shear"
 inertial_number = 0.1
 strain = 2.0
 purpose = "x"
-set = {seed = 7}
+set = {kn = 100_000}
 
 [[case]]
 kind = "deck"
@@ -78,7 +78,7 @@ purpose = "y"
     # the pour's 2h: t = sqrt(2 (2h) / g) = 2 sqrt(14) sqrt(d/g), at dt = 1e-4
     assert table[0]["overrides"]["settle_steps"] * 1e-4 >= 1.5 * (2 * 2 * 14) ** 0.5
     # strain 2 at gammadot = 0.1 sqrt(0.6 * 17.45) is 6.18 time units, below the 40 minimum
-    assert table[2]["overrides"]["steps"] == 400_000 and table[2]["overrides"]["seed"] == 7
+    assert table[2]["overrides"]["steps"] == 400_000 and table[2]["overrides"]["kn"] == 100_000
     assert table[3]["overrides"] == {"p0": 10, "us": 0.5, "h": 12, "steps": 1000}
     assert table[3]["steady_window"] == 12.5 and "arrest" not in table[3]
 
@@ -96,6 +96,15 @@ CHUTE = '[[case]]\nkind = "chute"\ntheta = 24\nh = 5\nsteps = 10\n'
     ('[[case]]\nkind = "chute"\ntheta = 24 h = 5\n', "not valid TOML"),
     ('[cases]\nkind = "chute"\n', "expected [[case]] tables only, found key 'cases'"),
     (CHUTE + 'purpose = "mu at {I}"\n', "purpose = 'mu at {I}' cannot be filled (KeyError: 'I')"),
+    # was: listed (and run) as chute_std_t24_h5 at 30 deg; a seed set so was another
+    # realization under the name of seed 12345's
+    (CHUTE + 'purpose = "p"\nset = {theta = 30}\n',
+     "set = {theta = 30}: theta is a key of kind chute, which names or derives the case: write theta = 30"),
+    ('[[case]]\nkind = "simple_shear"\ninertial_number = 0.1\npurpose = "p"\nset = {seed = 7}\n',
+     "seed is a key of kind simple_shear"),
+    ('[[case]]\nkind = "deck"\nname = "m"\ndeck = "chute"\noverrides = {h = 12}\npurpose = "p"\nset = {h = 3}\n',
+     "set = {h = 3} would replace what kind deck set (h = 12)"),
+    (CHUTE + 'purpose = "p"\nset = {settle_steps = 500}\n', "would replace what kind chute set (settle_steps = "),
     ('[[case]]\nkind = "deck"\nname = "a/../../x"\ndeck = "chute"\noverrides = {}\npurpose = "p"\n',
      "name = 'a/../../x' is not a folder name"),
     ('[[case]]\nkind = "deck"\nname = ".submitit"\ndeck = "chute"\noverrides = {}\npurpose = "p"\n',

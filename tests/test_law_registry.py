@@ -188,7 +188,8 @@ def test_the_readme_example_is_the_tested_toy_law():
 @pytest.mark.parametrize("body, status, message", [
     ("x = (\n", 2, "importing {path} failed: SyntaxError"),
     ("raise RuntimeError('boom')\n", 2, "importing {path} failed: RuntimeError: boom"),
-    ("import no_such_package_here\n", 4, "a required package is not installed: no_such_package_here"),
+    # was 'a required package is not installed: no_such_package_here', without the --law it came from
+    ("import no_such_package_here\n", 4, ":Linear: {path} imports a package that is not installed: no_such_package_here"),
 ])
 def test_a_law_file_that_fails_to_import_is_one_line(tmp_path, capsys, body, status, message):
     # the user's module is bad input (2), or needs a package that is not there (4): never

@@ -259,3 +259,76 @@ def test_the_readmes_benchmark_command_runs_as_written():
     done = subprocess.run(shlex.split(command) + ["ngf"], cwd=VENV_BIN.parents[1], env=env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0 and "NGF beside the self-activated model" in done.stdout, done.stderr[-2000:]
+
+
+# --- a second sweep of 50 bad inputs (issue 32's "try 50 more") ------------------------------
+
+@pytest.mark.parametrize("argv, fragment", [
+    # was: exit 0, "hstop": [inf], which reads as "never flows", while hstop(24) = 2.73 d
+    (["model", "hstop", "--theta", "24", "--h-max", "0.5"], "--h-max 0.5: hstop at 24 deg lies above it"),
+    # was: 2.727 d, above the bound it was given
+    (["model", "hstop", "--theta", "24", "--h-max", "2.5"], "--h-max 2.5: hstop at 24 deg lies above it"),
+    # was: exit 0, --bc and --phi ignored (mu(I) is homogeneous: neither enters it)
+    (["model", "friction", "--I", "0.1", "--rheology", "ngf", "--bc", "zero-flux"],
+     "--bc does not change mu(I) (of --rheology ngf's homogeneous mu(I), set by --mu-s --b): drop it"),
+    (["model", "mu-s", "--phi", "0.55"], "--phi does not change mu_s"),
+    # was: numpy overflow warnings, then 'internal error: Factor is exactly singular'
+    (["model", "split-bottom", "--H", "10", "--V", "1e300"], "--V = 1e+300 is outside the allowed range"),
+    # was: 'ly = 32 d is too narrow ... try 128 d', blaming ly for an absurd --V
+    (["model", "split-bottom", "--H", "10", "--V", "1e9"], "in (0, 1] sqrt(g d)"),
+])
+def test_second_sweep_model_inputs_are_refused_in_one_line(capfd, argv, fragment):
+    check_one_line(capfd, main(argv), argv, fragment, 2)
+
+
+def test_hstop_within_its_bound_is_found_and_never_above_it(capsys):
+    """hstop(24 deg) = 2.73 d: found with --h-max 3, as with the default 200 (to the search's
+    1e-3 d), so the refusal above is the bound's, not the law's."""
+    found = {}
+    for h_max in ("3", "200"):
+        assert main(["model", "hstop", "--theta", "24", "--h-max", h_max, "--json"]) == 0
+        found[h_max] = json.loads(capsys.readouterr().out)
+        assert found[h_max]["above_h_max"] == [False]
+    assert found["3"]["hstop"][0] <= 3 and abs(found["3"]["hstop"][0] - found["200"]["hstop"][0]) < 2e-3
+
+
+@pytest.mark.parametrize("argv, mine", [(["figures", "--out", "out", "--resolution", "4"], "figure6.json"),
+                                        (["validate", "--out", "out", "--no-model-figures"], "results.json")])
+def test_a_users_file_where_an_output_file_goes_refuses_before_anything_is_computed(capfd, here, argv, mine):
+    """Was: exit 0 and the user's out/figure6.json replaced by the figure's data (the README
+    promises that a report never touches a file it did not write: its manifest lists those)."""
+    Path("out").mkdir()
+    (Path("out") / mine).write_text("mine")
+    check_one_line(capfd, main(argv), argv, [f"--out out: {mine} is a file of yours", "nothing was written"], 2)
+    assert (Path("out") / mine).read_text() == "mine" and sorted(p.name for p in Path("out").iterdir()) == [mine]
+    assert [p.name for p in here.iterdir() if ".staging-" in p.name] == []
+
+
+def test_the_report_writes_every_file_it_checks_before_it_starts(validated_report):
+    """The early check covers pipeline.RESULT_FILES: each must be a file the report writes
+    (a name missing from it would be checked only at the swap, after the whole run)."""
+    from validation.campaigns.staging import written_before
+    from validation.scoring.pipeline import RESULT_FILES
+
+    assert set(RESULT_FILES) <= written_before(validated_report.out)
+
+
+def test_field_of_a_processed_chute_case_names_field_and_the_deck(capfd, here):
+    """Was: '... `rheo dem profile` reads a run directory with dump.lammpstrj' for `rheo dem
+    field`: the wrong command, and not that the case is a chute's."""
+    case = Path("case")
+    case.mkdir()
+    (case / "profile.json").write_text("{}")
+    (case / "provenance.json").write_text(json.dumps({"deck": "chute"}))
+    argv = ["dem", "field", "case"]
+    check_one_line(capfd, main(argv), argv, ["case is a processed case of the chute deck (profile.json, no dump)",
+                                             "`rheo dem field` reads a run directory"], 2)
+
+
+def test_a_law_files_missing_import_names_the_law_option(capfd, here):
+    """Was: 'a required package is not installed: this_module_does_not_exist' (exit 4),
+    without pointing at the user's own file, where the import is."""
+    Path("brokenlaw.py").write_text("import this_module_does_not_exist\n")
+    argv = ["validate", "--law", "brokenlaw.py:X", "--out", "o", "--no-model-figures"]
+    check_one_line(capfd, main(argv), argv, "--law brokenlaw.py:X: brokenlaw.py imports a package that is not "
+                                            "installed: this_module_does_not_exist", 4)

@@ -417,6 +417,12 @@ def draw(name, data, path):
     plt.close(fig)
 
 
+def figure_files(names=None):
+    """The files `make_all` writes for `names` (keys of FIGURES; None or empty for all):
+    each figure's JSON and PNG, paths inside its folder."""
+    return [f"{name}.{ext}" for name in (names or FIGURES) for ext in ("json", "png")]
+
+
 def make_all(out, rheology, resolution, names=None, progress=None):
     """Compute each figure's data, write ``out/<name>.json``, draw ``out/<name>.png``
     from the JSON; returns the written paths. ``progress``: a text stream (e.g. stderr)

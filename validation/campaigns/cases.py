@@ -598,7 +598,20 @@ def _build(fields, where, outcome_of=None):
         if not deliberate(err):
             raise
         raise BadInput(f"{where} (kind {kind}): {err}") from None
+    own = sorted(set(extra) & set(keys))
+    if own:  # it would change the case under a name (and a seed) that says otherwise
+        given = [f"{k} = {extra[k]!r}" for k in own]
+        raise BadInput(f"{where} (kind {kind}): set = {{{', '.join(given)}}}: {', '.join(own)} "
+                       f"{'is a key' if len(own) == 1 else 'are keys'} of kind {kind}, which "
+                       f"{'names or derives' if len(own) == 1 else 'name or derive'} the case: write "
+                       f"{' and '.join(given)} in the table instead")
     for case in built if workflow else [built]:
+        shadowed = sorted(k for k in extra if k in case["overrides"] and case["overrides"][k] != extra[k])
+        if shadowed:
+            given = ", ".join(f"{k} = {extra[k]!r}" for k in shadowed)
+            kept = ", ".join(f"{k} = {case['overrides'][k]!r}" for k in shadowed)
+            raise BadInput(f"{where} (case {case['name']}): set = {{{given}}} would replace what kind "
+                           f"{kind} set ({kept}): give each deck variable once (kind deck takes them all in overrides)")
         case["overrides"].update(extra)
         _check_case(case, where)
         yield case

@@ -43,7 +43,9 @@ def _signals_held():
 def check_destinations(target, names, folders=(), flag=None):
     """Refuse, before anything is written into `target`, a destination that cannot take
     its file: a file (a user's) where a folder of `names` (or one of `folders`) must be, a
-    folder where a file of `names` goes, or a file standing for `target` itself.
+    folder where a file of `names` goes, a file where a file of `names` goes that the
+    folder's manifest does not list (`written_before`: a user's, which the swap would
+    replace), or a file standing for `target` itself.
 
     Parameters
     ----------
@@ -58,7 +60,7 @@ def check_destinations(target, names, folders=(), flag=None):
 
     Raises
     ------
-    NotADirectoryError, IsADirectoryError
+    NotADirectoryError, IsADirectoryError, FileExistsError
         Naming the path in the way (the CLI adds the option it comes from).
     """
     target = Path(target)
@@ -72,10 +74,15 @@ def check_destinations(target, names, folders=(), flag=None):
         if (target / folder).exists() and not (target / folder).is_dir():
             raise NotADirectoryError(f"{where}: {folder} is a file of yours where the output's folder "
                                      f"{folder}/ goes: move or rename it (nothing was written)")
+    mine = written_before(target)
     for name in names:
         if (target / name).is_dir():
             raise IsADirectoryError(f"{where}: {name} is a folder where the output's file {name} "
                                     "goes: move or rename it (nothing was written)")
+        if (target / name).exists() and name not in mine:  # a user's file, or an older report's
+            raise FileExistsError(f"{where}: {name} is a file of yours where the output's file {name} "
+                                  f"goes ({MANIFEST} does not list it as one the last report wrote): "
+                                  "move or rename it (nothing was written)")
 
 
 def _stage_prefix(target):

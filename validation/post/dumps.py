@@ -395,7 +395,11 @@ def check_from_step(from_step):
     return from_step
 
 
-def find_dump(path):
+READERS = {"profile": "rheo dem profile", "field": "rheo dem field"}
+"""The command that reads a run's dump for each measurement (open_run's), for messages."""
+
+
+def find_dump(path, measurement="profile"):
     """The dump of a run directory, or `path` itself; FileNotFoundError saying what the
     path is instead (nothing, a processed case without a dump, a folder without one).
 
@@ -403,6 +407,8 @@ def find_dump(path):
     ----------
     path : str or pathlib.Path
         A run directory, or a dump file.
+    measurement : str, optional
+        "profile" or "field": whose command the message names (READERS).
 
     Returns
     -------
@@ -420,10 +426,12 @@ def find_dump(path):
     if not path.exists():
         raise FileNotFoundError(f"no run directory or dump at {path} (a run directory appears "
                                 "when its run has started: rheo dem run / rheo dem campaign)")
-    if (path / "profile.json").is_file():
-        raise FileNotFoundError(f"{path} is a processed case (profile.json, no dump): its profile "
-                                f"is {path / 'profile.json'}; `rheo dem profile` reads a run "
-                                f"directory with {DUMP_NAME}")
+    processed = [name for name in ("profile.json", "field.json") if (path / name).is_file()]
+    if processed:
+        deck = (read_provenance(path / PROVENANCE_NAME) or {}).get("deck") if (path / PROVENANCE_NAME).is_file() else None
+        raise FileNotFoundError(f"{path} is a processed case{f' of the {deck} deck' if deck else ''} "
+                                f"({processed[0]}, no dump): its {processed[0][:-5]} is {path / processed[0]}; "
+                                f"`{READERS[measurement]}` reads a run directory with {DUMP_NAME}")
     raise FileNotFoundError(f"no dump at {dump}")
 
 
@@ -457,7 +465,7 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     """
     path = Path(path)
     check_from_step(from_step)
-    dump = find_dump(path)
+    dump = find_dump(path, measurement)
     prov_path = dump.with_name(PROVENANCE_NAME)
     if not prov_path.is_file():
         own = ("for a dump of your own, give its geometry: --geometry chute|shear-gravity"

@@ -316,6 +316,13 @@ def _write_validation(out, runs, with_model_figures):
     return metrics
 
 
+RESULT_FILES = ("calibration.json", "results.json", "comparison.json", "leaderboard.md", "leaderboard.json",
+                "report.md")
+"""The files every report writes into OUT/ (`validate`'s last lines and report.write_report;
+the figures vary with what was scored): checked before the run starts, so that a user's
+file of one of these names refuses it then (rheo_cli.validate_cmd), not at its end."""
+
+
 def _calibration_record(laws):
     """calibration.json: the law records, the note, the held-out metrics and the
     calibration's points and flags."""
