@@ -148,6 +148,11 @@ def test_model_figure6_limits_the_axis_to_the_non_local_range_and_says_so():
     assert axes[0].get_xlim()[1] == pytest.approx(40)        # not 68
     assert "NGF runs to 68" in axes[0].get_xlabel()
     assert axes[0].get_ylim()[1] == pytest.approx(1.05 * 0.3 * 40, rel=0.05)   # the largest shown, not NGF's at 68
+    # 6b against h/hstop: the local law has no finite hstop, so no line: its legend entry
+    # said "local μ(I)" with a dashed line drawn nowhere in the panel; now it says why
+    assert "local μ(I)" in labels(axes[0]) and "local μ(I)" not in labels(axes[1])
+    assert "local μ(I): no hstop, not drawn" in labels(axes[1])
+    assert not [line for line in axes[1].get_lines() if line.get_linestyle() == "--"]
     plt.close(fig)
 
 

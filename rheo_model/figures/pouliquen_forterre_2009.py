@@ -290,10 +290,12 @@ def plot_figure6(data, axes):
     ax_u.set_ylim(0, 1.05 * max(shown))
     ax_fr.set(xlabel="h / hstop (each law's own hstop)", ylabel="Fr = ū/√(gh cosθ)",
               title="Fig. 6b: flow rule", xlim=(0, 20))
-    styles = _style_handles({"non-local": "-", "local μ(I)": "--", "NGF": "-."})
+    styles = {ax_u: _style_handles({"non-local": "-", "local μ(I)": "--", "NGF": "-."}),
+              # the local law has no finite hstop (0 above μs): no curve against h/hstop
+              ax_fr: _style_handles({"non-local": "-", "NGF": "-.", "local μ(I): no hstop, not drawn": "none"})}
     for ax in (ax_u, ax_fr):
         handles, _ = ax.get_legend_handles_labels()
-        ax.legend(handles=handles + styles, fontsize=7, handlelength=3, title="colour: θ", title_fontsize=7)
+        ax.legend(handles=handles + styles[ax], fontsize=7, handlelength=3, title="colour: θ", title_fontsize=7)
 
 
 def plot_figure7(data, ax):
