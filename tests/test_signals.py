@@ -151,11 +151,13 @@ def thermo_rows(path):
 
 
 @pytest.mark.parametrize("k", range(REPEAT))
-@pytest.mark.parametrize("moment", ["before its job", "while its job runs"])
-def test_campaign_stops_on_sigusr2_as_on_sigterm(tmp_path, moment, k):
-    """The SIGTERM case is tests/test_campaign_engine.py::test_sigterm_stops_a_local_campaign_cleanly;
-    here SIGUSR2, while the campaign starts (the case table, the imports) or while its
-    case runs (then the case is interrupted, resumable). A signal in the first seconds
+@pytest.mark.parametrize("moment, signum", [("before its job", signal.SIGUSR2), ("before its job", signal.SIGTERM),
+                                            ("while its job runs", signal.SIGUSR2)],
+                         ids=["before-SIGUSR2", "before-SIGTERM", "running-SIGUSR2"])
+def test_campaign_stops_on_sigusr2_as_on_sigterm(tmp_path, moment, signum, k):
+    """SIGTERM while the case runs is tests/test_campaign_engine.py::test_sigterm_stops_a_local_campaign_cleanly;
+    here SIGUSR2 and SIGTERM while the campaign starts (the case table, the imports), and
+    SIGUSR2 while its case runs (then the case is interrupted, resumable). A signal in the first seconds
     (before its job, or while the job has not yet made its run folder or is building and
     settling) used to leave the job running to its end, 400000 steps, before the campaign
     said "interrupted": the run must be stopped, not finished."""
@@ -166,10 +168,10 @@ def test_campaign_stops_on_sigusr2_as_on_sigterm(tmp_path, moment, k):
     proc = start(["dem", "campaign", "--cases", str(file), "--runs", "runs", "--executor", "local"], tmp_path)
     thermo = tmp_path / "runs" / "e" / "thermo.csv"
     when = after(random.Random(k).uniform(0.0, 4.0)) if moment == "before its job" else lambda: thermo_rows(thermo) > 10
-    status, err, running = signalled(proc, signal.SIGUSR2, when)
+    status, err, running = signalled(proc, signum, when)
     assert running and status == 3 and "Traceback" not in err, err
     if moment == "before its job":
-        assert_stopped(status, err, signal.SIGUSR2)
+        assert_stopped(status, err, signum)
         # a signal during an import is delivered once none is under way (rheo_cli.main
         # _interrupt): the campaign may have started its job by then, which is then stopped
         assert not (tmp_path / "runs" / "e").exists() or "== e: interrupted" in err, err
