@@ -19,13 +19,13 @@ last one stopped.
 Units: h in d (the nominal thickness, grain volume / (φu × base area)), θ in degrees, times
 in √(d/g)."""
 from dataclasses import dataclass
-import json
 from math import cos, radians
 from pathlib import Path
 
 from dem_inputs.geometries.base import MIN_LAYER
 from rheo_model.units import PHI_UNITS
 from validation.campaigns.costs import core_hours
+from validation.post.dumps import read_provenance
 
 REFERENCE_BOX = 10.0
 """d: the side of the square periodic box of the bisections that make the hstop and hstart
@@ -63,13 +63,14 @@ def outcome_in(data_dir):
     -------
     callable
         ``outcome_of(name) -> str or None``: ARRESTED, FLOWING, FAILED, or None for a case
-        with no provenance there or with any other status (running).
+        with no provenance there or with any other status (running); it raises ValueError
+        naming a provenance.json that is not a JSON object (read_provenance).
     """
     def outcome_of(name):
         path = Path(data_dir) / name / "provenance.json"
         if not path.is_file():
             return None
-        status = json.loads(path.read_text())["status"]
+        status = read_provenance(path)["status"]
         return {"arrested": ARRESTED, "finished": FLOWING, "failed": FAILED}.get(status)
     return outcome_of
 
@@ -296,6 +297,11 @@ def bisection_table(found, data_dir):
         {"protocol": {...}, "angles": [...]}, one entry of "angles" per bisection with
         theta (deg), box (d), start, threshold, arrested, flowing, width and resolution (d),
         state, t_max (√(d/g)) and its trials; the content of FILE.
+
+    Raises
+    ------
+    ValueError
+        A trial's provenance.json that is not a JSON object (read_provenance: the file named).
     """
     outcome_of = outcome_in(data_dir)
     angles = []
@@ -303,7 +309,7 @@ def bisection_table(found, data_dir):
         bracket = bisection.bracket(outcome_of)
         trials = []
         for h, outcome in bracket.trials:
-            record = json.loads((Path(data_dir) / bisection.name(h) / "provenance.json").read_text())
+            record = read_provenance(Path(data_dir) / bisection.name(h) / "provenance.json")
             times = record.get("arrest_times") or {}
             trials.append({"h": h, "name": bisection.name(h), "outcome": outcome,
                            "arrest_time": times.get("elastic"), "arrest_time_ke": times.get("ke"),

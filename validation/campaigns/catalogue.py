@@ -4,11 +4,11 @@ parameters a physicist chose, its status and the metric families that score it.
 Units: theta in degrees, h and box lengths in d, p0 in ρgd, speeds in √(gd), I
 dimensionless, times in √(d/g).
 """
-import json
 from pathlib import Path
 
 from dem_inputs.geometries import geometry_of
 from validation.campaigns.dataset import processed_cases
+from validation.post.dumps import read_provenance
 
 SHOWN = ("theta", "h", "u_init", "p0", "us", "mu0", "inertial_number", "v", "ly", "lx", "seed")
 """The deck variables shown as a case's parameters (where its deck has them)."""
@@ -70,11 +70,17 @@ def catalogue(data_dir):
         ``parameters`` ({variable: value} of SHOWN), ``status`` (case_status), ``files``
         (the case folder's files) and ``scored_by`` (the geometry's metric families:
         dem_inputs.geometries, ``tests``).
+
+    Raises
+    ------
+    ValueError
+        A case's provenance.json that is not a JSON object, or has a field of the wrong
+        type (read_provenance: the file named).
     """
     entries = []
     for name in processed_cases(data_dir):
         folder = Path(data_dir) / name
-        record = json.loads((folder / "provenance.json").read_text())
+        record = read_provenance(folder / "provenance.json")
         geometry = geometry_of(record["deck"])
         params = record["parameters"]
         entries.append({"name": name, "kind": case_kind(record), "deck": record["deck"],

@@ -11,7 +11,6 @@ dataset is DATA_DIR (committed); a user's case file is processed into a folder o
 Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp, rheo_model.units).
 """
 import csv
-import json
 import math
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from dem_inputs.engine.monitor import STEADY_BLOCKS, STEADY_TOL, STEADY_WINDOW
 from dem_inputs.geometries import geometry_of
 from rheo_model.units import PHI_UNITS
 from validation.campaigns.dem_case import DemCase
+from validation.post.dumps import read_json_object
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dem"
 THERMO_STRIDE = 1000   # steps between the committed thermo rows
@@ -57,6 +57,8 @@ def load_case(name, data_dir=DATA_DIR):
         No provenance.json in the case's folder (a missing thermo.csv raises it too).
     BadInput
         A provenance.json that is not a provenance (dem_inputs.engine.provenance.read).
+    ValueError
+        A profile.json, bulk.json or field.json that is not a JSON object (read_json).
     """
     folder = Path(data_dir) / name
     record = provenance.read(folder / "provenance.json")
@@ -70,7 +72,8 @@ def load_case(name, data_dir=DATA_DIR):
 
 
 def read_json(path):
-    """The JSON file at `path` as read, or None where there is none.
+    """The JSON object in the file at `path` (a case's profile.json, bulk.json or
+    field.json), or None where there is none.
 
     Parameters
     ----------
@@ -78,9 +81,15 @@ def read_json(path):
 
     Returns
     -------
-    object or None
+    dict or None
+
+    Raises
+    ------
+    ValueError
+        The file is not UTF-8 JSON holding an object (validation.post.dumps.read_json_object:
+        the file named).
     """
-    return json.loads(path.read_text()) if path.exists() else None
+    return read_json_object(path, path.stem) if path.exists() else None
 
 
 def processed_cases(data_dir=DATA_DIR, cases=None):
@@ -113,7 +122,7 @@ def _bulk_table(data_dir, names):
     for name in names:
         path = Path(data_dir) / name / "bulk.json"
         if path.exists():
-            b = json.loads(path.read_text())
+            b = read_json_object(path, "bulk")
             rows.append(f"| {name} | {b['I']:.4g} ± {b['I_err']:.2g} | {b['mu']:.4f} ± {b['mu_err']:.4f} | "
                         f"{b['phi']:.4f} ± {b['phi_err']:.4f} | {b['pressure']:.3g} | {b['stiffness']:.3g} | "
                         f"{b['strain_window'][0]:.2f}-{b['strain_window'][1]:.2f} | {b['window_verdict']} |")

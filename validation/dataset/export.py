@@ -22,6 +22,7 @@ from dem_inputs.engine import rundir
 from dem_inputs.geometries import geometry_of
 from validation.campaigns.dataset import processed_cases
 from validation.campaigns.dem_case import DemCase
+from validation.post.dumps import read_json_object, read_provenance
 
 COLUMNS = (
     ("case", "string", "the case (its folder in the dataset)"),
@@ -77,7 +78,7 @@ def _profile_rows(case):
 
 
 def _bulk_rows(folder, case):
-    bulk = json.loads((folder / "bulk.json").read_text())
+    bulk = read_json_object(folder / "bulk.json", "bulk")
     for quantity, unit in BULK.items():
         yield {"quantity": f"bulk_{quantity}", "value": bulk[quantity], "error": bulk[f"{quantity}_err"],
                "unit": unit, "source": f"{case.name}/bulk.json"}
@@ -108,7 +109,7 @@ def _band_rows(folder, case):
 
 
 def _field_rows(folder, case):
-    field = json.loads((folder / "field.json").read_text())
+    field = read_json_object(folder / "field.json", "field")
     source = f"{case.name}/field.json"
     yield {"quantity": "split_W_surface", "value": field["W_surface"], "error": field["W_surface_err"],
            "unit": "d", "source": source}
@@ -129,11 +130,17 @@ def case_rows(data_dir, name):
     -------
     list of dict
         Keys among COLUMNS' names; None where a row has no such value.
+
+    Raises
+    ------
+    ValueError
+        A provenance.json, profile.json, bulk.json or field.json of the case that is not a
+        JSON object (validation.post.dumps.read_json_object: the file named).
     """
     folder = Path(data_dir) / name
     profile = folder / "profile.json"
-    case = DemCase(name, json.loads((folder / "provenance.json").read_text()),
-                   json.loads(profile.read_text()) if profile.is_file() else None)
+    case = DemCase(name, read_provenance(folder / "provenance.json"),
+                   read_json_object(profile, "profile") if profile.is_file() else None)
     campaign = case.provenance.get("campaign", {})
     rows = []
     if "bisection" in campaign or "trial" in campaign:

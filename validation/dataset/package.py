@@ -9,7 +9,6 @@ Table Schema as ``schema``. Both are paths into the package's ``schemas/`` folde
 """
 import hashlib
 import json
-import shutil
 import time
 from pathlib import Path
 
@@ -226,6 +225,17 @@ def _by_case(paths):
     return ", ".join(f"{case} ({', '.join(files)})" if case else ", ".join(files) for case, files in groups.items())
 
 
+def previous_entries(log):
+    """The CHANGELOG's text below its title and blank line, which a new entry goes above;
+    the whole file when it does not start with the title the manifest writes (a file of the
+    user's, kept whole; a file of one line or two was an IndexError); "" without one."""
+    if not Path(log).is_file():
+        return ""
+    text = Path(log).read_text()
+    title, _, rest = text.partition("\n")
+    return rest.lstrip("\n") if title.startswith("# CHANGELOG of ") else text
+
+
 def changelog_entry(version, level, added, changed, removed, today):
     """The CHANGELOG's Markdown section of one version.
 
@@ -243,9 +253,33 @@ def changelog_entry(version, level, added, changed, removed, today):
     return "\n".join(lines) + "\n"
 
 
+def schema_folder(folder, schema):
+    """Where the manifest reads the schema `schema` from: the project's schemas folder for
+    one of the project's schemas (the file copy_schemas puts into the package, so that the
+    package's files are validated against it before it is copied in), else the package's
+    own schemas/ (a user's deck's thermo schema); None for no schema, or one the package
+    does not have.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        The dataset.
+    schema : str or None
+        The schema's file name (schemas.schema_name).
+
+    Returns
+    -------
+    pathlib.Path or None
+    """
+    if schema is None:
+        return None
+    return next((where for where in (schemas.PROJECT_SCHEMAS, Path(folder) / schemas.SCHEMA_FOLDER)
+                 if (where / schema).is_file()), None)
+
+
 def invalid_files(folder, paths, deck_of):
-    """{path: problems} of the files that do not validate against their schemas (every
-    cell of the CSV files).
+    """{path: problems} of the files that do not validate against their schemas
+    (schema_folder's; every cell of the CSV files).
 
     Parameters
     ----------
@@ -261,9 +295,9 @@ def invalid_files(folder, paths, deck_of):
     found = {}
     for relpath in paths:
         schema = schemas.schema_name(relpath, deck_of)
-        if schema is not None and (folder / schemas.SCHEMA_FOLDER / schema).is_file():
-            problems = schemas.file_problems(relpath, (folder / relpath).read_text(),
-                                             folder / schemas.SCHEMA_FOLDER, schema)
+        where = schema_folder(folder, schema)
+        if where is not None:
+            problems = schemas.file_problems(relpath, (folder / relpath).read_text(), where, schema)
             if problems:
                 found[relpath] = problems
     return found
@@ -282,21 +316,63 @@ def refuse_invalid(folder, paths, deck_of):
             f"{p}: {problems[0]}" for p, problems in bad.items()))
 
 
-def copy_schemas(folder):
-    """Put the project's schemas into a user's dataset folder (the committed dataset holds
-    them already): a package carries its schemas.
+def schemas_to_copy(folder, descriptor):
+    """The project's schemas (file names) that a user's dataset folder lacks or holds in
+    another version: what copy_schemas puts in, a package carrying its schemas (the
+    committed dataset holds them: none). A schema file that differs from the project's is
+    replaced only when it is the one the folder's datapackage.json records (an older
+    project schema a manifest copied in); any other is the user's own, and refused.
 
     Parameters
     ----------
     folder : str or pathlib.Path
+        The dataset.
+    descriptor : dict or None
+        Its datapackage.json (read_descriptor), None without one.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    BadInput
+        schemas/ is not a folder, or one of its files differs from the project's schema of
+        that name and is not the file the descriptor records (named; nothing is written).
     """
     target = Path(folder) / schemas.SCHEMA_FOLDER
     if target.resolve() == schemas.PROJECT_SCHEMAS.resolve():
-        return
-    target.mkdir(exist_ok=True)
+        return []
+    if target.exists() and not target.is_dir():
+        raise BadInput(f"{target}: not a folder, where the package's schemas go: move or rename it")
+    recorded = {r.get("path"): r.get("hash") for r in (descriptor or {}).get("resources", [])}
+    names = []
     for source in sorted(schemas.PROJECT_SCHEMAS.glob("*.json")):
-        if not (target / source.name).is_file() or (target / source.name).read_bytes() != source.read_bytes():
-            shutil.copyfile(source, target / source.name)
+        path = target / source.name
+        if path.is_file() and path.read_bytes() == source.read_bytes():
+            continue
+        written = path.is_file() and recorded.get(f"{schemas.SCHEMA_FOLDER}/{source.name}") == f"sha256:{sha256(path)}"
+        if path.exists() and not written:
+            raise BadInput(f"{path}: differs from the project's {source.name} and is not the file "
+                           f"{DESCRIPTOR} records (a file of yours?): move or rename it, and rheo data "
+                           "manifest copies the project's schema in")
+        names.append(source.name)
+    return names
+
+
+def copy_schemas(folder, names):
+    """Copy the project's schemas `names` (schemas_to_copy's) into the folder's schemas/,
+    each file whole (written atomically).
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+    names : list of str
+    """
+    target = Path(folder) / schemas.SCHEMA_FOLDER
+    target.mkdir(exist_ok=True)
+    for name in names:
+        rundir.write_atomic(target / name, (schemas.PROJECT_SCHEMAS / name).read_text())
 
 
 def _descriptor(folder, version, resources):
@@ -315,7 +391,9 @@ def write_manifest(folder):
     """Write (or update) ``folder/datapackage.json`` and its CHANGELOG: every file hashed,
     the added and changed ones validated against their schemas (every cell; every file
     on a first manifest or a major bump, as when a schema changed), and the version bumped
-    by VERSIONING when anything changed.
+    by VERSIONING when anything changed. The project's schemas are copied in
+    (schemas_to_copy) once every file has validated against them: a refusal writes
+    nothing.
 
     Parameters
     ----------
@@ -332,31 +410,35 @@ def write_manifest(folder):
     Raises
     ------
     BadInput
-        Not a folder, no case in it, files that do not validate (each named), or names
-        that clash.
+        Not a folder, no case in it, a datapackage.json that is not a descriptor, a schema
+        file of the user's where the project's goes, files that do not validate (each
+        named), or names that clash.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise BadInput(f"{folder}: not a folder (a processed dataset: one folder per case with its provenance.json)")
     if not any(folder.glob("*/provenance.json")):
         raise BadInput(f"{folder}: no processed case in it (no <case>/provenance.json)")
-    copy_schemas(folder)
-    deck_of = deck_reader(folder)
-    resources = [resource(folder, p, deck_of) for p in package_files(folder)]
-    if len({r["name"] for r in resources}) != len(resources):
-        raise BadInput(f"{folder}: two files differ only in letter case: resource names would clash")
     old = read_descriptor(folder)
+    new_schemas = schemas_to_copy(folder, old)
+    deck_of = deck_reader(folder)
+    paths = sorted(set(package_files(folder)) | {f"{schemas.SCHEMA_FOLDER}/{name}" for name in new_schemas})
+    if len({p.lower() for p in paths}) != len(paths):  # the resources' names
+        raise BadInput(f"{folder}: two files differ only in letter case: resource names would clash")
+    if new_schemas:  # schemas come in or change (a first manifest, a major bump): every file, before they do
+        refuse_invalid(folder, paths, deck_of)
+        copy_schemas(folder, new_schemas)
+    resources = [resource(folder, p, deck_of) for p in paths]
     added, changed, removed = changes(old["resources"] if old else [], resources)
     level = bump_level(added, changed, removed) if old else "first release"
-    refuse_invalid(folder, [r["path"] for r in resources] if level in ("major", "first release")
-                   else added + changed, deck_of)  # an unchanged file under unchanged schemas: validated before
+    if not new_schemas:  # an unchanged file under unchanged schemas: validated before
+        refuse_invalid(folder, paths if level in ("major", "first release") else added + changed, deck_of)
     version = FIRST_VERSION if old is None else bumped(old["version"], level) if level else old["version"]
     descriptor = _descriptor(folder, version, resources)
     if level:
         entry = changelog_entry(version, level, added, changed, removed, time.strftime("%Y-%m-%d", time.gmtime()))
         log = folder / CHANGELOG
-        previous = log.read_text().split("\n", 2)[2] if log.is_file() else ""  # (its title and blank line off)
-        rundir.write_atomic(log, f"# CHANGELOG of {descriptor['name']}\n\n{entry}\n{previous}")
+        rundir.write_atomic(log, f"# CHANGELOG of {descriptor['name']}\n\n{entry}\n{previous_entries(log)}")
         rundir.write_atomic(folder / DESCRIPTOR, json.dumps(descriptor, indent=1) + "\n")
     return {"version": version, "previous": old["version"] if old else None, "level": level,
             "added": added, "changed": changed, "removed": removed, "files": len(resources),

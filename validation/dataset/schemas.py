@@ -75,7 +75,9 @@ def schema_name(relpath, deck_of):
 
 @lru_cache(maxsize=None)
 def _load(folder, name):
-    return json.loads((Path(folder) / name).read_text())
+    from validation.post.dumps import read_json_object
+
+    return read_json_object(Path(folder) / name, "schema")
 
 
 def load_schema(folder, name):
@@ -90,6 +92,11 @@ def load_schema(folder, name):
     Returns
     -------
     dict
+
+    Raises
+    ------
+    ValueError
+        The schema file is not a JSON object (read_json_object: the file named).
     """
     return _load(str(Path(folder).resolve()), name)
 

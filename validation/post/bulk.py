@@ -9,7 +9,6 @@ They are block-averaged over a steady strain window. Units: stresses in ρgd (ρ
     result = bulk_run("runs/simple_p17.45_I0.01", from_step=200000)
     result.mu, result.mu_err, result.I
 """
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from dem_inputs.engine import monitor, rundir
 from dem_inputs.engine.monitor import block_means
 from dem_inputs.geometries import geometry_of
 from rheo_model.units import RHO_P, from_lammps_stress
+from validation.post.dumps import read_provenance
 from validation.post.profiles import block_error
 
 N_BLOCKS = 8
@@ -234,14 +234,15 @@ def bulk_run(path, from_step=None):
     Raises
     ------
     ValueError
-        If the run is not of a homogeneous-shear deck, if it did not reach steady state and
-        no `from_step` is given, if the window holds fewer than 2 N_BLOCKS thermo rows, or
+        If provenance.json is not a JSON object (read_provenance: the file named), if the
+        run is not of a homogeneous-shear deck, if it did not reach steady state and no
+        `from_step` is given, if the window holds fewer than 2 N_BLOCKS thermo rows, or
         if profile.chunk cannot be read.
     FileNotFoundError
         If provenance.json, thermo.csv or profile.chunk is missing.
     """
     path = Path(path)
-    record = json.loads((path / rundir.PROVENANCE).read_text())
+    record = read_provenance(path / rundir.PROVENANCE)
     if not geometry_of(record.get("deck")).homogeneous:
         raise ValueError(f"{path} holds a {record.get('deck')} run, not a homogeneous shear (simple_shear)")
     if from_step is None:

@@ -21,14 +21,16 @@ Where χ²/dof > 1 the parameter covariance is scaled by χ²/dof (the Birge rat
 which is the error the misfit's scatter implies if the form is right; a misfit says that
 even that error is a lower bound. The covariance, so scaled, is what the model
 predictions' calibration errors propagate (`Fit.sigma_points`).
+A law whose fit finds no optimum on the points (curve_fit gives up: NotFitted) is left out
+of the calibration's fits and named in its flags, with why; the other laws are fitted.
 Units: I, μ and φ dimensionless; pressures in ρgd."""
-import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import curve_fit
 from scipy.stats import chi2 as chi2_distribution
+from dem_inputs.engine.errors import BadInput
 from dem_inputs.geometries import geometry_of
 
 from rheo_model.law import LAWS
@@ -155,12 +157,14 @@ class Fit:
 
 @dataclass(frozen=True)
 class Calibration:
-    """The fits of every registered law (``fits``: law -> Fit) on the same ``points`` (dicts
-    with I, I_err, mu, mu_err, phi, phi_err, and the case ``run``) from ``runs`` (paths);
-    ``contact``: the runs' shared contact parameters (the material, CONTACT_KEYS);
-    ``flags``: caveats (tuple of str); ``i_range``: (low, high) of the inertial numbers the
-    fits are made on (`within`), None for every point. The material's density φ(I) is
-    interpolated over every point whatever the range: it is measured, not fitted."""
+    """The fits of every registered law (``fits``: law -> Fit; none for a law whose fit
+    found no optimum, NotFitted) on the same ``points`` (dicts with I, I_err, mu, mu_err,
+    phi, phi_err, and the case ``run``) from ``runs`` (paths); ``contact``: the runs'
+    shared contact parameters (the material, CONTACT_KEYS); ``flags``: caveats (tuple of
+    str: a law not fitted and why, parameters the points do not determine); ``i_range``:
+    (low, high) of the inertial numbers the fits are made on (`within`), None for every
+    point. The material's density φ(I) is interpolated over every point whatever the
+    range: it is measured, not fitted."""
 
     points: list
     fits: dict
@@ -179,13 +183,14 @@ class Calibration:
 
     def within(self, i_range):
         """The calibration refitted on the points with low ≤ I ≤ high, ``i_range`` = (low,
-        high) (dimensionless): every law's fit and the flags, on the same runs and density.
+        high) (dimensionless): every law's fit and the flags, on the same runs and density
+        (fit_every_law: a law whose fit finds no optimum is left out, and flagged).
 
         Raises
         ------
         ValueError
             No more points in the range than the most parameters a law fits (one line
-            naming the range and the count).
+            naming the range and the count), or no law fits (NotFitted).
         """
         chosen = replace(self, i_range=tuple(float(v) for v in i_range))
         fits, flags = fit_every_law(chosen.fitted_points)
@@ -198,6 +203,11 @@ class Calibration:
         Returns
         -------
         Fit
+
+        Raises
+        ------
+        NotFitted
+            The fit finds no optimum (fit_law).
         """
         return fit_law(law, *_columns(self.fitted_points), fixed=fixed)
 
@@ -290,15 +300,23 @@ def load_run(source):
 
     Raises
     ------
+    BadInput
+        ``source`` is a file (a case's bulk.json given for its folder).
     FileNotFoundError
         No provenance.json in ``source``.
     ValueError
-        A provenance without deck or parameters, a bulk.json out of range, or a chute run
-        to profile that did not finish steady.
+        A provenance.json, profile.json or bulk.json that is not a JSON object (the file
+        named), a provenance without deck or parameters, a bulk.json out of range, or a
+        chute run to profile that did not finish steady.
     """
-    from validation.post.dumps import read_provenance
+    from validation.post.dumps import read_json_object, read_provenance
 
     source = Path(source)
+    if source.is_file():
+        folder = (f": give its folder, {source.parent}" if (source.parent / "provenance.json").is_file()
+                  else "")
+        raise BadInput(f"{source}: a file, not a case folder (a run directory or processed case, "
+                       f"holding provenance.json){folder}")
     if not (source / "provenance.json").exists():
         raise FileNotFoundError(f"{source}: no provenance.json (not a run or processed case)")
     provenance = read_provenance(source / "provenance.json")
@@ -308,7 +326,7 @@ def load_run(source):
         bulk = source / "bulk.json"
         return provenance, read_bulk_point(bulk) if bulk.exists() else None
     if (source / "profile.json").exists():
-        return provenance, json.loads((source / "profile.json").read_text())
+        return provenance, read_json_object(source / "profile.json", "profile")
     steady = provenance.get("steady") or {}
     if provenance.get("status") != "finished" or not steady.get("reached"):
         raise ValueError(f"{source}: status {provenance.get('status')}, steady {steady.get('reached')}: "
@@ -366,8 +384,8 @@ def _calibrates(geometry):
 
 def check_matching(runs):
     """The shared contact parameters of `runs`; ValueError unless they are all chute runs
-    or all simple-shear runs (one deck), no run given twice, with the same contact
-    parameters.
+    or all simple-shear runs (one deck), no run given twice (as the same folder, however
+    its path is written: `case`, `case/`, `./case`), with the same contact parameters.
 
     Parameters
     ----------
@@ -387,9 +405,13 @@ def check_matching(runs):
     if len(kinds) > 1 or not all(_calibrates(geometry_of(deck)) for deck in kinds):
         raise ValueError(f"calibration takes simple-shear cases or chute runs, one kind at a "
                          f"time; got {', '.join(sorted(kinds))}")
-    names = [path for path, _ in runs]
-    if len(set(names)) < len(names):
-        raise ValueError("the same run is given more than once: each case is one point")
+    given = {}  # folder -> the path it was first given as
+    for path, _ in runs:
+        folder = Path(path).resolve()
+        if folder in given:
+            raise ValueError(f"the same run is given more than once ({given[folder]} and {path}): "
+                             "each case is one point")
+        given[folder] = path
     reference_path, (reference, _) = runs[0]
     for path, (provenance, _) in runs[1:]:
         for key in CONTACT_KEYS:
@@ -413,6 +435,11 @@ def _slope(law, I, values):
     return (_friction(law, I + step, *values) - _friction(law, I - step, *values)) / (2 * step)
 
 
+class NotFitted(BadInput):
+    """A law's μ(I) fit that found no optimum on the points (fit_law): the message names the
+    law, its parameters, the points' count and range of I, and what to do."""
+
+
 def fit_law(law, I, I_err, mu, mu_err, fixed=None):
     """Fit of ``law`` (a key of rheo_model.law.LAWS) to points (I ± I_err, μ ± μ_err): its
     HOMOGENEOUS parameters, from their defaults, within their search ranges, by curve_fit
@@ -433,8 +460,9 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
 
     Raises
     ------
-    RuntimeError
-        curve_fit did not converge.
+    NotFitted
+        curve_fit found no optimum (its evaluation limit reached), named with the law and
+        the points.
     """
     fixed = fixed or {}
     cls = LAWS[law]
@@ -448,8 +476,14 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
 
     values, sigma = np.array(start, float), np.asarray(mu_err, float)
     for _ in range(EFFECTIVE_VARIANCE_PASSES):
-        values, covariance = curve_fit(lambda x, *p: _friction(law, x, *full(p)), I, mu, p0=values,
-                                       sigma=sigma, absolute_sigma=True, bounds=bounds)
+        try:
+            values, covariance = curve_fit(lambda x, *p: _friction(law, x, *full(p)), I, mu, p0=values,
+                                           sigma=sigma, absolute_sigma=True, bounds=bounds)
+        except RuntimeError as err:  # scipy's "Optimal parameters not found: <why>"
+            why = str(err).removeprefix("Optimal parameters not found: ").rstrip(".")
+            raise NotFitted(f"{law}: mu(I) not fitted: curve_fit found no optimum of its "
+                            f"{', '.join(names)} on {len(I)} points (I = {np.min(I):.3g}-{np.max(I):.3g}; "
+                            f"{why[:1].lower() + why[1:]}): add cases over a wider range of I") from None
         sigma = np.hypot(mu_err, _slope(law, I, full(values)) * I_err)
     residuals = (mu - _friction(law, I, *full(values))) / sigma
     dof = len(I) - len(names)
@@ -524,19 +558,30 @@ def _enough(count, what):
 
 
 def fit_every_law(points):
-    """({law: Fit}, flags) of every registered law on ``points``; flags name the parameters
-    the points do not determine.
+    """({law: Fit}, flags) of every registered law on ``points``; a law whose fit finds no
+    optimum (NotFitted) has no Fit, and a flag says why; the other flags name the
+    parameters the points do not determine.
 
     Raises
     ------
     ValueError
         Too few points (`_enough`).
+    NotFitted
+        No law fits (each one's reason, in one line).
     """
     _enough(len(points), "point(s) to fit")
-    fits = {law: fit_law(law, *_columns(points)) for law in LAWS}
-    flags = tuple(f"{law}: {name} = {fit.parameters[name]:.4g} "
-                   + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
-                   + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)
+    fits, not_fitted = {}, []
+    for law in LAWS:
+        try:
+            fits[law] = fit_law(law, *_columns(points))
+        except NotFitted as err:
+            not_fitted.append(str(err))
+    if not fits:
+        raise NotFitted("; ".join(not_fitted))
+    flags = tuple(not_fitted) + tuple(
+        f"{law}: {name} = {fit.parameters[name]:.4g} "
+        + ("ended at its search bound" if name in fit.at_bound else "has a 1 sigma error above half its value")
+        + ": the points do not determine it" for law, fit in fits.items() for name in fit.undetermined)
     return fits, flags
 
 
