@@ -213,12 +213,7 @@ def classify(err, parser=None, args=None):
     if isinstance(err, Unavailable):
         return EXIT_ENVIRONMENT, str(err)
     if isinstance(err, ImportError):
-        name = getattr(err, "name", None) or str(err)
-        extra = " (pip install -e '.[dem]')" if name and name.split(".")[0] in (
-            "MDAnalysis", "lammps", "mpich") else ""
-        if getattr(err, "needed_by", None):  # a plug-in's own import (rheo_model.law)
-            return EXIT_ENVIRONMENT, f"{err.needed_by} a package that is not installed: {name}{extra}"
-        return EXIT_ENVIRONMENT, f"a required package is not installed: {name}{extra}"
+        return EXIT_ENVIRONMENT, _missing_package(err)
     if isinstance(err, MemoryError):
         return EXIT_ENVIRONMENT, (f"not enough memory for this input ({err or 'MemoryError'}): "
                                   "ask for a smaller problem (a thinner layer, a coarser grid)")
@@ -235,6 +230,18 @@ def classify(err, parser=None, args=None):
         return (EXIT_BAD_INPUT if isinstance(err, ValueError) else EXIT_FAILED), str(err)
     return EXIT_INTERNAL, (f"internal error (a bug: please report it; RHEO_TRACEBACK=1 shows "
                            f"the traceback): {type(err).__name__}: {err}")
+
+
+def _missing_package(err):
+    """The message of an ImportError: the package not installed (with the extra that brings
+    LAMMPS, MPICH or MDAnalysis), and whose import needed it where that is known (a --law
+    plug-in's: rheo_model.law sets ``needed_by``)."""
+    name = getattr(err, "name", None) or str(err)
+    extra = " (pip install -e '.[dem]')" if name and name.split(".")[0] in (
+        "MDAnalysis", "lammps", "mpich") else ""
+    if getattr(err, "needed_by", None):
+        return f"{err.needed_by} a package that is not installed: {name}{extra}"
+    return f"a required package is not installed: {name}{extra}"
 
 
 def one_line(text):

@@ -214,6 +214,19 @@ cancelled or a session ending (background jobs started from a non-interactive sh
 ignore SIGINT); SIGUSR2: a SLURM job's time-limit warning."""
 
 
+def _hold_stopping_signals(held):
+    """In the main thread, route STOPPING_SIGNALS to `_interrupt` while LAMMPS runs (SIGINT
+    raises KeyboardInterrupt already), `held` (an ExitStack) putting the caller's handlers,
+    SIGINT's too, back when it closes; whether this is the main thread (elsewhere signals
+    are the main thread's to handle)."""
+    main = threading.current_thread() is threading.main_thread()
+    if main:
+        held.callback(signal.signal, signal.SIGINT, signal.getsignal(signal.SIGINT))
+        for signum in STOPPING_SIGNALS:
+            held.callback(signal.signal, signum, signal.signal(signum, _interrupt))
+    return main
+
+
 def _ignore_stopping_signals(main):
     """From the first stop on (or LAMMPS's end) until the run is recorded, SIGINT and the
     STOPPING_SIGNALS are ignored (the caller's handlers come back when the run ends)."""
@@ -583,11 +596,7 @@ class Run:
         -------
         tuple
             (LAMMPS error or "", the verdict or None, interrupted: bool)."""
-        main = threading.current_thread() is threading.main_thread()
-        if main:  # the caller's handlers come back when the run ends
-            held.callback(signal.signal, signal.SIGINT, signal.getsignal(signal.SIGINT))
-            for signum in STOPPING_SIGNALS:
-                held.callback(signal.signal, signum, signal.signal(signum, _interrupt))
+        main = _hold_stopping_signals(held)
         verdict, stop, self.stopped_by = None, self.run_dir / rundir.STOP, None
         settling = True  # no production row yet: the decks' STOP check is not active
         try:
@@ -621,11 +630,17 @@ class Run:
             stop.touch()
             job.wait()
             raise
+        return self._ended(job, error, verdict, stop)
+
+    def _ended(self, job, error, verdict, stop):
+        """`watch`'s outcome once lmp has ended by itself: killed by a signal from outside
+        (a job's steps signalled) or stopped by an outside STOP (a campaign stopping) is a
+        pause, recorded in stopped_by."""
         killed_by = getattr(job, "killed_by", None)
-        if killed_by:  # lmp ended by a signal from outside (a job's steps signalled): a pause
+        if killed_by:
             self.stopped_by = f"lmp killed by {killed_by}"
             return "", verdict, True
-        if verdict is None and stop.exists():  # STOP from outside (a campaign stopping): a pause
+        if verdict is None and stop.exists():
             self.stopped_by = rundir.STOP
         return error, verdict, self.stopped_by is not None
 

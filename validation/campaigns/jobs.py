@@ -177,7 +177,6 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_li
     dict
         The run's provenance (the previous one, unchanged, when it needs no run).
     """
-    from dem_inputs.engine.initial import INITIAL_DATA, chute_overrides
     from dem_inputs.engine.runner import Watch, run
 
     if command_line is None:
@@ -189,19 +188,26 @@ def run_case(case, runs, cores=1, progress=sys.stderr, launcher=None, command_li
     old = previous_run(case, runs)
     if not needs_run(case, old):
         return old
-    overrides = dict(case["overrides"])
-    if "initial" in case:  # ON-DEM: the file sets the box and h (placed once, kept on resume)
-        overrides.update(chute_overrides(case["initial"]) if old is None else
-                         {"initial": str((run_dir / INITIAL_DATA).resolve())})
     watch = Watch(window=case["steady_window"], tol=STEADY_TOL, arrest=case.get("arrest", "ke"),
                   stop_since=stop_since)
     if threading.current_thread() is threading.main_thread():
         # a job's time-limit warning is the runner's to handle while LAMMPS runs (it stops it
         # at a restart); before and after that it is ignored (WARNING_IGNORED)
         signal.signal(signal.SIGUSR2, signal.SIG_IGN)
-    return run(case["deck"], run_dir, overrides, cores=cores, watch=watch, resume=old is not None,
-               progress=progress, command_line=command_line,
-               launcher=launcher)
+    return run(case["deck"], run_dir, _overrides(case, run_dir, old), cores=cores, watch=watch,
+               resume=old is not None, progress=progress, command_line=command_line, launcher=launcher)
+
+
+def _overrides(case, run_dir, old):
+    """A case's deck variables for its run in `run_dir`: an ON-DEM case's `initial` file sets
+    the box and h, placed once and kept on resume (`old`: the run's previous provenance)."""
+    from dem_inputs.engine.initial import INITIAL_DATA, chute_overrides
+
+    overrides = dict(case["overrides"])
+    if "initial" in case:
+        overrides.update(chute_overrides(case["initial"]) if old is None else
+                         {"initial": str((run_dir / INITIAL_DATA).resolve())})
+    return overrides
 
 
 SLURM_PROGRAMS = ("sbatch", "sacct", "srun")

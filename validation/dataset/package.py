@@ -387,6 +387,16 @@ def _descriptor(folder, version, resources):
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "resources": resources}
 
 
+def _dataset_folder(folder):
+    """`folder` as a Path, once it is a folder holding a processed case (BadInput)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise BadInput(f"{folder}: not a folder (a processed dataset: one folder per case with its provenance.json)")
+    if not any(folder.glob("*/provenance.json")):
+        raise BadInput(f"{folder}: no processed case in it (no <case>/provenance.json)")
+    return folder
+
+
 def write_manifest(folder):
     """Write (or update) ``folder/datapackage.json`` and its CHANGELOG: every file hashed,
     the added and changed ones validated against their schemas (every cell; every file
@@ -410,15 +420,10 @@ def write_manifest(folder):
     Raises
     ------
     BadInput
-        Not a folder, no case in it, a datapackage.json that is not a descriptor, a schema
-        file of the user's where the project's goes, files that do not validate (each
-        named), or names that clash.
+        Not a folder, no case in it, a datapackage.json that is not a descriptor, a user's
+        schema file where the project's goes, files that do not validate, clashing names.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise BadInput(f"{folder}: not a folder (a processed dataset: one folder per case with its provenance.json)")
-    if not any(folder.glob("*/provenance.json")):
-        raise BadInput(f"{folder}: no processed case in it (no <case>/provenance.json)")
+    folder = _dataset_folder(folder)
     old = read_descriptor(folder)
     new_schemas = schemas_to_copy(folder, old)
     deck_of = deck_reader(folder)
@@ -436,8 +441,7 @@ def write_manifest(folder):
     version = FIRST_VERSION if old is None else bumped(old["version"], level) if level else old["version"]
     descriptor = _descriptor(folder, version, resources)
     if level:
-        entry = changelog_entry(version, level, added, changed, removed, time.strftime("%Y-%m-%d", time.gmtime()))
-        log = folder / CHANGELOG
+        entry, log = changelog_entry(version, level, added, changed, removed, time.strftime("%Y-%m-%d", time.gmtime())), folder / CHANGELOG
         rundir.write_atomic(log, f"# CHANGELOG of {descriptor['name']}\n\n{entry}\n{previous_entries(log)}")
         rundir.write_atomic(folder / DESCRIPTOR, json.dumps(descriptor, indent=1) + "\n")
     return {"version": version, "previous": old["version"] if old else None, "level": level,

@@ -282,6 +282,19 @@ class Calibration:
                 "i_range": self.i_range}
 
 
+def _case_folder(source):
+    """`source` as a Path, once it is a folder holding provenance.json (load_run's Raises)."""
+    source = Path(source)
+    if source.is_file():
+        folder = (f": give its folder, {source.parent}" if (source.parent / "provenance.json").is_file()
+                  else "")
+        raise BadInput(f"{source}: a file, not a case folder (a run directory or processed case, "
+                       f"holding provenance.json){folder}")
+    if not (source / "provenance.json").exists():
+        raise FileNotFoundError(f"{source}: no provenance.json (not a run or processed case)")
+    return source
+
+
 def load_run(source):
     """(provenance, data) of a processed case folder or a run directory: a simple-shear
     case's bulk.json (None if it has none), or a chute's depth profile (profile.json, or
@@ -311,14 +324,7 @@ def load_run(source):
     """
     from validation.post.dumps import read_json_object, read_provenance
 
-    source = Path(source)
-    if source.is_file():
-        folder = (f": give its folder, {source.parent}" if (source.parent / "provenance.json").is_file()
-                  else "")
-        raise BadInput(f"{source}: a file, not a case folder (a run directory or processed case, "
-                       f"holding provenance.json){folder}")
-    if not (source / "provenance.json").exists():
-        raise FileNotFoundError(f"{source}: no provenance.json (not a run or processed case)")
+    source = _case_folder(source)
     provenance = read_provenance(source / "provenance.json")
     if not isinstance(provenance.get("parameters"), dict) or "deck" not in provenance:
         raise ValueError(f"{source}/provenance.json: no deck or parameters: not a DEM run's provenance")
@@ -440,6 +446,15 @@ class NotFitted(BadInput):
     law, its parameters, the points' count and range of I, and what to do."""
 
 
+def _not_fitted(law, names, I, err):
+    """The NotFitted of `law`'s fit of `names` on the points at inertial numbers `I`, from
+    curve_fit's RuntimeError `err` (its reason kept)."""
+    why = str(err).removeprefix("Optimal parameters not found: ").rstrip(".")
+    return NotFitted(f"{law}: mu(I) not fitted: curve_fit found no optimum of its {', '.join(names)} "
+                     f"on {len(I)} points (I = {np.min(I):.3g}-{np.max(I):.3g}; {why[:1].lower() + why[1:]}): "
+                     "add cases over a wider range of I")
+
+
 def fit_law(law, I, I_err, mu, mu_err, fixed=None):
     """Fit of ``law`` (a key of rheo_model.law.LAWS) to points (I ± I_err, μ ± μ_err): its
     HOMOGENEOUS parameters, from their defaults, within their search ranges, by curve_fit
@@ -461,11 +476,9 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
     Raises
     ------
     NotFitted
-        curve_fit found no optimum (its evaluation limit reached), named with the law and
-        the points.
+        curve_fit found no optimum (its evaluation limit reached): `_not_fitted`.
     """
-    fixed = fixed or {}
-    cls = LAWS[law]
+    fixed, cls = fixed or {}, LAWS[law]
     all_names = cls.HOMOGENEOUS
     names = [n for n in all_names if n not in fixed]
     start = [cls.default(n) for n in names]
@@ -480,10 +493,7 @@ def fit_law(law, I, I_err, mu, mu_err, fixed=None):
             values, covariance = curve_fit(lambda x, *p: _friction(law, x, *full(p)), I, mu, p0=values,
                                            sigma=sigma, absolute_sigma=True, bounds=bounds)
         except RuntimeError as err:  # scipy's "Optimal parameters not found: <why>"
-            why = str(err).removeprefix("Optimal parameters not found: ").rstrip(".")
-            raise NotFitted(f"{law}: mu(I) not fitted: curve_fit found no optimum of its "
-                            f"{', '.join(names)} on {len(I)} points (I = {np.min(I):.3g}-{np.max(I):.3g}; "
-                            f"{why[:1].lower() + why[1:]}): add cases over a wider range of I") from None
+            raise _not_fitted(law, names, I, err) from None
         sigma = np.hypot(mu_err, _slope(law, I, full(values)) * I_err)
     residuals = (mu - _friction(law, I, *full(values))) / sigma
     dof = len(I) - len(names)

@@ -140,12 +140,8 @@ def verdict_lines(metrics, calibration=None, draws=None):
                    for law, tests in laws.items()),
                   key=lambda r: -sum(c["passed"] for c in r[3].values()) / max(1, sum(c["scored"] for c in r[3].values())))
     draws = {(d["law"], d["parameters"], d["family"]): d for d in draws or []}
-    reasons, tables = [], {"verdict": [], "counts": [], "ratios": []}
-    for label, parameters, law, tests in rows:
-        cells = row_cells(label, law, parameters, tests, families, metrics, reasons, draws)
-        tables["verdict"].append([label, fit_flag(law, parameters, calibration)] + cells["verdict"])
-        tables["counts"].append([label] + cells["counts"])
-        tables["ratios"].append([label] + cells["ratios"])
+    reasons = []
+    tables = table_rows(rows, families, metrics, calibration, draws, reasons)
     share = (f", and the share of the {N_DRAWS} draws that give the class of the verdict table "
              "(an undecided verdict's most frequent class, named above)") if draws else ""
     return ([ranking_sentence(rows, families), ""]
@@ -157,6 +153,18 @@ def verdict_lines(metrics, calibration=None, draws=None):
             + markdown_table(["law-parameters"] + families, tables["counts"])
             + ["", "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", ""]
             + markdown_table(["law-parameters"] + families, tables["ratios"]))
+
+
+def table_rows(rows, families, metrics, calibration, draws, reasons):
+    """{"verdict", "counts", "ratios"}: each table's rows of cells, one per law and
+    parameter set of `rows` (verdict_lines'), by `row_cells` (which appends to `reasons`)."""
+    tables = {"verdict": [], "counts": [], "ratios": []}
+    for label, parameters, law, tests in rows:
+        cells = row_cells(label, law, parameters, tests, families, metrics, reasons, draws)
+        tables["verdict"].append([label, fit_flag(law, parameters, calibration)] + cells["verdict"])
+        tables["counts"].append([label] + cells["counts"])
+        tables["ratios"].append([label] + cells["ratios"])
+    return tables
 
 
 def markdown_table(header, rows):
