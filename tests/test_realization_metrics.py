@@ -120,3 +120,24 @@ def test_the_verdict_counts_what_survived_flipped_and_became_undecided_against_o
     assert "1 of 3 verdicts survived" in line
     assert "1 flipped (b-calibrated flow (misses on one realization, predicts now))" in line
     assert "1 became undecided (c-calibrated flow (misses on one realization, undecided now))" in line
+
+
+def test_the_report_lists_every_ensemble_and_the_spread_model_it_fitted():
+    """A referee reads the spreads in the report, not only in results.json: one row per
+    ensemble of two seeds or more (a one-seed case is no ensemble), with the model's x and
+    the spread's own error where the model used it, and the model's line; no section
+    without an ensemble."""
+    from validation.scoring import report
+
+    row = lambda case, n, spread: {"case": case, "n_realizations": n, "realization_spread": spread,
+                                   "u_surface": 2.5, "u_surface_err": 0.07}
+    model = {"source": "spread model r = 0.021 +- 0.005 (h/hstop / 2)^-a", "points": [
+        {"name": "a", "x": 1.88, "area": 100.0, "n": 3, "spread": 0.035, "spread_err": 0.0175}]}
+    layers = [{"theta": 24, "cases": [row("a", 3, 0.035), row("b", 2, 0.02), row("c", 1, None)],
+               "spread_model": model}]
+    lines = report.realization_lines(layers)
+    assert "| a | 1.88 | 100 | 3 | 2.500 ± 0.070 | 3.5 % ± 1.8 | yes |" in lines
+    assert "| b | - | - | 2 | 2.500 ± 0.070 | 2.0 % | no (n < 3) |" in lines
+    assert not any(line.startswith("| c |") for line in lines)
+    assert "The spread model r = 0.021 +- 0.005 (h/hstop / 2)^-a: every one-seed case's realization term." in lines
+    assert report.realization_lines([{"theta": 24, "cases": [row("c", 1, None)], "spread_model": None}]) == []

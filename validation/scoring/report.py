@@ -48,6 +48,48 @@ CHUTE_BULK_HEADING = ("- Steady chutes' bulk (3 d from base and surface) against
                       "chute vs simple shear (difference, in units of the combined 1 sigma):")
 
 
+def realization_lines(layers):
+    """The report's realization section: every surface-speed ensemble of two seeds or more
+    (its h/hstop, base area, n, mean ± error and relative spread, validation.scoring.
+    realizations) and the spread model fitted on those of n ≥ MIN_ENSEMBLE, which every
+    one-seed case's error takes. Empty without an ensemble.
+
+    Parameters
+    ----------
+    layers : list of dict
+        comparison.json's "flow" (per angle: its cases' rows and the spread model).
+
+    Returns
+    -------
+    list of str
+    """
+    rows = sorted((r for layer in layers for r in layer["cases"] if (r.get("n_realizations") or 1) >= 2),
+                  key=lambda r: r["case"])
+    if not rows:
+        return []
+    model = next((layer["spread_model"] for layer in layers if layer.get("spread_model")), None)
+    points = {p["name"]: p for p in (model or {}).get("points", [])}
+    lines = ["## Realization spread", "",
+             "One DEM case is one sample: its seed draws the base, the packing and the diameters. The "
+             "ensembles below are one flow on several seeds; their u_s is the mean, its error the "
+             "t-corrected standard error with the block errors, and the spread the relative 1σ of one "
+             "realization beyond its time noise (± its own 1σ, s/√(2(n − 1))).", "",
+             "| ensemble | h/hstop | base (d²) | seeds | u_s (√(gd)) | spread | in the model |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        point = points.get(r["case"])
+        x = f"{point['x']:.2f}" if point and point.get("x") is not None else "-"
+        area = f"{point['area']:g}" if point else "-"
+        spread = "-" if r["realization_spread"] is None else (
+            f"{100 * r['realization_spread']:.1f} %" + (f" ± {100 * point['spread_err']:.1f}" if point else ""))
+        lines.append(f"| {r['case']} | {x} | {area} | {r['n_realizations']} | {r['u_surface']:.3f} ± "
+                     f"{r['u_surface_err']:.3f} | {spread} | {'yes' if point else 'no (n < 3)'} |")
+    lines += ["", (f"The {model['source']}: every one-seed case's realization term." if model else
+                   "No spread model: no ensemble of 3 seeds or more; one-seed cases carry their block "
+                   "errors alone, which understate the DEM's uncertainty."), ""]
+    return lines
+
+
 def convergence_lines(rows):
     """The report's convergence section: one table row per knob varied (validation.campaigns.convergence).
 
@@ -187,6 +229,7 @@ def write_report(out, metrics, summary, data):
         lines += ["![leaderboard](leaderboard.png)", ""]
     lines += calibration_section(data)
     lines += calibration_range.range_lines(data.get("calibration_ranges", []))
+    lines += realization_lines(data.get("flow", []))
     lines += convergence_lines(data.get("convergence", []))
     lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
     for name, family in FAMILIES.items():
