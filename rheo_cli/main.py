@@ -53,16 +53,25 @@ def _float(text):
     return float(text)
 
 
+def _int(text):
+    """int(text), without digit separators, as `_float`: "--steps 10_00" is a typo, not
+    1000 ("invalid int value: '10_00'"); case tables (TOML) keep 1_000_000."""
+    if "_" in text:
+        raise ValueError(text)
+    return int(text)
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with usage errors on one line (exit status 2, as argparse's own), an option
     that takes a value refused when it is given twice (_StoreOnce: every "store" option of
-    every sub-command, whose parsers are Parsers too), and floats without '_' (_float)."""
+    every sub-command, whose parsers are Parsers too), and numbers without '_' (_float, _int)."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.register("action", None, _StoreOnce)
         self.register("action", "store", _StoreOnce)
         self.register("type", float, _float)  # every type=float option (argparse's registry)
+        self.register("type", int, _int)
 
     def parse_known_args(self, args=None, namespace=None):
         """argparse's, each parse starting with no option given (see _StoreOnce).

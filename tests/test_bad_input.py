@@ -107,6 +107,8 @@ MODEL = [
     (["model", "friction", "--I", "nan"], "--I = nan is outside the allowed range"),
     (["model", "friction", "--I", "abc"], "argument --I: invalid float value: 'abc'"),
     (["model", "incline", "--theta", "2_4", "--h", "10"], "argument --theta: invalid float value: '2_4'"),
+    # was: 1000 steps (Python's int reads digit separators), as --theta 2_4 was 24
+    (["dem", "run", "chute", "--steps", "10_00", "--out", "r"], "argument --steps: invalid int value: '10_00'"),
     (["model", "hstop", "--theta", "24", "--h-max", "-5"], "--h-max = -5 is outside the allowed range: a finite number > 0.25 d"),
     (["model", "hstop", "--theta", "24", "--h-max", "inf"], "--h-max = inf is outside the allowed range"),
     (["model", "hstop", "--theta", "20", "40"], "--theta = 40 is outside the allowed range for --rheology nonlocal"),
