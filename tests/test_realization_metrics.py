@@ -135,9 +135,12 @@ def test_the_report_lists_every_ensemble_and_the_spread_model_it_fitted():
         {"name": "a", "x": 1.88, "area": 100.0, "n": 3, "spread": 0.035, "spread_err": 0.0175}]}
     layers = [{"theta": 24, "cases": [row("a", 3, 0.035), row("b", 2, 0.02), row("c", 1, None)],
                "spread_model": model}]
-    lines = report.realization_lines(layers)
-    assert "| a | 1.88 | 100 | 3 | 2.500 ± 0.070 | 3.5 % ± 1.8 | yes |" in lines
-    assert "| b | - | - | 2 | 2.500 ± 0.070 | 2.0 % | no (n < 3) |" in lines
+    cases = [{"name": name, "status": "finished", "steady": {"reached": steady}}
+             for name, steady in (("a", True), ("a_s2", True), ("a_s3", False), ("a_s4", True), ("ab_s5", False))]
+    lines = report.realization_lines(layers, cases)
+    # a_s3 ran and never settled: left out of a's three, and counted (ab_s5 is another ensemble)
+    assert "| a | 1.88 | 100 | 3 | 2.500 ± 0.070 | 3.5 % ± 1.8 | yes | 1 |" in lines
+    assert "| b | - | - | 2 | 2.500 ± 0.070 | 2.0 % | no (n < 3) | 0 |" in lines
     assert not any(line.startswith("| c |") for line in lines)
     assert "The spread model r = 0.021 +- 0.005 (h/hstop / 2)^-a: every one-seed case's realization term." in lines
     assert report.realization_lines([{"theta": 24, "cases": [row("c", 1, None)], "spread_model": None}]) == []
