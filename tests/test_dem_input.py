@@ -144,6 +144,21 @@ def test_elastic_arrest_is_stricter():
         monitor.arrested({"time": t, "ke": rows["ke"]}, "elastic")
 
 
+def test_a_layer_without_contacts_is_moving_by_the_elastic_test_and_says_nothing():
+    """A thin layer in flight has no contact: elastic = 0. KE / tiny overflowed, and numpy's
+    RuntimeWarning landed in the campaign's output (26 deg, h = 1.75); the ratio is inf
+    (or huge), so the layer is moving, and no warning is raised."""
+    import warnings
+
+    t = np.arange(0, 20, 0.1)
+    rows = {"time": t, "ke": np.full_like(t, 10.0), "elastic": np.zeros_like(t)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not monitor.arrested(rows, "elastic")
+        series, threshold = monitor.arrest_measure(rows, "elastic")
+    assert np.all(series > threshold)
+
+
 def test_probe_roughness_of_a_square_layer():
     """A square layer of touching unit grains: a unit probe rests at the top of a grain
     (z = 1) above a centre and at z = sqrt(1 - 1/2) = 0.707 above a hole (hole corner to

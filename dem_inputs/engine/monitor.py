@@ -87,7 +87,8 @@ def arrest_measure(rows, criterion="ke"):
     if criterion == "elastic":
         if "elastic" not in rows:
             raise ValueError("arrest = elastic needs the thermo column 'elastic' (chute deck)")
-        return rows["ke"] / np.maximum(rows["elastic"], np.finfo(float).tiny), ARREST_RATIO
+        with np.errstate(over="ignore"):  # no contact at all (a thin layer in flight): inf, moving
+            return rows["ke"] / np.maximum(rows["elastic"], np.finfo(float).tiny), ARREST_RATIO
     raise ValueError(f"arrest = {criterion!r} is not a criterion: one of {', '.join(ARREST_CRITERIA)}")
 
 
