@@ -115,22 +115,28 @@ def test_dem_stopping_height_falls_with_the_angle():
 
 
 def test_dem_flow_rule_rises_with_thickness():
-    """Fig. 6: at each angle Fr = u_mean/sqrt(g h cos theta) (nominal h, the primary
-    convention) of the steady ensembles grows with h beyond 2 sigma of the two ensembles'
-    errors combined, each with its realization term (the seeds' spread, or the spread
-    model's for one seed: what the flow-rule metrics carry); independent of hstop, which
-    only rescales x at one angle. Ensembles less than 1 d apart (a box-size or time-step
-    twin at the same h) are not compared."""
+    """Fig. 6: at each angle with three thicknesses or more, Fr = u_mean/sqrt(g h cos theta)
+    (nominal h, the primary convention) of the steady ensembles rises with h: the weighted
+    least-squares slope dFr/dh is positive beyond 2 sigma (metrics.dem_slope: the larger of
+    the error from the bars and from the scatter), each point's error with its realization
+    term (the seeds' spread, or the spread model's for one seed: what the flow-rule metrics
+    carry); independent of hstop, which only rescales x at one angle. (Neighbours 2 d apart
+    were compared pairwise while the errors were one realization's; with the spread model's
+    6-8 % at h/hstop ~ 2.5 a 2 d step at 21 deg, 0.13 in Fr, is no longer resolved on its
+    own, while the slope over the series is.)"""
     from validation.scoring.families.flow_rule import dem_point
-    from validation.scoring.metrics import steady_flow
+    from validation.scoring.metrics import dem_slope, steady_flow
     from validation.scoring.realizations import Realizations, ensembles
 
     groups = ensembles([c for c in STEADY_CHUTES if steady_flow(c)])
     assert len(groups) >= 4, "the committed steady chutes are missing"
     values, _ = Realizations.of(CASES).values("froude", groups, lambda c: dem_point(c.profile, c.theta, h=c.h)[1:])
+    series = 0
     for theta in sorted({members[0].theta for members in groups.values()}):
-        at = sorted(((members[0].h, values[name]) for name, members in groups.items() if members[0].theta == theta),
-                    key=lambda pair: pair[0])
-        for (thin_h, thin), (thick_h, thick) in zip(at, at[1:]):
-            if thick_h - thin_h >= 1.0:
-                assert thick.mean - thin.mean > 2 * np.hypot(thick.err, thin.err), (theta, thin_h, thick_h)
+        at = [(members[0].h, values[name]) for name, members in groups.items() if members[0].theta == theta]
+        if len({round(h) for h, _ in at}) < 3:
+            continue
+        slope, err = dem_slope([h for h, _ in at], [v.mean for _, v in at], [v.err for _, v in at])
+        assert slope > 2 * err, (theta, slope, err)
+        series += 1
+    assert series >= 2, "fewer than two angles with three thicknesses"
