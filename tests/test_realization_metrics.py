@@ -123,24 +123,26 @@ def test_the_verdict_counts_what_survived_flipped_and_became_undecided_against_o
 
 
 def test_the_report_lists_every_ensemble_and_the_spread_model_it_fitted():
-    """A referee reads the spreads in the report, not only in results.json: one row per
-    ensemble of two seeds or more (a one-seed case is no ensemble), with the model's x and
-    the spread's own error where the model used it, and the model's line; no section
-    without an ensemble."""
+    """A referee reads the spreads in the report, not only in results.json: the thresholds
+    section gives each ensemble's steady seeds out of those run (an unsteady seed is left
+    out, and the text says so), their u_s, the mean and the spread with its own error
+    (0.035 / sqrt(2 (3 - 1)) = 0.0175); the realization section gives the spread model with
+    the points it was fitted on, and is empty without one."""
     from validation.scoring import report
+    from validation.scoring.families.thresholds import threshold_lines
 
-    row = lambda case, n, spread: {"case": case, "n_realizations": n, "realization_spread": spread,
-                                   "u_surface": 2.5, "u_surface_err": 0.07}
+    ensemble = {"name": "a", "box": 10.0, "n": 4, "n_steady": 3, "u_surface": [2.5, 2.6, 2.4],
+                "u_surface_err": [0.01, 0.01, 0.01], "mean": 2.5, "err": 0.07, "spread": 0.035}
+    lines = threshold_lines({"fits": [], "t_max_check": {}, "ensembles": [ensemble]})
+    assert ("- a (10 d box): 3 of 4 realizations steady (2.500 +- 0.010, 2.600 +- 0.010, 2.400 +- 0.010): "
+            "mean 2.500 +- 0.070, spread 3.5 +- 1.8 % per realization") in lines
+    assert any("left out of the mean and the spread" in line for line in lines)
     model = {"source": "spread model r = 0.021 +- 0.005 (h/hstop / 2)^-a", "points": [
-        {"name": "a", "x": 1.88, "area": 100.0, "n": 3, "spread": 0.035, "spread_err": 0.0175}]}
-    layers = [{"theta": 24, "cases": [row("a", 3, 0.035), row("b", 2, 0.02), row("c", 1, None)],
-               "spread_model": model}]
-    cases = [{"name": name, "status": "finished", "steady": {"reached": steady}}
-             for name, steady in (("a", True), ("a_s2", True), ("a_s3", False), ("a_s4", True), ("ab_s5", False))]
-    lines = report.realization_lines(layers, cases)
-    # a_s3 ran and never settled: left out of a's three, and counted (ab_s5 is another ensemble)
-    assert "| a | 1.88 | 100 | 3 | 2.500 ± 0.070 | 3.5 % ± 1.8 | yes | 1 |" in lines
-    assert "| b | - | - | 2 | 2.500 ± 0.070 | 2.0 % | no (n < 3) | 0 |" in lines
-    assert not any(line.startswith("| c |") for line in lines)
-    assert "The spread model r = 0.021 +- 0.005 (h/hstop / 2)^-a: every one-seed case's realization term." in lines
-    assert report.realization_lines([{"theta": 24, "cases": [row("c", 1, None)], "spread_model": None}]) == []
+        {"name": "a", "x": 1.88, "area": 100.0, "n": 3, "spread": 0.035, "spread_err": 0.0175},
+        {"name": "b", "x": None, "area": 100.0, "n": 4, "spread": 0.01, "spread_err": 0.004}]}
+    (heading, _, text, _) = report.spread_model_lines([{"theta": 24, "cases": [], "spread_model": None},
+                                                       {"theta": 22, "cases": [], "spread_model": model}])
+    assert heading == "## Realization spread"
+    assert text.startswith("The spread model r = 0.021 +- 0.005 (h/hstop / 2)^-a: every one-seed case's realization term.")
+    assert "a (h/hstop = 1.88, 100 d², n = 3): 3.5 ± 1.8 %; b (h/hstop unknown, 100 d², n = 4): 1.0 ± 0.4 %" in text
+    assert report.spread_model_lines([{"theta": 24, "cases": [], "spread_model": None}]) == []

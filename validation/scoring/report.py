@@ -4,7 +4,6 @@ study, each test family's section with its figures, every metric with its tolera
 figures and the leaderboard's bars. Units as in the data: lengths in d, velocities in
 √(gd), stresses in ρgd, angles in degrees, times in √(d/g)."""
 import math
-import re
 from pathlib import Path
 
 from dem_inputs.geometries import geometry_of
@@ -49,56 +48,30 @@ CHUTE_BULK_HEADING = ("- Steady chutes' bulk (3 d from base and surface) against
                       "chute vs simple shear (difference, in units of the combined 1 sigma):")
 
 
-def realization_lines(layers, cases=()):
-    """The report's realization section: every surface-speed ensemble of two seeds or more
-    (its h/hstop, base area, n, mean ± error and relative spread, validation.scoring.
-    realizations; the seeds that ran but never passed the steadiness test, left out) and
-    the spread model fitted on those of n ≥ MIN_ENSEMBLE, which every one-seed case's
-    error takes. Empty without an ensemble.
+def spread_model_lines(layers):
+    """The report's realization section: the spread model that every one-seed case's error
+    takes (validation.scoring.realizations, fitted by the flow family on the surface-speed
+    ensembles of n ≥ MIN_ENSEMBLE), with the points it was fitted on; the ensembles
+    themselves are listed in the thresholds section. Empty without a model.
 
     Parameters
     ----------
     layers : list of dict
         comparison.json's "flow" (per angle: its cases' rows and the spread model).
-    cases : list of dict, optional
-        comparison.json's case entries (name, status, steady): the unsteady seeds.
 
     Returns
     -------
     list of str
     """
-    rows = sorted((r for layer in layers for r in layer["cases"] if (r.get("n_realizations") or 1) >= 2),
-                  key=lambda r: r["case"])
-    if not rows:
-        return []
     model = next((layer["spread_model"] for layer in layers if layer.get("spread_model")), None)
-    points = {p["name"]: p for p in (model or {}).get("points", [])}
-    lines = ["## Realization spread", "",
-             "One DEM case is one sample: its seed draws the base, the packing and the diameters. The "
-             "ensembles below are one flow on several seeds; their u_s is the mean, its error the "
-             "t-corrected standard error with the block errors, and the spread the relative 1σ of one "
-             "realization beyond its time noise (± its own 1σ, s/√(2(n − 1))).", "",
-             "| ensemble | h/hstop | base (d²) | seeds | u_s (√(gd)) | spread | in the model | unsteady seeds |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        tag = re.compile(re.escape(r["case"]) + r"(_s\d+)?$")
-        unsteady = sum(1 for c in cases if tag.fullmatch(c["name"]) and c["status"] == "finished"
-                       and not (c.get("steady") or {}).get("reached"))
-        point = points.get(r["case"])
-        x = f"{point['x']:.2f}" if point and point.get("x") is not None else "-"
-        area = f"{point['area']:g}" if point else "-"
-        spread = "-" if r["realization_spread"] is None else (
-            f"{100 * r['realization_spread']:.1f} %" + (f" ± {100 * point['spread_err']:.1f}" if point else ""))
-        lines.append(f"| {r['case']} | {x} | {area} | {r['n_realizations']} | {r['u_surface']:.3f} ± "
-                     f"{r['u_surface_err']:.3f} | {spread} | {'yes' if point else 'no (n < 3)'} | {unsteady} |")
-    lines += ["", "Unsteady seeds ran but never passed the steadiness test (validation/campaigns: KE "
-              "drift within 5 % over the last window), so they are left out of the mean and the spread. "
-              "Near the threshold that keeps the realizations that settled: there the spread is a "
-              "lower bound.", ""]
-    lines += [(f"The {model['source']}: every one-seed case's realization term." if model else
-                   "No spread model: no ensemble of 3 seeds or more; one-seed cases carry their block "
-                   "errors alone, which understate the DEM's uncertainty."), ""]
-    return lines
+    if model is None:
+        return []
+    x = lambda point: "h/hstop unknown" if point["x"] is None else f"h/hstop = {point['x']:.2f}"
+    points = "; ".join(f"{p['name']} ({x(p)}, {p['area']:g} d², n = {p['n']}): {100 * p['spread']:.1f} "
+                       f"± {100 * p['spread_err']:.1f} %" for p in model["points"])
+    return ["## Realization spread", "",
+            f"The {model['source']}: every one-seed case's realization term. Fitted on {points} "
+            "(the ensembles and their unsteady seeds: the thresholds section).", ""]
 
 
 def convergence_lines(rows):
@@ -240,7 +213,7 @@ def write_report(out, metrics, summary, data):
         lines += ["![leaderboard](leaderboard.png)", ""]
     lines += calibration_section(data)
     lines += calibration_range.range_lines(data.get("calibration_ranges", []))
-    lines += realization_lines(data.get("flow", []), data.get("cases", []))
+    lines += spread_model_lines(data.get("flow", []))
     lines += convergence_lines(data.get("convergence", []))
     lines += [f"Figures show the {data['figure_parameters']} parameters' curves.", ""]
     for name, family in FAMILIES.items():

@@ -146,11 +146,17 @@ def threshold_lines(data):
         lines.append(f"- t_max check at {theta} deg: hstop {text(b)} judged at t = {check['t_max']:g}, "
                      f"{text(a)} at the trials' ends (a trial run past t = {check['t_max']:g} arrested or decided later)")
     if data["ensembles"]:
-        lines += ["", "Realizations (seeds: base, packing, diameters) of steady chutes, u_s in sqrt(g d):", ""]
+        lines += ["", "Realizations (seeds: base, packing, diameters) of steady chutes, u_s in sqrt(g d); "
+                  "the spread is one realization's relative 1 sigma beyond its time noise, +- its own 1 sigma "
+                  "(s/sqrt(2(n - 1))). A seed that never passed the steadiness test is left out of the mean "
+                  "and the spread: near the threshold that keeps the realizations that settled, and the "
+                  "spread there is a lower bound.", ""]
         for row in data["ensembles"]:
             values = ", ".join(f"{u:.3f} +- {e:.3f}" for u, e in zip(row["u_surface"], row["u_surface_err"]))
+            spread = row["spread"] or 0.0
             summary = ("" if row["mean"] is None or row["n_steady"] < 2 else
-                       f": mean {row['mean']:.3f} +- {row['err']:.3f}, spread {100 * (row['spread'] or 0):.1f} % per realization")
+                       f": mean {row['mean']:.3f} +- {row['err']:.3f}, spread {100 * spread:.1f} +- "
+                       f"{100 * spread / np.sqrt(2 * (row['n_steady'] - 1)):.1f} % per realization")
             lines.append(f"- {row['name']} ({row['box']:g} d box): {row['n_steady']} of {row['n']} realizations "
                          f"steady ({values or 'none yet'}){summary}")
     return lines
