@@ -399,3 +399,38 @@ def test_constant_volume_simple_shear_fills_its_target_phi(tmp_path):
     bulk = bulk_run(out, from_step=3000)
     assert bulk.control == "volume" and bulk.pressure_target is None and bulk.pressure_reached
     assert bulk.shear_rate == pytest.approx(bulk.shear_rate_requested, rel=1e-3)
+
+
+SPLIT = dict(h=2, v=0.2, lx=4, ly=28, settle_steps=20000, steps=2000, thermo_every=50,
+             dump_every=1000, profile_every=1000, profile_sample=50, restart_every=1000)
+
+
+def test_split_bottom_run_is_extended_with_its_halves_moving_on(tmp_path):
+    """A finished split-bottom run extended from its final restart (as a campaign extends an
+    unsteady one): LAMMPS keeps groups in a restart file, not regions, so every region the
+    production stage reads must be defined on a resume too (session 16: half_vx's region was
+    defined only on a fresh start, and both H = 4 extensions stopped at their first row).
+    Independent checks: the thermo series runs on without a gap, half_vx stays between the
+    halves' speeds (-v/2, v/2), and the +v/2 half's grains, moved by fix move, are displaced
+    by v/2 per unit time across the resume as before it (fix move takes its origin from the
+    restart file: a reset origin would jump them back)."""
+    run_dir = tmp_path / "split"
+    runner.run("split_bottom", run_dir, SPLIT, progress=None)
+    record = runner.run("split_bottom", run_dir, {"steps": 3000}, resume=True, progress=None)
+    assert record["status"] == "finished" and record["last_step"] == 3000
+    rows = rundir.read_thermo(run_dir / "thermo.csv")
+    assert np.array_equal(rows["step"], np.arange(0, 3001, 50))
+    assert np.all(np.abs(rows["half_vx"]) < SPLIT["v"] / 2)
+    dump = frames(run_dir / "dump.lammpstrj")
+    cols, first = dump[0]
+    i = {c: cols.index(c) for c in ("id", "type", "x", "y")}
+    def plus_half_x(step):
+        cols, a = dump[step]
+        a = a[np.argsort(a[:, i["id"]])]
+        base = a[:, i["type"]] == 2
+        middle = (a[:, i["y"]] > SPLIT["ly"] / 4 + 1.5) & (a[:, i["y"]] < 3 * SPLIT["ly"] / 4 - 1.5)
+        return a[base & middle, i["x"]]
+    dt = 1e-4
+    for step in (2000, 3000):  # before and after the resume (x unwrapped within lx: 0.03 d moved)
+        moved = np.median(plus_half_x(step) - plus_half_x(0))
+        assert moved == pytest.approx(SPLIT["v"] / 2 * step * dt, rel=1e-3)

@@ -205,12 +205,21 @@ def shear(p0, us, h, steps, purpose, base="standard", seed=DEFAULT_SEED):
                           "settle_steps": 2 * settle_steps(h), "steps": steps, **BASES[base], **seeded}}
 
 
+SPLIT_TRAVEL = 16.0
+"""d: the split-bottom's shortest steady window, in the halves' relative travel. The
+watched half_vx fluctuates per distance sheared: in the H = 4 pilots (seeds 12345 and 2,
+t = 25-400 at v = 0.04) its block means scatter by 4.8 % over 5 √(d/g) blocks, 3.7 % over
+25 and 3.0 % over 50 (slow, partly anticorrelated wandering of the zone), so a window of
+6 d (150 √(d/g), 19 per block) resolved its drift to about ±5 %, not the test's 2.5 %, and
+a chance excursion read as 'drifting' (seed 2: +11.7 ± 2.2 % over its last 150). Over
+16 d each of the test's 8 blocks spans 2 d of travel, beyond the wandering's scale."""
+
+
 def split_bottom(h, v, ly, steps, purpose, lx=8.0, seed=DEFAULT_SEED):
     """A linear split-bottom cell (dem_inputs/in.split_bottom): a layer of depth h (d) over
     base halves sliding at the relative speed v (√(gd)), in an lx × ly d doubly periodic
-    box (two zones, ly/2 apart), realization ``seed``. Its steady window spans 6 d of the
-    halves' relative travel, at least 30 √(d/g) (the drag, like a plate's, fluctuates per
-    distance sheared). Name split_h{h}_v{v}_L{ly}[_s{seed}].
+    box (two zones, ly/2 apart), realization ``seed``. Its steady window spans SPLIT_TRAVEL
+    of the halves' relative travel, at least 30 √(d/g). Name split_h{h}_v{v}_L{ly}[_s{seed}].
 
     Parameters
     ----------
@@ -231,7 +240,7 @@ def split_bottom(h, v, ly, steps, purpose, lx=8.0, seed=DEFAULT_SEED):
     """
     tag, seeded = realization(seed)
     return {"name": f"split_h{h:g}_v{v:g}_L{ly:g}{tag}", "deck": "split_bottom", "purpose": purpose,
-            "steady_window": max(30.0, 6.0 / v),
+            "steady_window": max(30.0, SPLIT_TRAVEL / v),
             "overrides": {"h": h, "v": v, "lx": lx, "ly": ly, "settle_steps": settle_steps(h),
                           "steps": steps, **seeded}}
 
