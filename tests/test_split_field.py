@@ -22,14 +22,14 @@ V, W0, LX, LY, H = 0.04, 2.0, 4.0, 20.0, 6
 NOISE = 0.004    # sqrt(g d): each grain's velocity fluctuation about the profile
 
 
-def zone_velocity(y):
+def zone_velocity(y, width=W0):
     """u_x of the synthetic cell written zone by zone, without split_distance: the split at
     ly/4 has the +v/2 half above it in y, the one at 3 ly/4 below it."""
     near_first = y < LY / 2
-    return np.where(near_first, V / 2 * erf((y - LY / 4) / W0), V / 2 * erf((3 * LY / 4 - y) / W0))
+    return np.where(near_first, V / 2 * erf((y - LY / 4) / width), V / 2 * erf((3 * LY / 4 - y) / width))
 
 
-def lattice_frame(rng, step, zone=None, anisotropy=1.0):
+def lattice_frame(rng, step, zone=None, anisotropy=1.0, width=W0):
     """One frame: grains on layers z = 0.5, 1.5, ... (one grain per d^2 per layer, x on a
     lattice, y at random; `zone` "first"/"second" puts them all in the half-cell of that split),
     vx = zone_velocity + noise, and per-atom virials c_sa = -stress x volume (the volume of
@@ -43,7 +43,7 @@ def lattice_frame(rng, step, zone=None, anisotropy=1.0):
     y = rng.uniform(low, high, len(x))
     z = layer + 0.5
     n = len(x)
-    vx = zone_velocity(y) + NOISE * rng.standard_normal(n)
+    vx = zone_velocity(y, width) + NOISE * rng.standard_normal(n)
     volume = np.pi / 6
     szz = RHO_P * volume * (H - layer - 0.5)   # lj stress: rho_p g x grain volume above per d^2
     cell = 1.0    # d^3 per grain (1 d^2 per grain in each layer, layers 1 d apart)
@@ -76,11 +76,12 @@ def write_insitu_field(path, frames, bin=0.5):
                 f.write(f"  {k} {row[0]:g} {row[1]:g} {row[2]:g} {row[3]:.9g} 0 0 0 0 0 0 0\n")
 
 
-def split_run(path, n_frames=10, seed=1, **frame):
+def split_run(path, n_frames=10, seed=1, widen=0.0, **frame):
     """A finished, steady split-bottom run directory of synthetic lattice frames, with its
-    in-situ field (write_insitu_field)."""
+    in-situ field (write_insitu_field); the zone's width grows by `widen` W0 over the frames."""
     rng = np.random.default_rng(seed)
-    frames = [lattice_frame(rng, 1000 * k, **frame) for k in range(n_frames + 1)]
+    frames = [lattice_frame(rng, 1000 * k, width=W0 * (1 + widen * k / n_frames), **frame)
+              for k in range(n_frames + 1)]
     write_run(path, frames)
     write_insitu_field(Path(path) / "profile_yz.chunk", frames)
     record = json.loads((Path(path) / PROVENANCE_NAME).read_text())
@@ -252,3 +253,29 @@ def test_insitu_field_matches_the_dump_on_a_short_lammps_run(tmp_path):
             z = (check.u_dump - shifted) / check.difference_err
         keep = compared & np.isfinite(z)
         assert np.mean(z[keep] ** 2) > 4
+
+
+def test_a_widening_zone_is_flagged_by_its_own_blocks(tmp_path):
+    """The field's own steadiness (W_surface_drift over its blocks): a zone that widens by 40 %
+    over the window is flagged, the steady one is not, and the drift read from the blocks is
+    the written one within 3 sigma: the line's rise over the window, 0.4 W0, relative to the
+    mean width 1.2 W0."""
+    steady = field_run(split_run(tmp_path / "steady", n_frames=20))
+    assert not any("drifts" in f for f in steady.flags)
+    assert abs(steady.W_surface_drift) < 3 * steady.W_surface_drift_err
+    widening = field_run(split_run(tmp_path / "widening", n_frames=20, widen=0.4))
+    expected = 0.4 / 1.2
+    assert abs(widening.W_surface_drift - expected) < 3 * widening.W_surface_drift_err
+    assert any("surface W drifts" in f for f in widening.flags)
+
+
+def test_the_surface_layer_moves_with_the_surface_continuously():
+    """surface_weights: for a surface anywhere between two bin centres the layer holds
+    SURFACE_LAYER of height and its weighted mean height is SURFACE_LAYER/2 below the surface
+    (a mask of whole bins jumped by a bin at each centre, session 16)."""
+    from validation.post.split_field import SURFACE_LAYER, surface_weights
+    z = 0.25 + 0.5 * np.arange(12)
+    for z_s in np.linspace(3.6, 4.4, 17):
+        w = surface_weights(z, z_s, 0.5)
+        assert w.sum() * 0.5 == pytest.approx(SURFACE_LAYER)
+        assert np.sum(w * z) / w.sum() == pytest.approx(z_s - SURFACE_LAYER / 2)

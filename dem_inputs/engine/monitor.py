@@ -207,18 +207,20 @@ def block_means(values, n_blocks=STEADY_BLOCKS):
     return np.array([b.mean() for b in np.array_split(values, n_blocks)])
 
 
-def drift(values):
+def drift(values, n_blocks=STEADY_BLOCKS):
     """(change, error): relative change of a series over its whole length, from the least-
-    squares line through its STEADY_BLOCKS block means, and the 1-sigma error of that change
+    squares line through its `n_blocks` block means, and the 1-sigma error of that change
     from the block means' scatter about the line (blocks much longer than the series'
     correlation time, ~2-6 sqrt(d/g) for chute KE, are independent). (nan, nan) when it
-    cannot be fitted: fewer values than blocks, or a value that is not finite (the window
+    cannot be fitted: fewer values than blocks (or 3), or a value that is not finite (the window
     verdict is then 'noisy', never 'steady').
 
     Parameters
     ----------
     values : array_like
         A series (one thermo column over the window).
+    n_blocks : int, optional
+        Blocks (len(values): the values are themselves independent block means).
 
     Returns
     -------
@@ -229,13 +231,13 @@ def drift(values):
         Its 1-sigma error (relative); inf when the mean is 0.
     """
     values = np.asarray(values, dtype=float)
-    if len(values) < STEADY_BLOCKS or not np.all(np.isfinite(values)):
+    if len(values) < max(n_blocks, 3) or not np.all(np.isfinite(values)):
         return np.nan, np.nan
-    means = block_means(values)
+    means = block_means(values, n_blocks)
     scale = abs(means.mean())
     if scale == 0:
         return np.inf, np.inf
-    x = (np.arange(STEADY_BLOCKS) + 0.5) / STEADY_BLOCKS   # block centres, fraction of the window
+    x = (np.arange(n_blocks) + 0.5) / n_blocks   # block centres, fraction of the window
     (slope, _), cov = np.polyfit(x, means / scale, 1, cov=True)
     return float(slope), float(np.sqrt(cov[0, 0]))
 

@@ -53,6 +53,7 @@ from MDAnalysis.analysis.base import AnalysisBase
 from scipy.optimize import curve_fit
 from scipy.special import erf
 
+from dem_inputs.engine.monitor import drift
 from rheo_model.units import PHI_UNITS, RHO_P
 from validation.post.dumps import STRESS_COLUMNS, open_dump, open_run
 from validation.post.profiles import DepthProfileAnalysis, block_error
@@ -60,8 +61,14 @@ from validation.post.profiles import DepthProfileAnalysis, block_error
 INSITU_FIELD_NAME = "profile_yz.chunk"
 """The deck's in-situ (y, z) field: fix ave/chunk on bin/2d y z (LAMMPS coordinates)."""
 SURFACE_LAYER = 1.0
-"""d: the surface profile is that of the grains whose centres lie in the bins between
-z_surface - SURFACE_LAYER and z_surface (the top grain layer), z_surface the free surface."""
+"""d: the surface profile is that of the grains whose centres lie between z_surface -
+SURFACE_LAYER and z_surface (the top grain layer), z_surface the free surface: each bin
+weighted by the fraction of it inside that layer (`surface_weights`)."""
+W_DRIFT_TOL = 0.1
+"""Largest relative drift of the surface W over the window's blocks (`W_surface_drift`) for
+the field to count as steady by its own measure: the field check beside the monitor's on
+half_vx, to which W is about five times as sensitive (half_vx falls by ~0.1 W/(ly/4) of v/2
+as the zone widens); 10 % of W is 0.2-0.5 d, about one bin."""
 LITHOSTATIC_TOL = 0.1
 """Largest relative deviation of p(z) from the layer's weight above z, over the checked
 heights (LITHOSTATIC_BASE above the base to where one grain layer's weight lies above),
@@ -420,13 +427,17 @@ class SplitField:
     positive on the +v/2 side), d; z: (n_z,) bin centres above the base's top layer, d;
     u, u_err: (n_y, n_z) mass-weighted u_x and its block error, sqrt(g d) (NaN: empty);
     n_grains: (n_y, n_z) mean grain centres per bin and frame (both zones together).
-    The surface profile: u_surface, u_surface_err (n_y,) over the bins with centres in
-    surface_z = (lo, hi), d, the top SURFACE_LAYER below z_surface (the free surface, d:
-    free_surface of phi); its fit W_surface, W_surface_err, y_c_surface, y_c_surface_err
-    (d), chi2_dof_surface; W_surface_blocks_err, y_c_surface_blocks_err: the standard
-    errors of W and y_c over fits to each block's surface profile alone (d; NaN if a
-    block's fit fails): the bins share the grains' collective motion, which the fit's
-    errors ignore (on the pilot, h 4: 0.24 against the fit's 0.07 d for W).
+    The surface profile: u_surface, u_surface_err (n_y,) of the grains with centres in
+    surface_z = (z_surface - SURFACE_LAYER, z_surface), d (z_surface the free surface, d:
+    free_surface of phi; `surface_weights`); its fit W_surface, W_surface_err, y_c_surface,
+    y_c_surface_err (d), chi2_dof_surface; W_surface_blocks_err, y_c_surface_blocks_err:
+    the standard errors of W and y_c over fits to each block's surface profile alone (d;
+    NaN if a block's fit fails): the bins share the grains' collective motion, which the
+    fit's errors ignore (on the pilot, h 4: 0.24 against the fit's 0.07 d for W);
+    W_surface_blocks (n_blocks,) those fits' W, d, and W_surface_drift, W_surface_drift_err
+    their relative change over the window along a fitted line and its 1-sigma error
+    (dem_inputs.engine.monitor.drift): the field's own steadiness, flagged when it exceeds
+    W_DRIFT_TOL by more than 2 sigma.
     Each height's fit: W_z, W_z_err, y_c_z, y_c_z_err (d), chi2_dof_z (n_z,), NaN where
     not fitted (above z_surface, or too few bins); I_centre: the inertial number at the
     zone's centre, (v / (sqrt(pi) W_z)) / sqrt(phi_u p), the erf's largest shear rate.
@@ -459,6 +470,9 @@ class SplitField:
     W_surface: float
     W_surface_err: float
     W_surface_blocks_err: float
+    W_surface_blocks: np.ndarray
+    W_surface_drift: float
+    W_surface_drift_err: float
     y_c_surface: float
     y_c_surface_err: float
     y_c_surface_blocks_err: float
@@ -526,23 +540,24 @@ def summary_line(field):
             f"(blocks: +- {num(f['W_surface_blocks_err'], '.2g')}), y_c = "
             f"{num(f['y_c_surface'], '+.2g')} +- {num(f['y_c_surface_err'], '.2g')} d (blocks: "
             f"+- {num(f['y_c_surface_blocks_err'], '.2g')}), chi2/dof "
-            f"{num(f['chi2_dof_surface'], '.2g')} (surface bins z = {f['surface_z'][0]:.2f}-"
-            f"{f['surface_z'][1]:.2f} d); p lithostatic to {num(litho['deviation'], '.1%')} "
+            f"{num(f['chi2_dof_surface'], '.2g')} (surface layer z = {f['surface_z'][0]:.2f}-"
+            f"{f['surface_z'][1]:.2f} d; over the blocks W drifts {num(f.get('W_surface_drift'), '+.0%')} "
+            f"+- {num(f.get('W_surface_drift_err'), '.0%')}); p lithostatic to {num(litho['deviation'], '.1%')} "
             f"(sigma_zz {num(litho['deviation_zz'], '.1%')}) over z = {num(litho['z_range'][0], '.2f')}-"
             f"{num(litho['z_range'][1], '.2f')} d; zones "
             f"{'separate' if f['zones_separate'] else 'NOT separate'} (ly/4 = {f['half_cell']:g} d, "
             f"{ZONE_SEPARATION:g} W = {num(f['zone_width'] and ZONE_SEPARATION * f['zone_width'], '.3g')} d)")
 
 
-def _fit_surface(y, sums, layer, v):
-    """(profile u, u_err, ErfFit, block-spread errors of W and y_c) of the bins `layer` (a z
-    slice)."""
-    merged = sums[:, :, layer].sum(2)
+def _fit_surface(y, sums, weights, v):
+    """(profile u, u_err, ErfFit, block-spread errors of W and y_c, each block's W) of the
+    bins weighted by `weights` (one per z bin)."""
+    merged = (sums * weights[None, None, :, None]).sum(2)
     u, u_err = velocity_field(merged)
     fit = fit_erf(y, u, u_err, v)
     blocks = [fit_erf(y, b, np.ones_like(b), v) for b in block_velocities(merged)]  # equal weights
     spread = block_error(np.array([[f.W, f.y_c] for f in blocks]))
-    return u, u_err, fit, float(spread[0]), float(spread[1])
+    return u, u_err, fit, float(spread[0]), float(spread[1]), np.array([f.W for f in blocks])
 
 
 def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIELD_BLOCKS,
@@ -576,17 +591,21 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIE
     z = profile.z
     u, u_err = velocity_field(sums)
     z_surface = free_surface(z, profile.phi)
-    layer = surface_layer(z, z_surface)
-    u_s, u_s_err, surface, W_blocks_err, y_c_blocks_err = _fit_surface(y, sums, layer, v)
+    u_s, u_s_err, surface, W_blocks_err, y_c_blocks_err, W_blocks = _fit_surface(
+        y, sums, surface_weights(z, z_surface, bin), v)
+    W_drift, W_drift_err = drift(W_blocks, n_blocks=len(W_blocks))
+    if abs(W_drift) - 2 * W_drift_err > W_DRIFT_TOL:
+        flags = (*flags, f"surface W drifts {W_drift:+.0%} +- {W_drift_err:.0%} over the window")
     depth = _depth_fields(y, u, u_err, v, z_surface, profile, bin, phi_units)
     widest = np.r_[surface.W, depth["W_z"]]
     widest = float(np.nanmax(widest)) if np.isfinite(widest).any() else np.nan
     steps = index.steps[start:]
     return SplitField(
         y=y, z=z, u=u, u_err=u_err, n_grains=sums[..., 2].sum(0) / n_frames,
-        z_surface=z_surface, surface_z=(float(z[layer][0]), float(z[layer][-1])),
+        z_surface=z_surface, surface_z=(z_surface - SURFACE_LAYER, z_surface),
         u_surface=u_s, u_surface_err=u_s_err, W_surface=surface.W, W_surface_err=surface.W_err,
-        W_surface_blocks_err=W_blocks_err, y_c_surface=surface.y_c,
+        W_surface_blocks_err=W_blocks_err, W_surface_blocks=W_blocks, W_surface_drift=W_drift,
+        W_surface_drift_err=W_drift_err, y_c_surface=surface.y_c,
         y_c_surface_err=surface.y_c_err, y_c_surface_blocks_err=y_c_blocks_err,
         chi2_dof_surface=surface.chi2_dof, **depth,
         zones_separate=bool(ly / 4 >= ZONE_SEPARATION * widest), zone_width=widest,
@@ -607,11 +626,27 @@ def window_start(index, from_step, n_blocks, source):
     return start
 
 
-def surface_layer(z, z_surface):
-    """The bins (centres z, d above the base) of the surface layer: within SURFACE_LAYER
-    below the free surface `z_surface`, or the highest bin below it if none is."""
-    layer = (z > z_surface - SURFACE_LAYER) & (z < z_surface)
-    return layer if layer.any() else z == z[z < z_surface][-1]
+def surface_weights(z, z_surface, bin):
+    """Each bin's share of the surface layer (SURFACE_LAYER below the free surface
+    `z_surface`): the fraction of the bin (centres z, width `bin`, d) inside it. It moves
+    with z_surface continuously, where a mask of whole bins jumped by a bin (0.5 d) when the
+    surface crossed a bin's centre: the two H = 4 seeds' surfaces, 4.29 and 4.21 d, took
+    layers a bin apart.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        Bin centres above the base, d.
+    z_surface, bin : float
+        d.
+
+    Returns
+    -------
+    numpy.ndarray
+        Weights in [0, 1], summing to SURFACE_LAYER / bin when the layer lies inside the bins.
+    """
+    lo, hi = z_surface - SURFACE_LAYER, z_surface
+    return np.clip((np.minimum(z + bin / 2, hi) - np.maximum(z - bin / 2, lo)) / bin, 0.0, 1.0)
 
 
 def _accumulate(universe, index, z_ref, ly, bin, n_blocks, phi_units, source, start):
