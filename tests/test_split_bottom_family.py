@@ -25,7 +25,7 @@ U_ERR = 0.01 * V / 2   # 1 % of V/2 per bin: the pilot's block errors are of thi
 W_ERR = 0.1            # d, the synthetic W errors (the pilot's fit error is 0.07 d)
 
 
-def synthetic_field(h, velocity, widths):
+def synthetic_field(h, velocity, widths, v=V):
     """A field.json dict on 0.5 d bins: u = velocity(y', z) with U_ERR, W(z) = widths(z)."""
     y = np.arange(-LY / 4 + BIN / 2, LY / 4, BIN)
     z = np.arange(BIN / 2, h, BIN)
@@ -34,20 +34,21 @@ def synthetic_field(h, velocity, widths):
     return {"y": y.tolist(), "z": z.tolist(), "u": velocity(yy, zz).tolist(),
             "u_err": np.full(yy.shape, U_ERR).tolist(), "W_surface": float(widths(np.array([h]))[0]),
             "W_surface_err": W_ERR, "W_surface_blocks_err": W_ERR / 2, "W_z": w_z.tolist(),
-            "W_z_err": np.full(z.shape, W_ERR).tolist(), "h": h, "z_surface": h, "v": V, "ly": LY, "lx": 8.0, "bin": BIN}
+            "W_z_err": np.full(z.shape, W_ERR).tolist(), "h": h, "z_surface": h, "v": v, "ly": LY, "lx": 8.0, "bin": BIN}
 
 
 def case_of(name, field):
     provenance = {"deck": "split_bottom", "status": "finished", "steady": {"reached": True, "from_step": 0},
-                  "geometry": {"h": field["h"], "ly": LY, "lx": 8.0}, "parameters": {"h": field["h"], "v": V}}
+                  "geometry": {"h": field["h"], "ly": LY, "lx": 8.0, "v": field["v"]},
+                  "parameters": {"h": field["h"], "v": field["v"]}}
     return DemCase(name, provenance, None, {"step": [0, 100]}, None, None, field)
 
 
-def ngf_field(h):
+def ngf_field(h, v=V):
     """NGF's own solution as a DEM field: u at the bin centres, its W(z)."""
-    model = model_field(SplitBottomCell(h, LY, V, 1.0), NGF())
+    model = model_field(SplitBottomCell(h, LY, v, 1.0), NGF())
     return synthetic_field(h, lambda y, z: model.velocity_at(y + LY / 4, z),
-                           lambda z: np.interp(z, model.profile.heights, model.profile.widths))
+                           lambda z: np.interp(z, model.profile.heights, model.profile.widths), v)
 
 
 def erf_field(h, prefactor=0.8):
@@ -127,6 +128,24 @@ def test_two_seeds_at_one_depth_are_one_ensemble_with_their_spread():
     low, high = (np.polyfit(np.log([2, 3, 4]), np.log([0.8 * 2 ** (2 / 3), 0.8 * 3 ** (2 / 3), f * 4 ** (2 / 3)]), 1)[0]
                  for f in (0.8, 0.84))
     assert low < exponent < high
+
+
+def test_the_rate_check_separates_a_rate_independent_zone_from_the_local_law():
+    """H = 4 d at V and 2V, each NGF's own field: the DEM ratio W(2V)/W(V) is NGF's (1.01),
+    which NGF passes; the regularised local law's zone widens as V^(1/3) (ratio 1.24, the
+    rate dependence its W comes from), beyond 2 sigma of the ratio (0.07 from W_ERR on each W):
+    it fails. Two speeds are two ensembles, never one."""
+    cases = [case_of("sb_h4", ngf_field(4.0)), case_of("sb_h4_fast", ngf_field(4.0, 2 * V))]
+    metrics, data = split_bottom_test(cases, {"ngf": NGF(), "local": LocalMuI(), "nonlocal": SelfActivated()})
+    assert len(data["cases"]) == 2
+    m = by_name(metrics)
+    subject = f"h4_v{2 * V:g}_over_v{V:g}"
+    ngf, local = m[subject, "W_rate_ratio", "ngf"], m[subject, "W_rate_ratio", "local"]
+    assert ngf.dem == pytest.approx(ngf.model, rel=1e-3) and ngf.passed
+    assert local.model == pytest.approx(1.24, abs=0.03) and not local.passed
+    assert ngf.dem_err == pytest.approx(ngf.dem * np.hypot(W_ERR / 2.0, W_ERR / 2.0), rel=0.05)
+    undefined = m[subject, "W_rate_ratio", "nonlocal"]
+    assert undefined.model is None and undefined.missing.startswith("not defined for this geometry")
 
 
 def _drawing():

@@ -18,7 +18,13 @@ the deck's fill height h only where z_surface is not finite):
   bin)², over the bins with 0 < z ≤ H;
 - per speed v with 3 depths or more, ``W_exponent``: the slope of log W against log H at
   the surface (DEM by least squares weighted by W_err/W, metrics.slope_metric), one point
-  per ensemble.
+  per ensemble;
+- per depth h run at two speeds or more, ``W_rate_ratio``: W at the fastest over W at the
+  slowest speed (the quasi-static check of issue #31: 1 for a rate-independent zone, the
+  DEM's within its errors; a regularised local law's zone narrows with V toward the grid,
+  rheo_model.antiplane: W ∝ V^(1/3), 1.24 for V doubled at H = 4 d, NGF's 1.01), its error
+  from the two W's (each with its realization term), tolerance 2σ: the bins and the fit
+  are the same at both speeds, so their reading cancels in the ratio.
 
 The two χ² metrics compare the law with the field of the ensemble's first seed (its field
 alone; the bins of two realizations need not coincide), and say so.
@@ -41,7 +47,7 @@ from rheo_model.errors import ConvergenceError, ModelValidityError
 from validation.scoring.families.base import Family, scored_by
 from validation.scoring.figures import MARKERS, STYLES, legend, plain_log_ticks, pyplot, save
 from validation.scoring.metrics import Metric, compared, slope_metric
-from validation.scoring.realizations import Realizations, ensembles, seed_of
+from validation.scoring.realizations import RealizationValue, Realizations, ensembles, seed_of
 
 RESOLUTION = 4.0
 """Grid points per d of the model solves: NGF's W at 4 is within 0.4 % of 8 points per d, the
@@ -173,6 +179,31 @@ def exponent_metrics(rows, laws):
     return metrics
 
 
+def rate_metrics(rows, laws):
+    """W at the fastest over W at the slowest speed per deck depth h run at two speeds or
+    more, DEM vs each law (module doc)."""
+    metrics = []
+    for h in sorted({r["h"] for r in rows}):
+        group = sorted((r for r in rows if r["h"] == h), key=lambda r: r["v"])
+        if len({r["v"] for r in group}) < 2:
+            continue
+        slow, fast = group[0], group[-1]
+        ratio = fast["W"] / slow["W"]
+        err = ratio * float(np.hypot(fast["W_err"] / fast["W"], slow["W_err"] / slow["W"]))
+        dem = RealizationValue(ratio, err, min(fast["n_realizations"], slow["n_realizations"]), None,
+                               f"W of {fast['case']} over W of {slow['case']}, each with its realization "
+                               f"term ({fast['spread_source']}; {slow['spread_source']})", (), ())
+        for law in laws:
+            w_fast, w_slow = fast["models"][law].get("W"), slow["models"][law].get("W")
+            missing = "; ".join(sorted({m["missing"] for m in (fast["models"][law], slow["models"][law])
+                                        if "missing" in m})) or None
+            model = None if missing else w_fast / w_slow
+            metrics.append(compared("split_bottom", f"h{h:g}_v{fast['v']:g}_over_v{slow['v']:g}", "W_rate_ratio",
+                                    law, dem, model, 0.0, "2 sigma of the ratio (the same bins and fit at "
+                                    "both speeds: no reading term)", missing))
+    return metrics
+
+
 def _model_record(model):
     """The figure's record of a law's field: y' (d, from the split), z, u, W, W(z); or its reason."""
     if isinstance(model, str):
@@ -211,7 +242,8 @@ def split_bottom_test(cases, rheologies, density=1.0, realizations=None):
         field, width = members[0].field, widths[name]
         depth = float(np.mean([layer_depth(c.field) for c in members]))
         cell = SplitBottomCell(depth, float(field["ly"]), float(field["v"]), density)
-        row = {"case": name, "cases": [c.name for c in members], "H": cell.H, "v": field["v"], "ly": field["ly"],
+        row = {"case": name, "cases": [c.name for c in members], "H": cell.H, "h": field["h"], "v": field["v"],
+               "ly": field["ly"],
                "bin": field["bin"], "y": field["y"], "z": field["z"], "u": field["u"], "u_err": field["u_err"],
                "W": width.mean, "W_err": width.err, "n_realizations": width.n,
                "realization_spread": width.spread, "spread_source": width.source,
@@ -221,7 +253,7 @@ def split_bottom_test(cases, rheologies, density=1.0, realizations=None):
             row["models"][law] = _model_record(model)
             metrics += case_metrics(name, members, width, law, model)
         rows.append(row)
-    metrics += exponent_metrics(rows, list(rheologies))
+    metrics += exponent_metrics(rows, list(rheologies)) + rate_metrics(rows, list(rheologies))
     return metrics, {"density": density, "laws": list(rheologies), "cases": rows}
 
 
