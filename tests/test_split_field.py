@@ -148,7 +148,8 @@ def test_lithostatic_pressure_on_synthetic_stresses(tmp_path):
     # sigma_xx = sigma_yy = sigma_zz / 2: p = 2/3 of the weight, sigma_zz still the weight
     half = field_run(split_run(tmp_path / "aniso", anisotropy=0.5), bin=1.0).lithostatic
     assert half["deviation"] == pytest.approx(1 / 3, abs=1e-3) and not half["holds"]
-    assert half["deviation_zz"] < 1e-6
+    assert half["deviation_zz"] < 1e-6 and half["holds_zz"]
+    assert half["lateral_ratio"] == pytest.approx(0.5, abs=1e-3) and litho["lateral_ratio"] == pytest.approx(1, abs=1e-3)
 
 
 def test_process_case_writes_field_json_and_load_case_reads_it(tmp_path):

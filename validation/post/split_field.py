@@ -382,13 +382,19 @@ class Lithostatic:
     """p(z) and sigma_zz(z) against the weight above z (`weight_above`) over the checked
     heights z_range (d): deviation = largest |s - weight| / weight there (p: trace/3;
     zz: sigma_zz), kinetic_fraction = largest kinetic part of p over p there, holds =
-    deviation <= tol."""
+    deviation <= tol (p), holds_zz = deviation_zz <= tol (sigma_zz: the vertical force
+    balance, and the continuum cell's P, rheo_model.SplitBottomCell, the weight);
+    lateral_ratio = the mean over those heights of (sigma_xx + sigma_yy) / (2 sigma_zz) =
+    (3 p - sigma_zz) / (2 sigma_zz): 1 for isotropic normal stresses, below 1 where p falls
+    short of the weight."""
     deviation: float
     deviation_zz: float
     kinetic_fraction: float
     z_range: tuple
     tol: float
     holds: bool
+    holds_zz: bool = False
+    lateral_ratio: float = float("nan")
 
 
 def lithostatic_check(z, pressure, normal_stress, kinetic_pressure, weight, tol=LITHOSTATIC_TOL):
@@ -410,13 +416,15 @@ def lithostatic_check(z, pressure, normal_stress, kinetic_pressure, weight, tol=
     """
     checked = (z >= LITHOSTATIC_BASE) & (weight >= 1.0)
     if not checked.any():
-        return Lithostatic(np.nan, np.nan, np.nan, (np.nan, np.nan), tol, False)
+        return Lithostatic(np.nan, np.nan, np.nan, (np.nan, np.nan), tol, False, False, np.nan)
     w = weight[checked]
     dev = float(np.nanmax(np.abs(pressure[checked] - w) / w))
     dev_zz = float(np.nanmax(np.abs(normal_stress[checked] - w) / w))
     kinetic = float(np.nanmax(kinetic_pressure[checked] / pressure[checked]))
+    zz = normal_stress[checked]
+    lateral = float(np.nanmean((3 * pressure[checked] - zz) / (2 * zz)))
     return Lithostatic(dev, dev_zz, kinetic, (float(z[checked][0]), float(z[checked][-1])),
-                       tol, bool(dev <= tol))
+                       tol, bool(dev <= tol), bool(dev_zz <= tol), lateral)
 
 
 @dataclass
@@ -543,7 +551,8 @@ def summary_line(field):
             f"{num(f['chi2_dof_surface'], '.2g')} (surface layer z = {f['surface_z'][0]:.2f}-"
             f"{f['surface_z'][1]:.2f} d; over the blocks W drifts {num(f.get('W_surface_drift'), '+.0%')} "
             f"+- {num(f.get('W_surface_drift_err'), '.0%')}); p lithostatic to {num(litho['deviation'], '.1%')} "
-            f"(sigma_zz {num(litho['deviation_zz'], '.1%')}) over z = {num(litho['z_range'][0], '.2f')}-"
+            f"(sigma_zz {num(litho['deviation_zz'], '.1%')}; (sigma_xx + sigma_yy)/2 sigma_zz "
+            f"{num(litho.get('lateral_ratio'), '.2f')}) over z = {num(litho['z_range'][0], '.2f')}-"
             f"{num(litho['z_range'][1], '.2f')} d; zones "
             f"{'separate' if f['zones_separate'] else 'NOT separate'} (ly/4 = {f['half_cell']:g} d, "
             f"{ZONE_SEPARATION:g} W = {num(f['zone_width'] and ZONE_SEPARATION * f['zone_width'], '.3g')} d)")
