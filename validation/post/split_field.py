@@ -558,15 +558,23 @@ def summary_line(field):
             f"{ZONE_SEPARATION:g} W = {num(f['zone_width'] and ZONE_SEPARATION * f['zone_width'], '.3g')} d)")
 
 
-def _fit_surface(y, sums, weights, v):
-    """(profile u, u_err, ErfFit, block-spread errors of W and y_c, each block's W) of the
-    bins weighted by `weights` (one per z bin)."""
+def _surface_fields(y, sums, weights, v):
+    """(the SplitField entries of the surface profile, the bins weighted by `weights` (one
+    per z bin): its fit, the fits to each block, W's drift over them; the drift's flag or
+    None)."""
     merged = (sums * weights[None, None, :, None]).sum(2)
     u, u_err = velocity_field(merged)
     fit = fit_erf(y, u, u_err, v)
     blocks = [fit_erf(y, b, np.ones_like(b), v) for b in block_velocities(merged)]  # equal weights
     spread = block_error(np.array([[f.W, f.y_c] for f in blocks]))
-    return u, u_err, fit, float(spread[0]), float(spread[1]), np.array([f.W for f in blocks])
+    W_blocks = np.array([f.W for f in blocks])
+    W_drift, W_drift_err = drift(W_blocks, n_blocks=len(W_blocks))
+    flag = (f"surface W drifts {W_drift:+.0%} +- {W_drift_err:.0%} over the window"
+            if abs(W_drift) - 2 * W_drift_err > W_DRIFT_TOL else None)
+    return dict(u_surface=u, u_surface_err=u_err, W_surface=fit.W, W_surface_err=fit.W_err,
+                W_surface_blocks_err=float(spread[0]), W_surface_blocks=W_blocks, W_surface_drift=W_drift,
+                W_surface_drift_err=W_drift_err, y_c_surface=fit.y_c, y_c_surface_err=fit.y_c_err,
+                y_c_surface_blocks_err=float(spread[1]), chi2_dof_surface=fit.chi2_dof), flag
 
 
 def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIELD_BLOCKS,
@@ -600,28 +608,19 @@ def split_field(universe, index, z_ref, params, from_step, bin=0.5, n_blocks=FIE
     z = profile.z
     u, u_err = velocity_field(sums)
     z_surface = free_surface(z, profile.phi)
-    u_s, u_s_err, surface, W_blocks_err, y_c_blocks_err, W_blocks = _fit_surface(
-        y, sums, surface_weights(z, z_surface, bin), v)
-    W_drift, W_drift_err = drift(W_blocks, n_blocks=len(W_blocks))
-    if abs(W_drift) - 2 * W_drift_err > W_DRIFT_TOL:
-        flags = (*flags, f"surface W drifts {W_drift:+.0%} +- {W_drift_err:.0%} over the window")
+    surface, drifting = _surface_fields(y, sums, surface_weights(z, z_surface, bin), v)
     depth = _depth_fields(y, u, u_err, v, z_surface, profile, bin, phi_units)
-    widest = np.r_[surface.W, depth["W_z"]]
+    widest = np.r_[surface["W_surface"], depth["W_z"]]
     widest = float(np.nanmax(widest)) if np.isfinite(widest).any() else np.nan
     steps = index.steps[start:]
     return SplitField(
         y=y, z=z, u=u, u_err=u_err, n_grains=sums[..., 2].sum(0) / n_frames,
-        z_surface=z_surface, surface_z=(z_surface - SURFACE_LAYER, z_surface),
-        u_surface=u_s, u_surface_err=u_s_err, W_surface=surface.W, W_surface_err=surface.W_err,
-        W_surface_blocks_err=W_blocks_err, W_surface_blocks=W_blocks, W_surface_drift=W_drift,
-        W_surface_drift_err=W_drift_err, y_c_surface=surface.y_c,
-        y_c_surface_err=surface.y_c_err, y_c_surface_blocks_err=y_c_blocks_err,
-        chi2_dof_surface=surface.chi2_dof, **depth,
+        z_surface=z_surface, surface_z=(z_surface - SURFACE_LAYER, z_surface), **surface, **depth,
         zones_separate=bool(ly / 4 >= ZONE_SEPARATION * widest), zone_width=widest,
         half_cell=ly / 4, v=v, lx=float(params["lx"]), ly=ly, h=float(params["h"]),
         z_ref=float(z_ref), bin=float(bin), n_blocks=int(n_blocks), n_frames=int(len(steps)),
         steps=(int(steps[0]), int(steps[-1])), phi_units=float(phi_units), source=str(source),
-        flags=tuple(flags))
+        flags=tuple(flags) + ((drifting,) if drifting else ()))
 
 
 def window_start(index, from_step, n_blocks, source):
