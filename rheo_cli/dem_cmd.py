@@ -17,7 +17,7 @@ from dem_inputs.engine import monitor
 from dem_inputs.geometries import by_cli_name, geometry_of
 from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_MIN_TIME, SIMPLE_SHEAR_TRANSIENT
 from rheo_cli.output import BadInput, Unavailable, check_folder, check_number, emit
-from rheo_model.units import PHI_UNITS, from_lammps_stress, shear_rate
+from rheo_model.units import PHI_UNITS, shear_rate
 
 PROFILE_BLOCKS = 5
 """Frames the default `rheo dem profile` needs in the window (its --blocks)."""
@@ -341,8 +341,8 @@ def run_command(args):
     Returns
     -------
     int
-        The exit status: 3 if the run did not finish or arrest; for a simple-shear run that
-        of :func:`write_bulk`, for a split-bottom run that of :func:`write_field`; else 0.
+        The exit status: 3 if the run did not finish or arrest; else that of
+        :func:`write_measurement` (0 for a run whose measurement the run does not write).
     """
     check_options(args)
     from dem_inputs.engine import runner
@@ -378,53 +378,7 @@ def run_command(args):
         print(f"rheo: warning: {line}", file=sys.stderr)
     if record["status"] not in ("finished", "arrested"):
         return 3
-    measurement = geometry_of(deck).measurement
-    if measurement == "bulk":
-        return write_bulk(record, args.steady_tol)
-    return write_field(record, args.steady_tol) if measurement == "field" else 0
-
-
-def write_field(record, tol):
-    """field.json (validation.post.split_field.SplitField over the steady window, with its
-    in-situ cross-check) in a finished, steady split-bottom run's folder, and its one-line
-    summary (W at the surface) on stderr; a run not steady gets a warning and no field.json.
-
-    Parameters
-    ----------
-    record : dict
-        The run's provenance.
-    tol : float
-        The largest relative drift (--steady-tol; the runner has judged the window).
-
-    Returns
-    -------
-    int
-        The exit status: 0 (the run itself finished; `rheo dem field --allow-unsteady`
-        averages an unsteady one); a window that cannot be averaged (fewer frames than
-        blocks) is a warning too.
-    """
-    from dem_inputs.engine import rundir
-    from dem_inputs.engine.errors import deliberate
-    from rheo_model.results import to_jsonable
-    from validation.post import MEASUREMENTS
-    from validation.post.split_field import summary_line
-
-    run_dir = Path(record["run_dir"])
-    measured = MEASUREMENTS["field"]
-    try:
-        result = measured.measure(run_dir, record, rundir.read_thermo(run_dir / rundir.THERMO), tol)
-    except ValueError as err:   # the steady window cannot be averaged (too few frames, ...)
-        if not deliberate(err):
-            raise
-        print(f"rheo: warning: no {measured.file}: {err}", file=sys.stderr)
-        return 0
-    if result is None:
-        print(f"rheo: warning: the run did not reach steady state: no {measured.file} (run longer, "
-              f"--until-steady, or `rheo dem field {run_dir} --allow-unsteady`)", file=sys.stderr)
-        return 0
-    rundir.write_atomic(run_dir / measured.file, json.dumps(to_jsonable(result)))
-    print(f"field: {summary_line(result)} -> {run_dir / measured.file}", file=sys.stderr)
-    return 0
+    return write_measurement(record, args.steady_tol)
 
 
 def recorded_command_line(deck, overrides, resume):
@@ -448,44 +402,61 @@ def recorded_command_line(deck, overrides, resume):
     return f"{typed}  # deck defaults: {used}" if used else typed
 
 
-def write_bulk(record, tol):
-    """bulk.json (validation.post.bulk.BulkResult and its window verdict) in a finished
-    simple-shear run's folder; exit status 3, with a warning, when the window drifts (no
-    bulk value) or the box did not hold its p0 (the bulk.json says pressure_reached: false).
+def write_measurement(record, tol):
+    """The file of a finished run's measurement that `rheo dem run` writes
+    (validation.post.MEASUREMENTS, Measurement.written_by_run: a simple shear's bulk.json, a
+    split-bottom field.json) in its folder, and its one-line summary on stderr; a run
+    without one (not steady, a drifting window, a window too short to average) gets a
+    warning and no file.
 
     Parameters
     ----------
     record : dict
         The run's provenance.
     tol : float
-        The largest relative drift (--steady-tol).
+        The largest relative drift (--steady-tol; the runner has judged the window).
 
     Returns
     -------
     int
-        The exit status: 0, or 3 (also when the run ends inside its start-up transient).
+        The exit status: 0, or 3 where the measurement says so (Measurement.missing: a
+        simple shear without a bulk value, also when its window cannot be averaged;
+        Measurement.warning: a box that missed its p0, whose bulk.json says
+        pressure_reached: false); 0 for a measurement the run does not write (a depth
+        profile: `rheo dem profile`).
     """
     from dem_inputs.engine import rundir
-    from rheo_model.results import to_jsonable
-    from validation.post.bulk import pressure_warning, steady_bulk
+    from dem_inputs.engine.errors import deliberate
+    from validation.post import MEASUREMENTS
 
+    measured = MEASUREMENTS[geometry_of(record["deck"]).measurement]
+    if not measured.written_by_run:
+        return 0
     run_dir = Path(record["run_dir"])
     rows = rundir.read_thermo(run_dir / rundir.THERMO)
-    verdict, result = steady_bulk(run_dir, record, rows, tol)
-    if result is None:
-        why = ("the run ends inside the start-up transient (strain "
-               f"{SIMPLE_SHEAR_TRANSIENT:g})" if verdict == "transient"
-               else "mu or sigma_yy still drift after the start-up transient")
-        print(f"rheo: warning: {why}: no bulk.json (sigma_yy = {from_lammps_stress(rows['pyy'][-1], record['parameters']['phi']):.3g} rho g d "
-              f"at the end, p0 = {record['parameters']['p0']:g}); run longer (--steps, --strain or "
-              "--until-steady)", file=sys.stderr)
-        return 3
-    rundir.write_atomic(run_dir / "bulk.json",
-                        json.dumps(to_jsonable({**result.to_dict(), "window_verdict": verdict}), indent=1))
-    print(f"bulk: I = {result.I:.4g} +- {result.I_err:.2g}, mu = {result.mu:.4f} +- {result.mu_err:.4f}, "
-          f"phi = {result.phi:.4f} +- {result.phi_err:.4f}, sigma_yy = {result.pressure:.4g} rho g d "
-          f"({verdict} window) -> {run_dir / 'bulk.json'}", file=sys.stderr)
-    warning = pressure_warning(result)
+    try:
+        result = measured.measure(run_dir, record, rows, tol)
+    except ValueError as err:   # the steady window cannot be averaged (too few frames, ...)
+        if not deliberate(err):
+            raise
+        why, status = f"no {measured.file}: {err}", measured.missing(run_dir, record, rows)[1]
+    else:
+        if result is not None:
+            return _write_measured(measured, run_dir, result)
+        why, status = measured.missing(run_dir, record, rows)
+    print(f"rheo: warning: {why}", file=sys.stderr)
+    return status
+
+
+def _write_measured(measured, run_dir, result):
+    """Write `result` into its file of `run_dir` and say so on stderr with its summary (and
+    its warning): the exit status, 3 with a warning (Measurement.warning), else 0."""
+    from dem_inputs.engine import rundir
+    from rheo_model.results import to_jsonable
+
+    rundir.write_atomic(run_dir / measured.file, json.dumps(to_jsonable(result), indent=measured.indent))
+    print(f"{measured.kind}: {measured.summary(result)} -> {run_dir / measured.file}", file=sys.stderr)
+    warning = measured.warning(result)
     if warning:
         print(f"rheo: warning: {warning}", file=sys.stderr)
         return 3

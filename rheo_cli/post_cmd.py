@@ -1,9 +1,12 @@
 """`rheo dem profile`: depth profiles of a DEM run from its dump (validation.post.profiles), or
-of any LAMMPS dump with its geometry given (--geometry); `rheo dem field`: the split-bottom
-cell's field u_x(y, z) and zone widths (validation.post.split_field); `rheo dem convergence`: the
+of any LAMMPS dump with its geometry given (--geometry); each measurement's own command
+(validation.post.MEASUREMENTS: `rheo dem field`, the split-bottom cell's field u_x(y, z) and
+zone widths, validation.post.split_field); `rheo dem convergence`: the
 simple shear's numerical-convergence table (validation.campaigns.convergence); `rheo dem
 hstop`: the hstop(theta) bisections' brackets and trials (validation.campaigns.bisection).
 """
+import functools
+
 from rheo_cli.output import BadInput, check_file, check_number, emit
 from rheo_model.units import PHI_UNITS
 
@@ -23,7 +26,8 @@ def profiled_geometries():
 
 
 def register_dem(dem_commands):
-    """Add `profile`, `field`, `convergence` and `hstop` to the sub-commands of `rheo dem`.
+    """Add `profile`, the measurements' own commands (`field`: register_measured),
+    `convergence` and `hstop` to the sub-commands of `rheo dem`.
 
     Parameters
     ----------
@@ -31,7 +35,7 @@ def register_dem(dem_commands):
         The sub-parsers of `rheo dem`.
     """
     register_profile(dem_commands)
-    register_field(dem_commands)
+    register_measured(dem_commands)
     register_convergence(dem_commands)
     register_hstop(dem_commands)
 
@@ -93,67 +97,52 @@ def _add_foreign_dump_options(p):
                               "xx yy zz xy xz yz; default c_sa); without them no stress")
 
 
-def register_field(dem_commands):
-    """Add `field` to the sub-commands of `rheo dem`.
+def register_measured(dem_commands):
+    """Add the command of each measurement that declares one (validation.post.MEASUREMENTS,
+    Measurement.command: `rheo dem field`), named by its reader, to the sub-commands of
+    `rheo dem`.
     """
-    p = dem_commands.add_parser(
-        "field", help="split-bottom field u_x(y, z) and zone width W from a run's dump",
-        description="The split-bottom cell's steady field, folded onto one zone: y is the "
-        "signed distance from the split (positive on the +v/2 side), z the height above the "
-        "base's top layer, in d; u in sqrt(g d); W and y_c of u/(v/2) = erf((y - y_c)/W) at "
-        "the surface and at each height, in d; p(z) and sigma_zz(z) against the weight above, "
-        "in rho g d (validation/post/split_field.py). Errors from block averages in time. "
-        "Exit status 2 for a folder that is not a run directory, a run of another geometry, "
-        "or a run not finished or not steady (without --allow-unsteady).")
+    from validation.post import MEASUREMENTS
+
+    for measured in MEASUREMENTS.values():
+        if measured.command is not None:
+            _register_command(dem_commands, measured.reader, measured.command)
+
+
+def _register_command(dem_commands, name, command):
+    """`rheo dem <name> RUN_DIR [options] [--json]` of a measurement's Command."""
+    p = dem_commands.add_parser(name, help=command.help, description=command.description)
     p.add_argument("path", metavar="RUN_DIR")
-    p.add_argument("--bin", type=float, default=0.5, help="bin width in y and z, d")
-    p.add_argument("--from-step", type=int, help="start of the window (default: the "
-                   "provenance's steady.from_step)")
-    p.add_argument("--blocks", type=int, default=10, help="blocks in time for error bars "
-                   "(default 10: validation.post.split_field.FIELD_BLOCKS)")
-    p.add_argument("--allow-unsteady", action="store_true", help="average a run that is "
-                   "unfinished or not steady; the result carries 'flags'")
-    p.add_argument("--allow-truncated", action="store_true", help="drop an incomplete "
-                   "last frame (flagged)")
-    p.add_argument("--check-insitu", action="store_true", help="add the cross-check "
-                   "against the run's profile_yz.chunk")
+    for option in command.options:
+        p.add_argument(*option.flags, **option.settings)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.set_defaults(func=field)
+    p.set_defaults(func=functools.partial(measure_command, command))
 
 
-def field(args):
-    """`rheo dem field`: the split-bottom field summary (one line and W(z); --json: all of it).
+def measure_command(command, args):
+    """A measurement's `rheo dem` command: its options within their limits (each named),
+    then its result printed (--json: one JSON object; else its summary).
+
+    Parameters
+    ----------
+    command : validation.post.Command
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    BadInput
+        For an option out of its range.
     """
-    check_number("--bin", args.bin, 0.0, unit="d")
-    check_number("--from-step", args.from_step, 0, low_closed=True, integer=True)
-    check_number("--blocks", args.blocks, 2, low_closed=True, integer=True,
-                 unit="(error bars need 2 blocks)")
-    from validation.post.split_field import field_run
-
-    result = field_run(args.path, bin=args.bin, from_step=args.from_step, n_blocks=args.blocks,
-                       allow_unsteady=args.allow_unsteady, allow_truncated=args.allow_truncated,
-                       check_insitu=args.check_insitu).to_dict()
-    emit(result, args.json, summary=_field_summary)
+    for option in command.options:
+        if option.limits is not None:
+            check_number(option.flags[0], getattr(args, option.dest), **option.limits)
+    emit(command.run(args), args.json, summary=command.summary)
     return 0
-
-
-def _field_summary(r):
-    from validation.post.split_field import summary_line
-
-    lines = [f"{r['source']}: {r['n_frames']} frames, steps {r['steps'][0]}-{r['steps'][1]}, "
-             f"bin {r['bin']} d, v = {r['v']:g}, h = {r['h']:g} d, ly = {r['ly']:g} d",
-             summary_line(r)]
-    lines += [f"FLAG: {f}" for f in r["flags"]]
-    lines.append(f"{'z':>6} {'W':>7} {'W_err':>7} {'y_c':>7} {'chi2/dof':>8} {'p':>7} "
-                 f"{'weight':>7} {'phi':>6}")
-    for row in zip(r["z"], r["W_z"], r["W_z_err"], r["y_c_z"], r["chi2_dof_z"], r["pressure"],
-                   r["p_lithostatic"], r["phi"]):
-        lines.append("{:6.2f} {:7.3f} {:7.3f} {:+7.3f} {:8.2f} {:7.3f} {:7.3f} {:6.3f}".format(*row))
-    if r.get("insitu_check"):
-        c = r["insitu_check"]
-        lines.append(f"in-situ check (profile_yz.chunk): chi2/dof {c['chi2_dof']:.2f} over "
-                     f"{c['n_bins']} bins, max |z-score| {c['max_z_score']:.2f}")
-    return "\n".join(lines)
 
 
 def register_convergence(dem_commands):

@@ -815,6 +815,8 @@ def process_case(case, run_dir, data_dir):
     content = measured.measure(run_dir, record, rows, STEADY_TOL)
     if content is not None:
         files[measured.file] = json.dumps(to_jsonable(content), indent=measured.indent)
+        if measured.warning(content):   # e.g. a simple shear that missed its p0
+            print(f"   {record.get('name', run_dir)}: warning: {measured.warning(content)}", file=sys.stderr)
     files["provenance.json"] = json.dumps(record, indent=1)
     check_case_files(files, record["deck"])  # BadInput naming a file its schema refuses (validation/dataset)
     replace_folder(out, files)

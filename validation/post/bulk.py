@@ -305,20 +305,21 @@ def steady_bulk(run_dir, record, rows, tol):
     return verdict, bulk_run(run_dir, from_step=start)
 
 
-def pressure_warning(result):
+def pressure_warning(bulk):
     """One sentence when a pressure-controlled box did not hold its p0, else None.
 
     Parameters
     ----------
-    result : BulkResult
+    bulk : dict
+        BulkResult.to_dict(), or bulk.json as read (pressure and pressure_target in ρgd).
 
     Returns
     -------
     str or None
     """
-    if result.pressure_reached:
+    if bulk["pressure_reached"]:
         return None
-    return (f"sigma_yy = {result.pressure:.4g} +- {result.pressure_err:.2g} rho g d over the "
-            f"window, p0 = {result.pressure_target:g} asked (more than {PRESSURE_TOL:.0%} off): "
+    return (f"sigma_yy = {bulk['pressure']:.4g} +- {bulk['pressure_err']:.2g} rho g d over the "
+            f"window, p0 = {bulk['pressure_target']:g} asked (more than {PRESSURE_TOL:.0%} off): "
             "the box never held its pressure (compact_steps too short, or gain too low); "
             "its mu and phi are not the material's at p0")
