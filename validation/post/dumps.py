@@ -25,6 +25,7 @@ import warnings
 import numpy as np
 
 from dem_inputs.geometries import GEOMETRIES, geometry_of, with_profiles
+from validation.post.measurement import MEASUREMENTS
 
 DUMP_NAME = "dump.lammpstrj"
 PROVENANCE_NAME = "provenance.json"
@@ -395,10 +396,6 @@ def check_from_step(from_step):
     return from_step
 
 
-READERS = {"profile": "rheo dem profile", "field": "rheo dem field"}
-"""The command that reads a run's dump for each measurement (open_run's), for messages."""
-
-
 def find_dump(path, measurement="profile"):
     """The dump of a run directory, or `path` itself; FileNotFoundError saying what the
     path is instead (nothing, a processed case without a dump, a folder without one).
@@ -408,7 +405,8 @@ def find_dump(path, measurement="profile"):
     path : str or pathlib.Path
         A run directory, or a dump file.
     measurement : str, optional
-        "profile" or "field": whose command the message names (READERS).
+        A kind of validation.post.MEASUREMENTS whose reader reads dumps ("profile",
+        "field"): whose command the message names (Measurement.reader).
 
     Returns
     -------
@@ -426,19 +424,20 @@ def find_dump(path, measurement="profile"):
     if not path.exists():
         raise FileNotFoundError(f"no run directory or dump at {path} (a run directory appears "
                                 "when its run has started: rheo dem run / rheo dem campaign)")
-    processed = [name for name in ("profile.json", "field.json") if (path / name).is_file()]
+    processed = [m.file for m in MEASUREMENTS.values() if m.reader and (path / m.file).is_file()]
     if processed:
         deck = (read_provenance(path / PROVENANCE_NAME) or {}).get("deck") if (path / PROVENANCE_NAME).is_file() else None
         raise FileNotFoundError(f"{path} is a processed case{f' of the {deck} deck' if deck else ''} "
                                 f"({processed[0]}, no dump): its {processed[0][:-5]} is {path / processed[0]}; "
-                                f"`{READERS[measurement]}` reads a run directory with {DUMP_NAME}")
+                                f"`rheo dem {MEASUREMENTS[measurement].reader}` reads a run directory with {DUMP_NAME}")
     raise FileNotFoundError(f"no dump at {dump}")
 
 
 def origin_key(geometry):
     """The provenance geometry key of the LAMMPS z from which a run's heights or depths are
-    measured: the profile's origin (``geometry.profile[0]``), or for a field (the
-    split-bottom cell, no depth profile) the base's top layer, ``z_base``.
+    measured: the profile's origin (``geometry.profile[0]``), or for a geometry without a
+    depth profile its measurement's (Measurement.origin: the split-bottom field's is the
+    base's top layer, ``z_base``).
 
     Parameters
     ----------
@@ -448,7 +447,7 @@ def origin_key(geometry):
     -------
     str
     """
-    return geometry.profile[0] if geometry.profile is not None else "z_base"
+    return geometry.profile[0] if geometry.profile is not None else MEASUREMENTS[geometry.measurement].origin
 
 
 def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
@@ -458,21 +457,18 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     ``steady.from_step``. A run that is not finished, or whose steady state was not
     reached, is refused with a ValueError, unless `allow_unsteady`: then the reasons are
     returned in ``Run.flags`` and must travel with the result. ValueError also for a
-    provenance that is malformed, of a deck whose measurement is not `measurement`
-    ("profile": depth profiles; "field": the split-bottom cell's u_x(y, z), heights above
-    the base) or without the origin (`origin_key`); FileNotFoundError without the dump or
-    its provenance.json.
+    provenance that is malformed, of a deck whose measurement is not `measurement` (a kind
+    of validation.post.MEASUREMENTS that reads dumps: "profile", depth profiles; "field",
+    the split-bottom cell's u_x(y, z), heights above the base) or without the origin
+    (`origin_key`); FileNotFoundError without the dump or its provenance.json.
     """
     path = Path(path)
     check_from_step(from_step)
     dump = find_dump(path, measurement)
     prov_path = dump.with_name(PROVENANCE_NAME)
     if not prov_path.is_file():
-        own = ("for a dump of your own, give its geometry: --geometry chute|shear-gravity"
-               if measurement == "profile" else  # `rheo dem field` has no --geometry
-               "a field is measured in a run directory of `rheo dem run split-bottom` only")
         raise FileNotFoundError(f"no {PROVENANCE_NAME} beside {dump}: the geometry and the "
-                                f"steady window are unknown ({own})")
+                                f"steady window are unknown ({_own_dump_advice(measurement)})")
     prov = read_provenance(prov_path)
     geometry = prov.get("deck")
     z_ref = measured_origin(prov, prov_path, measurement)
@@ -483,9 +479,19 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     return Run(dump, prov, geometry, z_ref, int(from_step), tuple(flags))
 
 
+def _own_dump_advice(measurement):
+    """What to do with a dump without provenance: give its geometry to a reader that takes
+    foreign dumps (Measurement.foreign_dumps: --geometry), else run the deck."""
+    if MEASUREMENTS[measurement].foreign_dumps:
+        return f"for a dump of your own, give its geometry: --geometry {'|'.join(g.cli_name for g in with_profiles())}"
+    runs = " or ".join(f"`rheo dem run {g.cli_name}`" for g in GEOMETRIES.values() if g.measurement == measurement)
+    return f"a {measurement} is measured in a run directory of {runs} only"
+
+
 def measured_origin(prov, prov_path, measurement):
     """The LAMMPS z (d) of the origin (`origin_key`) of a provenance whose deck makes a
-    `measurement` ("profile" or "field"); ValueError for another deck or a missing origin."""
+    `measurement` (a kind of validation.post.MEASUREMENTS: "profile", "field"); ValueError for
+    another deck or a missing origin."""
     geometry = prov.get("deck")
     measured = [g.deck for g in GEOMETRIES.values() if g.measurement == measurement]
     if geometry not in measured:
