@@ -5,7 +5,8 @@ A processed case is a folder ``DATA/<name>/``: ``provenance.json`` (the runner's
 ``campaign`` block: purpose, overrides, steady window, CPU time), ``thermo.csv`` (the run's
 thermo series thinned to every THERMO_STRIDE steps), and for flowing runs ``profile.json``
 (the steady-window depth profile) or, for simple shear, ``bulk.json``, or, for the
-split-bottom cell, ``field.json`` (validation.post.split_field). The project's own
+split-bottom cell, ``field.json`` (validation.post.split_field): its geometry's measurement,
+validation.post.MEASUREMENTS (read_measured). The project's own
 dataset is DATA_DIR (committed); a user's case file is processed into a folder of its own.
 
 Units as everywhere: lengths in d, velocities in √(gd), stresses in ρgd (ρ = φu ρp, rheo_model.units).
@@ -19,6 +20,7 @@ from dem_inputs.engine.monitor import STEADY_BLOCKS, STEADY_TOL, STEADY_WINDOW
 from dem_inputs.geometries import geometry_of
 from rheo_model.units import PHI_UNITS
 from validation.campaigns.dem_case import DemCase
+from validation.post import MEASUREMENTS
 from validation.post.dumps import read_json_object
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dem"
@@ -33,7 +35,7 @@ default thermo_every = 100 steps)."""
 
 
 def load_case(name, data_dir=DATA_DIR):
-    """A processed case: its provenance, profile (or None), thermo rows and field (or None).
+    """A processed case: its provenance, thermo rows and measurement (read_measured).
 
     Parameters
     ----------
@@ -45,11 +47,11 @@ def load_case(name, data_dir=DATA_DIR):
     Returns
     -------
     DemCase
-        Its profile is profile.json, None without one (arrested, unsteady or simple-shear
-        runs); its thermo thermo.csv by column (every THERMO_STRIDE steps and the last row),
-        empty for a file without rows; its bulk bulk.json (a simple-shear case's) and
-        its field field.json (a split-bottom case's), None without one; its folder
-        ``data_dir/name``.
+        Its thermo is thermo.csv by column (every THERMO_STRIDE steps and the last row),
+        empty for a file without rows; each measurement kind's file, ``case.<kind>``, None
+        without one (case.profile: profile.json, None for arrested, unsteady or simple-shear
+        runs; case.bulk: a simple-shear case's bulk.json; case.field: a split-bottom case's
+        field.json); its folder ``data_dir/name``.
 
     Raises
     ------
@@ -58,22 +60,42 @@ def load_case(name, data_dir=DATA_DIR):
     BadInput
         A provenance.json that is not a provenance (dem_inputs.engine.provenance.read).
     ValueError
-        A profile.json, bulk.json or field.json that is not a JSON object (read_json).
+        A measurement's file (profile.json, ...) that is not a JSON object (read_json).
     """
     folder = Path(data_dir) / name
     record = provenance.read(folder / "provenance.json")
     if record is None:
         raise FileNotFoundError(2, "no processed case here (no provenance.json)", str(folder))
-    profile, bulk, field = (read_json(folder / f) for f in ("profile.json", "bulk.json", "field.json"))
     with open(folder / "thermo.csv") as f:
         rows = list(csv.DictReader(f))
     thermo = {key: [float(r[key]) for r in rows] for key in rows[0]} if rows else {}
-    return DemCase(name, record, profile, thermo, folder, bulk, field)
+    return DemCase(name, record, thermo=thermo, folder=folder, measured=read_measured(folder))
+
+
+def read_measured(folder):
+    """Every measurement kind's file in a case folder (a processed case or a run directory).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+
+    Returns
+    -------
+    dict
+        {kind: the file's JSON object, or None without one} of every kind of
+        validation.post.MEASUREMENTS (DemCase's `measured`).
+
+    Raises
+    ------
+    ValueError
+        A file that is not a JSON object (read_json).
+    """
+    return {kind: read_json(folder / measured.file) for kind, measured in MEASUREMENTS.items()}
 
 
 def read_json(path):
-    """The JSON object in the file at `path` (a case's profile.json, bulk.json or
-    field.json), or None where there is none.
+    """The JSON object in the file at `path` (a case's measurement: profile.json, bulk.json,
+    field.json, ...), or None where there is none.
 
     Parameters
     ----------
@@ -238,12 +260,13 @@ def _index_header():
 def _index_row(name, data_dir):
     """One case's row of the index table."""
     case = load_case(name, data_dir)
-    record, profile, steady = case.provenance, case.profile, case.steady
+    record, steady = case.provenance, case.steady
     t0 = "—" if steady["from_step"] is None else f"{steady['from_step'] * record['dt']:g}"
     if not case.steady_reached and case.status == "finished":
         t0 = "not steady" + (" (kept flowing)" if geometry_of(case.deck).can_arrest(case.parameters) else "")
     frames = err = "—"
-    measured = profile or case.field   # a split-bottom field's u is (n_y, n_z): flattened
+    measured = next((case.measured.get(kind) for kind, m in MEASUREMENTS.items()
+                     if m.velocity and case.measured.get(kind)), None)   # a field's u is (n_y, n_z): flattened
     if measured:
         flat = lambda rows: [v for row in rows for v in (row if isinstance(row, list) else [row])]
         u = [abs(v) for v in flat(measured["u"]) if v is not None]

@@ -1,5 +1,5 @@
-"""One DEM case as the scoring reads it: its provenance, depth profile (or split-bottom
-field) and thermo series,
+"""One DEM case as the scoring reads it: its provenance, its measurement (the depth
+profile, bulk values or split-bottom field: validation.post.MEASUREMENTS) and thermo series,
 by name (a processed case, dataset.load_case, or a run directory,
 validation.scoring.pipeline.load_cases).
 
@@ -7,6 +7,8 @@ Units as in the data: lengths in d, velocities in √(gd), stresses in ρgd, ang
 degrees, times in √(d/g)."""
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from validation.post import MEASUREMENTS
 
 
 def _entry(*path, doc):
@@ -19,10 +21,15 @@ def _entry(*path, doc):
     return property(read, doc=doc)
 
 
-@dataclass(frozen=True)
+_NOT_GIVEN = object()
+"""DemCase's default of `profile`, `bulk` and `field`: not given (None given is "none")."""
+
+
+@dataclass(frozen=True, init=False)
 class DemCase:
     """A DEM case, a named result in the manner of SciPy's result objects: the records
-    as read, with the provenance entries the scoring reads as properties.
+    as read, with the provenance entries the scoring reads as properties, and each
+    measurement's content (validation.post.MEASUREMENTS) as the attribute of its kind.
 
     Parameters
     ----------
@@ -47,6 +54,16 @@ class DemCase:
         field.json of a split-bottom case (validation.post.split_field.SplitField's
         fields: y' and z in d, u_x in √(gd), W in d, stresses in ρgd); None without one
         (other geometries, unsteady runs).
+    measured : dict, optional
+        {measurement kind: its file's content or None}, e.g. validation.campaigns.dataset.
+        read_measured's; `profile`, `bulk` and `field` (the arguments' order before the
+        registry) and `**kinds` (any registered kind by keyword) are given on top of it.
+
+    Attributes
+    ----------
+    measured : dict
+        {kind: content or None} of every registered kind; ``case.<kind>`` (case.profile,
+        case.bulk, case.field, ...) reads it.
 
     Examples
     --------
@@ -58,11 +75,28 @@ class DemCase:
 
     name: str
     provenance: dict
-    profile: dict | None = field(default=None, repr=False)
     thermo: dict | None = field(default=None, repr=False)
     folder: Path | None = field(default=None, repr=False)
-    bulk: dict | None = field(default=None, repr=False)
-    field: dict | None = field(default=None, repr=False)
+    measured: dict = field(default_factory=dict, repr=False)
+
+    def __init__(self, name, provenance, profile=_NOT_GIVEN, thermo=None, folder=None, bulk=_NOT_GIVEN,
+                 field=_NOT_GIVEN, measured=None, **kinds):
+        unknown = [kind for kind in kinds if kind not in MEASUREMENTS]
+        if unknown:
+            raise TypeError(f"DemCase() got an unexpected keyword argument {unknown[0]!r}")
+        given = {"profile": profile, "bulk": bulk, "field": field, **kinds}
+        contents = {kind: None for kind in MEASUREMENTS} | (measured or {})
+        contents |= {kind: value for kind, value in given.items() if value is not _NOT_GIVEN}
+        for attribute, value in dict(name=name, provenance=provenance, thermo=thermo, folder=folder,
+                                     measured=contents).items():
+            object.__setattr__(self, attribute, value)   # frozen
+
+    def __getattr__(self, name):
+        """A registered measurement kind's content (case.profile, case.bulk, case.field,
+        ...), None where the case has none."""
+        if name in MEASUREMENTS:
+            return self.__dict__.get("measured", {}).get(name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     deck = _entry("deck", doc="The deck's name, a key of dem_inputs.geometries.GEOMETRIES.")
     status = _entry("status", doc='The run\'s end: "finished" or "arrested" (a run directory\'s may be "running").')

@@ -36,9 +36,10 @@ from validation.scoring.realizations import Realizations
 
 
 def load_cases(runs=None):
-    """Every case, with its provenance, profile (or None), thermo series, folder and bulk
-    (or None): the committed reference data, or the finished and arrested run directories
-    under ``runs`` (running and failed ones are left out).
+    """Every case, with its provenance, thermo series, folder and measurements (None where
+    it has none; a run directory's profile is profiled from its dump where it has no
+    profile.json, calibration.load_run): the committed reference data, or the finished and
+    arrested run directories under ``runs`` (running and failed ones are left out).
 
     Returns
     -------
@@ -74,7 +75,7 @@ def load_cases(runs=None):
             profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
         thermo = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
         cases.append(DemCase(run_dir.name, provenance, profile, thermo, run_dir,
-                             dataset.read_json(run_dir / "bulk.json"), dataset.read_json(run_dir / "field.json")))
+                             measured=dataset.read_measured(run_dir)))
     return cases
 
 
