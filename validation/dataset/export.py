@@ -3,13 +3,14 @@ coordinate, with its value, 1σ error, unit and the file it came from; written a
 its Frictionless Table Schema beside it (``<OUT>.schema.json``), so that pandas or R read
 it without this project.
 
-Quantities (QUANTITIES): the steady depth profiles of profile.json per bin (u, phi, I, mu,
-pressure at coordinate z); the simple shears' bulk I, mu, phi, pressure (bulk.json); the
-arrest trials' outcome, arrest time and t_max (hstop/hstart trials: provenance.json); the
-plane shears' band width, creeping tail and plate friction (validation.post.shear_data on
-profile.json and thermo.csv, as the scoring computes them); the split-bottom zone width W
-at the surface and per height (field.json). Every case row carries the case's parameters
-(theta, h, p0, plate speed, I asked, seed).
+Quantities (quantities()): each measurement's (validation.post.MEASUREMENTS, its rows:
+the steady depth profiles of profile.json per bin, u, phi, I, mu, pressure at coordinate z;
+the simple shears' bulk I, mu, phi, pressure, bulk.json; the split-bottom zone width W at
+the surface and per height, field.json); the arrest trials' outcome, arrest time and t_max
+(hstop/hstart trials: provenance.json); the plane shears' band width, creeping tail and
+plate friction (validation.post.shear_data on profile.json and thermo.csv, as the scoring
+computes them). Every case row carries the case's parameters (theta, h, p0, plate speed, I
+asked, seed).
 """
 import csv
 import errno
@@ -20,9 +21,10 @@ from pathlib import Path
 
 from dem_inputs.engine import rundir
 from dem_inputs.geometries import geometry_of
-from validation.campaigns.dataset import processed_cases
+from validation.campaigns.dataset import processed_cases, read_measured
 from validation.campaigns.dem_case import DemCase
-from validation.post.dumps import read_json_object, read_provenance
+from validation.post import MEASUREMENTS
+from validation.post.dumps import read_provenance
 
 COLUMNS = (
     ("case", "string", "the case (its folder in the dataset)"),
@@ -35,7 +37,7 @@ COLUMNS = (
     ("plate_speed", "number", "plate speed asked, sqrt(g d) (split-bottom: the halves' relative speed)"),
     ("inertial_number_asked", "number", "simple shear: the I asked"),
     ("seed", "integer", "random seed of the packing (one realization per seed)"),
-    ("quantity", "string", "what `value` is (QUANTITIES)"),
+    ("quantity", "string", "what `value` is (listed in the schema's description)"),
     ("coordinate", "string", "what z is: height above base, depth below plate, height above the split-bottom base"),
     ("z", "number", "the bin's coordinate, d (empty: a scalar quantity)"),
     ("value", "number", "the quantity, in `unit`"),
@@ -44,14 +46,23 @@ COLUMNS = (
     ("unit", "string", "unit of value and error: d, sqrt(g d), sqrt(d/g), rho g d, or 1 (dimensionless)"),
     ("source", "string", "the dataset file(s) the number comes from"),
 )
-PROFILE = {"u": "sqrt(g d)", "phi": "1", "I": "1", "mu": "1", "pressure": "rho g d"}
-"""profile.json's per-bin quantities exported, and their units."""
-BULK = {"I": "1", "mu": "1", "phi": "1", "pressure": "rho g d"}
 BAND = {"band_width": "d", "tail_length": "d", "mu0": "1"}
 """validation.post.shear_data.ShearBand's fields exported, with their errors (``*_err``)."""
-QUANTITIES = ("profile_" + ", profile_".join(PROFILE) + "; bulk_" + ", bulk_".join(BULK)
-              + "; trial_outcome, trial_arrest_time, trial_t_max; shear_" + ", shear_".join(BAND)
-              + "; split_W_surface, split_W_z")
+TRIAL_QUANTITIES = ("trial_outcome", "trial_arrest_time", "trial_t_max")
+"""The arrest trials' quantities (from their provenance.json)."""
+
+
+def quantities():
+    """The table's quantities in words: each measurement kind's (Measurement.quantities, in
+    the registry's order), the arrest trials' and the plane shears' band.
+
+    Returns
+    -------
+    str
+    """
+    groups = [m.quantities for m in MEASUREMENTS.values() if m.quantities]
+    groups += [TRIAL_QUANTITIES, tuple(f"shear_{quantity}" for quantity in BAND)]
+    return "; ".join(", ".join(group) for group in groups)
 
 
 def _series(name):
@@ -65,23 +76,6 @@ def _case_columns(case):
     return {"case": case.name, "deck": case.deck, "series": _series(case.name), "theta": p.get("theta"),
             "h": p.get("h"), "p0": p.get("p0"), "plate_speed": p.get("us", p.get("v")),
             "inertial_number_asked": p.get("inertial_number"), "seed": case.provenance.get("seed")}
-
-
-def _profile_rows(case):
-    profile = case.profile
-    source = f"{case.name}/profile.json"
-    for quantity, unit in PROFILE.items():
-        errors = profile.get(f"{quantity}_err") or [None] * len(profile["z"])
-        for z, value, error in zip(profile["z"], profile[quantity], errors):
-            yield {"quantity": f"profile_{quantity}", "coordinate": profile["coordinate"], "z": z,
-                   "value": value, "error": error, "unit": unit, "source": source}
-
-
-def _bulk_rows(folder, case):
-    bulk = read_json_object(folder / "bulk.json", "bulk")
-    for quantity, unit in BULK.items():
-        yield {"quantity": f"bulk_{quantity}", "value": bulk[quantity], "error": bulk[f"{quantity}_err"],
-               "unit": unit, "source": f"{case.name}/bulk.json"}
 
 
 def _trial_rows(case):
@@ -108,16 +102,6 @@ def _band_rows(folder, case):
                "error": getattr(band, f"{quantity}_err"), "unit": unit, "source": source}
 
 
-def _field_rows(folder, case):
-    field = read_json_object(folder / "field.json", "field")
-    source = f"{case.name}/field.json"
-    yield {"quantity": "split_W_surface", "value": field["W_surface"], "error": field["W_surface_err"],
-           "unit": "d", "source": source}
-    for z, w, e in zip(field["z"], field["W_z"], field.get("W_z_err") or [None] * len(field["z"])):
-        yield {"quantity": "split_W_z", "coordinate": "height above the split-bottom base", "z": z,
-               "value": w, "error": e, "unit": "d", "source": source}
-
-
 def case_rows(data_dir, name):
     """The table's rows of one processed case.
 
@@ -134,25 +118,20 @@ def case_rows(data_dir, name):
     Raises
     ------
     ValueError
-        A provenance.json, profile.json, bulk.json or field.json of the case that is not a
-        JSON object (validation.post.dumps.read_json_object: the file named).
+        A provenance.json or measurement file (profile.json, bulk.json, ...) of the case
+        that is not a JSON object (validation.post.dumps.read_json_object: the file named).
     """
     folder = Path(data_dir) / name
-    profile = folder / "profile.json"
-    case = DemCase(name, read_provenance(folder / "provenance.json"),
-                   read_json_object(profile, "profile") if profile.is_file() else None)
+    case = DemCase(name, read_provenance(folder / "provenance.json"), measured=read_measured(folder))
     campaign = case.provenance.get("campaign", {})
     rows = []
     if "bisection" in campaign or "trial" in campaign:
         rows += _trial_rows(case)
-    if case.profile is not None:
-        rows += _profile_rows(case)
-        if geometry_of(case.deck).scored_by("shear") and case.steady_reached:
-            rows += _band_rows(folder, case)
-    if (folder / "bulk.json").is_file():
-        rows += _bulk_rows(folder, case)
-    if (folder / "field.json").is_file():
-        rows += _field_rows(folder, case)
+    for kind, measured in MEASUREMENTS.items():
+        if case.measured[kind] is not None:
+            rows += [{**row, "source": f"{name}/{measured.file}"} for row in measured.rows(case.measured[kind])]
+    if case.profile is not None and geometry_of(case.deck).scored_by("shear") and case.steady_reached:
+        rows += _band_rows(folder, case)
     shared = _case_columns(case)
     return [{**shared, **row} for row in rows]
 
@@ -165,7 +144,7 @@ def table_schema():
     dict
     """
     return {"title": "The DEM reference dataset as a tidy long table (validation/dataset/export.py)",
-            "description": f"One row per case, quantity and coordinate. Quantities: {QUANTITIES}.",
+            "description": f"One row per case, quantity and coordinate. Quantities: {quantities()}.",
             "fields": [{"name": n, "type": t, "description": d} for n, t, d in COLUMNS],
             "missingValues": [""]}
 

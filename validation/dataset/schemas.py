@@ -2,8 +2,9 @@
 files and Frictionless Table Schemas for the CSV files, kept in the dataset itself
 (``<dataset>/schemas/``, SCHEMA_FOLDER) so that a copy of the folder carries them.
 
-Which schema a file has follows from its name (SCHEMA_OF), and for thermo.csv from its
-case's deck (provenance.json beside it): ``thermo.<deck>.schema.json``. The JSON checks
+Which schema a file has follows from its name (SCHEMA_OF, and each measurement's own:
+validation.post.MEASUREMENTS), and for thermo.csv from its case's deck (provenance.json
+beside it): ``thermo.<deck>.schema.json``. The JSON checks
 use `jsonschema`; the CSV checks here read the header (its columns must be among the
 schema's fields, `fieldsMatch: superset`, and hold step, time and ke) and, when asked,
 every cell against its field's type. Units are in each field's description.
@@ -17,15 +18,18 @@ from pathlib import Path
 
 import numpy as np
 
+from validation.post import MEASUREMENTS
+
 SCHEMA_FOLDER = "schemas"
 PROJECT_SCHEMAS = Path(__file__).resolve().parents[1] / "data" / "dem" / SCHEMA_FOLDER
 """The project's schemas (in the committed dataset); `rheo data manifest` copies them into
 a user's folder."""
-SCHEMA_OF = {"provenance.json": "provenance.schema.json", "profile.json": "profile.schema.json",
-             "bulk.json": "bulk.schema.json", "field.json": "field.schema.json",
+SCHEMA_OF = {"provenance.json": "provenance.schema.json",
              "hstop_bisection.json": "hstop_bisection.schema.json",
              "convergence.csv": "convergence.schema.json"}
-"""File name -> its schema's file name (thermo.csv: thermo_schema_name)."""
+"""File name -> its schema's file name, beside each measurement's (Measurement.file ->
+Measurement.schema, validation.post.MEASUREMENTS: profile.json, bulk.json, field.json) and
+thermo.csv's (thermo_schema_name)."""
 REQUIRED_COLUMNS = ("step", "time", "ke")
 UNDEFINED_NUMBERS = {"provenance.schema.json": ("steady/drift/*", "steady/drift_err/*",
                                                 "steady/ke_drift", "steady/ke_drift_err")}
@@ -70,7 +74,8 @@ def schema_name(relpath, deck_of):
         return None
     if parts[-1] == "thermo.csv" and len(parts) == 2:
         return thermo_schema_name(deck_of(parts[0]))
-    return SCHEMA_OF.get(parts[-1])
+    measured = {m.file: m.schema for m in MEASUREMENTS.values()}
+    return {**SCHEMA_OF, **measured}.get(parts[-1])
 
 
 @lru_cache(maxsize=None)
