@@ -42,3 +42,29 @@ def test_no_code_compares_with_a_deck_name_outside_the_geometries():
                 if names & {c for c in constants if isinstance(c, str)}:
                     found.append(f"{path}:{node.lineno}")
     assert found == []
+
+
+def _singles_out(node, kinds):
+    """Whether an AST node names one measurement kind: MEASUREMENTS["field"], or a
+    `measurement` (a name or attribute) compared with a kind's name."""
+    if isinstance(node, ast.Subscript):
+        return (isinstance(node.value, ast.Name) and node.value.id == "MEASUREMENTS"
+                and isinstance(node.slice, ast.Constant) and node.slice.value in kinds)
+    if not isinstance(node, ast.Compare):
+        return False
+    operands = [node.left, *node.comparators]
+    measured = any(getattr(o, "id", getattr(o, "attr", None)) == "measurement" for o in operands)
+    return measured and any(isinstance(o, ast.Constant) and o.value in kinds for o in operands)
+
+
+def test_no_code_singles_out_a_measurement_kind_outside_its_module():
+    """`measurement == "field"` and MEASUREMENTS["field"] belong to the kind's own module
+    (validation/post/measurements): loop over the registry, or ask the kind
+    (Measurement.written_by_run, .reader, .origin, ...) instead (issue 31: adding the
+    split-bottom field took edits in eight files that did)."""
+    from validation.post import MEASUREMENTS
+
+    found = [f"{path}:{node.lineno}" for path, tree in _modules()
+             if path.parts[:3] != ("validation", "post", "measurements")
+             for node in ast.walk(tree) if _singles_out(node, set(MEASUREMENTS))]
+    assert found == []
