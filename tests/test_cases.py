@@ -16,28 +16,49 @@ the run directories and the committed data are found by these names and resume w
 deck variables."""
 
 
+BEFORE_OWN_KINDS = json.loads((Path(__file__).parent / "data" / "campaign_table_97d6dfa.json").read_text())
+"""Both case files as cases.load gave them at 97d6dfa (cases_file left out, initial files
+relative to the repository), before the split-bottom kind moved into its descriptor
+(dem_inputs/geometries/split_bottom.py: SplitBottom.case, issue #31)."""
+
+PROJECT_AND_CLUSTER = [(cases.PROJECT_CASES, "cases"), (cases.CLUSTER_CASES, "cluster_cases")]
+
+
 def frozen(table):
     return [dict(c, initial=str(Path(c["initial"]).relative_to(ROOT))) if "initial" in c else c
             for c in table]
 
 
-@pytest.mark.parametrize("path, key", [(cases.PROJECT_CASES, "cases"), (cases.CLUSTER_CASES, "cluster_cases")])
-def test_toml_table_keeps_every_case_of_the_python_table(path, key):
-    # Every case of the table the TOML replaced is still there, under its name, with the
-    # same deck variables (json.dumps: of the same types, 24 is not 24.0), steady window,
-    # arrest and initial file, so that its run directory resumes and its committed data
-    # is found. Only `steps` may change, and only upwards (a case extended), and the
-    # purpose (its reason) may be rewritten; new cases may be added. Two exceptions, whose
-    # data git history keeps: the simple-shear cases ran with the box updated every 10 steps
-    # (mu 0.04 low) and were replaced by the converged ladder (session 7); the sparse-base
-    # series, which nothing scored, is retired (issue #30).
+def assert_kept(path, old_cases):
+    """Every one of `old_cases` is in the case file `path` under its name, with the same
+    deck variables (json.dumps: of the same types and order, 24 is not 24.0), steady
+    window, arrest and initial file, so that its run directory resumes and its committed
+    data is found. Only `steps` may change, and only upwards (a case extended), and the
+    purpose (its reason) may be rewritten; new cases may be added."""
     table = {c["name"]: c for c in frozen(cases.load(path))}
-    for old in (c for c in SESSION3[key] if c["deck"] != "simple_shear" and c["overrides"].get("base") != "sparse"):
+    for old in old_cases:
         new = table[old["name"]]
         assert new["overrides"]["steps"] >= old["overrides"]["steps"], old["name"]
         assert new.pop("cases_file") == str(path)  # added since, not a deck variable
         same = lambda c: json.dumps({**c, "purpose": None, "overrides": {**c["overrides"], "steps": None}})
         assert same(new) == same(old), old["name"]
+
+
+@pytest.mark.parametrize("path, key", PROJECT_AND_CLUSTER)
+def test_toml_table_keeps_every_case_of_the_python_table(path, key):
+    # The table the TOML replaced, with two exceptions, whose data git history keeps: the
+    # simple-shear cases ran with the box updated every 10 steps (mu 0.04 low) and were
+    # replaced by the converged ladder (session 7); the sparse-base series, which nothing
+    # scored, is retired (issue #30).
+    assert_kept(path, [c for c in SESSION3[key]
+                       if c["deck"] != "simple_shear" and c["overrides"].get("base") != "sparse"])
+
+
+@pytest.mark.parametrize("path, key", PROJECT_AND_CLUSTER)
+def test_a_kind_that_moved_into_its_descriptor_derives_every_case_as_before(path, key):
+    # every case of both files, each kind's derivations (name, steady window, settling,
+    # realization) wherever their code now lives
+    assert_kept(path, BEFORE_OWN_KINDS[key])
 
 
 def write(tmp_path, text):

@@ -1,6 +1,7 @@
 """A DEM geometry is one descriptor (dem_inputs.geometries) plus its deck: defining the
 class registers it, and its name reaches the command line, the input checks and the case
 table with no other file changed."""
+import sys
 import textwrap
 
 import pytest
@@ -9,6 +10,7 @@ from dem_inputs import decks
 from dem_inputs.engine.checks import check
 from dem_inputs.geometries import GEOMETRIES, Geometry, geometry_of
 from dem_inputs.geometries.base import require
+from dem_inputs.engine.errors import BadInput
 from rheo_cli.main import main
 from validation.campaigns import cases
 
@@ -98,3 +100,59 @@ def test_its_kind_and_queue_reach_the_case_table(toy, tmp_path, capsys):
     assert main(["dem", "campaign", "--cases", str(table), "--queue", "toys", "--list"]) == 0
     listed = capsys.readouterr().out
     assert "toy_w6" in listed and "chute" not in listed
+
+
+TOY_MODULE = '''\
+"""A toy geometry with its own case kind: a module of dem_inputs.geometries, nothing else."""
+import math
+
+from rheo_model.parameters import Parameter
+from dem_inputs.geometries.base import Geometry
+from dem_inputs.geometries.derivations import DEFAULT_SEED, realization
+
+
+class ToyRing(Geometry):
+    deck, deck_file = "toy_ring", {deck_file!r}
+    cli_name, kind, queue = "toy-ring", "ring", "rings"
+    case_numbers = (Parameter("width", "d", low=0.0, high=math.inf),)
+
+    def case(self, width, purpose, seed=DEFAULT_SEED):
+        tag, seeded = realization(seed)
+        return {{"name": f"ring_w{{width:g}}{{tag}}", "deck": self.deck, "purpose": purpose,
+                 "steady_window": 10.0 * width, "overrides": {{"width": width, **seeded}}}}
+'''
+
+
+@pytest.fixture
+def toy_module(tmp_path, monkeypatch):
+    """A toy geometry module in a folder put on dem_inputs.geometries' path, imported by
+    the package's own discovery (geometries.import_all)."""
+    from dem_inputs import geometries
+
+    (tmp_path / "in.toy_ring").write_text(TOY_DECK)
+    (tmp_path / "toy_ring.py").write_text(TOY_MODULE.format(deck_file=str(tmp_path / "in.toy_ring")))
+    monkeypatch.setattr(geometries, "__path__", [*geometries.__path__, str(tmp_path)])
+    monkeypatch.delitem(sys.modules, "dem_inputs.geometries.toy_ring", raising=False)
+    geometries.import_all()
+    yield GEOMETRIES["toy_ring"]
+    del GEOMETRIES["toy_ring"]
+
+
+def test_a_new_module_is_discovered_and_owns_its_case_kind(toy_module, tmp_path):
+    assert list(GEOMETRIES)[:4] == ["chute", "shear_gravity", "simple_shear", "split_bottom"]
+    assert cases.kinds()["ring"] == toy_module.case and list(cases.kinds())[-1] == "deck"
+    table = tmp_path / "rings.toml"
+    table.write_text('[[case]]\nkind = "ring"\nwidth = [6, 7.5]\nseed = 2\npurpose = "ring {width}"\n')
+    assert [(c["name"], c["steady_window"], c["overrides"]) for c in cases.load(table)] == [
+        ("ring_w6_s2", 60.0, {"width": 6, "seed": 2}), ("ring_w7.5_s2", 75.0, {"width": 7.5, "seed": 2})]
+    table.write_text('[[case]]\nkind = "ring"\nwidth = -1\npurpose = "p"\n')
+    with pytest.raises(BadInput, match=r"case 1: width = -1 is outside the allowed range: a finite number > 0 d$"):
+        cases.load(table)
+
+
+def test_the_split_bottom_descriptor_owns_its_case_kind():
+    split = geometry_of("split_bottom")
+    assert cases.kinds()["split_bottom"] == split.case and "split_bottom" not in cases.KINDS
+    assert {"v", "lx", "ly"} <= {p.name for p in cases.numbers()} and not {"v", "lx", "ly"} & {
+        p.name for p in cases.NUMBERS}
+

@@ -30,6 +30,17 @@ class Geometry:
     cli_name, kind, queue : str
         Its name on the command line (``rheo dem run <cli_name>``), its case kind in a case
         file, and its ``rheo dem campaign --queue``.
+    case : callable or None
+        The constructor of its case kind, when the descriptor owns it (a method): its
+        keyword arguments are the keys of the kind's [[case]] tables, and it returns the
+        case (validation.campaigns.cases' module doc: ``name``, ``deck``, ``purpose``,
+        ``steady_window`` in √(d/g), ``overrides``), deriving what it needs with
+        dem_inputs.geometries.derivations. None: the kind is given by its deck variables,
+        as ``kind = "deck"`` is, unless validation.campaigns.cases.KINDS has it.
+    case_numbers : tuple of rheo_model.parameters.Parameter
+        The numeric keys of its case kind that validation.campaigns.cases.NUMBERS lacks,
+        each with its range and, as ``help``, its unit: a case file's value out of range is
+        refused before anything is derived from it.
     with_base : bool
         A frozen rough base (atom type 2) under the flow, the box split in x and y only.
     profile : tuple or None
@@ -64,6 +75,8 @@ class Geometry:
     cli_name = None
     kind = None
     queue = None
+    case = None
+    case_numbers = ()
     with_base = False
     profile = None
     origin_series = None

@@ -3,7 +3,20 @@ base cut into two halves that slide past each other at the relative speed v (√
 doubly periodic (x the shear direction, y across the splits at ly/4 and 3 ly/4), gravity
 vertical, free surface. Its result is a field u_x(y, z) (validation.post.split_field), not a
 depth profile; heights z are above the base's top layer."""
+import math
+
+from rheo_model.parameters import Parameter
 from dem_inputs.geometries.base import Geometry, check_layer, require
+from dem_inputs.geometries.derivations import DEFAULT_SEED, realization, settle_steps
+
+SPLIT_TRAVEL = 16.0
+"""d: the split-bottom's shortest steady window, in the halves' relative travel. The
+watched half_vx fluctuates per distance sheared: in the H = 4 pilots (seeds 12345 and 2,
+t = 25-400 at v = 0.04) its block means scatter by 4.8 % over 5 √(d/g) blocks, 3.7 % over
+25 and 3.0 % over 50 (slow, partly anticorrelated wandering of the zone), so a window of
+6 d (150 √(d/g), 19 per block) resolved its drift to about ±5 %, not the test's 2.5 %, and
+a chance excursion read as 'drifting' (seed 2: +11.7 ± 2.2 % over its last 150). Over
+16 d each of the test's 8 blocks spans 2 d of travel, beyond the wandering's scale."""
 
 
 class SplitBottom(Geometry):
@@ -12,6 +25,8 @@ class SplitBottom(Geometry):
     and the KE are. See :class:`Geometry` for the attributes."""
     deck, deck_file = "split_bottom", "in.split_bottom"
     cli_name, kind, queue = "split-bottom", "split_bottom", "split"
+    case_numbers = tuple(Parameter(key, unit, low=0.0, high=math.inf) for key, unit in (
+        ("v", "sqrt(g d)"), ("lx", "d"), ("ly", "d")))
     with_base = True
     measurement = "field"
     tests = ("split_bottom",)
@@ -21,6 +36,36 @@ class SplitBottom(Geometry):
     ZONE_CELL grain diameters at least and the base-free gap, before any zone is measured
     (the measured zone's own criterion, ly/4 ≥ 2 W, is checked on its fit:
     validation.post.split_field)."""
+
+    def case(self, h, v, ly, steps, purpose, lx=8.0, seed=DEFAULT_SEED):
+        """A case of kind ``split_bottom``: a layer of depth h (d) over base halves sliding
+        at the relative speed v (√(gd)), in an lx × ly d doubly periodic box (two zones,
+        ly/2 apart), realization ``seed`` (derivations.realization). Its steady window
+        spans SPLIT_TRAVEL of the halves' relative travel, at least 30 √(d/g). Name
+        split_h{h}_v{v}_L{ly}[_s{seed}].
+
+        Parameters
+        ----------
+        h, v, ly : float
+            d; √(gd); d.
+        steps : int
+            LAMMPS timesteps of the sheared stage (settling: settle_steps(h)).
+        purpose : str
+        lx : float, optional
+            The box along the shear, d.
+        seed : int, optional
+            The realization.
+
+        Returns
+        -------
+        dict
+            The case.
+        """
+        tag, seeded = realization(seed)
+        return {"name": f"split_h{h:g}_v{v:g}_L{ly:g}{tag}", "deck": self.deck, "purpose": purpose,
+                "steady_window": max(30.0, SPLIT_TRAVEL / v),
+                "overrides": {"h": h, "v": v, "lx": lx, "ly": ly, "settle_steps": settle_steps(h),
+                              "steps": steps, **seeded}}
 
     def check(self, p):
         """v > 0 (√(gd)); 0 ≤ gap (d); ly/4 ≥ gap + ZONE_CELL (d); and the layer's variables

@@ -25,6 +25,7 @@ import numpy as np
 
 from dem_inputs import decks
 from dem_inputs.geometries import GEOMETRIES, geometry_of
+from dem_inputs.geometries.derivations import DEFAULT_SEED, DT, realization, settle_steps
 from dem_inputs.geometries.simple_shear import SIMPLE_SHEAR_MIN_TIME  # noqa: F401  (its floor of time)
 from dem_inputs.engine.errors import BadInput, deliberate
 from dem_inputs.engine.monitor import ARREST_CRITERIA, STEADY_WINDOW
@@ -43,24 +44,6 @@ PROJECT_CASES = Path(__file__).resolve().parent / "cases.toml"
 CLUSTER_CASES = Path(__file__).resolve().parent / "cluster_cases.toml"
 """ON-DEM cases in the benchmark's full protocol, too costly for a 2-core session."""
 ONDEM_DIR = Path(__file__).resolve().parents[2] / "dem_inputs" / "ondem"
-DT = 1e-4  # √(d/g)
-
-
-def settle_steps(h):
-    """Settling steps: the top grains fall ~2h d from the pour, t ≈ 2√h + 4 √(d/g) at
-    dt = 1e-4, with a 1.5 safety factor.
-
-    Parameters
-    ----------
-    h : float
-        The layer's nominal thickness, d.
-
-    Returns
-    -------
-    int
-        LAMMPS timesteps (of DT).
-    """
-    return int(1.5 * (2 * h ** 0.5 + 4) / DT)
 
 
 BASES = {"sparse": {"base": "sparse", "poly": 0}, "standard": {"base": "standard", "poly": 0.2}}
@@ -107,29 +90,6 @@ def bagnold_surface_speed(theta, h, phi=PHI_UNITS):
 
 def _series_name(kind, base, rest):
     return f"{kind}_{'std_' if base == 'standard' else ''}{rest}"
-
-
-DEFAULT_SEED = 12345
-"""The decks' default ``seed`` (in.chute, in.shear_gravity): the realization every case
-was run on before issue #29. A seed draws one realization: the base (seed + 2), the
-packing (seed) and the diameters (seed) in in.build and in.base_standard."""
-
-
-def realization(seed):
-    """The name tag and deck variables of realization ``seed``: ("", {}) for DEFAULT_SEED
-    (the names and set-ups of the cases run before realizations were an axis), else
-    ("_s{seed}", {"seed": seed}).
-
-    Parameters
-    ----------
-    seed : int
-        A positive integer (LAMMPS random seeds).
-
-    Returns
-    -------
-    tuple of (str, dict)
-    """
-    return ("", {}) if seed == DEFAULT_SEED else (f"_s{seed}", {"seed": seed})
 
 
 def chute(theta, h, steps, purpose, u_init=0.0, base="standard", box=10.0, seed=DEFAULT_SEED):
@@ -203,46 +163,6 @@ def shear(p0, us, h, steps, purpose, base="standard", seed=DEFAULT_SEED):
             "purpose": purpose, "steady_window": max(30.0, 6.0 / us),
             "overrides": {"p0": p0, "us": us, "h": h, "drive": "velocity",
                           "settle_steps": 2 * settle_steps(h), "steps": steps, **BASES[base], **seeded}}
-
-
-SPLIT_TRAVEL = 16.0
-"""d: the split-bottom's shortest steady window, in the halves' relative travel. The
-watched half_vx fluctuates per distance sheared: in the H = 4 pilots (seeds 12345 and 2,
-t = 25-400 at v = 0.04) its block means scatter by 4.8 % over 5 √(d/g) blocks, 3.7 % over
-25 and 3.0 % over 50 (slow, partly anticorrelated wandering of the zone), so a window of
-6 d (150 √(d/g), 19 per block) resolved its drift to about ±5 %, not the test's 2.5 %, and
-a chance excursion read as 'drifting' (seed 2: +11.7 ± 2.2 % over its last 150). Over
-16 d each of the test's 8 blocks spans 2 d of travel, beyond the wandering's scale."""
-
-
-def split_bottom(h, v, ly, steps, purpose, lx=8.0, seed=DEFAULT_SEED):
-    """A linear split-bottom cell (dem_inputs/in.split_bottom): a layer of depth h (d) over
-    base halves sliding at the relative speed v (√(gd)), in an lx × ly d doubly periodic
-    box (two zones, ly/2 apart), realization ``seed``. Its steady window spans SPLIT_TRAVEL
-    of the halves' relative travel, at least 30 √(d/g). Name split_h{h}_v{v}_L{ly}[_s{seed}].
-
-    Parameters
-    ----------
-    h, v, ly : float
-        d; √(gd); d.
-    steps : int
-        LAMMPS timesteps of the sheared stage (settling: settle_steps(h)).
-    purpose : str
-    lx : float, optional
-        The box along the shear, d.
-    seed : int, optional
-        The realization (`realization`).
-
-    Returns
-    -------
-    dict
-        The case.
-    """
-    tag, seeded = realization(seed)
-    return {"name": f"split_h{h:g}_v{v:g}_L{ly:g}{tag}", "deck": "split_bottom", "purpose": purpose,
-            "steady_window": max(30.0, SPLIT_TRAVEL / v),
-            "overrides": {"h": h, "v": v, "lx": lx, "ly": ly, "settle_steps": settle_steps(h),
-                          "steps": steps, **seeded}}
 
 
 ONDEM_T_MAX = 500.0
@@ -469,23 +389,25 @@ def deck_case(name, deck, purpose, overrides, steady_window=STEADY_WINDOW, arres
 
 
 KINDS = {"chute": chute, "shear": shear, "simple_shear": simple_shear, "ondem": ondem,
-         "hstop": hstop, "hstart": hstart, "hstop_trials": hstop_trials,
-         "split_bottom": split_bottom, "deck": deck_case}
-"""The case kinds with derivations of their own (names, settling, output cadence). A kind
-whose constructor takes ``outcome_of`` is a workflow: it returns a list of cases that
-depends on the outcomes of those already run (``outcome_of(name)``)."""
+         "hstop": hstop, "hstart": hstart, "hstop_trials": hstop_trials}
+"""The case kinds derived here (names, settling, output cadence); a geometry's own kind is
+its descriptor's (Geometry.case). A kind whose constructor takes ``outcome_of`` is a
+workflow: it returns a list of cases that depends on the outcomes of those already run
+(``outcome_of(name)``)."""
 
 
 def kinds():
-    """Every case kind: KINDS, and for each geometry (dem_inputs.geometries) whose kind has
-    no constructor there, a case given as its deck variables (as `deck_case`).
+    """Every case kind: KINDS; each geometry's (dem_inputs.geometries): its descriptor's
+    own constructor (Geometry.case) where it has one, else KINDS' or, for a kind of neither,
+    a case given as its deck variables (as `deck_case`); and last "deck" (`deck_case`).
 
     Returns
     -------
     dict
         {kind: constructor}; a constructor's keyword arguments are the keys of its tables.
     """
-    return {**KINDS, **{g.kind: _deck_kind(g.deck) for g in GEOMETRIES.values() if g.kind not in KINDS}}
+    own = {g.kind: g.case or KINDS.get(g.kind) or _deck_kind(g.deck) for g in GEOMETRIES.values()}
+    return {**KINDS, **own, "deck": deck_case}
 
 
 def _deck_kind(deck):
@@ -522,12 +444,29 @@ NUMBERS = tuple(Parameter(key, unit, low=0.0, high=high) for key, high, unit in 
     ("strain", math.inf, ""), ("t_max", math.inf, "sqrt(d/g)"), ("n_grains", math.inf, "grains"),
     ("seed", math.inf, ""), ("H", math.inf, "d"), ("deform_every", math.inf, "steps"),
     ("dt", math.inf, "sqrt(d/g)"), ("phi_target", 0.74, ""), ("steady_window", math.inf, "sqrt(d/g)"),
-    ("low", math.inf, "d"), ("high", math.inf, "d"), ("resolution", math.inf, "d"), ("box", math.inf, "d"),
-    ("v", math.inf, "sqrt(g d)"), ("lx", math.inf, "d"), ("ly", math.inf, "d")))
-"""The kinds' numeric keys and their open ranges (help = unit): checked before anything is
-derived from them (a negative h would reach a square root)."""
+    ("low", math.inf, "d"), ("high", math.inf, "d"), ("resolution", math.inf, "d"), ("box", math.inf, "d")))
+"""The numeric keys of KINDS and those the geometries share, with their open ranges (help =
+unit): checked before anything is derived from them (a negative h would reach a square
+root). A geometry's own keys are its descriptor's (Geometry.case_numbers): `numbers`."""
 INTEGERS = ("steps", "n_grains", "seed", "deform_every", "H")
 """Numeric keys that count something: whole numbers."""
+
+
+def numbers():
+    """Every kind's numeric keys: NUMBERS, then each geometry's own (Geometry.case_numbers,
+    in definition order) that NUMBERS and the geometries before it lack.
+
+    Returns
+    -------
+    tuple of rheo_model.parameters.Parameter
+    """
+    keys = {parameter.name: parameter for parameter in NUMBERS}
+    for geometry in GEOMETRIES.values():
+        for parameter in geometry.case_numbers:
+            keys.setdefault(parameter.name, parameter)
+    return tuple(keys.values())
+
+
 def _choices():
     """The keys whose values are one of a list (the decks: every registered geometry's)."""
     return (Parameter("arrest", "", choices=ARREST_CRITERIA), Parameter("base", "", choices=tuple(BASES)),
@@ -543,7 +482,7 @@ def _check_fields(fields, where):
     def refuse(name, allowed, what="is not allowed"):
         raise BadInput(f"{where}: {name} = {fields[name]!r} {what}: {allowed}")
 
-    for parameter in NUMBERS:
+    for parameter in numbers():
         value = fields.get(parameter.name)
         if value is None:
             continue
