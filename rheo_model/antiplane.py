@@ -44,7 +44,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from rheo_model.antiplane_mesh import TriangleMesh, mean_inverse_root
-from rheo_model.errors import ConvergenceError, ModelValidityError
+from rheo_model.errors import ConvergenceError, GeometryNotDefined, ModelValidityError
 from rheo_model.ngf import DIRICHLET_BASE, NGF
 from rheo_model.rheologies import LocalMuI, SelfActivated, check_stress_ratio
 from rheo_model.split_bottom import SplitBottomField, zone_profile
@@ -73,14 +73,6 @@ CONTINUATION = 100.0
 STAGE_RTOL = 1e-3
 """Relative residual of an intermediate stage: it only has to start the next one."""
 MAX_NEWTON = 60
-
-
-class GeometryNotDefined(ModelValidityError):
-    """A law has no form for this geometry; ``reason`` says why (a sentence)."""
-
-    def __init__(self, law, geometry, reason):
-        super().__init__(f"the {law} model is not defined for the {geometry} geometry: {reason}")
-        self.reason = reason
 
 
 @dataclass(frozen=True)

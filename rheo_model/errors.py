@@ -1,6 +1,6 @@
 """Errors raised by the continuum library.
 
-Both derive from built-in exceptions so that callers (and the `rheo` CLI) can catch
+All derive from built-in exceptions so that callers (and the `rheo` CLI) can catch
 them as ``ValueError`` (bad input) or ``RuntimeError`` (numerical failure).
 """
 
@@ -11,6 +11,23 @@ class ModelValidityError(ValueError):
     Example: the self-activated model (eq. 3.4) needs |τ|/P < μ2 everywhere, since
     the stress barrier μ2·P − |τ| vanishes there.
     """
+
+
+class GeometryNotDefined(ModelValidityError):
+    """A law has no form for this geometry (its solve cannot be posed); ``reason`` says why
+    (a sentence).
+
+    Parameters
+    ----------
+    law, geometry : str
+        The law's name (rheo_model.law.LAWS) and the geometry's, for the message.
+    reason : str
+        Why the law has no form there.
+    """
+
+    def __init__(self, law, geometry, reason):
+        super().__init__(f"the {law} model is not defined for the {geometry} geometry: {reason}")
+        self.reason = reason
 
 
 class ConvergenceError(RuntimeError):

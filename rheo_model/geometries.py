@@ -1,15 +1,24 @@
 """Geometries: each gives the stress field P(z), τ(z) (in ρgd) on its domain, what its two
 ends are (``boundaries``), where the velocity is pinned, and the numbers derived from a
 profile. They know nothing of the rheology beyond the stress ratio the rheology must accept.
+
+A geometry whose flow is not a depth profile of the shared 1D solve (rheo_model.steady_flow)
+has a method ``solve(rheology, resolution, rtol)`` of its own, which
+:func:`rheo_model.solve` calls: homogeneous shear, the split-bottom cell's 2D field. Each
+geometry and its result type are in ``__all__``, and so in rheo_model's.
 """
 from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
 
-from rheo_model.results import InclineProfile, ShearGravityProfile
+from rheo_model import units
+from rheo_model.results import HomogeneousShear, InclineProfile, ShearGravityProfile
 from rheo_model.split_bottom import SplitBottomField
 from rheo_model.units import PHI_UNITS
+
+__all__ = ["HomogeneousShear", "InclinedPlane", "InclineProfile", "PlaneShear", "PlaneShearGravity",
+           "ShearGravityProfile", "SplitBottomCell", "SplitBottomField"]
 
 
 ROUGH_BASE = "rough base"
@@ -42,6 +51,26 @@ class PlaneShear:
     def __post_init__(self):
         _require(self.pressure > 0, f"pressure must be > 0 (in rho g d), got {self.pressure}")
         _require(self.mu >= 0, f"mu must be >= 0, got {self.mu}")
+
+    def solve(self, rheology, resolution, rtol):
+        """The homogeneous flow: I from the rheology's homogeneous law (eq. 3.9 or 2.1) at μ.
+
+        Parameters
+        ----------
+        rheology : Law
+        resolution, rtol : float
+            Not used (no grid, no iteration).
+
+        Returns
+        -------
+        HomogeneousShear
+            I, γ̇ (√(g/d)) and ``flowing`` (I > 0).
+        """
+        inertial_number = float(rheology.inertial_number(self.mu))
+        return HomogeneousShear(
+            mu=self.mu, pressure=self.pressure, inertial_number=inertial_number,
+            gamma_dot=units.shear_rate(inertial_number, self.pressure, rheology.phi),
+            flowing=inertial_number > 0, parameters={**rheology.parameters(), **self.parameters()})
 
     def parameters(self):
         """The dict recorded with every result: ``geometry`` and the fields.
@@ -362,6 +391,26 @@ class SplitBottomCell:
         _require(self.ly > 0, f"ly must be > 0 (the cell's period across the splits, in d), got {self.ly}")
         _require(self.V > 0, f"V must be > 0 (the halves' relative speed, in sqrt(g d)), got {self.V}")
         _require(self.density > 0, f"density must be > 0 (phi / {PHI_UNITS:g}), got {self.density}")
+
+    def solve(self, rheology, resolution, rtol):
+        """The steady field u_x(y, z): :func:`rheo_model.antiplane.solve_split_bottom` (its
+        default regularisation), which raises what it says.
+
+        Parameters
+        ----------
+        rheology : Law
+        resolution : float
+            Grid points per d.
+        rtol : float
+            Relative residual of the solve.
+
+        Returns
+        -------
+        SplitBottomField
+        """
+        from rheo_model.antiplane import solve_split_bottom  # it imports the laws, which import this module
+
+        return solve_split_bottom(self, rheology, resolution, rtol)
 
     def parameters(self):
         """The dict recorded with every result: ``geometry`` and the fields.

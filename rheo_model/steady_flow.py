@@ -7,10 +7,8 @@
 import numpy as np
 from scipy.optimize import brentq
 
-from rheo_model.antiplane import solve_split_bottom
 from rheo_model.domain import DEFAULT_RESOLUTION, discretise, on_deep_enough_bed
-from rheo_model.geometries import PlaneShear, PlaneShearGravity, SplitBottomCell
-from rheo_model.results import HomogeneousShear
+from rheo_model.geometries import PlaneShearGravity
 from rheo_model.rheologies import SelfActivated
 from rheo_model.solvers import RTOL
 from rheo_model.thresholds import critical_friction, friction_steps
@@ -25,8 +23,9 @@ def solve(geometry, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
     Parameters
     ----------
     geometry : InclinedPlane, PlaneShearGravity, PlaneShear or SplitBottomCell
-        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed; a
-        SplitBottomCell is solved in 2D by :func:`rheo_model.antiplane.solve_split_bottom`.
+        The geometry; a PlaneShearGravity of depth None is a semi-infinite bed. A geometry
+        with a ``solve`` method of its own (PlaneShear; SplitBottomCell, in 2D by
+        :func:`rheo_model.antiplane.solve_split_bottom`) is solved by it.
     rheology : Law, optional
         The law; default :class:`SelfActivated`.
     resolution : float, optional
@@ -53,22 +52,11 @@ def solve(geometry, rheology=None, resolution=DEFAULT_RESOLUTION, rtol=RTOL):
         If a semi-infinite bed would need to be deeper than ``domain.MAX_DEPTH``.
     """
     rheology = SelfActivated() if rheology is None else rheology
-    if isinstance(geometry, PlaneShear):
-        return _homogeneous(geometry, rheology)
-    if isinstance(geometry, SplitBottomCell):
-        return solve_split_bottom(geometry, rheology, resolution, rtol)
+    own = getattr(geometry, "solve", None)   # a flow that is not a depth profile (geometries' doc)
+    if own is not None:
+        return own(rheology, resolution, rtol)
     return on_deep_enough_bed(geometry, rheology.mu_s,
                               lambda fixed: _solve_on(fixed, rheology, resolution, rtol))
-
-
-def _homogeneous(geometry, rheology):
-    """Homogeneous plane shear: I from the rheology's homogeneous law (eq. 3.9 or 2.1)."""
-    inertial_number = float(rheology.inertial_number(geometry.mu))
-    return HomogeneousShear(
-        mu=geometry.mu, pressure=geometry.pressure, inertial_number=inertial_number,
-        gamma_dot=units.shear_rate(inertial_number, geometry.pressure, rheology.phi),
-        flowing=inertial_number > 0,
-        parameters={**rheology.parameters(), **geometry.parameters()})
 
 
 def _solve_on(geometry, rheology, resolution, rtol):

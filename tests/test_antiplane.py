@@ -11,7 +11,8 @@ import pytest
 from rheo_cli.main import main
 from rheo_model import (GeometryNotDefined, LocalMuI, ModelValidityError, NGF, PlaneShearGravity,
                         SelfActivated, SplitBottomCell, solve)
-from rheo_model import antiplane
+import rheo_model
+from rheo_model import antiplane, geometries
 from rheo_model.antiplane_mesh import TriangleMesh
 
 
@@ -129,6 +130,20 @@ def test_field_records_its_numbers():
     data = field.to_dict()
     assert data["parameters"]["rheology"] == "ngf" and data["parameters"]["geometry"] == "split_bottom"
     assert data["zone_width"] == field.zone_width and len(data["u"]) == field.z.size
+
+
+def test_a_geometry_with_its_own_solve_is_solved_by_it():
+    # rheo_model.solve holds no list of geometries: a new one brings its solve, and
+    # rheo_model exports it (and its result type) through geometries.__all__
+    @dataclasses.dataclass(frozen=True)
+    class Ring:
+        def solve(self, rheology, resolution, rtol):
+            return "ring", rheology.name, resolution, rtol
+
+    assert solve(Ring(), NGF(), resolution=3, rtol=1e-6) == ("ring", "ngf", 3, 1e-6)
+    cell = SplitBottomCell(4.0, 20.0, 0.04)
+    assert np.array_equal(solve(cell, NGF(), 4, rtol=1e-8).u, antiplane.solve_split_bottom(cell, NGF(), 4, 1e-8).u)
+    assert {"SplitBottomCell", "SplitBottomField"} <= set(geometries.__all__) <= set(rheo_model.__all__)
 
 
 def test_self_activated_model_is_not_defined_here():
