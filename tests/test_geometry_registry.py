@@ -156,3 +156,11 @@ def test_the_split_bottom_descriptor_owns_its_case_kind():
     assert {"v", "lx", "ly"} <= {p.name for p in cases.numbers()} and not {"v", "lx", "ly"} & {
         p.name for p in cases.NUMBERS}
 
+
+
+def test_every_descriptor_names_the_model_geometry_that_solves_its_flow():
+    import rheo_model
+    from rheo_model import geometries as model_geometries
+
+    assert all(g.model is getattr(rheo_model, g.model.__name__) and g.model.__name__ in model_geometries.__all__
+               for g in GEOMETRIES.values())

@@ -5,6 +5,7 @@ vertical, free surface. Its result is a field u_x(y, z) (validation.post.split_f
 depth profile; heights z are above the base's top layer."""
 import math
 
+from rheo_model import SplitBottomCell
 from rheo_model.parameters import Parameter
 from dem_inputs.geometries.base import Geometry, check_layer, require
 from dem_inputs.geometries.derivations import DEFAULT_SEED, realization, settle_steps
@@ -29,6 +30,7 @@ class SplitBottom(Geometry):
         ("v", "sqrt(g d)"), ("lx", "d"), ("ly", "d")))
     with_base = True
     measurement = "field"
+    model = SplitBottomCell
     tests = ("split_bottom",)
 
     ZONE_CELL = 4.0
