@@ -1,8 +1,9 @@
 """`rheo model …` and `rheo figures`: the continuum model from the command line.
 
-The rheology options are built from the registry ``rheo_model.law.LAWS``: each
-parameter a registered law declares becomes an option, each law keeps its own defaults,
-and an option of another law is refused.
+The rheology options are built from the registry ``rheo_model.law.LAWS``
+(rheo_cli.model_options): each parameter a registered law declares becomes an option,
+each law keeps its own defaults, and an option of another law is refused. A continuum
+geometry may bring its own command in a module of rheo_cli.model_commands (split-bottom).
 
 Every number is checked here before the model sees it (finite, in range, the option
 named): the library's own checks name its variables (|tau|/P, MAX_DEPTH), not the
@@ -11,15 +12,14 @@ LAPACK before any check.
 """
 import sys
 import math
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
+from rheo_cli import model_commands
+from rheo_cli.model_options import grid_option, rheology_from, rheology_options
 from rheo_cli.output import BadInput, check_folder, check_number, emit
-from rheo_model import (DEFAULT_RESOLUTION, InclinedPlane, PlaneShearGravity, SelfActivated, SplitBottomCell,
-                        solve)
-from rheo_model import antiplane
+from rheo_model import InclinedPlane, PlaneShearGravity, SelfActivated, solve
 from rheo_model.domain import MAX_DEPTH
 from rheo_model.grid import MIN_RESOLUTION
 from rheo_model.law import LAWS
@@ -30,10 +30,6 @@ MAX_CELLS = 6400
 dense n x n matrix, measured 0.3 GB and 13 s for n = 3200 (h = 400 d at 8 points per d);
 6400 cells take ~1.3 GB. It also caps a semi-infinite bed, which may be deepened to the
 solver's MAX_DEPTH (400 d): --resolution <= 16 there."""
-MAX_FRICTION = 2.0
-"""Largest friction coefficient (mu_s, mu2) accepted: tan 63 deg, steeper than the angle of
-repose of any dry granular material (< ~50 deg)."""
-FRICTION_PARAMETERS = ("mu_s", "mu2")
 MAX_INERTIAL_NUMBER = 100.0
 """Largest I for `rheo model friction`: two decades beyond the dense regime (I < ~1),
 where every law here is at its I -> inf limit (eq. 3.9 cannot be inverted beyond
@@ -46,64 +42,6 @@ PROFILE_KEYS = {
                       "band_width", "tail_length", "depth", "flowing", "residual", "iterations",
                       "resolution", "parameters"],
 }
-
-
-def registered_parameters():
-    """{name: (Parameter, {law name: its default})} over every registered law.
-
-    Returns
-    -------
-    dict
-        Parameter name -> (rheo_model.parameters.Parameter, {law name: default value}).
-    """
-    table = {}
-    for law in LAWS.values():
-        defaults = {f.name: f.default for f in fields(law)}
-        for parameter in law.PARAMETERS:
-            table.setdefault(parameter.name, (parameter, {}))[1][law.name] = defaults[parameter.name]
-    return table
-
-
-def rheology_from(args):
-    """The rheology the options describe; unset options keep the chosen law's defaults.
-    ValueError naming any given option that the chosen law does not have.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        With ``rheology`` and one attribute per registered parameter (None when not given).
-
-    Returns
-    -------
-    rheo_model.law.Law
-        An instance of the chosen law.
-
-    Raises
-    ------
-    ValueError
-        For another law's option, or a value out of its parameter's range (BadInput for a
-        friction coefficient above MAX_FRICTION).
-    """
-    law = LAWS[args.rheology]
-    own = {parameter.name: parameter for parameter in law.PARAMETERS}
-    given = {name: getattr(args, name) for name in registered_parameters() if getattr(args, name) is not None}
-    stray = [name for name in given if name not in own]
-    if stray:
-        flags = ", ".join("--" + name.replace("_", "-") for name in stray)
-        allowed = " ".join(parameter.flag for parameter in law.PARAMETERS)
-        raise ValueError(f"{flags} {'does' if len(stray) == 1 else 'do'} not apply to --rheology "
-                         f"{law.name} (its options: {allowed})")
-    for name, value in given.items():
-        parameter = own[name]
-        if parameter.choices:
-            continue
-        if not (math.isfinite(value) and parameter.contains(value)):
-            raise ValueError(f"{parameter.flag} = {value:g} is outside the allowed range: a finite "
-                             f"number {parameter.range}")
-        if name in FRICTION_PARAMETERS:
-            check_number(parameter.flag, value, 0.0, MAX_FRICTION, high_closed=True,
-                         unit=f"(a friction coefficient: at most tan 63 deg = {MAX_FRICTION:g})")
-    return law(**given)
 
 
 def check_grid(args, length, what, rule):
@@ -185,22 +123,6 @@ def check_mu0(mu0, rheology):
         raise ValueError(f"--mu0 = {mu0:g} is outside the allowed range for --rheology "
                          f"{rheology.name}: tau0/P0 must stay below mu2 = {limit:g} (no steady "
                          "state beyond)")
-
-
-def _rheology_options(parser):
-    group = parser.add_argument_group(
-        "rheology (each law keeps its own defaults, shown per law; another law's option is refused)")
-    group.add_argument("--rheology", choices=list(LAWS), default="nonlocal")
-    for parameter, defaults in registered_parameters().values():
-        shown = ", ".join(f"{law}: {value}" for law, value in defaults.items())
-        kind = {"choices": parameter.choices, "type": str} if parameter.choices else {"type": float}
-        group.add_argument(parameter.flag, dest=parameter.name, help=f"{parameter.help} [{shown}]", **kind)
-    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-
-
-def _grid_option(parser):
-    parser.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION,
-                        help=f"grid points per grain diameter (default {DEFAULT_RESOLUTION:g})")
 
 
 def homogeneous_rheology_from(args, what):
@@ -343,101 +265,6 @@ def cmd_critical_friction(args):
     emit({"p0": args.p0, "mu0_c": mu0_c}, args.json)
 
 
-MAX_NODES_2D = 200_000
-"""Largest split-bottom grid (nodes of the half cell, (ly/4 res + 1)(H res + 1)) the CLI
-solves on: each Newton step factorises a sparse matrix of that size (NGF: twice), ~10 s
-per step at 50 000 nodes here."""
-SPLIT_KEYS = ["zone_width", "zone_heights", "zone_widths", "y", "u_surface", "fit_rms", "midline_deficit",
-              "zone_inertial_number", "residual", "iterations", "resolution", "parameters"]
-
-
-MAX_SPLIT_SPEED = 1.0
-"""sqrt(g d): the fastest --V of `rheo model split-bottom`. The test is the slow
-split-bottom flow (DEM at V = 0.02-0.04, where the zone's I at mid-depth is about 0.004 at
-H = 10 d); I there grows about as V, so at V = 1 it is about 0.1, the end of the
-quasi-static range, and beyond it the widening zone is another flow (at V = 1e300 the
-solve overflowed)."""
-
-
-def check_split_bottom(args):
-    """--H, --V, --ly, --resolution and --regularisation of `rheo model split-bottom`.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Raises
-    ------
-    BadInput
-        For a value out of its range, or a grid coarser than antiplane.MIN_RESOLUTION.
-    ValueError
-        For a grid of more than MAX_NODES_2D nodes, fewer than antiplane.MIN_CELLS cells, or
-        --regularisation with a law other than local.
-    """
-    check_number("--H", args.H, 0.0, unit="d (the layer depth)")
-    check_number("--V", args.V, 0.0, MAX_SPLIT_SPEED, high_closed=True,
-                 unit=f"sqrt(g d) (the halves' relative speed; at most {MAX_SPLIT_SPEED:g}: the cell's slow, "
-                      "quasi-static range)")
-    check_number("--ly", args.ly, 0.0, unit="d (the period across the splits)")
-    check_number("--density", args.density, 0.0, unit="(phi/phi_u)")
-    check_number("--resolution", args.resolution, antiplane.MIN_RESOLUTION, low_closed=True,
-                 unit="points per d (the split-bottom solver needs 2)")
-    check_number("--regularisation", args.regularisation, 0.0, 1.0, unit="(eps over V/d)")
-    if args.regularisation is not None and args.rheology != "local":
-        raise BadInput(f"--regularisation applies to --rheology local only (it regularises the local "
-                       f"law's rigid zones), not to {args.rheology}")
-    _check_nodes(args.H, args.ly, args.resolution)
-
-
-def _check_nodes(H, ly, resolution):
-    """BadInput when the half cell's grid ((ly/4 res + 1)(H res + 1) nodes, H and ly in d)
-    exceeds MAX_NODES_2D, with the deepest --H it allows here and at the coarsest grid."""
-    def nodes(res, depth):
-        return (ly / 4 * res + 1) * (depth * res + 1)
-
-    def deepest(res):
-        return (MAX_NODES_2D / (ly / 4 * res + 1) - 1) / res
-
-    if nodes(resolution, H) <= MAX_NODES_2D:
-        return
-    coarsest = antiplane.MIN_RESOLUTION
-    lower = (f", or lower --resolution (at {coarsest:g}: --H <= {deepest(coarsest):.4g} d)"
-             if resolution > coarsest and deepest(coarsest) >= H else
-             f" (it is {deepest(coarsest):.4g} d at the coarsest --resolution {coarsest:g})"
-             if resolution > coarsest else "")
-    raise BadInput(f"--H {H:g} --ly {ly:g} at --resolution {resolution:g} needs {nodes(resolution, H):.3g} "
-                   f"grid nodes, more than the {MAX_NODES_2D} this command solves on: here --H must stay "
-                   f"<= {deepest(resolution):.4g} d{lower}")
-
-
-def cmd_split_bottom(args):
-    """`rheo model split-bottom`: the steady field of the linear split-bottom cell.
-    """
-    rheology = rheology_from(args)
-    check_split_bottom(args)
-    cell = SplitBottomCell(args.H, args.ly, args.V, args.density)
-    field = antiplane.solve_split_bottom(cell, rheology, args.resolution, regularisation=args.regularisation)
-    data = field.to_dict()
-    emit({key: data[key] for key in SPLIT_KEYS}, args.json, summary=_split_summary)
-
-
-def _split_summary(r):
-    """A few lines: W at the surface, W(z) at about five heights, u at the surface."""
-    z, widths = np.array(r["zone_heights"]), np.array(r["zone_widths"])
-    picks = np.unique(np.linspace(0, z.size - 1, 5).round().astype(int))
-    y, u = np.array(r["y"]), np.array(r["u_surface"])
-    y_picks = np.unique(np.linspace(0, y.size - 1, 6).round().astype(int))
-    p = r["parameters"]
-    lines = [f"split-bottom cell H = {p['H']:g} d, ly = {p['ly']:g} d, V = {p['V']:g} sqrt(g d), "
-             f"{p['rheology']} law, {r['resolution']:g} points per d",
-             f"zone width at the surface W = {r['zone_width']:.4g} d (erf fit rms {r['fit_rms']:.2g} of V/2; "
-             f"u at the midline {100 * r['midline_deficit']:.2g} % below V/2)",
-             "W(z): " + ", ".join(f"z = {z[i]:.3g}: {widths[i]:.3g}" for i in picks) + " (d)",
-             "u(y - ly/4, H): " + ", ".join(f"{y[i] - y[0]:.3g}: {u[i]:.3g}" for i in y_picks) + " (d: sqrt(g d))",
-             f"I at mid-depth in the zone: {r['zone_inertial_number']:.3g}; Newton residual {r['residual']:.2g}"]
-    return "\n".join(lines)
-
-
 def _emit_profile(flow, kind, as_json):
     data = flow.to_dict()
     emit({key: data[key] for key in PROFILE_KEYS[kind]}, as_json)
@@ -474,57 +301,47 @@ def register(commands):
     sub = model.add_subparsers(dest="model_command", required=True, metavar="QUANTITY")
 
     p = sub.add_parser("mu-s", help="static friction mu_s (for nonlocal: the root of eq. 3.9 at I = 0)")
-    _rheology_options(p)
+    rheology_options(p)
     p.set_defaults(func=cmd_mu_s)
 
     p = sub.add_parser("friction", help="homogeneous friction law mu(I) (for nonlocal: eq. 3.9)")
     p.add_argument("--I", type=float, nargs="+", required=True, help="inertial numbers")
-    _rheology_options(p)
+    rheology_options(p)
     p.set_defaults(func=cmd_friction)
 
     p = sub.add_parser("hstop", help="stopping height hstop(theta) on an incline, in d")
     p.add_argument("--theta", type=float, nargs="+", required=True, help="inclinations in degrees")
     p.add_argument("--h-max", type=float, default=200.0, help="thickest layer searched, in d")
-    _rheology_options(p)
-    _grid_option(p)
+    rheology_options(p)
+    grid_option(p)
     p.set_defaults(func=cmd_hstop)
 
     p = sub.add_parser("incline", help="steady profile down a rough incline")
     p.add_argument("--theta", type=float, required=True, help="inclination in degrees")
     p.add_argument("--h", type=float, required=True, help="layer thickness in d")
-    _rheology_options(p)
-    _grid_option(p)
+    rheology_options(p)
+    grid_option(p)
     p.set_defaults(func=cmd_incline)
-    _register_plate_and_cell(sub)
+    _register_plate_and_geometries(sub)
     _register_figures(commands)
 
 
-def _register_plate_and_cell(sub):
-    """`rheo model shear-gravity`, `split-bottom` and `critical-friction`: the flows under a
-    plate (fig. 8) and the split-bottom cell."""
+def _register_plate_and_geometries(sub):
+    """`rheo model shear-gravity`, then each geometry's own commands (rheo_cli.model_commands:
+    split-bottom), then `critical-friction`: the order `rheo model --help` lists them in."""
     p = sub.add_parser("shear-gravity", help="plane shear under gravity below a plate")
     p.add_argument("--p0", type=float, required=True, help="plate pressure in rho g d")
     p.add_argument("--mu0", type=float, required=True, help="applied tau0/P0 at the plate")
     p.add_argument("--depth", type=float, help="bed depth in d (default: deep enough not to matter)")
-    _rheology_options(p)
-    _grid_option(p)
+    rheology_options(p)
+    grid_option(p)
     p.set_defaults(func=cmd_shear_gravity)
-
-    p = sub.add_parser("split-bottom", help="linear split-bottom cell: the zone width W(z) of u_x(y, z)")
-    p.add_argument("--H", type=float, required=True, help="layer depth in d")
-    p.add_argument("--ly", type=float, default=32.0, help="period across the splits in d (default 32, the DEM deck's)")
-    p.add_argument("--V", type=float, default=0.04, help="relative speed of the base halves in sqrt(g d) (default 0.04)")
-    p.add_argument("--density", type=float, default=1.0, help="phi/phi_u of the layer (default 1)")
-    p.add_argument("--regularisation", type=float,
-                   help=f"local law only: eps over V/d (default {antiplane.DEFAULT_REGULARISATION:g})")
-    _rheology_options(p)
-    _grid_option(p)
-    p.set_defaults(func=cmd_split_bottom, rheology="ngf")  # nonlocal has no 2D form: not the default here
+    model_commands.register_all(sub)
 
     p = sub.add_parser("critical-friction", help="threshold tau0/P0 for the plate to move (fig. 8b)")
     p.add_argument("--p0", type=float, nargs="+", required=True, help="plate pressures in rho g d")
-    _rheology_options(p)
-    _grid_option(p)
+    rheology_options(p)
+    grid_option(p)
     p.set_defaults(func=cmd_critical_friction)
 
 
@@ -532,6 +349,6 @@ def _register_figures(commands):
     """`rheo figures`: the paper's figures 4-8, redrawn from the model."""
     p = commands.add_parser("figures", help="redraw the paper's figures 4-8 from the model")
     p.add_argument("--out", default="figures", help="output folder for data (JSON) and PNGs")
-    _rheology_options(p)
-    _grid_option(p)
+    rheology_options(p)
+    grid_option(p)
     p.set_defaults(func=cmd_figures)

@@ -161,3 +161,42 @@ def test_a_reader_that_stops_reading_is_not_an_error():
     proc.stdout.close()  # the reader leaves before a line is written
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0 and err == b"", err
+
+
+def model_commands_of(parser):
+    """`rheo model`'s sub-commands, in the order `rheo model --help` lists them."""
+    import argparse
+
+    def sub(p):
+        return next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
+
+    return list(sub(sub(parser).choices["model"]).choices)
+
+
+TOY_COMMAND = '''\
+"""A toy geometry's own `rheo model` command: one module of rheo_cli.model_commands."""
+from rheo_cli.model_options import grid_option, rheology_from, rheology_options
+from rheo_cli.output import emit
+
+
+def register_cli(sub):
+    p = sub.add_parser("toy-ring", help="a toy geometry's command")
+    p.add_argument("--width", type=float, required=True)
+    rheology_options(p)
+    grid_option(p)
+    p.set_defaults(func=lambda args: emit({"width": args.width, "law": rheology_from(args).name}, args.json))
+'''
+
+
+def test_each_geometry_module_registers_its_own_model_command(tmp_path, monkeypatch, capsys, request):
+    from rheo_cli import model_commands
+    from rheo_cli.main import build_parser
+
+    every = ["mu-s", "friction", "hstop", "incline", "shear-gravity", "split-bottom", "critical-friction"]
+    assert model_commands_of(build_parser()) == every
+    (tmp_path / "toy_ring.py").write_text(TOY_COMMAND)
+    monkeypatch.setattr(model_commands, "__path__", [*model_commands.__path__, str(tmp_path)])
+    request.addfinalizer(lambda: sys.modules.pop("rheo_cli.model_commands.toy_ring", None))
+    assert model_commands_of(build_parser()) == [*every[:-1], "toy-ring", every[-1]]
+    assert run_json(capsys, "model", "toy-ring", "--width", "3", "--rheology", "ngf", "--json") == {
+        "width": 3.0, "law": "ngf"}
