@@ -132,10 +132,9 @@ def toy_module(tmp_path, monkeypatch):
     (tmp_path / "in.toy_ring").write_text(TOY_DECK)
     (tmp_path / "toy_ring.py").write_text(TOY_MODULE.format(deck_file=str(tmp_path / "in.toy_ring")))
     monkeypatch.setattr(geometries, "__path__", [*geometries.__path__, str(tmp_path)])
-    monkeypatch.delitem(sys.modules, "dem_inputs.geometries.toy_ring", raising=False)
     geometries.import_all()
     yield GEOMETRIES["toy_ring"]
-    del GEOMETRIES["toy_ring"]
+    del GEOMETRIES["toy_ring"], sys.modules["dem_inputs.geometries.toy_ring"]
 
 
 def test_a_new_module_is_discovered_and_owns_its_case_kind(toy_module, tmp_path):
