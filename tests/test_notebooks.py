@@ -21,7 +21,16 @@ nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "validation" / "notebooks"
-NAMES = ("calibration", "concave_profile", "shear_band", "split_bottom", "uncertainty")
+NAMES = tuple(sorted(path.stem for path in NOTEBOOKS.glob("*.ipynb")))
+"""Every notebook of the folder: a new one is run with no edit here."""
+ON_MODEL_MADE_RUNS = {
+    "concave_profile": ("within tolerance",),  # the metrics table was printed
+    "shear_band": ("within tolerance",),
+    "uncertainty": ("computed here over 2000 draws", "verdicts are decided"),  # RUNS given: computed here
+    "split_bottom": ("The split-bottom DEM is missing",),  # the model-made runs hold no split-bottom case
+}
+"""What a notebook prints on the model-made runs beyond every notebook's lines (none for a
+notebook not named)."""
 CELL_TIMEOUT = 300  # s per cell; the whole notebook takes seconds on the current data
 
 def _kernel_available():
@@ -67,6 +76,7 @@ def figures_in(nb):
 
 
 def test_notebooks_are_committed_clean():
+    assert set(ON_MODEL_MADE_RUNS) <= set(NAMES)  # no expectation left behind by a renamed notebook
     for name in NAMES:
         nb = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
         nbformat.validate(nb)
@@ -101,10 +111,5 @@ def test_notebook_runs_on_model_made_runs(tmp_path, name, model_made_runs):
     text = text_of(nb)
     assert "36 DEM case(s)" in text  # 6 chutes, 20 arrest trials, 2 plate cases, 8 simple-shear points
     assert "calibrated on the DEM material (" in text
-    if name not in ("calibration", "split_bottom", "uncertainty"):
-        assert "within tolerance" in text  # the metrics table was printed
-    if name == "uncertainty":  # the draws ran on the model-made metrics (RUNS given: computed here)
-        assert "computed here over 2000 draws" in text and "verdicts are decided" in text
-    if name == "split_bottom":  # the model-made runs hold no split-bottom case
-        assert "The split-bottom DEM is missing" in text
+    assert [line for line in ON_MODEL_MADE_RUNS.get(name, ()) if line not in text] == []
     assert figures_in(nb) >= 1
