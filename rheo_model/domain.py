@@ -30,7 +30,7 @@ class Domain:
     """A finite geometry on a grid: cell centres ``grid.z`` (d), ``pressure`` P and
     ``shear_stress`` τ there (ρgd), ``face_pressure`` P on the n + 1 cell faces
     z = 0, dz, …, L (it vanishes on a free surface), ``boundaries`` (what the ends z = 0
-    and z = L are: ROUGH_BASE, PLATE or FREE_SURFACE of :mod:`rheo_model.geometries`),
+    and z = L are: ROUGH_BASE, PLATE or FREE_SURFACE of :mod:`rheo_model.boundaries`),
     and ``max_stress_ratio``, the geometry's sup |τ|/P (reached on a boundary, not
     necessarily at a cell centre)."""
 

@@ -13,20 +13,13 @@ from typing import Optional
 import numpy as np
 
 from rheo_model import units
+from rheo_model.boundaries import FREE_SURFACE, PLATE, ROUGH_BASE
 from rheo_model.results import HomogeneousShear, InclineProfile, ShearGravityProfile
 from rheo_model.split_bottom import SplitBottomField
 from rheo_model.units import PHI_UNITS
 
 __all__ = ["HomogeneousShear", "InclinedPlane", "InclineProfile", "PlaneShear", "PlaneShearGravity",
            "ShearGravityProfile", "SplitBottomCell", "SplitBottomField"]
-
-
-ROUGH_BASE = "rough base"
-"""A fixed rough wall: the incline's base, the bottom of a finite bed under a plate."""
-PLATE = "plate"
-"""The rough plate that drives plane shear, at z = 0 of :class:`PlaneShearGravity`."""
-FREE_SURFACE = "free surface"
-"""The incline's surface z = h, where P = τ = 0."""
 
 
 def _require(condition, message):
@@ -408,7 +401,7 @@ class SplitBottomCell:
         -------
         SplitBottomField
         """
-        from rheo_model.antiplane import solve_split_bottom  # it imports the laws, which import this module
+        from rheo_model.antiplane import solve_split_bottom  # with the laws, whose order rheo_model's import sets
 
         return solve_split_bottom(self, rheology, resolution, rtol)
 

@@ -24,7 +24,7 @@ and the steady state sets the left side to zero.
   thickness once tanθ > μs, so it has no hstop.
 
 Boundary conditions, the parameter ``bc``: "dirichlet-base" puts g = 0 on a rough base
-(geometries.ROUGH_BASE) and g' = 0 on a free surface or a plate; "zero-flux" puts g' = 0
+(boundaries.ROUGH_BASE) and g' = 0 on a free surface or a plate; "zero-flux" puts g' = 0
 at every end, which leaves the incline without hstop (the uniform mode has λ = tanθ − μs).
 
 Discretisation: finite volumes on the cell-centred grid of :mod:`rheo_model.grid` (no
@@ -62,7 +62,7 @@ import numpy as np
 from scipy.linalg import eigh_tridiagonal, solve_banded
 
 from rheo_model.errors import ConvergenceError
-from rheo_model.geometries import ROUGH_BASE
+from rheo_model.boundaries import ROUGH_BASE
 from rheo_model.law import Law
 from rheo_model.parameters import PHI, Parameter, check_parameters
 from rheo_model.solvers import RTOL, FixedPoint, RestState, SteadyShearRate
