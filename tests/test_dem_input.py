@@ -237,6 +237,33 @@ def test_steady_state_rejects_a_slow_drift_and_a_window_too_noisy_to_tell():
     assert monitor.steady_state(step, t, [5.0 * (1 + slow)], 60.0, 0.05)[0] is False
 
 
+def test_a_fluctuating_geometry_takes_a_noisy_window_but_not_a_drifting_one():
+    """accept_noisy (Geometry.fluctuating: the split-bottom's half_vx): the slowly wandering
+    flat series of the test above (std 25 %, tau = 10 units: its drift not known to 2.5 %)
+    is steady only with it; a series rising 24 % over the last 60 units, with the same wandering
+    scaled to 3 % (the split-bottom's), is not steady either way: the test still sees a
+    drift beyond 5 % at 2 sigma. The split-bottom descriptor is the one fluctuating geometry,
+    and its provenance's criterion says so."""
+    from dem_inputs.geometries import GEOMETRIES
+
+    t = np.arange(0, 150, 0.01)
+    rng = np.random.default_rng(0)
+    noise = rng.standard_normal(len(t))
+    slow = np.zeros(len(t))
+    for i in range(1, len(t)):
+        slow[i] = slow[i - 1] * (1 - 0.001) + 0.0112 * noise[i]
+    step = np.arange(len(t)) * 100
+    wandering = 5.0 * (1 + slow)
+    assert monitor.steady_state(step, t, [wandering], 60.0, 0.05)[0] is False
+    assert monitor.steady_state(step, t, [wandering], 60.0, 0.05, accept_noisy=True)[0] is True
+    rising = 5.0 * (1 + 0.004 * (t - 90) + 0.12 * slow)
+    for accept in (False, True):
+        assert monitor.steady_state(step, t, [rising], 60.0, 0.05, accept_noisy=accept) == (False, None)
+    assert [name for name, g in GEOMETRIES.items() if g.fluctuating] == ["split_bottom"]
+    assert "counts as steady" in monitor.criterion_text(60.0, 0.05, fluctuating=True)
+    assert "counts as steady" not in monitor.criterion_text(60.0, 0.05)
+
+
 def test_thermo_file_without_header_yet(tmp_path):
     # The runner polls thermo.csv; LAMMPS creates it before writing its header line.
     path = tmp_path / "thermo.csv"

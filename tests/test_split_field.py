@@ -153,14 +153,16 @@ def test_lithostatic_pressure_on_synthetic_stresses(tmp_path):
 
 
 def test_process_case_writes_field_json_and_load_case_reads_it(tmp_path):
-    run_dir = split_run(tmp_path / "runs" / "split_case")
+    # dt 1e-2: the thermo spans t = 0-200, past the zone's formation (SplitBottom.
+    # FORMATION_TRAVEL / v = 25), and the steady window from there holds 18 frames
+    run_dir = split_run(tmp_path / "runs" / "split_case", n_frames=20)
     record = json.loads((run_dir / PROVENANCE_NAME).read_text())
-    record.update(status="finished", segments=[], last_step=9000, dt=1e-4)
+    record.update(status="finished", segments=[], last_step=20000, dt=1e-2)
     (run_dir / PROVENANCE_NAME).write_text(json.dumps(record))
-    rows = "\n".join(f"{s},{s * 1e-4},1e-4,0,0,-100,-5" for s in range(0, 10000, 100))
+    rows = "\n".join(f"{s},{s * 1e-2},1e-4,0,0,-100,-5" for s in range(0, 20001, 100))
     (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz,split_fx\n" + rows + "\n")
     (run_dir / "log.lammps").write_text("")
-    case = {"name": "split_case", "purpose": "test", "overrides": {"steps": 9000},
+    case = {"name": "split_case", "purpose": "test", "overrides": {"steps": 20000},
             "steady_window": 0.1}
     out = tmp_path / "data"
     jobs.process_case(case, run_dir, out)

@@ -165,7 +165,7 @@ def watched_series(deck, params, rows):
     return geometry_of(deck).watched(rows, params)
 
 
-def criterion_text(window, tol):
+def criterion_text(window, tol, fluctuating=False):
     """The steady-state criterion in words, as provenance records it.
 
     Parameters
@@ -174,6 +174,8 @@ def criterion_text(window, tol):
         The shortest steady window, sqrt(d/g).
     tol : float
         The largest relative drift over a window.
+    fluctuating : bool, optional
+        The geometry's Geometry.fluctuating (steady_state's accept_noisy).
 
     Returns
     -------
@@ -181,12 +183,15 @@ def criterion_text(window, tol):
     """
     return (f"over the window from from_step to the end (at least {window:g} sqrt(d/g)), each "
             f"watched series (chute: ke; plate at set speed: its shear force -plate_fx; plate "
-            f"at set stress: plate_vx and ke; simple shear: mu = -pxy/pyy and pyy) changes by at most "
-            f"{tol:g} of its mean along a straight line fitted through its {STEADY_BLOCKS} block "
-            f"means, and that change is known to within {tol / 2:g} (1 sigma, from the block "
-            f"means' scatter about the line); so does every window to the end from a later "
-            f"start down to the shortest such one, and no shorter window (down to {window:g}) "
-            f"drifts beyond {tol:g} by more than 2 sigma")
+            f"at set stress: plate_vx and ke; simple shear: mu = -pxy/pyy and pyy; split-bottom: "
+            f"half_vx) changes by at most {tol:g} of its mean along a straight line fitted through "
+            f"its {STEADY_BLOCKS} block means, and that change is known to within {tol / 2:g} (1 "
+            f"sigma, from the block means' scatter about the line); so does every window to the end "
+            f"from a later start down to the shortest such one, and no shorter window (down to "
+            f"{window:g}) drifts beyond {tol:g} by more than 2 sigma"
+            + (f"; this geometry's series wanders on the runs' own scales, so a window whose drift "
+               f"is not known to within {tol / 2:g} counts as steady when it does not exceed {tol:g} "
+               f"by more than 2 sigma" if fluctuating else ""))
 
 
 def block_means(values, n_blocks=STEADY_BLOCKS):
@@ -273,14 +278,17 @@ def window_verdict(series, tol):
     return verdict
 
 
-def steady_state(step, time, series, window, tol, checks=200):
+def steady_state(step, time, series, window, tol, checks=200, accept_noisy=False):
     """(reached, from_step): does the run end in a steady window, and since which step.
 
     Windows ending at the last row and starting from `window` before it back to the first
     row (up to `checks` of them) are judged by window_verdict, shortest first. Shorter
     ones may be too noisy to tell; none before the first steady one may be drifting. The
     steady window then grows back while it stays steady: from_step is its start, and the
-    longer window also bounds the drift of a noisy series better.
+    longer window also bounds the drift of a noisy series better. With `accept_noisy` (a
+    geometry whose series wanders on the runs' own scales: Geometry.fluctuating) a noisy
+    window counts as steady: no drift beyond `tol` is seen at 2σ; a window that drifts
+    (an initial transient larger than the wandering) still ends the growth.
 
     Parameters
     ----------
@@ -296,6 +304,8 @@ def steady_state(step, time, series, window, tol, checks=200):
         The largest relative drift (window_verdict).
     checks : int, optional
         Most window starts judged (spread evenly from the shortest window to the first row).
+    accept_noisy : bool, optional
+        Count a 'noisy' window as steady.
 
     Returns
     -------
@@ -312,16 +322,17 @@ def steady_state(step, time, series, window, tol, checks=200):
     from_row = None
     for start in starts:
         verdict = window_verdict([s[start:] for s in series], tol)
-        if verdict == "steady":
+        if verdict == "steady" or (accept_noisy and verdict == "noisy"):
             from_row = start
         elif from_row is not None or verdict == "drifting":
             break
     return (False, None) if from_row is None else (True, int(step[from_row]))
 
 
-def judged_rows(deck, rows):
+def judged_rows(deck, rows, params):
     """The thermo rows a steady window may hold: the geometry's choice (all of them, or for
-    simple shear those after its start-up transient of strain).
+    simple shear those after its start-up transient of strain, for the split-bottom after
+    its zone has formed).
 
     Parameters
     ----------
@@ -329,13 +340,15 @@ def judged_rows(deck, rows):
         A geometry's deck name.
     rows : dict of str to numpy.ndarray
         Thermo columns by name.
+    params : dict
+        The run's typed deck variables.
 
     Returns
     -------
     dict of str to numpy.ndarray
         Geometry.judged_rows.
     """
-    return geometry_of(deck).judged_rows(rows)
+    return geometry_of(deck).judged_rows(rows, params)
 
 
 def steady_record(deck, params, rows, window, tol):
@@ -365,13 +378,14 @@ def steady_record(deck, params, rows, window, tol):
         than STEADY_BLOCKS, ``drift`` and ``drift_err`` (lists, one per watched series,
         relative) and ``ke_drift``, ``ke_drift_err`` (relative).
     """
-    rows = judged_rows(deck, rows)
+    rows = judged_rows(deck, rows, params)
     record = {"reached": False, "from_step": None, "window": window,
-              "criterion": criterion_text(window, tol)}
+              "criterion": criterion_text(window, tol, geometry_of(deck).fluctuating)}
     if len(rows["step"]) < STEADY_BLOCKS:  # no block means to fit a drift through
         return record
     watched = watched_series(deck, params, rows)
-    reached, from_step = steady_state(rows["step"], rows["time"], watched, window, tol)
+    reached, from_step = steady_state(rows["step"], rows["time"], watched, window, tol,
+                                      accept_noisy=geometry_of(deck).fluctuating)
     start = (np.searchsorted(rows["step"], from_step) if reached
              else np.searchsorted(rows["time"], rows["time"][-1] - window))
     drifts = [drift(s[start:]) for s in watched + [rows["ke"]]]

@@ -730,7 +730,8 @@ class Run:
         record["steady"] = steady = (monitor.steady_record(self.deck, self.params, rows, window,
                                                            self.settings.tol) if has_rows else
                                      {"reached": False, "from_step": None, "window": window,
-                                      "criterion": monitor.criterion_text(window, self.settings.tol)})
+                                      "criterion": monitor.criterion_text(window, self.settings.tol,
+                                                                          geometry_of(self.deck).fluctuating)})
         self._record_census()
         geometry = geometry_of(self.deck)
         if geometry.origin_series and has_rows:  # a moving wall: its mean over the window
@@ -761,7 +762,8 @@ def _verdict(deck, params, rows, watch):
     if watch.until_steady:
         reached, _ = monitor.steady_state(rows["step"], rows["time"],
                                           monitor.watched_series(deck, params, rows),
-                                          watch.window, watch.tol)
+                                          watch.window, watch.tol,
+                                          accept_noisy=geometry_of(deck).fluctuating)
         if reached:
             return "steady", "steady state reached"
     return None

@@ -68,6 +68,11 @@ class Geometry:
     tests : tuple of str
         The metric families (validation.scoring.verdict.FAMILIES) scored on it, or
         ("calibration",) for the material's μ(I).
+    fluctuating : bool
+        Its watched series wanders on scales as long as any affordable run (dem_inputs.
+        engine.monitor.steady_state's accept_noisy): a window is steady when no drift
+        beyond the tolerance is seen at 2σ, though the window cannot bound it to half the
+        tolerance; the measurement's errors (block and realization) carry the wandering.
     """
 
     deck = None
@@ -87,6 +92,7 @@ class Geometry:
     measurement = "profile"
     model = None
     tests = ()
+    fluctuating = False
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -125,13 +131,15 @@ class Geometry:
         """
         return [rows["ke"]]
 
-    def judged_rows(self, rows):
+    def judged_rows(self, rows, params):
         """The thermo rows a steady window may hold (all of them by default).
 
         Parameters
         ----------
         rows : dict of str to numpy.ndarray
             Thermo columns by name.
+        params : dict
+            The run's typed deck variables.
 
         Returns
         -------

@@ -102,7 +102,7 @@ class SimpleShear(Geometry):
         """
         return [friction_series(rows), rows["pyy"]]
 
-    def judged_rows(self, rows):
+    def judged_rows(self, rows, params):
         """The rows after SIMPLE_SHEAR_TRANSIENT of strain (the trapezoid integral of the
         thermo's shear_rate over time).
 
@@ -110,6 +110,8 @@ class SimpleShear(Geometry):
         ----------
         rows : dict of str to numpy.ndarray
             Thermo columns by name, with ``shear_rate`` (sqrt(g/d)) and ``time`` (sqrt(d/g)).
+        params : dict
+            The run's typed deck variables (not used: the rate is measured).
 
         Returns
         -------

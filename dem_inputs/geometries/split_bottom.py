@@ -32,6 +32,35 @@ class SplitBottom(Geometry):
     measurement = "field"
     model = SplitBottomCell
     tests = ("split_bottom",)
+    fluctuating = True
+    """half_vx's block means scatter by 3-4 % at every block length from 2 to 40 d of travel
+    (H = 4 d, seed 12345 over 48 d of travel at v = 0.04: no transient after the first 1 d,
+    then excursions of -8 % over the last 8 d; v = 0.08 over 48 d: the drift's error 3.4 %):
+    no run of the series resolves a drift to 2.5 %. A window is steady when it does not
+    drift beyond 5 % by 2σ; the field's W over its blocks is the check on the scored
+    quantity itself (validation.post.split_field W_surface_drift)."""
+
+    FORMATION_TRAVEL = 1.0
+    """d of the halves' travel before a steady window may start: the zone forms within 0.2 d
+    (H = 4, v = 0.04: half_vx at 0.72 of v/2 over the first 1 √(d/g), at its plateau, 0.82,
+    by 5)."""
+
+    def judged_rows(self, rows, params):
+        """The rows after FORMATION_TRAVEL of the halves' travel, t ≥ FORMATION_TRAVEL / v.
+
+        Parameters
+        ----------
+        rows : dict of str to numpy.ndarray
+            Thermo columns by name, with ``time`` (√(d/g)).
+        params : dict
+            The run's typed deck variables: ``v`` (√(gd)).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        formed = rows["time"] >= self.FORMATION_TRAVEL / float(params["v"])
+        return {k: v[formed] for k, v in rows.items()}
 
     ZONE_CELL = 4.0
     """Each zone owns ly/2 of the box; its half-cell ly/4 (split to midway) must hold

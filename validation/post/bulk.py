@@ -295,7 +295,7 @@ def steady_bulk(run_dir, record, rows, tol):
     if record["steady"]["reached"]:
         verdict, start = "steady", record["steady"]["from_step"]
     else:
-        tail = monitor.judged_rows(record["deck"], rows)
+        tail = monitor.judged_rows(record["deck"], rows, record["parameters"])
         if len(tail["step"]) < 2 * N_BLOCKS:
             return "transient", None
         verdict = monitor.window_verdict(monitor.watched_series(record["deck"], record["parameters"], tail), tol)
