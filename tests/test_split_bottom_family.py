@@ -164,7 +164,6 @@ def test_rheo_validate_scores_every_law_on_a_split_bottom_run(tmp_path):
     case = case_of(run.name, field)
     (run / "provenance.json").write_text(json.dumps(case.provenance))
     (run / "field.json").write_text(json.dumps(field))
-    (run / "profile.json").write_text("{}")  # load_cases profiles a non-homogeneous run's dump without one
     (run / "thermo.csv").write_text("step,ke\n0,1.0\n100,1.0\n")
     out = tmp_path / "out"
     done = subprocess.run([sys.executable, "-m", "rheo_cli.main", "validate", "--runs", str(runs), "--out", str(out),

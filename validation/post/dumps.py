@@ -450,7 +450,7 @@ def origin_key(geometry):
     return geometry.profile[0] if geometry.profile is not None else MEASUREMENTS[geometry.measurement].origin
 
 
-def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
+def open_run(path, from_step=None, allow_unsteady=False, measurement="profile", record=None):
     """Find the dump and provenance of a run directory (or a dump inside one): a Run.
 
     The steady window starts at `from_step` (a LAMMPS timestep), by default provenance
@@ -460,7 +460,10 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     provenance that is malformed, of a deck whose measurement is not `measurement` (a kind
     of validation.post.MEASUREMENTS that reads dumps: "profile", depth profiles; "field",
     the split-bottom cell's u_x(y, z), heights above the base) or without the origin
-    (`origin_key`); FileNotFoundError without the dump or its provenance.json.
+    (`origin_key`); FileNotFoundError without the dump or its provenance.json. `record`, when
+    given, is the provenance the run is judged by in place of its provenance.json: the
+    campaign's, whose steady state it has judged again with the current criterion
+    (validation.campaigns.jobs.process_case; the run's own file keeps the runner's verdict).
     """
     path = Path(path)
     check_from_step(from_step)
@@ -469,7 +472,7 @@ def open_run(path, from_step=None, allow_unsteady=False, measurement="profile"):
     if not prov_path.is_file():
         raise FileNotFoundError(f"no {PROVENANCE_NAME} beside {dump}: the geometry and the "
                                 f"steady window are unknown ({_own_dump_advice(measurement)})")
-    prov = read_provenance(prov_path)
+    prov = read_provenance(prov_path) if record is None else record
     geometry = prov.get("deck")
     z_ref = measured_origin(prov, prov_path, measurement)
     flags, from_step = steady_window_flags(prov, prov_path, from_step)

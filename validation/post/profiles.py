@@ -531,7 +531,7 @@ def block_error(values):
 
 
 def profile_run(path, bin=0.5, from_step=None, width=None, n_blocks=5, phi_units=None,
-                z_max=None, allow_unsteady=False, allow_truncated=False, stress="auto"):
+                z_max=None, allow_unsteady=False, allow_truncated=False, stress="auto", record=None):
     """DepthProfile of a run directory (or a dump beside its provenance.json). Stresses are
     in rho g d with rho = phi_units rho_p; phi_units defaults to the run's own
     (provenance `phi_for_stress_units`, the deck's `phi`; PHI_UNITS if it has none).
@@ -560,6 +560,8 @@ def profile_run(path, bin=0.5, from_step=None, width=None, n_blocks=5, phi_units
     phi_units : float, optional
     z_max : float, optional
         Extent of the profile, d.
+    record : dict, optional
+        The provenance to judge the run by (validation.post.dumps.open_run).
     allow_unsteady, allow_truncated : bool, optional
     stress : {"auto", "contacts", "virial"}, optional
 
@@ -567,7 +569,7 @@ def profile_run(path, bin=0.5, from_step=None, width=None, n_blocks=5, phi_units
     -------
     DepthProfile
     """
-    run = open_run(path, from_step, allow_unsteady)
+    run = open_run(path, from_step, allow_unsteady, record=record)
     universe, index = open_dump(run.dump, allow_truncated, dt=run.provenance.get("dt", 1.0))
     if phi_units is None:
         phi_units = float(run.provenance.get("phi_for_stress_units") or PHI_UNITS)

@@ -695,7 +695,7 @@ def _depth_fields(y, u, u_err, v, z_surface, profile, bin, phi_units):
 
 
 def field_run(path, bin=0.5, from_step=None, n_blocks=FIELD_BLOCKS, allow_unsteady=False,
-              allow_truncated=False, check_insitu=False):
+              allow_truncated=False, check_insitu=False, record=None):
     """The SplitField of a split-bottom run directory over its steady window (default: from
     provenance steady.from_step), stresses in rho g d with the run's phi_for_stress_units.
 
@@ -713,6 +713,8 @@ def field_run(path, bin=0.5, from_step=None, n_blocks=FIELD_BLOCKS, allow_unstea
         Average an unfinished or unsteady run (flagged); drop an incomplete last frame.
     check_insitu : bool, optional
         Add the cross-check against profile_yz.chunk (`insitu_check`) as ``insitu_check``.
+    record : dict, optional
+        The provenance to judge the run by (validation.post.dumps.open_run).
 
     Returns
     -------
@@ -726,7 +728,7 @@ def field_run(path, bin=0.5, from_step=None, n_blocks=FIELD_BLOCKS, allow_unstea
     FileNotFoundError
         No dump or provenance.json (or, with `check_insitu`, no profile_yz.chunk).
     """
-    run = open_run(path, from_step, allow_unsteady, measurement="field")
+    run = open_run(path, from_step, allow_unsteady, measurement="field", record=record)
     universe, index = open_dump(run.dump, allow_truncated, dt=run.provenance.get("dt", 1.0))
     phi_units = float(run.provenance.get("phi_for_stress_units") or PHI_UNITS)
     flags = run.flags + (("incomplete last frame dropped",) if index.dropped_incomplete_frame else ())

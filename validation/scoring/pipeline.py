@@ -23,22 +23,24 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from dem_inputs.engine.monitor import STEADY_TOL
 from dem_inputs.geometries import geometry_of
 from rheo_model import SelfActivated
 from rheo_model.results import to_jsonable
 from validation.campaigns import convergence, dataset
 from validation.campaigns.dem_case import DemCase
 from validation.campaigns.staging import StagedFolder
+from validation.post import MEASUREMENTS
 from validation.scoring import calibration_range, law_sets, report, uncertainty, verdict
-from validation.scoring.calibration import chute_bulks_against_homogeneous, load_run
+from validation.scoring.calibration import chute_bulks_against_homogeneous
 from validation.scoring.families import FAMILIES, Dataset, Scoring, load_installed_families
 from validation.scoring.realizations import Realizations
 
 
 def load_cases(runs=None):
     """Every case, with its provenance, thermo series, folder and measurements (None where
-    it has none; a run directory's profile is profiled from its dump where it has no
-    profile.json, calibration.load_run): the committed reference data, or the finished and
+    it has none; a run directory's own measurement is taken from its dump where it has no
+    file of it, `run_measured`): the committed reference data, or the finished and
     arrested run directories under ``runs`` (running and failed ones are left out).
 
     Returns
@@ -70,13 +72,22 @@ def load_cases(runs=None):
                              "steady state ('steady': {\"reached\": ...}), this one does not")
         if provenance["status"] not in ("finished", "arrested") or not (run_dir / "thermo.csv").exists():
             continue  # still running, failed, or never reached its production stage
-        profile = None
-        if provenance["status"] == "finished":
-            profile = load_run(run_dir)[1] if provenance["steady"]["reached"] else None
-        thermo = {k: v.tolist() for k, v in read_thermo(run_dir / "thermo.csv").items()}
-        cases.append(DemCase(run_dir.name, provenance, profile, thermo, run_dir,
-                             measured=dataset.read_measured(run_dir)))
+        rows = read_thermo(run_dir / "thermo.csv")
+        cases.append(DemCase(run_dir.name, provenance, thermo={k: v.tolist() for k, v in rows.items()},
+                             folder=run_dir, measured=run_measured(run_dir, provenance, rows)))
     return cases
+
+
+def run_measured(run_dir, provenance, rows):
+    """{kind: content} of a run directory: each kind's file where the run has one
+    (dataset.read_measured), and its geometry's own measurement taken from its dump where
+    it has none and finished steady (Measurement.measure: a chute's depth profile, a
+    split-bottom cell's field; a field was profiled as a chute, and refused, before)."""
+    measured = dataset.read_measured(run_dir)
+    kind = geometry_of(provenance["deck"]).measurement
+    if measured.get(kind) is None and provenance["status"] == "finished" and provenance["steady"]["reached"]:
+        measured[kind] = MEASUREMENTS[kind].measure(run_dir, provenance, rows, STEADY_TOL)
+    return measured
 
 
 def convergence_table(cases):

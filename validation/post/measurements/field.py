@@ -79,7 +79,8 @@ class Field(Measurement):
         from validation.post.split_field import field_run
 
         start = steady_start(record)
-        return None if start is None else field_run(run_dir, from_step=start, check_insitu=True).to_dict()
+        return None if start is None else field_run(run_dir, from_step=start, check_insitu=True,
+                                                    record=record).to_dict()
 
     def summary(self, content):
         """W at the surface, y_c, p against the weight, the zones' separation

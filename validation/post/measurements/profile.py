@@ -21,7 +21,7 @@ class Profile(Measurement):
         from validation.post.profiles import profile_run
 
         start = steady_start(record)
-        return None if start is None else profile_run(run_dir, from_step=start).to_dict()
+        return None if start is None else profile_run(run_dir, from_step=start, record=record).to_dict()
 
     def rows(self, content):
         """Per bin, at z along the profile's coordinate (d): u, phi, I, mu, pressure."""
