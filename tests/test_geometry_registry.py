@@ -163,3 +163,46 @@ def test_every_descriptor_names_the_model_geometry_that_solves_its_flow():
 
     assert all(g.model is getattr(rheo_model, g.model.__name__) and g.model.__name__ in model_geometries.__all__
                for g in GEOMETRIES.values())
+
+
+def test_every_deck_writes_the_thermo_columns_its_descriptor_declares():
+    """The descriptor's thermo_columns (from which the dataset's thermo schema is made) are
+    the deck's own `fix print ... title` columns, in order: read from the deck file itself,
+    so that a column added to a deck without its descriptor (or the reverse) fails here."""
+    import re
+
+    from dem_inputs.decks import deck_path
+
+    for name, geometry in GEOMETRIES.items():
+        text = deck_path(name).read_text()
+        titles = re.findall(r"title\s+([\w,]+)", text)
+        assert len(titles) == 1, f"{name}: one thermo title line expected, found {titles}"
+        assert titles[0].split(",") == [c.name for c in geometry.thermo_columns], name
+
+
+def test_thermo_schemas_are_made_from_the_descriptors(tmp_path, monkeypatch):
+    """The committed thermo schemas are exactly what the descriptors make (nothing to write
+    into a copy of them), and a new geometry's schema is written without a file by hand:
+    a toy descriptor registered in a test gets thermo.<deck>.schema.json with its columns."""
+    import json
+    import shutil
+
+    import dem_inputs.geometries.base as base
+    from dem_inputs.geometries.base import BASE_FORCES, THERMO_COMMON, Column
+    from validation.dataset import schemas
+
+    copy = tmp_path / "schemas"
+    shutil.copytree(schemas.PROJECT_SCHEMAS, copy)
+    assert schemas.write_thermo_schemas(copy) == []
+    registry = dict(GEOMETRIES)   # the toy registers here only
+    monkeypatch.setattr(base, "GEOMETRIES", registry)
+    monkeypatch.setattr(schemas, "GEOMETRIES", registry)
+
+    class Toy(Geometry):
+        deck, deck_file = "toy_cell", "in.toy_cell"
+        thermo_columns = THERMO_COMMON + BASE_FORCES + (Column("toy_vx", "a toy speed, sqrt(g d)"),)
+
+    assert schemas.write_thermo_schemas(copy) == ["thermo.toy_cell.schema.json"]
+    made = json.loads((copy / "thermo.toy_cell.schema.json").read_text())
+    assert [f["name"] for f in made["fields"]][-2:] == ["base_fz", "toy_vx"]
+    assert made["fields"][0] == {"name": "step", "type": "integer", "description": "LAMMPS timestep"}

@@ -4,6 +4,7 @@ Following MDAnalysis's readers, a subclass of :class:`Geometry` that defines ``d
 entered in :data:`GEOMETRIES` under it when the class is defined.
 """
 import math
+from typing import NamedTuple
 
 GEOMETRIES = {}
 """Every registered geometry descriptor (an instance) by its deck name, in definition order."""
@@ -14,6 +15,28 @@ MAX_GRAINS = 10**7
 """Most flowing grains the runner launches (in.build's nflow = phi h lx ly / grain volume):
 the project's cases hold 10^3-10^4; 10^7 is a large cluster job, and a mistyped h or box
 (h = 1e7: 10^9 grains) would only fail inside LAMMPS, after the launch."""
+
+
+class Column(NamedTuple):
+    """One column of a deck's thermo.csv: its name (the deck's `fix print` title), its
+    description with its unit, and its Table Schema type."""
+    name: str
+    description: str
+    type: str = "number"
+
+
+THERMO_COMMON = (
+    Column("step", "LAMMPS timestep", "integer"),
+    Column("time", "time since the start of the production stage, sqrt(d/g)"),
+    Column("ke", "translational kinetic energy per flowing grain, m g d"),
+)
+"""The thermo columns every deck writes first (validation.dataset.schemas requires them)."""
+BASE_FORCES = (
+    Column("base_fx", "x force of the flowing grains on the frozen base, m g"),
+    Column("base_fy", "y force on the base, m g"),
+    Column("base_fz", "z force on the base, m g"),
+)
+"""The thermo columns of a deck with a frozen base, after THERMO_COMMON."""
 
 
 class Geometry:
@@ -68,6 +91,10 @@ class Geometry:
     tests : tuple of str
         The metric families (validation.scoring.verdict.FAMILIES) scored on it, or
         ("calibration",) for the material's μ(I).
+    thermo_columns : tuple of Column
+        The deck's thermo.csv columns in order (its `fix print` title, and the columns older
+        versions of the deck wrote): the dataset's Table Schema of its thermo.csv is made
+        from them (validation.dataset.schemas.thermo_schema).
     fluctuating : bool
         Its watched series wanders on scales as long as any affordable run (dem_inputs.
         engine.monitor.steady_state's accept_noisy): a window is steady when no drift
@@ -92,6 +119,7 @@ class Geometry:
     measurement = "profile"
     model = None
     tests = ()
+    thermo_columns = THERMO_COMMON
     fluctuating = False
 
     def __init_subclass__(cls, **kwargs):

@@ -2,7 +2,7 @@
 θ (degrees), flowing under gravity; its depth profiles are heights (d) above the base's top
 layer."""
 from rheo_model import InclinedPlane
-from dem_inputs.geometries.base import Geometry, check_layer, require
+from dem_inputs.geometries.base import BASE_FORCES, THERMO_COMMON, Column, Geometry, check_layer, require
 
 
 class Chute(Geometry):
@@ -10,6 +10,8 @@ class Chute(Geometry):
     base, profiles as heights above ``z_base`` (d); it can arrest. See :class:`Geometry`
     for the attributes."""
     deck, deck_file = "chute", "in.chute"
+    thermo_columns = THERMO_COMMON + BASE_FORCES + (
+        Column("elastic", "elastic energy per grain |F|^2/(2 kn) over the contacts, m g d (decks since session 3)"),)
     cli_name = kind = queue = "chute"
     with_base = True
     profile = ("z_base", 1)

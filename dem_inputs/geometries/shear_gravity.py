@@ -2,7 +2,7 @@
 layer of thickness h (d) over a frozen base, driven at a set speed us (sqrt(g d)) or a set
 stress ratio mu0 = tau0/p0; its depth profiles are depths (d) below the plate's bottom row."""
 from rheo_model import PlaneShearGravity
-from dem_inputs.geometries.base import Geometry, check_layer, require
+from dem_inputs.geometries.base import BASE_FORCES, THERMO_COMMON, Column, Geometry, check_layer, require
 
 
 class ShearGravity(Geometry):
@@ -11,6 +11,11 @@ class ShearGravity(Geometry):
     or the last window); it can arrest under a stress drive. See :class:`Geometry` for the
     attributes."""
     deck, deck_file = "shear_gravity", "in.shear_gravity"
+    thermo_columns = THERMO_COMMON + BASE_FORCES + (
+        Column("plate_z", "height of the plate's bottom-row centres, d"),
+        Column("plate_vx", "plate x speed, sqrt(g d)"),
+        Column("plate_fz", "z force of the grains on the plate, m g"),
+        Column("plate_fx", "x force of the grains on the plate, m g"))
     cli_name, kind, queue = "shear-gravity", "shear", "shear"
     with_base = True
     profile = ("z_plate", -1)

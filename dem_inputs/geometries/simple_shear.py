@@ -6,7 +6,7 @@ depth profile."""
 import numpy as np
 
 from rheo_model import PlaneShear
-from dem_inputs.geometries.base import Geometry, require
+from dem_inputs.geometries.base import THERMO_COMMON, Column, Geometry, require
 
 MAX_INERTIAL_NUMBER = 1.0
 """Above I ~ 1 a sheared packing is a dilute gas, not a dense flow."""
@@ -47,6 +47,16 @@ class SimpleShear(Geometry):
     measurement), its length given as a strain; it calibrates the material. See
     :class:`Geometry` for the attributes."""
     deck, deck_file = "simple_shear", "in.simple_shear"
+    thermo_columns = THERMO_COMMON + (
+        Column("pxx", "pressure tensor xx (streaming velocity removed), LAMMPS units m g/d^2 (divide by phi_u rho_p for rho g d)"),
+        Column("pyy", "pressure tensor yy, m g/d^2"),
+        Column("pzz", "pressure tensor zz, m g/d^2"),
+        Column("pxy", "pressure tensor xy, m g/d^2 (tau_xy = -pxy)"),
+        Column("shear_rate", "asked shear rate, sqrt(g/d)"),
+        Column("phi", "volume fraction of the box"),
+        Column("lx", "box x length, d"),
+        Column("ly", "box y length, d"),
+        Column("xy", "box tilt (flips at |xy| = lx/2), d"))
     cli_name, kind, queue = "simple-shear", "simple_shear", "simple"
     homogeneous = True
     measurement = "bulk"

@@ -7,7 +7,7 @@ import math
 
 from rheo_model import SplitBottomCell
 from rheo_model.parameters import Parameter
-from dem_inputs.geometries.base import Geometry, check_layer, require
+from dem_inputs.geometries.base import BASE_FORCES, THERMO_COMMON, Column, Geometry, check_layer, require
 from dem_inputs.geometries.derivations import DEFAULT_SEED, realization, settle_steps
 
 SPLIT_TRAVEL = 16.0
@@ -25,6 +25,9 @@ class SplitBottom(Geometry):
     (√(gd)) along x, splits at y = ly/4 and 3 ly/4 (d); steady when the drag on one half
     and the KE are. See :class:`Geometry` for the attributes."""
     deck, deck_file = "split_bottom", "in.split_bottom"
+    thermo_columns = THERMO_COMMON + BASE_FORCES + (
+        Column("split_fx", "x force of the grains on the +v/2 base half, m g"),
+        Column("half_vx", "mean x velocity of the flowing grains above the +v/2 base half (ly/4 < y < 3 ly/4), sqrt(g d)"))
     cli_name, kind, queue = "split-bottom", "split_bottom", "split"
     case_numbers = tuple(Parameter(key, unit, low=0.0, high=math.inf) for key, unit in (
         ("v", "sqrt(g d)"), ("lx", "d"), ("ly", "d")))

@@ -403,7 +403,8 @@ def write_manifest(folder):
     on a first manifest or a major bump, as when a schema changed), and the version bumped
     by VERSIONING when anything changed. The project's schemas are copied in
     (schemas_to_copy) once every file has validated against them: a refusal writes
-    nothing.
+    nothing. The project's thermo schemas are first made from the geometry descriptors
+    (schemas.write_thermo_schemas: a new geometry's appears, a changed one is rewritten).
 
     Parameters
     ----------
@@ -424,6 +425,7 @@ def write_manifest(folder):
         schema file where the project's goes, files that do not validate, clashing names.
     """
     folder = _dataset_folder(folder)
+    schemas.write_thermo_schemas()  # the project's, from the geometry descriptors
     old = read_descriptor(folder)
     new_schemas = schemas_to_copy(folder, old)
     deck_of = deck_reader(folder)

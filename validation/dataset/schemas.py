@@ -4,7 +4,8 @@ files and Frictionless Table Schemas for the CSV files, kept in the dataset itse
 
 Which schema a file has follows from its name (SCHEMA_OF, and each measurement's own:
 validation.post.MEASUREMENTS), and for thermo.csv from its case's deck (provenance.json
-beside it): ``thermo.<deck>.schema.json``. The JSON checks
+beside it): ``thermo.<deck>.schema.json``, made from the deck's geometry descriptor
+(Geometry.thermo_columns: `thermo_schema`, written by `rheo data manifest`). The JSON checks
 use `jsonschema`; the CSV checks here read the header (its columns must be among the
 schema's fields, `fieldsMatch: superset`, and hold step, time and ke) and, when asked,
 every cell against its field's type. Units are in each field's description.
@@ -18,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dem_inputs.engine import rundir
+from dem_inputs.geometries import GEOMETRIES
 from validation.post import MEASUREMENTS
 
 SCHEMA_FOLDER = "schemas"
@@ -37,6 +40,57 @@ UNDEFINED_NUMBERS = {"provenance.schema.json": ("steady/drift/*", "steady/drift_
 JSON lacks), by its schema: the steady-state drifts of provenance.json, NaN when they cannot
 be fitted and inf over a zero mean (dem_inputs.engine.monitor.drift; the dataset's index says
 them in words). Anywhere else, e.g. a bulk.json's mu, they are refused, the key named."""
+
+
+THERMO_DESCRIPTION = ("The run's thermo series every campaign.thermo_stride timesteps (provenance.json) and its "
+                      "last two rows. Columns a deck version did not write are absent (fieldsMatch superset); "
+                      "step, time and ke are always there.")
+
+
+def thermo_schema(geometry):
+    """The Table Schema of a deck's thermo.csv, from its descriptor's columns in order
+    (Geometry.thermo_columns: name, type, description with the unit).
+
+    Parameters
+    ----------
+    geometry : dem_inputs.geometries.Geometry
+
+    Returns
+    -------
+    dict
+    """
+    return {"$id": thermo_schema_name(geometry.deck), "title": f"thermo.csv of {Path(geometry.deck_file).name}",
+            "description": THERMO_DESCRIPTION,
+            "fields": [{"name": c.name, "type": c.type, "description": c.description}
+                       for c in geometry.thermo_columns],
+            "fieldsMatch": "superset"}
+
+
+def write_thermo_schemas(folder=PROJECT_SCHEMAS):
+    """Write every registered geometry's thermo schema (`thermo_schema`) into `folder` where
+    the file is missing or differs, so that a new geometry's thermo.csv has its schema
+    without a file written by hand. Returns the names written.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path, optional
+        The project's schemas (the default: `rheo data manifest` copies them on).
+
+    Returns
+    -------
+    list of str
+    """
+    written = []
+    for geometry in GEOMETRIES.values():
+        path = Path(folder) / thermo_schema_name(geometry.deck)
+        text = json.dumps(thermo_schema(geometry), indent=1) + "\n"
+        if not path.is_file() or path.read_text() != text:
+            rundir.write_atomic(path, text)
+            written.append(path.name)
+    if written:  # the cached reads of the old files
+        _load.cache_clear()
+        _validator.cache_clear()
+    return written
 
 
 def thermo_schema_name(deck):
