@@ -321,7 +321,9 @@ def schemas_to_copy(folder, descriptor):
     another version: what copy_schemas puts in, a package carrying its schemas (the
     committed dataset holds them: none). A schema file that differs from the project's is
     replaced only when it is the one the folder's datapackage.json records (an older
-    project schema a manifest copied in); any other is the user's own, and refused.
+    project schema a manifest copied in); any other is the user's own, and refused. The
+    project's thermo schemas are first brought up to date with the geometry descriptors
+    (schemas.write_thermo_schemas).
 
     Parameters
     ----------
@@ -340,6 +342,7 @@ def schemas_to_copy(folder, descriptor):
         schemas/ is not a folder, or one of its files differs from the project's schema of
         that name and is not the file the descriptor records (named; nothing is written).
     """
+    schemas.write_thermo_schemas()  # the project's thermo schemas, from the geometry descriptors
     target = Path(folder) / schemas.SCHEMA_FOLDER
     if target.resolve() == schemas.PROJECT_SCHEMAS.resolve():
         return []
@@ -403,8 +406,7 @@ def write_manifest(folder):
     on a first manifest or a major bump, as when a schema changed), and the version bumped
     by VERSIONING when anything changed. The project's schemas are copied in
     (schemas_to_copy) once every file has validated against them: a refusal writes
-    nothing. The project's thermo schemas are first made from the geometry descriptors
-    (schemas.write_thermo_schemas: a new geometry's appears, a changed one is rewritten).
+    nothing.
 
     Parameters
     ----------
@@ -425,7 +427,6 @@ def write_manifest(folder):
         schema file where the project's goes, files that do not validate, clashing names.
     """
     folder = _dataset_folder(folder)
-    schemas.write_thermo_schemas()  # the project's, from the geometry descriptors
     old = read_descriptor(folder)
     new_schemas = schemas_to_copy(folder, old)
     deck_of = deck_reader(folder)
