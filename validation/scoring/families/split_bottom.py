@@ -280,8 +280,9 @@ class SplitBottom(Family):
         absent = sorted({(law, m["missing"]) for row in data["cases"] for law, m in row["models"].items()
                          if "missing" in m})
         lines = ["Fields u/(V/2) on the (y', z) plane (y' the distance from the split), contours at "
-                 + ", ".join(f"{c:g}" for c in CONTOURS) + "; left column the DEM, then each law on the "
-                 "same cell. Last panel: the surface width W against H (DEM with 2 sigma bars, the "
+                 + ", ".join(f"{c:g}" for c in CONTOURS) + "; left column the DEM (the ensemble's first "
+                 "seed's field), then each law on the same cell; the rows are the depth series' "
+                 "shallowest and deepest ensembles. Last panel: the surface width W against H (DEM with 2 sigma bars, the "
                  f"laws' lines with markers), the dashed line H^({GUIDE_EXPONENT:.3g})."]
         lines += [f"- {law}: not drawn, {why}" for law, why in absent]
         return {"Split-bottom shear zones": lines}
@@ -294,48 +295,64 @@ def _mirrored(record):
 
 
 def split_bottom_figure(cases, laws, parameters):
-    """Two depths (the shallowest and deepest case) as rows of fields u/(V/2), DEM then each
-    law, and W(H) on log-log axes with the H^(2/3) guide. Returns the matplotlib Figure."""
+    """Two depths of the depth series (the speed with the most depths: its shallowest and
+    deepest ensemble) as rows of fields u/(V/2), DEM then each law, and W(H) of every speed
+    on log-log axes with the H^(2/3) guide. Returns the matplotlib Figure."""
     plt = pyplot()
-    shown = [cases[0]] + ([cases[-1]] if len(cases) > 1 else [])
+    series_v = max({r["v"] for r in cases}, key=lambda v: sum(r["v"] == v for r in cases))
+    series = sorted((r for r in cases if r["v"] == series_v), key=lambda r: r["H"])
+    shown = [series[0]] + ([series[-1]] if len(series) > 1 else [])
     columns = 1 + len(laws)
     fig, axes = plt.subplots(len(shown), columns + 1, figsize=(3.2 * (columns + 1), 2.8 * len(shown)), squeeze=False)
     for i, row in enumerate(shown):
-        half = row["v"] / 2
-        u = np.array([[np.nan if v is None else v for v in r] for r in row["u"]], float).T / half
-        panels = [("DEM", np.asarray(row["y"]), np.asarray(row["z"]), u)]
-        for law in laws:
-            record = row["models"][law]
-            panels.append((law, *(_mirrored(record)[:2]), _mirrored(record)[2] / half) if "u" in record
-                          else (law, None, None, None))
-        for ax, (label, y, z, values) in zip(axes[i, :columns], panels):
-            ax.set(title=f"{label}, H = {row['H']:.3g} d", xlabel="y' / d", ylabel="z / d")
-            if values is None:
-                ax.text(0.5, 0.5, "not defined\n(see caption)", ha="center", va="center", transform=ax.transAxes)
-                ax.set(xticks=[], yticks=[])
-                continue
-            ax.pcolormesh(y, z, values, vmin=-1, vmax=1, cmap="RdBu_r", shading="nearest")
-            ax.contour(y, z, np.abs(values), levels=CONTOURS, colors="k", linewidths=0.7)
-            ax.set_ylim(0, row["H"] + row["bin"])
+        _field_row(axes[i, :columns], row, laws)
         axes[i, columns].axis("off")
-    ax = axes[0, columns]
-    ax.axis("on")
-    for v in sorted({r["v"] for r in cases}):
+    axes[0, columns].axis("on")
+    _width_panel(axes[0, columns], cases, laws, parameters)
+    fig.tight_layout()
+    return fig
+
+
+def _field_row(axes, row, laws):
+    """One ensemble's fields u/(V/2): the DEM's (its first seed's), then each law's or 'not defined'."""
+    half = row["v"] / 2
+    u = np.array([[np.nan if v is None else v for v in r] for r in row["u"]], float).T / half
+    panels = [("DEM", np.asarray(row["y"]), np.asarray(row["z"]), u)]
+    for law in laws:
+        record = row["models"][law]
+        panels.append((law, *(_mirrored(record)[:2]), _mirrored(record)[2] / half) if "u" in record
+                      else (law, None, None, None))
+    for ax, (label, y, z, values) in zip(axes, panels):
+        ax.set(title=f"{label}, H = {row['H']:.3g} d, V = {row['v']:g}", xlabel="y' / d", ylabel="z / d")
+        if values is None:
+            ax.text(0.5, 0.5, "not defined\n(see caption)", ha="center", va="center", transform=ax.transAxes)
+            ax.set(xticks=[], yticks=[])
+            continue
+        ax.pcolormesh(y, z, values, vmin=-1, vmax=1, cmap="RdBu_r", shading="nearest")
+        ax.contour(y, z, np.abs(values), levels=CONTOURS, colors="k", linewidths=0.7)
+        ax.set_ylim(0, row["H"] + row["bin"])
+
+
+def _width_panel(ax, cases, laws, parameters):
+    """W at the surface against H: the DEM per speed (filled: the slowest; 2σ bars), each
+    law in one colour per law (hollow markers at the faster speeds), the H^(2/3) guide."""
+    for k, v in enumerate(sorted({r["v"] for r in cases})):
         group = [r for r in cases if r["v"] == v]
         ax.errorbar([r["H"] for r in group], [r["W"] for r in group], yerr=[2 * r["W_err"] for r in group],
-                    fmt="ko", label=f"DEM v = {v:g}")
+                    fmt="o", mfc="k" if k == 0 else "w", mec="k", ecolor="k", capsize=3,
+                    label=f"DEM, V = {v:g} (2 sigma)")
         for law in laws:
             w = [r["models"][law].get("W", np.nan) for r in group]
             if np.isfinite(w).any():
-                ax.plot([r["H"] for r in group], w, STYLES.get(law, "-"), marker=MARKERS.get(law, "s"), label=law)
+                ax.plot([r["H"] for r in group], w, STYLES.get(law, "-"), marker=MARKERS.get(law, "s"),
+                        color=f"C{laws.index(law)}", mfc=None if k == 0 else "w", label=f"{law}, V = {v:g}")
     h = np.array(sorted({r["H"] for r in cases}))
     h = np.linspace(0.8 * h.min(), 1.25 * h.max(), 20)
     anchor = cases[0]
     ax.plot(h, anchor["W"] * (h / anchor["H"]) ** GUIDE_EXPONENT, "k--", lw=0.7, label="H^(2/3)")
     ax.set(xscale="log", yscale="log", xlabel="H / d", ylabel="W at the surface / d",
            title=f"W(H), {parameters} parameters")
-    plain_log_ticks(ax.xaxis, sorted({round(r["H"], 2) for r in cases}))
+    plain_log_ticks(ax.xaxis, sorted({round(float(r["h"])) for r in cases}))   # the decks' depths: the
+    # measured surfaces of two speeds at one depth (4.27, 4.29 d) overprint
     plain_log_ticks(ax.yaxis, [0.5, 1, 2, 3, 5, 8])
-    legend(ax)
-    fig.tight_layout()
-    return fig
+    legend(ax, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)   # beside: the local law's points lie low
