@@ -73,6 +73,21 @@ def test_the_shear_band_tail_masks_dem_bars_that_run_decades_down():
     assert "without its bar" in caption and "noise floor" in caption
 
 
+def test_the_shear_band_caption_names_a_law_absent_at_a_case_with_its_reason():
+    # nonlocal-calibrated has no value above its largest plate speed at P0 = 5 (0.579 sqrt(g d)):
+    # the figure leaves it out there, and the caption must say where and why
+    cases = [shear_case(5.0, 0.3), shear_case(5.0, 1.0), shear_case(5.0, 3.0)]
+    for case, u in zip(cases, (0.3, 1.0, 3.0)):
+        case["case"] = f"shear_std_p5_u{u:g}"
+    why = "u_plate = {:g} exceeds the model's largest plate speed 0.579 at p0 = 5.0"
+    for case, u in zip(cases[1:], (1.0, 3.0)):
+        case["models"]["nonlocal"] = {"error": why.format(u)}
+    lines = shear_band.ShearBand().captions({"cases": cases})["Shear-band test"]
+    absent = [line for line in lines if line.startswith("- nonlocal: not drawn at ")]
+    assert absent == [f"- nonlocal: not drawn at shear_std_p5_u{u:g}: {why.format(u)}" for u in (1.0, 3.0)]
+    assert not any(line.startswith(("- local", "- ngf")) for line in lines)
+
+
 def flow_point(theta, x, local_has_hstop=False):
     return {"theta": theta, "x": x, "x_err": 0.1, "froude": 0.136 * x, "froude_err": 0.01,
             "models": {"local": {"x": x if local_has_hstop else None, "froude": 0.2 if local_has_hstop else None},

@@ -155,7 +155,18 @@ class ShearBand(Family):
             f"below 1/{TAIL_BAR_FLOOR:g} of its speed is drawn as a hollow marker without its bar (it "
             "would run off the axis and swamp the tail); the dotted vertical lines are each run's DEM "
             "noise floor. Model values are markers joined by lines (one marker: a single plate speed "
-            "with a value).", ""]}
+            "with a value).", *_absent_lines(data["cases"]), ""]}
+
+
+def _absent_lines(cases):
+    """One caption line per law and reason where the law has no value at some case (e.g. a
+    plate speed above the model's largest at that P0), naming the cases."""
+    absent = {}
+    for case in cases:
+        for law, model in case["models"].items():
+            if "error" in model:
+                absent.setdefault((law, model["error"]), []).append(case["case"])
+    return [f"- {law}: not drawn at {', '.join(names)}: {why}" for (law, why), names in sorted(absent.items())]
 
 
 TAIL_BAR_FLOOR = 3.0
