@@ -32,8 +32,9 @@ CALIBRATION = {"laws": {"nonlocal": {"p_value": 0.4, "misfit": False},
 
 def test_the_first_line_ranks_the_laws_by_their_totals_and_names_the_best_per_test():
     first = verdict.verdict_lines(metrics(), CALIBRATION)[0]
-    # totals summed over the tests, best first
-    assert "nonlocal-calibrated 4/5, ngf-paper 2/5, local-calibrated 1/5" in first
+    # totals summed over the tests where each law has a value, best first: the local law's
+    # hstop (0 everywhere: no finite-size arrest) is "none", out of its total (1/3, not 1/5)
+    assert "nonlocal-calibrated 4/5, ngf-paper 2/5, local-calibrated 1/3" in first
     assert "concave: nonlocal-calibrated (100 %)" in first
     assert "hstop: nonlocal-calibrated and ngf-paper (50 %)" in first
 
@@ -122,3 +123,28 @@ def test_the_fit_column_reads_the_calibration_s_p_value_and_misfit_flag():
     row = {label: cells[0] for label, cells in tables(lines)[0].items() if label}
     assert row["local-calibrated"] == "misfit, p = 1e-70"
     assert row["nonlocal-calibrated"] == "fits, p = 0.44"
+
+
+def test_a_test_without_a_value_is_none_in_the_leaderboard_and_the_verdict_records(tmp_path, monkeypatch):
+    """One decision of "none" (verdict.summarize's cell): the local law's hstop is "none" in
+    the summary the leaderboard draws (its bar is the label "none", no 0/2 bar), and
+    pipeline.verdict_draws gives it class "none" with its reason, which decided_lines does not
+    count as a verdict (results.json said "misses" where the first screen said "none")."""
+    from validation.scoring import figures
+    from validation.scoring.pipeline import verdict_draws
+    from validation.scoring.realizations import Realizations
+
+    marked = metrics()
+    summary = verdict.summarize(marked)
+    assert summary["calibrated"]["local"]["hstop"]["none"].endswith("(it has no finite-size arrest)")
+    assert summary["calibrated"]["nonlocal"]["hstop"]["none"] is None
+    drawn = []
+    monkeypatch.setattr(figures, "save", lambda fig, path: drawn.append(fig))
+    figures.draw_leaderboard(summary, tmp_path / "leaderboard.png", {})
+    labels = [t.get_text() for t in drawn[0].axes[0].texts]
+    assert labels.count("none") == 1 and "0/2" not in labels   # local's hstop; the others' counts
+    records = {(d["law"], d["family"]): d for d in verdict_draws(marked, Realizations({}))}
+    assert records["local", "hstop"]["class"] == "none" and "finite-size" in records["local", "hstop"]["none"]
+    assert records["nonlocal", "hstop"]["class"] != "none"
+    line = verdict.decided_lines({(d["law"], d["parameters"], d["family"]): d for d in records.values()})[0]
+    assert f"of {len(records) - 1} verdicts are decided" in line

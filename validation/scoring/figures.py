@@ -51,7 +51,8 @@ def save(fig, path):
 def draw_leaderboard(summary, path, titles):
     """Bars of the fraction of metrics passed per test, one group per test, one bar per
     (parameters, law), each law in its colour, paper parameters hatched; every bar
-    labelled passed/scored, a bar at 0 drawn as an outline on the axis.
+    labelled passed/scored, a bar at 0 drawn as an outline on the axis; a test where the
+    law has no value (the cell's "none": verdict.summarize) gets no bar and the label "none".
 
     Parameters
     ----------
@@ -73,12 +74,14 @@ def draw_leaderboard(summary, path, titles):
     width = 0.8 / len(rows)
     for k, (label, law, cells) in enumerate(rows):
         x = np.arange(len(tests)) + (k - (len(rows) - 1) / 2) * width
-        frac = [cells[t]["passed"] / cells[t]["scored"] if t in cells and cells[t]["scored"] else 0 for t in tests]
-        ax.bar(x, np.maximum(frac, 0.01), width, color=f"C{laws.index(law)}",
+        has = [t in cells and cells[t]["scored"] and not cells[t].get("none") for t in tests]
+        frac = [cells[t]["passed"] / cells[t]["scored"] if ok else 0 for t, ok in zip(tests, has)]
+        ax.bar(x, np.where(has, np.maximum(frac, 0.01), 0), width, color=f"C{laws.index(law)}",
                hatch="//" if label == "paper" else None, edgecolor="k", label=f"{law} ({label})")
         for xi, t in zip(x, tests):
             if t in cells:   # inside the bar's foot, so that a full bar's label stays on the axes
-                ax.annotate(f"{cells[t]['passed']}/{cells[t]['scored']}", (xi, 0.02), ha="center", va="bottom",
+                text = "none" if cells[t].get("none") else f"{cells[t]['passed']}/{cells[t]['scored']}"
+                ax.annotate(text, (xi, 0.02), ha="center", va="bottom",
                             fontsize=8, rotation=90, bbox={"boxstyle": "square,pad=0.1", "fc": "w", "lw": 0})
     ax.set(xticks=np.arange(len(tests)), xticklabels=[titles.get(t, t).replace(" (", "\n(") for t in tests],
            ylim=(0, 1), ylabel="fraction of metrics within tolerance", title="leaderboard (hatched: paper parameters)")

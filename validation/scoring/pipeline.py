@@ -187,7 +187,9 @@ def verdict_draws(metrics, realizations):
     """[{law, parameters, family, nominal, shares, class, decided, one_realization}] of
     every verdict over uncertainty.N_DRAWS draws (uncertainty.verdict_probabilities), hstop
     drawn from its profile likelihood (Realizations.hstop_draws); one_realization: its class
-    on one realization's values and block errors (uncertainty.one_realization_classes).
+    on one realization's values and block errors (uncertainty.one_realization_classes). Where
+    the law has no value in the test (verdict.summarize's "none"), class "none" and ``none``
+    the reason: no verdict, whatever its counts.
 
     Returns
     -------
@@ -196,8 +198,13 @@ def verdict_draws(metrics, realizations):
     draws = realizations.hstop_draws(uncertainty.N_DRAWS, uncertainty.DRAW_SEED)
     found = uncertainty.verdict_probabilities(metrics, draws, verdict.PREDICTS, verdict.MISSES)
     one = uncertainty.one_realization_classes(metrics, verdict.PREDICTS, verdict.MISSES)
+    summary = verdict.summarize(metrics)
+    none = {(law, parameters, family): cell["none"] for parameters, laws in summary.items()
+            for law, tests in laws.items() for family, cell in tests.items() if cell["none"]}
     return [{"law": law, "parameters": parameters, "family": family, **record,
-             "one_realization": one.get((law, parameters, family))}
+             "one_realization": one.get((law, parameters, family)),
+             **({"class": "none", "decided": True, "none": none[law, parameters, family]}
+                if (law, parameters, family) in none else {})}
             for (law, parameters, family), record in sorted(found.items())]
 
 

@@ -15,8 +15,10 @@ from validation.scoring.families import FAMILIES
 from validation.scoring.uncertainty import DECIDED, N_DRAWS
 
 def summarize(metrics):
-    """{parameters label: {law: {test: {passed, scored, chi2_dof, n_chi2}}}} of metric dicts,
-    leaving out held-out metrics and those of an alternative convention.
+    """{parameters label: {law: {test: {passed, scored, chi2_dof, n_chi2, none}}}} of metric
+    dicts, leaving out held-out metrics and those of an alternative convention; ``none`` is
+    why the law has no value in the test (`no_value_reason`), None where it has one: such a
+    test reads "none" in every table and the leaderboard, and is left out of the law's totals.
 
     Parameters
     ----------
@@ -33,18 +35,25 @@ def summarize(metrics):
         if m["held_out"] or m.get("alternative"):
             continue
         cell = out.setdefault(m["parameters"], {}).setdefault(m["law"], {}).setdefault(
-            m["family"], {"passed": 0, "scored": 0, "chi2": 0.0, "n_chi2": 0})
+            m["family"], {"passed": 0, "scored": 0, "chi2": 0.0, "n_chi2": 0, "members": []})
+        cell["members"].append(m)
         cell["scored"] += 1
         cell["passed"] += bool(m["passed"])
         if m["tolerance"] is not None and m["model"] is not None and m["dem_err"]:
             cell["chi2"] += ((m["model"] - m["dem"]) / m["dem_err"]) ** 2
             cell["n_chi2"] += 1
     for laws in out.values():
-        for tests in laws.values():
-            for cell in tests.values():
+        for law, tests in laws.items():
+            for family, cell in tests.items():
                 cell["chi2_dof"] = cell["chi2"] / cell["n_chi2"] if cell["n_chi2"] else None
+                cell["none"] = no_value_reason(law, family, cell.pop("members"))
                 del cell["chi2"]
     return out
+
+
+def valued(tests):
+    """The cells of one law's {test: cell} where it has a value (cell "none" is None)."""
+    return [cell for cell in tests.values() if not cell.get("none")]
 
 
 def mark(metrics, parameters, held_out=()):
@@ -138,7 +147,7 @@ def verdict_lines(metrics, calibration=None, draws=None):
         return [NOTHING_SCORED]
     rows = sorted(((f"{law}-{parameters}", parameters, law, tests) for parameters, laws in summary.items()
                    for law, tests in laws.items()),
-                  key=lambda r: -sum(c["passed"] for c in r[3].values()) / max(1, sum(c["scored"] for c in r[3].values())))
+                  key=lambda r: -sum(c["passed"] for c in valued(r[3])) / max(1, sum(c["scored"] for c in valued(r[3]))))
     draws = {(d["law"], d["parameters"], d["family"]): d for d in draws or []}
     reasons = []
     tables = table_rows(rows, families, metrics, calibration, draws, reasons)
@@ -175,7 +184,9 @@ def markdown_table(header, rows):
 
 def decided_lines(draws):
     """The line under the verdict table: how many verdicts the draws decide, how many
-    differ from the nominal one, and what a share means; none without draws."""
+    differ from the nominal one, and what a share means; none without draws. A test where
+    the law has no value (class "none": pipeline.verdict_draws) is no verdict."""
+    draws = {key: d for key, d in (draws or {}).items() if d["class"] != "none"}
     if not draws:
         return []
     decided = [d for d in draws.values() if d["decided"]]
@@ -231,7 +242,8 @@ def row_cells(label, law, parameters, tests, families, metrics, reasons, draws=N
     for family in families:
         mine = [m for m in metrics if m["law"] == law and m["parameters"] == parameters
                 and not m["held_out"] and not m.get("alternative") and m["family"] == family]
-        cell, why = tests.get(family), no_value_reason(law, family, mine)
+        cell = tests.get(family)
+        why = cell and cell.get("none")
         draw = (draws or {}).get((law, parameters, family))
         if cell is None:
             cells["verdict"].append("not scored")
@@ -268,17 +280,21 @@ def count_cell(cell, draw=None):
 def ranking_sentence(rows, families):
     """'Ranked by metrics within tolerance over those scored, summed over the tests: a
     42/81, b 28/81, ...; best per test: ...' of `verdict_lines`' rows (label, parameters,
-    law, {family: cell}), best first."""
-    totals = ", ".join(f"{label} {sum(c['passed'] for c in tests.values())}/{sum(c['scored'] for c in tests.values())}"
+    law, {family: cell}), best first; a test where a law has no value (cell "none") is left
+    out of its total and of the test's best."""
+    totals = ", ".join(f"{label} {sum(c['passed'] for c in valued(tests))}/{sum(c['scored'] for c in valued(tests))}"
                        for label, _, _, tests in rows)
     best = []
     for family in families:
         scored = [(tests[family]["passed"] / tests[family]["scored"], label) for label, _, _, tests in rows
-                  if family in tests and tests[family]["scored"]]
+                  if family in tests and tests[family]["scored"] and not tests[family].get("none")]
+        if not scored:
+            best.append(f"{family}: none")
+            continue
         top = max(share for share, _ in scored)
         best.append(f"{family}: " + " and ".join(label for share, label in scored if share == top)
                     + f" ({100 * top:.0f} %)")
-    return (f"**Ranked by metrics within tolerance, summed over the tests: {totals}.** "
+    return (f"**Ranked by metrics within tolerance, summed over the tests where each law has a value: {totals}.** "
             f"Best per test: {'; '.join(best)}.")
 
 
