@@ -63,7 +63,8 @@ def test_the_verdict_rows_are_narrow_and_the_ratios_are_in_a_second_table():
     assert second["nonlocal-calibrated"] == ["3/3", "1/2"]
     assert "nonlocal-calibrated 4/5" in lines[0]  # the totals: in the ranking sentence
     assert not any("model/DEM" in " ".join(cells) for label, cells in first.items() if label)
-    assert ratios["nonlocal-calibrated"][0].startswith("u(h/2)/u_s 1.00")
+    assert ratios[None] == "| law-parameters | concave u(h/2)/u_s | hstop hstop |"
+    assert ratios["nonlocal-calibrated"][0].startswith("1.00")   # the quantity in the head, not each cell
 
 
 def test_the_verdict_and_count_tables_stay_narrow_with_every_test_and_undecided_draws():

@@ -185,9 +185,10 @@ def test_the_verdict_says_predicts_or_misses_per_law_and_test_with_the_numbers()
     assert [c.strip() for c in counts.strip("|").split("|")][1:] == ["2/3", "0/3", "1/1"]  # theta21 held out
     assert "nonlocal-calibrated 3/7" in lines[0]
     ratios = lines[-1].strip("|").split("|")
-    assert [c.strip() for c in ratios] == ["nonlocal-calibrated", "u(h/2)/u_s 1.00 (1.00-1.60)",
-                                           "u_s 2.00 (2.00-2.00)",     # twice the DEM's speed
-                                           "hstop 0.86"]
+    assert [c.strip() for c in ratios] == ["nonlocal-calibrated", "1.00 (1.00-1.60)",
+                                           "2.00 (2.00-2.00)",     # twice the DEM's speed
+                                           "0.86"]
+    assert lines[-3] == "| law-parameters | concave u(h/2)/u_s | flow u_s | hstop hstop |"
 
 
 def test_a_log_axis_over_one_decade_gets_plain_ticks_at_the_data():

@@ -161,7 +161,7 @@ def verdict_lines(metrics, calibration=None, draws=None):
                f"Metrics within tolerance over those scored (their totals in the sentence above){share}:", ""]
             + markdown_table(["law-parameters"] + families, tables["counts"])
             + ["", "Model/DEM ratio of each test's main quantity (median, range over the DEM cases):", ""]
-            + markdown_table(["law-parameters"] + families, tables["ratios"]))
+            + markdown_table(["law-parameters"] + [ratio_header(f) for f in families], tables["ratios"]))
 
 
 def table_rows(rows, families, metrics, calibration, draws, reasons):
@@ -254,8 +254,15 @@ def row_cells(label, law, parameters, tests, families, metrics, reasons, draws=N
             cells["verdict"].append(verdict_cell(cell, draw))
         cells["counts"].append("-" if cell is None else "none" if why else count_cell(cell, draw))
         phrase = FAMILIES[family].phrase(mine) if family in FAMILIES and mine else ""
-        cells["ratios"].append("none" if why else phrase.replace(" model/DEM ", " ") or "-")
+        cells["ratios"].append("none" if why else phrase.split(" model/DEM ")[-1] or "-")
     return cells
+
+
+def ratio_header(family):
+    """The ratio table's column head: the test and its main quantity ('concave u(h/2)/u_s'),
+    so that the cells hold the numbers alone."""
+    quantity = FAMILIES[family].headline[1] if family in FAMILIES else None
+    return f"{family} {quantity}" if quantity else family
 
 
 def verdict_cell(cell, draw=None):
