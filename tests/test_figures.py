@@ -202,3 +202,26 @@ def test_the_calibration_figure_names_a_fit_hidden_under_another():
     assert local.get_linewidth() > nonlocal_.get_linewidth() and local.get_zorder() < nonlocal_.get_zorder()
     ngf = next(line for line in ax.get_lines() if line.get_label().startswith("ngf"))
     assert "the same mu(I)" not in ngf.get_label()            # NGF's curve is apart (0.05 at I = 1)
+
+
+def arrest_fit(theta, box, hstop, resolved):
+    trials = [{"h": h, "outcome": outcome, "seed": seed, "name": f"t{theta}_h{h}_s{seed}"}
+              for h, outcome in ((1.5, "arrested"), (2.0, "flowing"), (2.5, "flowing")) for seed in (2, 3)]
+    return {"theta": theta, "box": box, "hstop": hstop, "width": 0.1, "resolved": resolved,
+            "intervals": {"68%": (1.6, 1.9), "95%": (1.5, 2.6 if resolved else 4.0)},
+            "n_trials": len(trials), "n_arrested": 2, "n_undecided": 0, "trials": trials}
+
+
+def test_the_arrest_figure_marks_an_unresolved_fit_and_names_an_angle_without_a_panel():
+    """arrest_probability.png: an unresolved fit's panel says it is not scored (it looked like
+    the resolved ones), and the caption names the angles with no panel (one outcome only)."""
+    from validation.scoring.families import thresholds
+
+    fits = [arrest_fit(24, 10, 1.75, True), arrest_fit(26, 10, 1.23, False)]
+    fig = thresholds.arrest_figure(fits)
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert "unresolved" not in titles[0] and titles[1].endswith("unresolved: not scored")
+    none = {**arrest_fit(19, 10, None, False), "intervals": None}
+    data = {"fits": fits + [none], "t_max_check": {}, "ensembles": []}
+    lines = thresholds.Thresholds().captions(data)["P(arrest | h)"]
+    assert any(line.startswith("No panel for 19 deg (10 d box): every decided trial") for line in lines)

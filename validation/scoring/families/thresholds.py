@@ -85,13 +85,16 @@ class Thresholds(Family):
     def captions(self, data):
         if not data["fits"]:
             return {}
-        return {"P(arrest | h)": threshold_lines(data)}
+        absent = [f"{f['theta']:g} deg ({f['box']:g} d box)" for f in data["fits"] if f["hstop"] is None]
+        return {"P(arrest | h)": threshold_lines(data) + (
+            [f"No panel for {', '.join(absent)}: every decided trial there has one outcome, no threshold.", ""]
+            if absent else [])}
 
 
 def arrest_figure(fits):
     """One panel per (θ, box) with a fit: each trial's outcome (1 arrested, 0 flowing, open
     circles undecided at 0.5), the fitted P(arrest | h) and hstop with its 68 and 95 %
-    intervals (bands)."""
+    intervals (bands); the title of an unresolved fit says it is not scored."""
     plt = pyplot()
     n = len(fits)
     cols = min(4, n)
@@ -110,7 +113,9 @@ def arrest_figure(fits):
         ax.plot(grid, 1 / (1 + np.exp((grid - fit["hstop"]) / fit["width"])), color="tab:blue", label="fit")
         for level, alpha in (("95%", 0.15), ("68%", 0.3)):
             ax.axvspan(*fit["intervals"][level], color="tab:blue", alpha=alpha, lw=0, label=f"hstop {level}")
-        ax.set_title(f"{fit['theta']:g} deg, {fit['box']:g} d box: hstop {fit['hstop']:.2f} d", fontsize=8)
+        ax.set_title(f"{fit['theta']:g} deg, {fit['box']:g} d box: hstop {fit['hstop']:.2f} d"
+                     + ("" if fit["resolved"] else "\nunresolved: not scored"), fontsize=8,
+                     color="k" if fit["resolved"] else "tab:red")
         ax.set_xlabel("h (d)")
         ax.set_ylim(-0.15, 1.15)
     for ax in axes.flat[n:]:
