@@ -149,3 +149,16 @@ def test_a_test_without_a_value_is_none_in_the_leaderboard_and_the_verdict_recor
     assert records["nonlocal", "hstop"]["class"] != "none"
     line = verdict.decided_lines({(d["law"], d["parameters"], d["family"]): d for d in records.values()})[0]
     assert f"of {len(records) - 1} verdicts are decided" in line
+
+
+def test_the_calibration_table_prints_the_errors_the_sigma_points_propagate():
+    """The fitted parameters' errors in the report are the Birge-scaled ones (× √(χ²/dof) =
+    √(18.67/9) = 1.44 for this fit), which the calibration error of every model value comes
+    from (calibration.Fit.sigma_points), not the unscaled fit errors the table printed."""
+    from validation.scoring import report
+
+    fit = {"parameters": {"mu_s": 0.3402}, "errors": {"mu_s": 0.0012548}, "scaled_errors": {"mu_s": 0.0018075},
+           "used": True, "mu_s": 0.3402, "chi2": 18.67, "dof": 9, "held_out": [], "p_value": 0.028, "misfit": False}
+    data = {"calibration": {"laws": {"local": fit}, "flags": []}}
+    row = next(line for line in report.calibration_section(data) if line.startswith("| local |"))
+    assert "mu_s = 0.3402 ± 0.0018" in row and "0.0013" not in row

@@ -263,11 +263,12 @@ def calibration_section(data):
     calibration = data["calibration"]
     if calibration:
         lines += ["## Calibration on the DEM material", "",
-                  "| law | status | fitted parameters (± 1σ) | paper parameters | μs | χ² / dof | held out | fit quality |",
+                  "| law | status | fitted parameters (± 1σ, × √(χ²/dof) where above 1) | paper parameters | μs | "
+                  "χ² / dof | held out | fit quality |",
                   "|---|---|---|---|---|---|---|---|"]
         paper = law_sets.paper_rheologies()
         for law, fit in calibration["laws"].items():
-            errors = fit["errors"] or {}
+            errors = fit.get("scaled_errors") or fit["errors"] or {}   # the errors the sigma points propagate
             text = ", ".join(f"{k} = {v:.4g}" + (f" ± {errors[k]:.2g}" if k in errors else "")
                              for k, v in fit["parameters"].items())
             ref = ", ".join(f"{k} = {getattr(paper[law], k):.4g}" for k in fit["parameters"])
