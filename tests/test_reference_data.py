@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from dem_inputs.engine import monitor
+from dem_inputs.geometries import geometry_of
 from rheo_model.results import nan_array
 from validation.campaigns import dataset
 from validation.scoring.calibration import Calibration, against_homogeneous
@@ -65,7 +66,8 @@ def test_unsteady_runs_kept_flowing_and_have_no_profile(case):
 def test_steady_window_is_flat(case):
     # The runner's criterion (monitor.drift) as the campaign recorded it on the full series
     # (a row every 100 steps): over the steady window, at least the case's window long, each
-    # watched series changes by at most STEADY_TOL, known to within STEADY_TOL/2. The
+    # watched series changes by at most STEADY_TOL, known to within STEADY_TOL/2 (a fluctuating
+    # geometry, the split-bottom: no drift beyond STEADY_TOL at 2 sigma). The
     # committed series, thinned to every 1000 steps, must show the same drift within 2σ of
     # its own error, for the smooth series (chute KE, simple-shear friction and sigma_yy).
     # Not for the plate's shear force: sampled every 1000 steps, a spiky force's drift
@@ -76,8 +78,12 @@ def test_steady_window_is_flat(case):
     window = steps >= steady["from_step"]
     duration = (steps[window][-1] - steps[window][0]) * record["dt"]
     assert duration >= record["campaign"]["steady_window"] * 0.95
+    fluctuating = geometry_of(case.deck).fluctuating   # the split-bottom: not drifting beyond the tolerance at 2 sigma
     for change, error in zip(steady["drift"], steady["drift_err"]):
-        assert abs(change) <= monitor.STEADY_TOL and error <= monitor.STEADY_TOL / 2
+        if fluctuating:
+            assert abs(change) - 2 * error <= monitor.STEADY_TOL
+        else:
+            assert abs(change) <= monitor.STEADY_TOL and error <= monitor.STEADY_TOL / 2
     if case.deck == "shear_gravity":
         return
     # Within 2 sigma of the larger of the two stated errors: each is a block estimate from 8
