@@ -33,13 +33,17 @@ def assert_kept(path, old_cases):
     """Every one of `old_cases` is in the case file `path` under its name, with the same
     deck variables (json.dumps: of the same types and order, 24 is not 24.0), steady
     window, arrest and initial file, so that its run directory resumes and its committed
-    data is found. Only `steps` may change, and only upwards (a case extended; a threshold
-    trial's `t_max` likewise, its steps follow from it), and the purpose (its reason) may be
-    rewritten; new cases may be added."""
+    data is found. Only `steps` may change, and only upwards for a case with committed data
+    (a case extended; a threshold trial's `t_max` likewise, its steps follow from it: a case
+    not run yet may be resized), and the purpose (its reason) may be rewritten; new cases may
+    be added."""
+    from validation.campaigns.dataset import DATA_DIR
+
     table = {c["name"]: c for c in frozen(cases.load(path))}
     for old in old_cases:
         new = table[old["name"]]
-        assert new["overrides"]["steps"] >= old["overrides"]["steps"], old["name"]
+        if (DATA_DIR / old["name"]).is_dir():
+            assert new["overrides"]["steps"] >= old["overrides"]["steps"], old["name"]
         assert new.get("trial", {}).get("t_max", 0) >= old.get("trial", {}).get("t_max", 0), old["name"]
         assert new.pop("cases_file") == str(path)  # added since, not a deck variable
         same = lambda c: json.dumps({**c, "purpose": None, "overrides": {**c["overrides"], "steps": None},
