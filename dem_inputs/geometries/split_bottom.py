@@ -43,26 +43,27 @@ class SplitBottom(Geometry):
     drift beyond 5 % by 2σ; the field's W over its blocks is the check on the scored
     quantity itself (validation.post.split_field W_surface_drift)."""
 
-    FORMATION_TRAVEL = 1.0
-    """d of the halves' travel before a steady window may start: the zone forms within 0.2 d
-    (H = 4, v = 0.04: half_vx at 0.72 of v/2 over the first 1 √(d/g), at its plateau, 0.82,
-    by 5)."""
+    FORMATION_DEPTHS = 1.0
+    """The halves' travel before a steady window may start, in layer depths h: the zone forms
+    over a travel of about the depth (the surface W per 2 d of travel, from the in-situ
+    field: at H = 10 d it narrows from 5.0 to ~3.7 d over the first 8 d, at H = 6 over 2-4 d,
+    at H = 4 no transient after the first 1 d)."""
 
     def judged_rows(self, rows, params):
-        """The rows after FORMATION_TRAVEL of the halves' travel, t ≥ FORMATION_TRAVEL / v.
+        """The rows after FORMATION_DEPTHS h of the halves' travel, t ≥ FORMATION_DEPTHS h / v.
 
         Parameters
         ----------
         rows : dict of str to numpy.ndarray
             Thermo columns by name, with ``time`` (√(d/g)).
         params : dict
-            The run's typed deck variables: ``v`` (√(gd)).
+            The run's typed deck variables: ``h`` (d), ``v`` (√(gd)).
 
         Returns
         -------
         dict of str to numpy.ndarray
         """
-        formed = rows["time"] >= self.FORMATION_TRAVEL / float(params["v"])
+        formed = rows["time"] >= self.FORMATION_DEPTHS * float(params["h"]) / float(params["v"])
         return {k: v[formed] for k, v in rows.items()}
 
     ZONE_CELL = 4.0
