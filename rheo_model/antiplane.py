@@ -109,7 +109,9 @@ class AntiplaneLayer:
             fixed[::n_y] = True
         velocity = np.zeros(mesh.n_nodes)
         velocity[:n_y] = base_velocity
-        pressure_at = lambda z: p_top + density * (height - z)
+        # at least 0: the mesh's top level may lie a rounding error above `height` (10.14 d
+        # at 4 points per d gave P = -1e-15 there, a NaN in P^(-1/2) and a singular matrix)
+        pressure_at = lambda z: np.maximum(p_top + density * (height - z), 0.0)
         base_p, apex_p = pressure_at(mesh.base_level), pressure_at(mesh.apex_level)
         return cls(mesh, (2.0 * base_p + apex_p) / 3.0, mean_inverse_root(base_p, apex_p), fixed,
                    velocity, np.arange(mesh.n_nodes) < n_y, mesh.top_load(top_traction), velocity_scale)
@@ -262,12 +264,20 @@ def _sparse_solve(matrix, rhs):
     """SuperLU with the minimum-degree ordering of A + Aᵀ (the matrices here have a
     symmetric pattern) and diagonal pivots: 4 times faster than the default on the NGF
     Jacobian, and exact for the local law's positive definite Hessian; if the solution's
-    relative residual exceeds 1e-8 (a small pivot), solved again with partial pivoting."""
+    relative residual exceeds 1e-8 (a small pivot), or a diagonal pivot is exactly zero
+    (seen: NGF on a 10 d deep cell with the calibrated parameters), solved again with
+    partial pivoting; ConvergenceError if the matrix itself is singular."""
     matrix = matrix.tocsc()
-    x = splu(matrix, permc_spec="MMD_AT_PLUS_A", options={"DiagPivotThresh": 0.0}).solve(rhs)
-    if np.linalg.norm(matrix @ x - rhs) > 1e-8 * np.linalg.norm(rhs):
-        x = splu(matrix).solve(rhs)
-    return x
+    try:
+        x = splu(matrix, permc_spec="MMD_AT_PLUS_A", options={"DiagPivotThresh": 0.0}).solve(rhs)
+        if np.linalg.norm(matrix @ x - rhs) <= 1e-8 * np.linalg.norm(rhs):
+            return x
+    except RuntimeError:   # SuperLU: "Factor is exactly singular" at a zero diagonal pivot
+        pass
+    try:
+        return splu(matrix).solve(rhs)
+    except RuntimeError as err:
+        raise ConvergenceError(f"the 2D solver's linear system is singular ({err}): no field on this cell", np.inf) from None
 
 
 class FluidityForm(AntiplaneForm):

@@ -203,3 +203,14 @@ def test_cli_split_bottom_bad_input(capsys, argv, message):
     assert main(["model", "split-bottom", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_a_depth_whose_top_level_rounds_above_it_still_solves():
+    """The DEM's measured surfaces (10.14 d, 8.17 d) put the mesh's top level a rounding
+    error above H: P = -1e-15 there gave a NaN in P^(-1/2) and a singular NGF matrix (session
+    16: NGF had no field at H = 6.22, 8.17 and 10.14 d). P is now at least 0, and W at 10.14 d
+    lies between W at 10 and at 10.5 d (a zone that widens with H)."""
+    from rheo_model.ngf import NGF
+
+    w = {h: solve(SplitBottomCell(h, 40.0, 0.04), NGF(), resolution=4).zone_width for h in (10.0, 10.14, 10.5)}
+    assert w[10.0] < w[10.14] < w[10.5]
