@@ -56,7 +56,13 @@ def test_shear_band_is_wider_than_the_local_law_predicts():
         assert dem["band_width"] - local["band_width"] > 2 * dem["band_width_err"]
 
 
-@pytest.mark.parametrize("theta", steady_chute_angles(CASES) or [24.0])
+TREND_ANGLES = [theta for theta in steady_chute_angles(CASES)
+                if len({c.h for c in STEADY_CHUTES if c.theta == theta}) >= 3]
+"""The angles with steady layers of three thicknesses or more (a trend needs three; 25 deg has
+one, an hstop trial at h = 2.5 that settled)."""
+
+
+@pytest.mark.parametrize("theta", TREND_ANGLES or [24.0])
 def test_dem_profile_shape_trend_with_thickness(theta):
     metrics, data = concave_profile_test(CASES, LAWS, theta=theta)
     assert len(data["cases"]) >= 3, f"{len(data['cases'])} steady chute case(s) at {theta:g} deg: the trend needs 3"
