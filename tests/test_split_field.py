@@ -152,18 +152,24 @@ def test_lithostatic_pressure_on_synthetic_stresses(tmp_path):
     assert half["lateral_ratio"] == pytest.approx(0.5, abs=1e-3) and litho["lateral_ratio"] == pytest.approx(1, abs=1e-3)
 
 
-def test_process_case_writes_field_json_and_load_case_reads_it(tmp_path):
-    # dt 1e-2: the thermo spans t = 0-400, past the zone's formation (SplitBottom.
-    # FORMATION_DEPTHS h / v = 150), and the steady window from there holds 25 frames. The
-    # run's own record says "not steady" (a runner's older criterion): the campaign judges
-    # it again, and the field is measured on that verdict, not refused on the file's
-    run_dir = split_run(tmp_path / "runs" / "split_case", n_frames=40)
-    record = json.loads((run_dir / PROVENANCE_NAME).read_text())
-    record.update(status="finished", segments=[], last_step=40000, dt=1e-2,
-                  steady={"reached": False, "from_step": None})
-    (run_dir / PROVENANCE_NAME).write_text(json.dumps(record))
+def finished_split_run(path, **record):
+    """A finished split_run directory of 40 frames with a flat thermo.csv, dt 1e-2: the thermo
+    spans t = 0-400, past the zone's formation (SplitBottom.FORMATION_DEPTHS h / v = 150), and
+    a steady window from there holds 25 frames; `record` updates its provenance."""
+    run_dir = split_run(path, n_frames=40)
+    provenance = json.loads((run_dir / PROVENANCE_NAME).read_text())
+    provenance.update(status="finished", last_step=40000, dt=1e-2, **record)
+    (run_dir / PROVENANCE_NAME).write_text(json.dumps(provenance))
     rows = "\n".join(f"{s},{s * 1e-2},1e-4,0,0,-100,-5" for s in range(0, 40001, 100))
     (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz,split_fx\n" + rows + "\n")
+    return run_dir
+
+
+def test_process_case_writes_field_json_and_load_case_reads_it(tmp_path):
+    # The run's own record says "not steady" (a runner's older criterion): the campaign
+    # judges it again, and the field is measured on that verdict, not refused on the file's
+    run_dir = finished_split_run(tmp_path / "runs" / "split_case", segments=[],
+                                 steady={"reached": False, "from_step": None})
     (run_dir / "log.lammps").write_text("")
     case = {"name": "split_case", "purpose": "test", "overrides": {"steps": 40000},
             "steady_window": 0.1}
@@ -293,12 +299,7 @@ def test_load_cases_measures_a_split_bottom_run_directory_by_its_field(tmp_path)
     where it profiled every non-homogeneous run as a chute and refused this one (session 16)."""
     from validation.scoring.pipeline import load_cases
 
-    run_dir = split_run(tmp_path / "runs" / "split_case", n_frames=40)
-    record = json.loads((run_dir / PROVENANCE_NAME).read_text())
-    record.update(status="finished", last_step=40000, dt=1e-2)
-    (run_dir / PROVENANCE_NAME).write_text(json.dumps(record))
-    rows = "\n".join(f"{s},{s * 1e-2},1e-4,0,0,-100,-5" for s in range(0, 40001, 100))
-    (run_dir / "thermo.csv").write_text("step,time,ke,base_fx,base_fy,base_fz,split_fx\n" + rows + "\n")
+    finished_split_run(tmp_path / "runs" / "split_case")
     [case] = load_cases(tmp_path / "runs")
     assert case.profile is None and case.field is not None
     assert case.field["W_surface"] == pytest.approx(W0, abs=3 * case.field["W_surface_err"])
